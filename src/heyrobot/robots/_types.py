@@ -1,0 +1,165 @@
+"""Types every robot backend speaks: observations, states, commands and the interface."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import TracebackType
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "Command",
+    "HumanState",
+    "Observation",
+    "RobotInterface",
+    "RobotState",
+    "TaskContext",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+def _frozen_array(values: object, shape_tail: tuple[int, ...], what: str) -> FloatArray:
+    array = np.array(values, dtype=float, copy=True)
+    if array.size == 0:
+        array = array.reshape((0, *shape_tail))
+    if array.ndim != 1 + len(shape_tail) or array.shape[1:] != shape_tail:
+        raise ValueError(f"{what} must have shape (n, {', '.join(map(str, shape_tail))}), got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{what} must be finite")
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotState:
+    """Pose and speed of the robot (the unicycle state)."""
+
+    x: float
+    """Position x [m] in the world frame."""
+    y: float
+    """Position y [m] in the world frame."""
+    theta: float
+    """Heading [rad], counter-clockwise from the x axis."""
+    v: float
+    """Forward speed [m/s]."""
+    omega: float = 0.0
+    """Measured angular speed [rad/s] (informative; not part of the MPC state)."""
+
+    def as_array(self) -> FloatArray:
+        """The MPC state vector ``(x, y, theta, v)``."""
+        return np.array([self.x, self.y, self.theta, self.v], dtype=float)
+
+
+@dataclass(frozen=True, kw_only=True)
+class HumanState:
+    """A tracked person: position, velocity and radius."""
+
+    id: int
+    """Track identifier, stable while the person is tracked."""
+    x: float
+    """Position x [m]."""
+    y: float
+    """Position y [m]."""
+    vx: float = 0.0
+    """Velocity x [m/s]."""
+    vy: float = 0.0
+    """Velocity y [m/s]."""
+    radius: float = 0.3
+    """Radius of the disc the person occupies [m]."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Command:
+    """The MPC's command: linear acceleration and angular speed."""
+
+    a: float
+    """Linear acceleration [m/s^2]."""
+    omega: float
+    """Angular speed [rad/s]."""
+
+    @classmethod
+    def zero(cls) -> Command:
+        """A command that keeps speed and heading rate at zero acceleration and rotation."""
+        return cls(a=0.0, omega=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TaskContext:
+    """What the robot is asked to do in this world: a reference path and/or a goal."""
+
+    path: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
+    """Reference path as a polyline of way-points, shape ``(P, 2)``; empty when there is none."""
+    goal: tuple[float, float] | None = None
+    """Goal position [m], or ``None``."""
+    follow_id: int | None = None
+    """Track id of a person to follow, when the scenario names one."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "path", _frozen_array(self.path, (2,), "TaskContext.path"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Observation:
+    """Everything a controller needs from one step of a robot backend."""
+
+    time: float
+    """Time [s] since reset (simulated time for the simulator, wall time for real robots)."""
+    robot: RobotState
+    """The robot's state estimate."""
+    humans: tuple[HumanState, ...] = ()
+    """Tracked people near the robot."""
+    obstacles: FloatArray = field(default_factory=lambda: np.zeros((0, 2, 2)))
+    """Static obstacles near the robot as wall segments, shape ``(M, 2, 2)`` (start, end)."""
+    task: TaskContext = field(default_factory=TaskContext)
+    """The reference path and/or goal."""
+    collision: bool = False
+    """Whether the robot touched a person or a wall during the last step (simulators)."""
+    stopped: str | None = None
+    """Why the base stopped itself (bumper, cliff, command timeout, ...), or ``None``."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "obstacles", _frozen_array(self.obstacles, (2, 2), "Observation.obstacles")
+        )
+
+
+@runtime_checkable
+class RobotInterface(Protocol):
+    """A robot the controller drives: simulated or real.
+
+    The lifecycle follows Gymnasium: ``reset`` before the first ``step``; ``close`` releases
+    the hardware (and stops a real base). Backends are context managers.
+    """
+
+    @property
+    def dt(self) -> float:
+        """Control period [s]: the time one ``step`` advances."""
+        ...
+
+    def reset(self, *, seed: int | None = None) -> Observation:
+        """Start a new episode and return the first observation."""
+        ...
+
+    def step(self, command: Command) -> Observation:
+        """Apply ``command`` for one control period and return the next observation."""
+        ...
+
+    def capture_image(self) -> NDArray[np.uint8]:
+        """An RGB image ``(H, W, 3)`` of the robot's forward view."""
+        ...
+
+    def close(self) -> None:
+        """Stop the robot and release its resources. Safe to call twice."""
+        ...
+
+    def __enter__(self) -> RobotInterface: ...
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None: ...
