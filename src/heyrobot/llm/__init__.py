@@ -1,0 +1,33 @@
+"""Language models behind one protocol.
+
+Every client implements :class:`LLMClient`: messages (text and images) plus a pydantic
+response model in, a validated instance of that model out, with typed errors from
+:mod:`heyrobot.errors`. Backends: :class:`OpenAIClient` (any OpenAI-compatible server),
+``heyrobot.llm.stub.StubClient`` (offline) and :class:`ScriptedClient` (tests, replays).
+Pick one from a spec string with :func:`from_spec`.
+"""
+
+from __future__ import annotations
+
+from heyrobot.llm._prompts import PROMPTS_DIR_ENV, PromptTemplate, list_prompts, load_prompt
+from heyrobot.llm._schema import parse_answer, strict_json_schema
+from heyrobot.llm._spec import SPEC_FORMS, from_spec
+from heyrobot.llm._types import CallStats, LLMClient, Message, image_mime_type
+from heyrobot.llm.scripted import ScriptedClient, ScriptedRequest
+
+__all__ = [
+    "PROMPTS_DIR_ENV",
+    "SPEC_FORMS",
+    "CallStats",
+    "LLMClient",
+    "Message",
+    "PromptTemplate",
+    "ScriptedClient",
+    "ScriptedRequest",
+    "from_spec",
+    "image_mime_type",
+    "list_prompts",
+    "load_prompt",
+    "parse_answer",
+    "strict_json_schema",
+]

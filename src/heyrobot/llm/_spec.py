@@ -1,0 +1,71 @@
+"""Backend spec strings: one line of configuration that names a language-model client."""
+
+from __future__ import annotations
+
+from heyrobot.errors import ConfigError
+from heyrobot.llm._types import LLMClient
+
+__all__ = ["SPEC_FORMS", "from_spec"]
+
+SPEC_FORMS = ("stub", "openai:MODEL", "openai:MODEL@BASE_URL")
+"""The accepted forms of a backend spec string."""
+
+
+def _bad(spec: object, why: str) -> ConfigError:
+    forms = ", ".join(repr(form) for form in SPEC_FORMS)
+    return ConfigError(
+        f"invalid LLM backend spec {spec!r}: {why}; use one of {forms}, "
+        "e.g. 'openai:gpt-4o-mini' or 'openai:llama3.1@http://localhost:11434/v1'"
+    )
+
+
+def from_spec(spec: str) -> LLMClient:
+    """Build a language-model client from a backend spec string.
+
+    Forms:
+
+    * ``"stub"``: the offline, deterministic :class:`~heyrobot.llm.stub.StubClient`.
+    * ``"openai:MODEL"``: :class:`~heyrobot.llm.OpenAIClient` for ``MODEL``; the base URL comes
+      from ``OPENAI_BASE_URL`` or defaults to OpenAI's public endpoint.
+    * ``"openai:MODEL@BASE_URL"``: the same against any OpenAI-compatible server, e.g.
+      ``"openai:llama3.1:8b@http://localhost:11434/v1"`` (Ollama). The model name may contain
+      ``:``; the base URL starts at the ``@`` followed by ``http://`` or ``https://``.
+
+    The API key always comes from ``OPENAI_API_KEY``; it is never part of a spec.
+
+    Args:
+        spec: The spec string (surrounding whitespace is ignored).
+
+    Returns:
+        A client implementing :class:`~heyrobot.llm.LLMClient`.
+
+    Raises:
+        ConfigError: If the spec has none of the forms above.
+    """
+    if not isinstance(spec, str):
+        raise _bad(spec, "a spec must be a string")
+    text = spec.strip()
+    if text == "stub":
+        from heyrobot.llm.stub import StubClient
+
+        return StubClient()
+    backend, sep, rest = text.partition(":")
+    if not sep or backend != "openai":
+        raise _bad(spec, f"unknown backend {backend!r}")
+    model, base_url = rest, None
+    for scheme in ("@http://", "@https://"):
+        index = rest.find(scheme)
+        if index >= 0:
+            model, base_url = rest[:index], rest[index + 1 :]
+            break
+    else:
+        if "@" in rest:
+            raise _bad(spec, "the base URL after '@' must start with http:// or https://")
+    model = model.strip()
+    if not model or any(ch.isspace() for ch in model):
+        raise _bad(spec, "the model name is empty or contains whitespace")
+    if base_url is not None and (len(base_url.split("://", 1)[1]) == 0 or " " in base_url):
+        raise _bad(spec, f"the base URL {base_url!r} is not a URL")
+    from heyrobot.llm.openai import OpenAIClient
+
+    return OpenAIClient(model, base_url=base_url)
