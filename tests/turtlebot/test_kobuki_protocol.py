@@ -57,8 +57,10 @@ def reference_encoder(v: float, w: float) -> tuple[int, int]:
     """Second, literal transcription of DiffDrive::velocityCommands + bound()."""
 
     def bound(value: float) -> int:
-        return max(-32768, min(32767, math.trunc(value))) if abs(value) < 1e9 else (
-            32767 if value > 0 else -32768
+        return (
+            max(-32768, min(32767, math.trunc(value)))
+            if abs(value) < 1e9
+            else (32767 if value > 0 else -32768)
         )
 
     if abs(w) < 0.0001:
