@@ -13,21 +13,27 @@ from heyrobot.llm._prompts import PROMPTS_DIR_ENV, PromptTemplate, list_prompts,
 from heyrobot.llm._schema import parse_answer, strict_json_schema
 from heyrobot.llm._spec import SPEC_FORMS, from_spec
 from heyrobot.llm._types import CallStats, LLMClient, Message, image_mime_type
-from heyrobot.llm.scripted import ScriptedClient, ScriptedRequest
+from heyrobot.llm.openai import DEFAULT_BASE_URL, OpenAIClient, ResponseFormat, parse_retry_after
+from heyrobot.llm.scripted import ScriptedClient, ScriptedRequest, ScriptedResponse
 
 __all__ = [
-    "PROMPTS_DIR_ENV",
-    "SPEC_FORMS",
     "CallStats",
+    "DEFAULT_BASE_URL",
     "LLMClient",
     "Message",
+    "OpenAIClient",
+    "PROMPTS_DIR_ENV",
     "PromptTemplate",
+    "ResponseFormat",
+    "SPEC_FORMS",
     "ScriptedClient",
     "ScriptedRequest",
+    "ScriptedResponse",
     "from_spec",
     "image_mime_type",
     "list_prompts",
     "load_prompt",
     "parse_answer",
+    "parse_retry_after",
     "strict_json_schema",
 ]

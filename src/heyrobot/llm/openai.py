@@ -1,0 +1,707 @@
+"""A client for OpenAI's chat-completions API and every server that speaks it.
+
+Works unchanged against OpenAI, Ollama (``/v1``), vLLM, llama.cpp's server and LM Studio.
+httpx only, no vendor SDK. See ``docs/llm.md`` for base URLs and known differences.
+"""
+
+from __future__ import annotations
+
+import base64
+import email.utils
+import json
+import logging
+import math
+import os
+import random
+import socket
+import threading
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from types import TracebackType
+from typing import Any, Literal
+from urllib.parse import urlsplit
+
+import httpx
+from pydantic import BaseModel
+
+from heyrobot.errors import (
+    ConfigError,
+    LLMAuthError,
+    LLMConnectionError,
+    LLMError,
+    LLMHTTPError,
+    LLMInvalidResponse,
+    LLMRateLimited,
+    LLMRefusal,
+    LLMTimeout,
+    LLMTruncated,
+)
+from heyrobot.llm._schema import parse_answer, schema_name, strict_json_schema
+from heyrobot.llm._types import CallLog, CallStats, Message, T, image_mime_type
+
+__all__ = ["DEFAULT_BASE_URL", "OpenAIClient", "ResponseFormat", "parse_retry_after"]
+
+_log = logging.getLogger(__name__)
+
+DEFAULT_BASE_URL = "https://api.openai.com/v1"
+"""OpenAI's public endpoint, used when neither ``base_url`` nor ``OPENAI_BASE_URL`` is set."""
+
+ResponseFormat = Literal["json_schema", "json_object"]
+"""How the answer's structure is requested: a (strict) JSON schema, or plain JSON mode."""
+
+_RETRY_STATUSES = frozenset({408, 409, 429})
+_DOWNGRADE_STATUSES = frozenset({400, 422})
+_DOWNGRADE_HINTS = ("response_format", "json_schema")
+_LOOPBACK_HOSTS = frozenset({"localhost", "127.0.0.1", "::1", "[::1]"})
+_MAX_ERROR_TEXT = 500
+
+
+@dataclass(frozen=True)
+class _Transient:
+    """A failed attempt that may be retried: the error to raise if no retry is left."""
+
+    error: LLMError
+    retry_after_s: float | None = None
+
+
+class _Answer:
+    __slots__ = ("body", "headers", "status")
+
+    def __init__(self, status: int, headers: httpx.Headers, body: bytes) -> None:
+        self.status = status
+        self.headers = headers
+        self.body = body
+
+
+class _Secret:
+    """A string that never shows itself in a repr."""
+
+    __slots__ = ("_value",)
+
+    def __init__(self, value: str) -> None:
+        self._value = value
+
+    def __bool__(self) -> bool:
+        return bool(self._value)
+
+    def __repr__(self) -> str:
+        return "<secret>" if self._value else "<no secret>"
+
+    def reveal(self) -> str:
+        return self._value
+
+
+def parse_retry_after(headers: Mapping[str, str], *, now: float | None = None) -> float | None:
+    """Return the wait a server asked for, in seconds, or ``None``.
+
+    ``retry-after-ms`` (milliseconds, sent by OpenAI and Azure) wins over ``retry-after``,
+    which is either delta-seconds or an HTTP date.
+
+    Args:
+        headers: The response headers (case-insensitive mapping).
+        now: The current POSIX time, for HTTP dates (default: ``time.time()``).
+    """
+    lowered = {key.lower(): value for key, value in headers.items()}
+    millis = lowered.get("retry-after-ms")
+    if millis is not None:
+        try:
+            value = float(millis) / 1000.0
+        except ValueError:
+            value = math.nan
+        if math.isfinite(value) and value >= 0.0:
+            return value
+    raw = lowered.get("retry-after")
+    if raw is None:
+        return None
+    try:
+        value = float(raw)
+    except ValueError:
+        try:
+            moment = email.utils.parsedate_to_datetime(raw)
+        except (TypeError, ValueError):
+            return None
+        reference = time.time() if now is None else now
+        return max(0.0, moment.timestamp() - reference)
+    if math.isfinite(value) and value >= 0.0:
+        return value
+    return None
+
+
+def _is_loopback(url: str) -> bool:
+    host = (urlsplit(url).hostname or "").lower()
+    return host in _LOOPBACK_HOSTS or host.startswith("127.")
+
+
+class OpenAIClient:
+    """Structured completions from any OpenAI-compatible ``/chat/completions`` endpoint.
+
+    The answer's structure is requested as a strict ``json_schema`` response format derived
+    from the pydantic response model (:func:`~heyrobot.llm.strict_json_schema`). Servers
+    without ``json_schema`` support get ``json_object`` mode with the schema written into the
+    system message: either set ``response_format="json_object"``, or let the client switch
+    by itself the first time the server answers 400/422 with an error that mentions
+    ``response_format`` or ``json_schema`` (the switch sticks for the client's lifetime).
+
+    ``timeout`` is the total budget of one :meth:`complete` call, retries and back-off sleeps
+    included: a call ends, successfully or with a typed error, within about ``timeout``
+    seconds (a server that stops sending mid-answer is cut off when the budget runs out).
+    ``attempt_timeout`` optionally bounds each HTTP attempt, so a stalled attempt is retried
+    while budget is left.
+
+    Retries (at most ``max_retries`` after the first attempt) happen on HTTP 408, 409, 429 and
+    5xx, on per-attempt timeouts, on connection errors and on a cut-off chat envelope, with
+    exponential back-off ``backoff_base_s * 2**n`` (capped at ``max_backoff_s``) times a
+    random factor in [0.5, 1]. A ``retry-after-ms`` or ``retry-after`` header replaces the
+    back-off, capped at ``max_retry_after_s``. A retry that would not fit in the remaining
+    budget is not attempted: the call fails at once with the error of the last attempt.
+
+    The API key is sent as a bearer token and never appears in logs, reprs or error messages.
+
+    The client is thread-safe: one thread may call :meth:`complete` while others read
+    :attr:`calls`. Close it with :meth:`close` or use it as a context manager.
+
+    Args:
+        model: The model name the server knows (``"gpt-4o-mini"``, ``"llama3.1:8b"``, ...).
+        base_url: The API root ending in ``/v1``; default ``OPENAI_BASE_URL``, else OpenAI's.
+        api_key: The API key; default ``OPENAI_API_KEY``. Local servers need none.
+        timeout: Total seconds per :meth:`complete` call, retries included.
+        attempt_timeout: Seconds per HTTP attempt (default: the whole remaining budget).
+        max_retries: Retries after the first attempt.
+        temperature: Sampling temperature; ``None`` leaves it to the server (needed by
+            models that reject the parameter).
+        max_tokens: Completion token limit sent as ``max_tokens``; ``None`` sends none.
+        response_format: ``"json_schema"`` (strict structured outputs) or ``"json_object"``.
+        auto_downgrade: Switch to ``json_object`` when the server rejects ``json_schema``.
+        image_detail: OpenAI's image ``detail`` (``"low"``, ``"high"``, ``"auto"``); ``None``
+            sends none.
+        backoff_base_s: First back-off delay in seconds.
+        max_backoff_s: Cap of the exponential back-off.
+        max_retry_after_s: Cap of a server-requested ``Retry-After`` wait.
+        extra_body: Extra top-level request fields (e.g. ``{"seed": 1}``); must not override
+            ``model``, ``messages`` or ``response_format``.
+        transport: An httpx transport, e.g. ``httpx.MockTransport`` in tests.
+
+    Raises:
+        ConfigError: On an invalid option or base URL.
+    """
+
+    def __init__(
+        self,
+        model: str = "gpt-4o-mini",
+        *,
+        base_url: str | None = None,
+        api_key: str | None = None,
+        timeout: float = 60.0,
+        attempt_timeout: float | None = None,
+        max_retries: int = 2,
+        temperature: float | None = 0.0,
+        max_tokens: int | None = None,
+        response_format: ResponseFormat = "json_schema",
+        auto_downgrade: bool = True,
+        image_detail: Literal["auto", "low", "high"] | None = None,
+        backoff_base_s: float = 0.5,
+        max_backoff_s: float = 8.0,
+        max_retry_after_s: float = 30.0,
+        extra_body: Mapping[str, Any] | None = None,
+        transport: httpx.BaseTransport | None = None,
+    ) -> None:
+        if not isinstance(model, str) or not model.strip():
+            raise ConfigError("model must be a non-empty string such as 'gpt-4o-mini'")
+        _positive("timeout", timeout)
+        if attempt_timeout is not None:
+            _positive("attempt_timeout", attempt_timeout)
+        if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
+            raise ConfigError(f"max_retries must be an integer >= 0, got {max_retries!r}")
+        if temperature is not None and not (0.0 <= temperature <= 2.0):
+            raise ConfigError(f"temperature must be in [0, 2] or None, got {temperature!r}")
+        if max_tokens is not None and (isinstance(max_tokens, bool) or max_tokens < 1):
+            raise ConfigError(f"max_tokens must be a positive integer or None, got {max_tokens!r}")
+        if response_format not in ("json_schema", "json_object"):
+            raise ConfigError(
+                f"response_format must be 'json_schema' or 'json_object', got {response_format!r}"
+            )
+        if image_detail not in (None, "auto", "low", "high"):
+            raise ConfigError(
+                f"image_detail must be 'auto', 'low', 'high' or None, got {image_detail!r}"
+            )
+        for name, value in (
+            ("backoff_base_s", backoff_base_s),
+            ("max_backoff_s", max_backoff_s),
+            ("max_retry_after_s", max_retry_after_s),
+        ):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+                raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
+        body = dict(extra_body or {})
+        clash = sorted({"model", "messages", "response_format"} & body.keys())
+        if clash:
+            raise ConfigError(f"extra_body must not set {', '.join(clash)}; use the options")
+
+        url = (base_url or os.environ.get("OPENAI_BASE_URL") or DEFAULT_BASE_URL).strip()
+        parts = urlsplit(url)
+        if parts.scheme not in ("http", "https") or not parts.netloc:
+            raise ConfigError(
+                f"base_url {url!r} is not an http(s) URL; use e.g. http://localhost:11434/v1"
+            )
+        key = api_key if api_key is not None else os.environ.get("OPENAI_API_KEY")
+        key = key.strip() if key else None
+
+        self._model = model.strip()
+        self._base_url = url.rstrip("/")
+        self._endpoint = f"{self._base_url}/chat/completions"
+        self._secret = _Secret(key or "")
+        self._needs_key = parts.hostname == urlsplit(DEFAULT_BASE_URL).hostname
+        self._timeout = float(timeout)
+        self._attempt_timeout = None if attempt_timeout is None else float(attempt_timeout)
+        self._max_retries = max_retries
+        self._temperature = temperature
+        self._max_tokens = max_tokens
+        self._format: ResponseFormat = response_format
+        self._auto_downgrade = auto_downgrade
+        self._image_detail = image_detail
+        self._backoff_base_s = float(backoff_base_s)
+        self._max_backoff_s = float(max_backoff_s)
+        self._max_retry_after_s = float(max_retry_after_s)
+        self._extra_body = body
+        self._lock = threading.Lock()
+        self._closed = threading.Event()
+        self._random = random.Random()
+        self._calls = CallLog()
+        headers = {"Accept": "application/json", "User-Agent": "heyrobot"}
+        if key:
+            headers["Authorization"] = f"Bearer {key}"
+        self._http = httpx.Client(
+            transport=transport,
+            headers=headers,
+            follow_redirects=False,
+            trust_env=not _is_loopback(url),
+        )
+
+    # -- public surface ---------------------------------------------------------------------
+
+    @property
+    def model(self) -> str:
+        """The model name sent to the server."""
+        return self._model
+
+    @property
+    def base_url(self) -> str:
+        """The API root, without a trailing slash."""
+        return self._base_url
+
+    @property
+    def response_format(self) -> ResponseFormat:
+        """The response format in use (``"json_object"`` after an automatic downgrade)."""
+        with self._lock:
+            return self._format
+
+    @property
+    def calls(self) -> tuple[CallStats, ...]:
+        """Per-call statistics, oldest first (failed calls included, with ``error`` set)."""
+        return self._calls.snapshot()
+
+    def __repr__(self) -> str:
+        key = "set" if self._secret else "unset"
+        return (
+            f"OpenAIClient(model={self._model!r}, base_url={self._base_url!r}, "
+            f"response_format={self.response_format!r}, timeout={self._timeout}, "
+            f"max_retries={self._max_retries}, api_key=<{key}>)"
+        )
+
+    def close(self) -> None:
+        """Close the connection pool; a back-off sleep in progress ends with an error."""
+        self._closed.set()
+        self._http.close()
+
+    def __enter__(self) -> OpenAIClient:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def complete(self, messages: Sequence[Message], response_model: type[T]) -> T:
+        """Ask the model and return its answer validated against ``response_model``.
+
+        Args:
+            messages: The conversation, oldest first.
+            response_model: The pydantic model of the answer.
+
+        Returns:
+            A validated instance of ``response_model``.
+
+        Raises:
+            LLMTimeout: The budget ran out before a complete answer arrived.
+            LLMRateLimited: Still HTTP 429 after the retries.
+            LLMConnectionError: The server was unreachable or dropped the connection.
+            LLMAuthError: The key is missing (OpenAI's endpoint) or was refused (401/403).
+            LLMHTTPError: Any other non-success status (``status_code`` says which).
+            LLMRefusal: The model refused, or a content filter stopped the answer.
+            LLMTruncated: The answer hit the token limit (``finish_reason == "length"``).
+            LLMInvalidResponse: The answer was not JSON or did not match the schema.
+            ConfigError: A message or the response model cannot be sent.
+        """
+        started = time.monotonic()
+        stats: dict[str, Any] = {"attempts": 0, "usage": None, "server_model": None}
+        error: BaseException | None = None
+        try:
+            return self._complete(messages, response_model, started, stats)
+        except BaseException as exc:
+            error = exc
+            raise
+        finally:
+            usage = stats["usage"] if isinstance(stats["usage"], dict) else {}
+            self._calls.append(
+                CallStats(
+                    model=self._model,
+                    response_model=getattr(response_model, "__name__", str(response_model)),
+                    latency_s=time.monotonic() - started,
+                    attempts=stats["attempts"],
+                    prompt_tokens=_int_or_none(usage.get("prompt_tokens")),
+                    completion_tokens=_int_or_none(usage.get("completion_tokens")),
+                    server_model=stats["server_model"],
+                    error=None if error is None else type(error).__name__,
+                )
+            )
+
+    # -- request building -------------------------------------------------------------------
+
+    def _wire_message(self, message: Message) -> dict[str, Any]:
+        if not isinstance(message, Message):
+            raise ConfigError(f"messages must be heyrobot.llm.Message objects, got {message!r}")
+        if not message.images:
+            return {"role": message.role, "content": message.text}
+        parts: list[dict[str, Any]] = [{"type": "text", "text": message.text}]
+        for image in message.images:
+            data = bytes(image)
+            url = f"data:{image_mime_type(data)};base64,{base64.b64encode(data).decode('ascii')}"
+            image_url: dict[str, str] = {"url": url}
+            if self._image_detail is not None:
+                image_url["detail"] = self._image_detail
+            parts.append({"type": "image_url", "image_url": image_url})
+        return {"role": message.role, "content": parts}
+
+    def _payload(
+        self, messages: Sequence[Message], response_model: type[BaseModel], mode: ResponseFormat
+    ) -> bytes:
+        try:
+            schema: dict[str, Any] = strict_json_schema(response_model)
+            strict = True
+        except ConfigError as exc:
+            if not (isinstance(response_model, type) and issubclass(response_model, BaseModel)):
+                raise
+            _log.warning("sending a non-strict schema for %s: %s", response_model.__name__, exc)
+            schema = response_model.model_json_schema(mode="validation")
+            strict = False
+        wire = [self._wire_message(message) for message in messages]
+        if not wire:
+            raise ConfigError("complete() needs at least one message")
+        payload: dict[str, Any] = dict(self._extra_body)
+        payload["model"] = self._model
+        if mode == "json_schema":
+            payload["response_format"] = {
+                "type": "json_schema",
+                "json_schema": {
+                    "name": schema_name(response_model),
+                    "schema": schema,
+                    "strict": strict,
+                },
+            }
+        else:
+            instruction = (
+                "Answer with one JSON object and nothing else (no prose, no code fence). "
+                "It must validate against this JSON schema:\n"
+                + json.dumps(schema, separators=(",", ":"))
+            )
+            if wire[0]["role"] == "system" and isinstance(wire[0]["content"], str):
+                wire[0] = {"role": "system", "content": f"{wire[0]['content']}\n\n{instruction}"}
+            else:
+                wire.insert(0, {"role": "system", "content": instruction})
+            payload["response_format"] = {"type": "json_object"}
+        payload["messages"] = wire
+        if self._temperature is not None:
+            payload["temperature"] = self._temperature
+        if self._max_tokens is not None:
+            payload["max_tokens"] = self._max_tokens
+        return json.dumps(payload).encode("utf-8")
+
+    # -- the retry loop ---------------------------------------------------------------------
+
+    def _complete(
+        self,
+        messages: Sequence[Message],
+        response_model: type[T],
+        started: float,
+        stats: dict[str, Any],
+    ) -> T:
+        if self._closed.is_set():
+            raise LLMConnectionError("the client is closed; create a new OpenAIClient")
+        if self._needs_key and not self._secret:
+            raise LLMAuthError(
+                "no API key for OpenAI's endpoint: set OPENAI_API_KEY or pass api_key=, "
+                "or point base_url at a local server"
+            )
+        deadline = started + self._timeout
+        mode = self.response_format
+        payload = self._payload(messages, response_model, mode)
+        retries_used = 0
+        while True:
+            stats["attempts"] += 1
+            outcome = self._attempt(payload, deadline, stats["attempts"])
+            if isinstance(outcome, _Answer):
+                if outcome.status < 300:
+                    result = self._read_answer(outcome, response_model, stats)
+                    if isinstance(result, _Transient):
+                        outcome_error = result
+                    else:
+                        return result
+                elif self._should_downgrade(outcome, mode):
+                    _log.warning(
+                        "%s rejected response_format json_schema (HTTP %d); switching to "
+                        "json_object mode for this client",
+                        self._base_url,
+                        outcome.status,
+                    )
+                    with self._lock:
+                        self._format = mode = "json_object"
+                    payload = self._payload(messages, response_model, mode)
+                    continue
+                else:
+                    outcome_error = self._status_error(outcome)
+            else:
+                outcome_error = outcome
+            if retries_used >= self._max_retries:
+                raise outcome_error.error
+            delay = self._delay(retries_used, outcome_error.retry_after_s)
+            if time.monotonic() + delay >= deadline:
+                _log.warning(
+                    "not retrying %s: the %.1f s budget would run out",
+                    self._endpoint,
+                    self._timeout,
+                )
+                raise outcome_error.error
+            retries_used += 1
+            _log.warning(
+                "attempt %d failed (%s); retrying in %.2f s",
+                stats["attempts"],
+                outcome_error.error,
+                delay,
+            )
+            if self._closed.wait(delay):
+                raise LLMConnectionError("the client was closed while waiting to retry")
+
+    def _delay(self, retries_used: int, retry_after_s: float | None) -> float:
+        if retry_after_s is not None:
+            return min(retry_after_s, self._max_retry_after_s)
+        backoff = min(self._max_backoff_s, self._backoff_base_s * (2.0**retries_used))
+        with self._lock:
+            factor = 0.5 + 0.5 * self._random.random()
+        return backoff * factor
+
+    def _attempt(self, payload: bytes, deadline: float, number: int) -> _Answer | _Transient:
+        remaining = deadline - time.monotonic()
+        if remaining <= 0.0:
+            raise LLMTimeout(f"no answer from {self._endpoint} within {self._timeout} s")
+        budget = remaining
+        if self._attempt_timeout is not None:
+            budget = min(remaining, self._attempt_timeout)
+        attempt_deadline = time.monotonic() + budget
+        _log.debug("POST %s (attempt %d, %.2f s left)", self._endpoint, number, remaining)
+        watchdog: threading.Timer | None = None
+        try:
+            request = self._http.build_request(
+                "POST",
+                self._endpoint,
+                content=payload,
+                headers={"Content-Type": "application/json"},
+                timeout=httpx.Timeout(budget),
+            )
+            response = self._http.send(request, stream=True)
+            try:
+                watchdog = _start_watchdog(response, attempt_deadline - time.monotonic())
+                body = response.read()
+            finally:
+                response.close()
+        except httpx.TimeoutException as exc:
+            return self._timed_out(exc, deadline)
+        except httpx.TransportError as exc:
+            if time.monotonic() >= attempt_deadline - 1e-3:
+                return self._timed_out(exc, deadline)
+            kind = type(exc).__name__
+            return _Transient(
+                LLMConnectionError(
+                    f"connection to {self._endpoint} failed ({kind}): {self._redact(str(exc))}"
+                )
+            )
+        except RuntimeError as exc:
+            if self._closed.is_set():
+                raise LLMConnectionError("the client was closed during the request") from exc
+            raise
+        finally:
+            if watchdog is not None:
+                watchdog.cancel()
+        return _Answer(response.status_code, response.headers, body)
+
+    def _timed_out(self, exc: Exception, deadline: float) -> _Transient:
+        if time.monotonic() >= deadline - 1e-3:
+            raise LLMTimeout(
+                f"no complete answer from {self._endpoint} within the {self._timeout} s budget"
+            ) from exc
+        return _Transient(
+            LLMTimeout(
+                f"no complete answer from {self._endpoint} within the {self._attempt_timeout} s "
+                "attempt timeout"
+            )
+        )
+
+    # -- answer interpretation --------------------------------------------------------------
+
+    def _redact(self, text: str) -> str:
+        secret = self._secret.reveal()
+        if secret and secret in text:
+            text = text.replace(secret, "***")
+        return text
+
+    def _error_text(self, answer: _Answer) -> str:
+        text = answer.body.decode("utf-8", errors="replace")
+        try:
+            data = json.loads(text)
+        except ValueError:
+            data = None
+        if isinstance(data, dict):
+            error = data.get("error", data.get("message", data))
+            if isinstance(error, dict):
+                error = error.get("message", error)
+            text = error if isinstance(error, str) else json.dumps(error)
+        text = " ".join(text.split())
+        if len(text) > _MAX_ERROR_TEXT:
+            text = text[:_MAX_ERROR_TEXT] + "..."
+        return self._redact(text)
+
+    def _should_downgrade(self, answer: _Answer, mode: ResponseFormat) -> bool:
+        if mode != "json_schema" or not self._auto_downgrade:
+            return False
+        if answer.status not in _DOWNGRADE_STATUSES:
+            return False
+        text = answer.body.decode("utf-8", errors="replace").lower()
+        return any(hint in text for hint in _DOWNGRADE_HINTS)
+
+    def _status_error(self, answer: _Answer) -> _Transient:
+        status = answer.status
+        detail = self._error_text(answer)
+        where = f"{self._endpoint} answered HTTP {status}"
+        if status in (401, 403):
+            raise LLMAuthError(f"{where}: {detail}; check OPENAI_API_KEY / api_key")
+        retry_after = parse_retry_after(answer.headers)
+        if status == 429:
+            return _Transient(
+                LLMRateLimited(f"{where} (rate limited): {detail}"), retry_after
+            )
+        error = LLMHTTPError(f"{where}: {detail}", status_code=status)
+        if status in _RETRY_STATUSES or status >= 500:
+            return _Transient(error, retry_after)
+        raise error
+
+    def _read_answer(
+        self, answer: _Answer, response_model: type[T], stats: dict[str, Any]
+    ) -> T | _Transient:
+        text = answer.body.decode("utf-8", errors="replace")
+        try:
+            envelope = json.loads(text)
+        except ValueError as exc:
+            # A cut-off body (no Content-Length, connection closed early) lands here.
+            return _Transient(
+                LLMConnectionError(
+                    f"{self._endpoint} sent an incomplete or non-JSON answer ({exc}); "
+                    "the connection may have dropped mid-answer"
+                )
+            )
+        if not isinstance(envelope, dict):
+            raise _bad_envelope(text, "the answer is not a JSON object")
+        stats["usage"] = envelope.get("usage")
+        server_model = envelope.get("model")
+        stats["server_model"] = server_model if isinstance(server_model, str) else None
+        choices = envelope.get("choices")
+        if not isinstance(choices, list) or not choices or not isinstance(choices[0], dict):
+            if "error" in envelope:
+                problem = f"the server reported an error: {self._error_text(answer)}"
+                raise _bad_envelope(text, problem)
+            raise _bad_envelope(text, "the answer has no choices")
+        choice = choices[0]
+        message = choice.get("message")
+        if not isinstance(message, dict):
+            raise _bad_envelope(text, "the first choice has no message")
+        finish = choice.get("finish_reason")
+        content = _content_text(message.get("content"))
+        refusal = message.get("refusal")
+        if isinstance(refusal, str) and refusal.strip():
+            raise LLMRefusal(f"the model refused: {refusal.strip()}")
+        if finish == "content_filter":
+            raise LLMRefusal("a content filter stopped the answer (finish_reason content_filter)")
+        if finish == "length":
+            raise LLMTruncated(
+                "the answer was cut off by the token limit (finish_reason length)",
+                raw_text=content,
+                validation_error="the answer was cut off; give a shorter answer",
+            )
+        return parse_answer(content, response_model)
+
+
+def _bad_envelope(text: str, problem: str) -> LLMInvalidResponse:
+    shown = text if len(text) <= _MAX_ERROR_TEXT else text[:_MAX_ERROR_TEXT] + "..."
+    return LLMInvalidResponse(
+        f"not a chat-completions answer: {problem}", raw_text=shown, validation_error=problem
+    )
+
+
+def _content_text(content: object) -> str:
+    if isinstance(content, str):
+        return content
+    if isinstance(content, list):
+        pieces = [
+            part.get("text", "")
+            for part in content
+            if isinstance(part, dict) and isinstance(part.get("text"), str)
+        ]
+        return "".join(pieces)
+    return ""
+
+
+def _int_or_none(value: object) -> int | None:
+    if isinstance(value, bool):
+        return None
+    return value if isinstance(value, int) else None
+
+
+def _positive(name: str, value: object) -> None:
+    if not (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and value > 0
+    ):
+        raise ConfigError(f"{name} must be a positive number of seconds, got {value!r}")
+
+
+def _start_watchdog(response: httpx.Response, seconds: float) -> threading.Timer | None:
+    """Shut the socket down when the budget runs out, so a stalled body read ends."""
+    stream = response.extensions.get("network_stream")
+    get_extra = getattr(stream, "get_extra_info", None)
+    sock = get_extra("socket") if callable(get_extra) else None
+    if not isinstance(sock, socket.socket):
+        return None
+
+    def cut() -> None:
+        try:
+            sock.shutdown(socket.SHUT_RDWR)
+        except OSError:
+            pass
+
+    timer = threading.Timer(max(0.0, seconds), cut)
+    timer.daemon = True
+    timer.start()
+    return timer
