@@ -1,0 +1,96 @@
+"""The CostSpec DSL: cost specifications, the term library, the safe expression compiler.
+
+A cost is a weighted sum of terms. Each term is either a library template (``contour``,
+``lag``, ``goal``, ``velocity``, ...) or a custom expression in a small, allowlisted subset
+of Python compiled straight to CasADi. :func:`compile_cost` turns a :class:`CostSpec` into
+CasADi functions the MPC evaluates at every stage, after validating it; :class:`Behavior`
+holds the active spec with its importance ratings and parameter values.
+"""
+
+from heyrobot.costs._behavior import DEFAULT_RATING, MAX_RATING, Behavior, weights_from_ratings
+from heyrobot.costs._compile import CompiledCost, compile_cost, normalize_spec
+from heyrobot.costs._expr import (
+    FUNCTIONS,
+    MAX_DEPTH,
+    MAX_EXPONENT,
+    MAX_LITERAL,
+    MAX_NODES,
+    MAX_SOURCE_LENGTH,
+    canonical_expression,
+    compile_expression,
+    expression_names,
+)
+from heyrobot.costs._limits import DEFAULT_LIMITS, CostLimits
+from heyrobot.costs._spec import (
+    TEMPLATE_NAMES,
+    CostSpec,
+    ParamSpec,
+    TemplateName,
+    TermSpec,
+    parse_source,
+)
+from heyrobot.costs._symbols import (
+    INPUT_NAMES,
+    STATE_NAMES,
+    ContextLayout,
+    SymbolInfo,
+    symbol_reference,
+)
+from heyrobot.costs._templates import (
+    BUILTIN_PARAMS,
+    INVERSE_DISTANCE_EPS,
+    MANDATORY_TEMPLATES,
+    LibraryTerm,
+    ReferenceCost,
+    builtin_param,
+    custom_term,
+    library_term,
+    library_terms,
+    reference_spec,
+    reference_specs,
+    template_term,
+)
+
+__all__ = [
+    "BUILTIN_PARAMS",
+    "Behavior",
+    "CompiledCost",
+    "ContextLayout",
+    "CostLimits",
+    "CostSpec",
+    "DEFAULT_LIMITS",
+    "DEFAULT_RATING",
+    "FUNCTIONS",
+    "INPUT_NAMES",
+    "INVERSE_DISTANCE_EPS",
+    "LibraryTerm",
+    "MANDATORY_TEMPLATES",
+    "MAX_DEPTH",
+    "MAX_EXPONENT",
+    "MAX_LITERAL",
+    "MAX_NODES",
+    "MAX_RATING",
+    "MAX_SOURCE_LENGTH",
+    "ParamSpec",
+    "ReferenceCost",
+    "STATE_NAMES",
+    "SymbolInfo",
+    "TEMPLATE_NAMES",
+    "TemplateName",
+    "TermSpec",
+    "builtin_param",
+    "canonical_expression",
+    "compile_cost",
+    "compile_expression",
+    "custom_term",
+    "expression_names",
+    "library_term",
+    "library_terms",
+    "normalize_spec",
+    "parse_source",
+    "reference_spec",
+    "reference_specs",
+    "symbol_reference",
+    "template_term",
+    "weights_from_ratings",
+]

@@ -1,0 +1,500 @@
+"""Compile a :class:`CostSpec` to CasADi functions and validate it semantically."""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from heyrobot.costs._expr import FUNCTIONS, _compile, canonical_expression, expression_names
+from heyrobot.costs._limits import DEFAULT_LIMITS, CostLimits
+from heyrobot.costs._spec import CostSpec, ParamSpec, TemplateName, TermSpec
+from heyrobot.costs._symbols import (
+    INPUT_NAMES,
+    STATE_NAMES,
+    ContextLayout,
+    build_symbols,
+    symbol_reference,
+)
+from heyrobot.costs._templates import (
+    BUILTIN_PARAMS,
+    MANDATORY_TEMPLATES,
+    builtin_param,
+    library_term,
+    library_terms,
+)
+from heyrobot.errors import CostSpecError
+
+__all__ = ["CompiledCost", "compile_cost", "normalize_spec"]
+
+FloatArray = NDArray[np.float64]
+
+_HUMAN_SLOT = re.compile(r"human_(x|y|active)_\d+\Z")
+_SEED = 20240613
+
+
+def _reserved(name: str, layout: ContextLayout) -> str | None:
+    if name in FUNCTIONS:
+        return "a function name"
+    if name in STATE_NAMES or name in INPUT_NAMES:
+        return "a state or input symbol"
+    if name in layout.names or _HUMAN_SLOT.match(name):
+        return "a context symbol"
+    for info in symbol_reference(layout.n_humans):
+        if info.name == name:
+            return f"a {info.group} symbol"
+    return None
+
+
+def _term_source(term: TermSpec) -> str:
+    if term.template is not None:
+        return library_term(term.template).formula
+    return term.expr or ""
+
+
+def _as_template(term: TermSpec) -> TermSpec:
+    """A custom term whose expression is exactly a library formula becomes that template."""
+    if term.expr is None:
+        return term
+    try:
+        body = canonical_expression(term.expr)
+    except CostSpecError:
+        return term
+    template = _FORMULAS.get(body)
+    if template is None:
+        return term
+    return TermSpec(name=term.name, template=template, expr=None, description=term.description)
+
+
+_FORMULAS: Mapping[str, TemplateName] = {
+    canonical_expression(item.formula): item.template for item in library_terms()
+}
+
+
+def normalize_spec(
+    spec: CostSpec, *, limits: CostLimits = DEFAULT_LIMITS, n_humans: int = 6
+) -> CostSpec:
+    """The spec as it is compiled: mandatory terms added, parameters completed and clamped.
+
+    - The templates ``velocity``, ``acceleration`` and ``angular_velocity`` are appended when
+      no term uses them (under their template name; if that name is taken by another term,
+      the spec is rejected). A custom term whose expression is exactly a library formula
+      (as ``to_source`` renders it) is turned into that template.
+    - Built-in parameters (``v_ref``, ``d_safe``) get their bounds from ``limits``; those
+      used by a term but not declared are added with the default value.
+    - Custom parameter bounds are clipped to ``+-limits.custom_param_bound`` and every value
+      is clamped to its bounds.
+
+    Raises:
+        CostSpecError: For duplicate or reserved names, bad expressions or too many terms.
+    """
+    if not isinstance(spec, CostSpec):
+        raise CostSpecError(f"expected a CostSpec, got {type(spec).__name__}")
+    layout = ContextLayout(n_humans=n_humans, parked_position=limits.parked_human_position)
+    terms = [_as_template(term) for term in spec.terms]
+    names = [term.name for term in terms]
+    duplicates = sorted({name for name in names if names.count(name) > 1})
+    if duplicates:
+        raise CostSpecError(
+            f"term names must be unique; repeated: {', '.join(duplicates)}. Rename or merge them"
+        )
+    used_templates = {term.template for term in terms}
+    for template in MANDATORY_TEMPLATES:
+        if template in used_templates:
+            continue
+        if template in names:
+            raise CostSpecError(
+                f"term {template!r} must use the template {template!r} (the velocity, "
+                "acceleration and angular_velocity templates are always part of the cost); "
+                "rename your term"
+            )
+        terms.append(library_term(template).spec())
+    if len(terms) > limits.max_terms:
+        raise CostSpecError(
+            f"the cost has {len(terms)} terms, more than the limit of {limits.max_terms}: "
+            "merge or drop some"
+        )
+
+    params: list[ParamSpec] = []
+    seen: set[str] = set()
+    for param in spec.params:
+        if param.name in seen:
+            raise CostSpecError(f"parameter {param.name!r} is declared twice: declare it once")
+        seen.add(param.name)
+        reason = _reserved(param.name, layout)
+        if reason is not None:
+            raise CostSpecError(
+                f"parameter name {param.name!r} is {reason}: choose another name"
+            )
+        if param.name in BUILTIN_PARAMS:
+            params.append(builtin_param(param.name, limits=limits, value=param.value))
+            continue
+        bound = limits.custom_param_bound
+        low = min(max(param.min, -bound), bound)
+        high = min(max(param.max, -bound), bound)
+        params.append(
+            param.model_copy(
+                update={"min": low, "max": high, "value": min(max(param.value, low), high)}
+            )
+        )
+    referenced: list[str] = []
+    for term in terms:
+        if term.template is not None:
+            referenced.extend(library_term(term.template).params)
+        else:
+            try:
+                referenced.extend(expression_names(term.expr or ""))
+            except CostSpecError as exc:
+                raise CostSpecError(f"term {term.name!r}: {exc}") from None
+    for name in dict.fromkeys(referenced):
+        if name in BUILTIN_PARAMS and name not in seen:
+            params.append(builtin_param(name, limits=limits))
+            seen.add(name)
+    if len(params) > limits.max_params:
+        raise CostSpecError(
+            f"the cost has {len(params)} parameters, more than the limit of {limits.max_params}"
+        )
+    return CostSpec(terms=tuple(terms), params=tuple(params))
+
+
+@dataclass(frozen=True, kw_only=True)
+class CompiledCost:
+    """A validated stage cost as CasADi functions, with the orders of its vectors.
+
+    ``stage_cost(x[4], u[2], ctx[layout.size], w[n_terms], p[n_params])`` is the weighted sum
+    ``w . term_values(...)``; the MPC evaluates it at every stage (``u = 0`` at the last one).
+    """
+
+    spec: CostSpec
+    """The normalised spec (mandatory terms present, parameters completed and clamped)."""
+    term_names: tuple[str, ...]
+    """Order of the weight vector ``w``."""
+    param_names: tuple[str, ...]
+    """Order of the parameter vector ``p``."""
+    param_bounds: tuple[tuple[float, float], ...]
+    """``(min, max)`` of each parameter, in ``param_names`` order."""
+    layout: ContextLayout
+    """The per-stage context vector layout."""
+    stage_cost: Any
+    """``casadi.Function``: ``(x, u, ctx, w, p) -> cost`` (scalar)."""
+    term_values: Any
+    """``casadi.Function``: ``(x, u, ctx, w, p) -> (n_terms x 1)`` unweighted term values."""
+    limits: CostLimits
+    """The limits the cost was compiled and validated with."""
+
+    def param_vector(self, values: Mapping[str, float] | None = None) -> FloatArray:
+        """The parameter vector ``p``: given values (clamped), the spec's values otherwise.
+
+        Raises:
+            CostSpecError: For an unknown name or a non-finite value.
+        """
+        given = dict(values or {})
+        unknown = sorted(set(given) - set(self.param_names))
+        if unknown:
+            raise CostSpecError(
+                f"unknown parameter(s) {', '.join(unknown)}; the cost has "
+                f"{', '.join(self.param_names) or 'no parameters'}"
+            )
+        out = np.zeros(len(self.param_names))
+        for i, param in enumerate(self.spec.params):
+            value = float(given.get(param.name, param.value))
+            if not math.isfinite(value):
+                raise CostSpecError(f"parameter {param.name!r} must be finite, got {value}")
+            out[i] = min(max(value, param.min), param.max)
+        return out
+
+    def weight_vector(self, weights: Mapping[str, float]) -> FloatArray:
+        """The weight vector ``w`` ordered by :attr:`term_names`.
+
+        Raises:
+            CostSpecError: For missing, unknown, negative or non-finite weights.
+        """
+        missing = [name for name in self.term_names if name not in weights]
+        unknown = sorted(set(weights) - set(self.term_names))
+        if missing or unknown:
+            raise CostSpecError(
+                f"weights must name exactly the terms {', '.join(self.term_names)}"
+                + (f"; missing: {', '.join(missing)}" if missing else "")
+                + (f"; unknown: {', '.join(unknown)}" if unknown else "")
+            )
+        out = np.array([float(weights[name]) for name in self.term_names])
+        if not np.all(np.isfinite(out)) or np.any(out < 0.0):
+            raise CostSpecError(f"weights must be finite and non-negative, got {dict(weights)}")
+        return out
+
+    def evaluate(
+        self,
+        x: Any,
+        u: Any,
+        ctx: Any,
+        weights: Mapping[str, float],
+        params: Mapping[str, float] | None = None,
+    ) -> float:
+        """The numeric stage cost at one point (a convenience for tests and tools)."""
+        value = self.stage_cost(
+            np.asarray(x, dtype=float),
+            np.asarray(u, dtype=float),
+            np.asarray(ctx, dtype=float),
+            self.weight_vector(weights),
+            self.param_vector(params),
+        )
+        return float(value)
+
+    def term_breakdown(
+        self, x: Any, u: Any, ctx: Any, params: Mapping[str, float] | None = None
+    ) -> dict[str, float]:
+        """The unweighted value of every term at one point, keyed by term name."""
+        values = self.term_values(
+            np.asarray(x, dtype=float),
+            np.asarray(u, dtype=float),
+            np.asarray(ctx, dtype=float),
+            np.ones(len(self.term_names)),
+            self.param_vector(params),
+        )
+        flat = np.asarray(values, dtype=float).reshape(-1)
+        return {name: float(v) for name, v in zip(self.term_names, flat, strict=True)}
+
+
+@dataclass(frozen=True)
+class _Samples:
+    x: FloatArray  # (4, n)
+    u: FloatArray  # (2, n)
+    ctx: FloatArray  # (size, n)
+    p: FloatArray  # (n_params, n)
+    n_active: NDArray[np.int64]
+
+
+def _samples(layout: ContextLayout, spec: CostSpec, limits: CostLimits) -> _Samples:
+    """A deterministic sample of states, inputs, contexts and parameters within bounds."""
+    n = limits.n_samples
+    rng = np.random.default_rng(_SEED)
+    half = limits.workspace
+    x = np.empty((4, n))
+    x[0] = rng.uniform(-half, half, n)
+    x[1] = rng.uniform(-half, half, n)
+    x[2] = rng.uniform(-math.pi, math.pi, n)
+    x[3] = rng.uniform(*limits.speed, n)
+    u = np.empty((2, n))
+    u[0] = rng.uniform(*limits.acceleration, n)
+    u[1] = rng.uniform(*limits.angular_velocity, n)
+    # Corners of the input and speed ranges, and a resting robot.
+    x[3, 0], u[0, 0], u[1, 0] = limits.speed[0], limits.acceleration[0], limits.angular_velocity[0]
+    x[3, 1], u[0, 1], u[1, 1] = limits.speed[1], limits.acceleration[1], limits.angular_velocity[1]
+    x[3, 2] = min(max(0.0, limits.speed[0]), limits.speed[1])
+    u[0, 2] = min(max(0.0, limits.acceleration[0]), limits.acceleration[1])
+    u[1, 2] = min(max(0.0, limits.angular_velocity[0]), limits.angular_velocity[1])
+
+    ctx = np.zeros((layout.size, n))
+    ctx[0] = x[0] + rng.uniform(-3.0, 3.0, n)
+    ctx[1] = x[1] + rng.uniform(-3.0, 3.0, n)
+    ctx[2] = rng.uniform(-math.pi, math.pi, n)
+    ctx[3] = rng.uniform(-half, half, n)
+    ctx[4] = rng.uniform(-half, half, n)
+    ctx[0:2, 3] = x[0:2, 3]  # robot exactly on the path point
+    ctx[3:5, 4] = x[0:2, 4]  # robot exactly at the goal
+    n_active = np.arange(n) % (layout.n_humans + 1)
+    for i in range(layout.n_humans):
+        base = 5 + 3 * i
+        dist = rng.uniform(0.05, 8.0, n)
+        angle = rng.uniform(-math.pi, math.pi, n)
+        active = n_active > i
+        ctx[base] = np.where(active, x[0] + dist * np.cos(angle), layout.parked_position)
+        ctx[base + 1] = np.where(active, x[1] + dist * np.sin(angle), layout.parked_position)
+        ctx[base + 2] = active.astype(float)
+
+    p = np.empty((len(spec.params), n))
+    for j, param in enumerate(spec.params):
+        p[j] = rng.uniform(param.min, param.max, n) if param.max > param.min else param.min
+        p[j, 0], p[j, 1] = param.min, param.max
+        p[j, 2] = param.value
+    return _Samples(x=x, u=u, ctx=ctx, p=p, n_active=n_active)
+
+
+def _describe_sample(samples: _Samples, k: int, spec: CostSpec) -> str:
+    x, u = samples.x[:, k], samples.u[:, k]
+    text = (
+        f"x={x[0]:.3g}, y={x[1]:.3g}, theta={x[2]:.3g}, v={x[3]:.3g}, a={u[0]:.3g}, "
+        f"omega={u[1]:.3g}, {int(samples.n_active[k])} active human(s)"
+    )
+    if k == 3:
+        text += ", robot exactly on the path point"
+    if k == 4:
+        text += ", robot exactly at the goal"
+    if spec.params:
+        values = ", ".join(
+            f"{param.name}={samples.p[j, k]:.3g}" for j, param in enumerate(spec.params)
+        )
+        text += f", parameters {values}"
+    return text
+
+
+_SMOOTH_HINT = (
+    "use smooth, bounded operations: no division by a quantity that can be 0 (add a small "
+    "epsilon), no log or sqrt of a quantity that can be <= 0, no exp of a large quantity; "
+    "prefer squared distances or closest_human_dist / goal_dist, which are smooth at 0"
+)
+
+
+def compile_cost(
+    spec: CostSpec, *, n_humans: int = 6, limits: CostLimits = DEFAULT_LIMITS
+) -> CompiledCost:
+    """Compile and validate a cost specification.
+
+    The spec is normalised first (see :func:`normalize_spec`). Every term is compiled through
+    the allowlisted expression compiler and must depend on the state or the inputs. The cost
+    is then checked at ``limits.n_samples`` deterministic points within bounds (humans active
+    and inactive, parameters across their bounds): every term value must be finite,
+    non-negative and at most ``limits.max_term_value``, and the gradient and Hessian of the
+    cost with respect to ``(x, u)`` must be finite.
+
+    Args:
+        spec: The specification (e.g. from the Cost Generation assistant).
+        n_humans: Number of human slots K in the context.
+        limits: Bounds of built-in parameters and the validation region.
+
+    Returns:
+        The compiled cost.
+
+    Raises:
+        CostSpecError: If the spec is rejected; the message names the term and says why.
+    """
+    if not isinstance(limits, CostLimits):
+        raise CostSpecError(f"limits must be a CostLimits, got {type(limits).__name__}")
+    normalized = normalize_spec(spec, limits=limits, n_humans=n_humans)
+    layout = ContextLayout(n_humans=n_humans, parked_position=limits.parked_human_position)
+    n_terms, n_params = len(normalized.terms), len(normalized.params)
+    x = ca.SX.sym("x", 4)
+    u = ca.SX.sym("u", 2)
+    ctx = ca.SX.sym("ctx", layout.size)
+    w = ca.SX.sym("w", n_terms)
+    p = ca.SX.sym("p", n_params)
+    table = build_symbols(x, u, ctx, layout, limits)
+    for j, param in enumerate(normalized.params):
+        table[param.name] = p[j]
+    z = ca.vertcat(x, u)
+
+    values = []
+    for term in normalized.terms:
+        try:
+            value, _ = _compile(_term_source(term), table)
+        except CostSpecError as exc:
+            raise CostSpecError(f"term {term.name!r}: {exc}") from None
+        if term.template is None and not ca.depends_on(value, z):
+            raise CostSpecError(
+                f"term {term.name!r} does not depend on the robot state or inputs "
+                f"({' '.join(STATE_NAMES + INPUT_NAMES)}), so it cannot change how the robot "
+                "moves: use these symbols or the helpers (e.g. goal_dist, closest_human_dist)"
+            )
+        values.append(value)
+    terms = ca.vertcat(*values)
+    _validate(normalized, layout, limits, x, u, ctx, p, terms)
+
+    names = ["x", "u", "ctx", "w", "p"]
+    try:
+        stage_cost = ca.Function(
+            "stage_cost", [x, u, ctx, w, p], [ca.dot(w, terms)], names, ["cost"]
+        )
+        term_values = ca.Function(
+            "term_values", [x, u, ctx, w, p], [terms], names, ["terms"]
+        )
+    except Exception as exc:  # translate CasADi errors at the boundary
+        raise CostSpecError(f"the cost could not be built: {exc}") from None
+    return CompiledCost(
+        spec=normalized,
+        term_names=tuple(term.name for term in normalized.terms),
+        param_names=tuple(param.name for param in normalized.params),
+        param_bounds=tuple((param.min, param.max) for param in normalized.params),
+        layout=layout,
+        stage_cost=stage_cost,
+        term_values=term_values,
+        limits=limits,
+    )
+
+
+def _validate(
+    spec: CostSpec,
+    layout: ContextLayout,
+    limits: CostLimits,
+    x: Any,
+    u: Any,
+    ctx: Any,
+    p: Any,
+    terms: Any,
+) -> None:
+    z = ca.vertcat(x, u)
+    total = ca.sum1(terms)
+    hess, grad = ca.hessian(total, z)
+    try:
+        check = ca.Function("check", [x, u, ctx, p], [terms, grad, ca.vec(hess)])
+        samples = _samples(layout, spec, limits)
+        mapped = check.map(limits.n_samples)
+        out = mapped(samples.x, samples.u, samples.ctx, samples.p)
+    except Exception as exc:
+        raise CostSpecError(f"the cost could not be evaluated: {exc}") from None
+    value_m, grad_m, hess_m = (np.asarray(item, dtype=float) for item in out)
+    names = [term.name for term in spec.terms]
+
+    bad = ~np.isfinite(value_m)
+    if bad.any():
+        i, k = (int(v[0]) for v in np.nonzero(bad))
+        raise CostSpecError(
+            f"term {names[i]!r} is not finite (value {value_m[i, k]}) at "
+            f"{_describe_sample(samples, k, spec)}: {_SMOOTH_HINT}"
+        )
+    big = np.abs(value_m) > limits.max_term_value
+    if big.any():
+        i, k = (int(v[0]) for v in np.nonzero(big))
+        raise CostSpecError(
+            f"term {names[i]!r} reaches {value_m[i, k]:.3g}, more than {limits.max_term_value:g}, "
+            f"at {_describe_sample(samples, k, spec)}: keep terms of moderate size (distances in "
+            "metres, squares rather than high powers or exponentials)"
+        )
+    if limits.require_nonnegative:
+        negative = value_m < -1e-9
+        if negative.any():
+            i, k = (int(v[0]) for v in np.nonzero(negative))
+            raise CostSpecError(
+                f"term {names[i]!r} is negative ({value_m[i, k]:.3g}) at "
+                f"{_describe_sample(samples, k, spec)}: every term is a penalty the robot "
+                "minimises and must be >= 0; to minimise a quantity q use q**2, to maximise it "
+                "use 1 / (q**2 + eps)"
+            )
+    for what, matrix in (("gradient", grad_m), ("Hessian", hess_m)):
+        columns = np.nonzero(~np.all(np.isfinite(matrix), axis=0))[0]
+        if columns.size:
+            k = int(columns[0])
+            name = _culprit(spec, names, x, u, ctx, p, terms, samples, k, what)
+            raise CostSpecError(
+                f"the {what} of term {name!r} with respect to the state and inputs is not "
+                f"finite at {_describe_sample(samples, k, spec)}: {_SMOOTH_HINT}"
+            )
+
+
+def _culprit(
+    spec: CostSpec,
+    names: list[str],
+    x: Any,
+    u: Any,
+    ctx: Any,
+    p: Any,
+    terms: Any,
+    samples: _Samples,
+    k: int,
+    what: str,
+) -> str:
+    """The first term whose gradient or Hessian is not finite at sample ``k``."""
+    z = ca.vertcat(x, u)
+    args = (samples.x[:, k], samples.u[:, k], samples.ctx[:, k], samples.p[:, k])
+    for i, name in enumerate(names):
+        term = terms[i]
+        expr = ca.gradient(term, z) if what == "gradient" else ca.vec(ca.hessian(term, z)[0])
+        value = np.asarray(ca.Function("probe", [x, u, ctx, p], [expr])(*args), dtype=float)
+        if not np.all(np.isfinite(value)):
+            return name
+    return ", ".join(names)

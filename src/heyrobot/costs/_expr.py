@@ -1,0 +1,543 @@
+"""The expression language of custom cost terms: a tiny, allowlisted subset of Python.
+
+A custom term is one expression in Python syntax. It is parsed with :func:`ast.parse`
+(``mode="eval"``) and translated node by node into CasADi; nothing is ever evaluated by
+Python. Anything outside the allowlist is rejected with a :class:`~heyrobot.errors.CostSpecError`
+that names the offending piece and its position.
+
+Allowed:
+
+- int and float literals (not ``True``/``False``, not complex), finite, ``|c| <= 1e9``;
+- names found in the symbol table;
+- ``+ - * /``, unary ``-`` and ``+``;
+- ``base ** e`` where ``e`` is a number literal (optionally signed) with ``|e| <= 4``;
+- calls to the fixed function table :data:`FUNCTIONS` with positional arguments;
+- comparisons ``< <= > >=`` (chains allowed), ``and``, ``or`` and ``not`` only inside the
+  condition (first argument) of ``if_else``.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import casadi as ca
+
+from heyrobot.errors import CostSpecError
+
+__all__ = [
+    "FUNCTIONS",
+    "MAX_DEPTH",
+    "MAX_EXPONENT",
+    "MAX_LITERAL",
+    "MAX_NODES",
+    "MAX_SOURCE_LENGTH",
+    "canonical_expression",
+    "compile_expression",
+    "expression_names",
+]
+
+MAX_SOURCE_LENGTH = 1000
+"""Longest accepted expression source, in characters (checked before parsing)."""
+MAX_NODES = 300
+"""Largest accepted number of syntax-tree nodes."""
+MAX_DEPTH = 30
+"""Deepest accepted nesting of the syntax tree (and of brackets, checked before parsing)."""
+MAX_EXPONENT = 4.0
+"""Largest accepted magnitude of a constant exponent in ``base ** e``."""
+MAX_LITERAL = 1e9
+"""Largest accepted magnitude of a number literal."""
+
+FUNCTIONS: Mapping[str, int] = {
+    "sqrt": 1,
+    "exp": 1,
+    "log": 1,
+    "tanh": 1,
+    "sin": 1,
+    "cos": 1,
+    "atan2": 2,
+    "fabs": 1,
+    "fmin": 2,
+    "fmax": 2,
+    "if_else": 3,
+}
+"""The callable functions and their number of positional arguments."""
+
+_IMPLEMENTATIONS: Mapping[str, Callable[..., Any]] = {
+    "sqrt": ca.sqrt,
+    "exp": ca.exp,
+    "log": ca.log,
+    "tanh": ca.tanh,
+    "sin": ca.sin,
+    "cos": ca.cos,
+    "atan2": ca.atan2,
+    "fabs": ca.fabs,
+    "fmin": ca.fmin,
+    "fmax": ca.fmax,
+}
+
+_ALLOWED_HINT = (
+    "write one expression using numbers, known symbols, + - * / , ** with a number exponent, "
+    "and the functions " + ", ".join(FUNCTIONS)
+)
+
+_NODE_NAMES: Mapping[type[ast.AST], str] = {
+    ast.Attribute: "attribute access",
+    ast.Subscript: "indexing",
+    ast.Slice: "slicing",
+    ast.Lambda: "lambda",
+    ast.ListComp: "comprehension",
+    ast.SetComp: "comprehension",
+    ast.DictComp: "comprehension",
+    ast.GeneratorExp: "generator expression",
+    ast.Starred: "starred argument",
+    ast.IfExp: "conditional expression 'a if c else b' (write if_else(c, a, b))",
+    ast.Tuple: "tuple",
+    ast.List: "list",
+    ast.Set: "set",
+    ast.Dict: "dict",
+    ast.NamedExpr: "assignment expression ':='",
+    ast.JoinedStr: "f-string",
+    ast.FormattedValue: "f-string",
+    ast.Await: "await",
+    ast.Yield: "yield",
+    ast.YieldFrom: "yield",
+    ast.BoolOp: "'and'/'or' outside the condition of if_else",
+    ast.Compare: "comparison outside the condition (first argument) of if_else",
+}
+
+_BINOPS: Mapping[type[ast.operator], str] = {
+    ast.Add: "+",
+    ast.Sub: "-",
+    ast.Mult: "*",
+    ast.Div: "/",
+    ast.Pow: "**",
+    ast.Mod: "%",
+    ast.FloorDiv: "//",
+    ast.MatMult: "@",
+    ast.BitAnd: "&",
+    ast.BitOr: "|",
+    ast.BitXor: "^",
+    ast.LShift: "<<",
+    ast.RShift: ">>",
+}
+
+_COMPARISONS: Mapping[type[ast.cmpop], Callable[[Any, Any], Any]] = {
+    ast.Lt: lambda a, b: a < b,
+    ast.LtE: lambda a, b: a <= b,
+    ast.Gt: lambda a, b: a > b,
+    ast.GtE: lambda a, b: a >= b,
+}
+
+
+def _position(node: ast.AST) -> str:
+    line = getattr(node, "lineno", None)
+    col = getattr(node, "col_offset", None)
+    if line is None or col is None:
+        return "in the expression"
+    return f"at line {line}, column {col + 1}"
+
+
+def _piece(source: str, node: ast.AST) -> str:
+    try:
+        segment = ast.get_source_segment(source, node)
+    except Exception:  # a bad position must not mask the real rejection
+        segment = None
+    if not segment:
+        segment = type(node).__name__
+    segment = " ".join(segment.split())
+    if len(segment) > 40:
+        segment = segment[:37] + "..."
+    return repr(segment)
+
+
+def _reject(source: str, node: ast.AST, what: str, hint: str = _ALLOWED_HINT) -> CostSpecError:
+    return CostSpecError(f"{what} {_piece(source, node)} {_position(node)} is not allowed: {hint}")
+
+
+def _prescan(source: object) -> str:
+    """Cheap checks before parsing: type, length, characters and bracket depth."""
+    if not isinstance(source, str):
+        raise CostSpecError(
+            f"an expression must be a string, got {type(source).__name__}: {_ALLOWED_HINT}"
+        )
+    if not source.strip():
+        raise CostSpecError(f"the expression is empty: {_ALLOWED_HINT}")
+    if len(source) > MAX_SOURCE_LENGTH:
+        raise CostSpecError(
+            f"the expression is {len(source)} characters long, more than the limit of "
+            f"{MAX_SOURCE_LENGTH}: write a shorter expression (split it into several terms)"
+        )
+    line, col, depth = 1, 0, 0
+    for char in source:
+        col += 1
+        if char == "\n":
+            line, col = line + 1, 0
+            continue
+        if not (char.isascii() and (char.isprintable() or char == "\t")):
+            raise CostSpecError(
+                f"character {char!r} at line {line}, column {col} is not allowed: "
+                "use plain ASCII letters, digits, spaces and operators"
+            )
+        if char in "([{":
+            depth += 1
+            if depth > MAX_DEPTH:
+                raise CostSpecError(
+                    f"brackets at line {line}, column {col} are nested more than {MAX_DEPTH} "
+                    "levels deep: simplify the expression"
+                )
+        elif char in ")]}":
+            depth -= 1
+    return source
+
+
+def _parse(source: object) -> tuple[str, ast.Expression]:
+    """Parse and check the size limits; returns the source and the syntax tree."""
+    text = _prescan(source)
+    try:
+        tree = ast.parse(text, mode="eval")
+    except SyntaxError as exc:
+        where = f"at line {exc.lineno}, column {exc.offset}" if exc.lineno else "in the expression"
+        raise CostSpecError(
+            f"syntax error {where}: {exc.msg}; {_ALLOWED_HINT}"
+        ) from None
+    except (ValueError, RecursionError, MemoryError, OverflowError) as exc:
+        raise CostSpecError(
+            f"the expression could not be parsed ({type(exc).__name__}): {_ALLOWED_HINT}"
+        ) from None
+    # Iterative walk: node count and depth, without recursion.
+    count = 0
+    stack: list[tuple[ast.AST, int]] = [(tree.body, 1)]
+    while stack:
+        node, depth = stack.pop()
+        count += 1
+        if count > MAX_NODES:
+            raise CostSpecError(
+                f"the expression has more than {MAX_NODES} syntax nodes: write a shorter "
+                "expression (split it into several terms)"
+            )
+        if depth > MAX_DEPTH:
+            raise CostSpecError(
+                f"the expression is nested more than {MAX_DEPTH} levels deep "
+                f"{_position(node)}: simplify it"
+            )
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.expr_context, ast.operator, ast.unaryop, ast.cmpop,
+                                  ast.boolop)):
+                continue
+            stack.append((child, depth + 1))
+    return text, tree
+
+
+def _literal_value(source: str, node: ast.AST) -> float | None:
+    """The value of a (signed) number literal, or ``None`` when ``node`` is not one."""
+    sign = 1.0
+    while isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+        if isinstance(node.op, ast.USub):
+            sign = -sign
+        node = node.operand
+    if isinstance(node, ast.Constant) and type(node.value) in (int, float):
+        return sign * _number(source, node)
+    return None
+
+
+def _number(source: str, node: ast.Constant) -> float:
+    value = node.value
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        raise _reject(source, node, "the constant", "only int and float numbers are allowed")
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number) or abs(number) > MAX_LITERAL:
+        raise _reject(
+            source, node, "the number",
+            f"number literals must be finite with magnitude at most {MAX_LITERAL:g}",
+        )
+    return number
+
+
+class _Compiler:
+    """Translate a checked syntax tree to CasADi; names are looked up in ``symbols``."""
+
+    def __init__(self, source: str, symbols: Mapping[str, Any] | None, kind: Any) -> None:
+        self.source = source
+        self.symbols = symbols
+        self.kind = kind
+        self.names: list[str] = []
+
+    def reject(self, node: ast.AST, what: str, hint: str = _ALLOWED_HINT) -> CostSpecError:
+        return _reject(self.source, node, what, hint)
+
+    def const(self, value: float) -> Any:
+        return None if self.kind is None else self.kind(value)
+
+    # -- numeric expressions ----------------------------------------------------------
+    def expr(self, node: ast.AST) -> Any:
+        if isinstance(node, ast.Constant):
+            if isinstance(node.value, bool) or node.value is None:
+                raise self.reject(node, "the constant", "True, False and None are not numbers")
+            if isinstance(node.value, (str, bytes)):
+                raise self.reject(node, "the string", "strings are not allowed; use numbers")
+            return self.const(_number(self.source, node))
+        if isinstance(node, ast.Name):
+            return self.name(node)
+        if isinstance(node, ast.BinOp):
+            return self.binop(node)
+        if isinstance(node, ast.UnaryOp):
+            if isinstance(node.op, ast.USub):
+                operand = self.expr(node.operand)
+                return None if operand is None else -operand
+            if isinstance(node.op, ast.UAdd):
+                return self.expr(node.operand)
+            if isinstance(node.op, ast.Not):
+                raise self.reject(
+                    node, "'not'", "'not' is only allowed in the condition of if_else"
+                )
+            raise self.reject(node, "the operator '~'", "bitwise operators are not allowed")
+        if isinstance(node, ast.Call):
+            return self.call(node)
+        what = _NODE_NAMES.get(type(node), f"the syntax {type(node).__name__}")
+        if isinstance(node, (ast.Compare, ast.BoolOp)):
+            raise self.reject(
+                node, "the " + what,
+                "comparisons, 'and', 'or' and 'not' may only form the first argument of "
+                "if_else(condition, value_if_true, value_if_false)",
+            )
+        raise self.reject(node, "the " + what)
+
+    def name(self, node: ast.Name) -> Any:
+        ident = node.id
+        if ident in FUNCTIONS:
+            raise self.reject(
+                node, "the function name", f"call it with arguments, e.g. {ident}(...)"
+            )
+        if self.symbols is None:
+            self.names.append(ident)
+            return None
+        if ident not in self.symbols:
+            known = ", ".join(sorted(self.symbols))
+            if len(known) > 600:
+                known = known[:600] + ", ..."
+            raise CostSpecError(
+                f"unknown name {ident!r} {_position(node)}: use one of the known symbols "
+                f"({known}), or declare a new tunable parameter in 'params'"
+            )
+        self.names.append(ident)
+        return self.symbols[ident]
+
+    def binop(self, node: ast.BinOp) -> Any:
+        op = type(node.op)
+        if op is ast.Pow:
+            base = self.expr(node.left)
+            exponent = _literal_value(self.source, node.right)
+            if exponent is None:
+                raise self.reject(
+                    node.right, "the exponent",
+                    f"an exponent must be a number literal with magnitude at most "
+                    f"{MAX_EXPONENT:g}, e.g. x**2; use exp() and log() for other powers",
+                )
+            if abs(exponent) > MAX_EXPONENT:
+                raise self.reject(
+                    node.right, "the exponent",
+                    f"exponents must have magnitude at most {MAX_EXPONENT:g}",
+                )
+            if base is None:
+                return None
+            if exponent == int(exponent):
+                return ca.constpow(base, self.const(exponent))
+            return base**exponent
+        if op not in (ast.Add, ast.Sub, ast.Mult, ast.Div):
+            symbol = _BINOPS.get(op, type(node.op).__name__)
+            raise self.reject(
+                node, f"the operator '{symbol}' in",
+                "only + - * / and ** (with a number exponent) are allowed",
+            )
+        left = self.expr(node.left)
+        right = self.expr(node.right)
+        if left is None or right is None:
+            return None
+        if op is ast.Add:
+            return left + right
+        if op is ast.Sub:
+            return left - right
+        if op is ast.Mult:
+            return left * right
+        return left / right
+
+    def call(self, node: ast.Call) -> Any:
+        if not isinstance(node.func, ast.Name):
+            raise self.reject(
+                node.func, "calling",
+                "only the functions " + ", ".join(FUNCTIONS) + " may be called, by plain name",
+            )
+        fname = node.func.id
+        if fname not in FUNCTIONS:
+            hint = "use fabs(...)" if fname == "abs" else (
+                "use exp(k * log(x)) or x**2" if fname == "pow" else
+                "only the functions " + ", ".join(FUNCTIONS) + " may be called"
+            )
+            raise self.reject(node.func, "the function", hint)
+        if node.keywords:
+            raise self.reject(
+                node.keywords[0].value if node.keywords[0].arg is None else node,
+                "keyword arguments in", f"pass the arguments of {fname} by position",
+            )
+        for arg in node.args:
+            if isinstance(arg, ast.Starred):
+                raise self.reject(arg, "the starred argument", "pass arguments one by one")
+        arity = FUNCTIONS[fname]
+        if len(node.args) != arity:
+            raise self.reject(
+                node, "the call", f"{fname} takes exactly {arity} argument(s), "
+                f"got {len(node.args)}",
+            )
+        if fname == "if_else":
+            cond = self.cond(node.args[0])
+            yes = self.expr(node.args[1])
+            no = self.expr(node.args[2])
+            if cond is None or yes is None or no is None:
+                return None
+            return ca.if_else(cond, yes, no)
+        args = [self.expr(arg) for arg in node.args]
+        if any(arg is None for arg in args):
+            return None
+        return _IMPLEMENTATIONS[fname](*args)
+
+    # -- conditions (first argument of if_else) -----------------------------------------
+    def cond(self, node: ast.AST) -> Any:
+        if isinstance(node, ast.Compare):
+            terms = [self.expr(node.left)]
+            result = None
+            for op, comparator in zip(node.ops, node.comparators, strict=True):
+                fn = _COMPARISONS.get(type(op))
+                if fn is None:
+                    raise self.reject(
+                        node, "the comparison",
+                        "only < <= > >= are allowed; equality of real numbers is fragile",
+                    )
+                terms.append(self.expr(comparator))
+                if terms[-2] is None or terms[-1] is None:
+                    continue
+                part = fn(terms[-2], terms[-1])
+                result = part if result is None else ca.logic_and(result, part)
+            return result
+        if isinstance(node, ast.BoolOp):
+            parts = [self.cond(value) for value in node.values]
+            if any(part is None for part in parts):
+                return None
+            combine = ca.logic_and if isinstance(node.op, ast.And) else ca.logic_or
+            result = parts[0]
+            for part in parts[1:]:
+                result = combine(result, part)
+            return result
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.Not):
+            inner = self.cond(node.operand)
+            return None if inner is None else ca.logic_not(inner)
+        return self.expr(node)
+
+
+def _symbol_kind(symbols: Mapping[str, Any]) -> Any:
+    kinds: set[Any] = set()
+    for name, value in symbols.items():
+        if not isinstance(name, str):
+            raise CostSpecError(f"symbol names must be strings, got {name!r}")
+        if isinstance(value, ca.SX):
+            kinds.add(ca.SX)
+        elif isinstance(value, ca.MX):
+            kinds.add(ca.MX)
+        else:
+            raise CostSpecError(
+                f"symbol {name!r} must be a casadi SX or MX expression, got {type(value).__name__}"
+            )
+    if len(kinds) > 1:
+        raise CostSpecError("the symbols must be all casadi SX or all casadi MX, not a mix")
+    return kinds.pop() if kinds else ca.SX
+
+
+def _compile(source: object, symbols: Mapping[str, Any]) -> tuple[Any, tuple[str, ...]]:
+    """Compile and also return the names the expression referenced, in order of appearance."""
+    try:
+        kind = _symbol_kind(symbols)
+        text, tree = _parse(source)
+        compiler = _Compiler(text, symbols, kind)
+        result = compiler.expr(tree.body)
+        if result.shape != (1, 1):
+            raise CostSpecError(
+                f"the expression evaluates to shape {result.shape}, not a scalar: "
+                "use scalar symbols"
+            )
+        if result.is_constant():
+            value = float(ca.evalf(result)) if kind is ca.SX else float(ca.DM(result))
+            if not math.isfinite(value):
+                raise CostSpecError(
+                    f"the expression is the constant {value}, which is not finite (division by "
+                    "zero, log or sqrt of a negative number?)"
+                )
+    except CostSpecError:
+        raise
+    except Exception as exc:  # translate every foreign error at the boundary
+        raise CostSpecError(
+            f"the expression could not be compiled ({type(exc).__name__}: "
+            f"{' '.join(str(exc).split())[:200]}): {_ALLOWED_HINT}"
+        ) from None
+    return result, tuple(dict.fromkeys(compiler.names))
+
+
+def compile_expression(source: str, symbols: Mapping[str, Any]) -> Any:
+    """Compile one custom-term expression to a CasADi expression, through an allowlist.
+
+    Args:
+        source: The expression, in Python syntax (see the module docstring for what is allowed).
+        symbols: The names the expression may use, each a scalar ``casadi.SX`` or ``casadi.MX``
+            (all of one kind). The result has the same kind.
+
+    Returns:
+        The scalar CasADi expression.
+
+    Raises:
+        CostSpecError: For anything outside the allowlist, unknown names, limits exceeded,
+            a non-scalar result or a non-finite constant result. The message names the piece
+            and its position. No other exception escapes.
+    """
+    result, _ = _compile(source, symbols)
+    return result
+
+
+def expression_names(source: str) -> tuple[str, ...]:
+    """The symbol names an expression refers to, in order of first appearance.
+
+    The expression is checked against the allowlist (but not against a symbol table).
+
+    Raises:
+        CostSpecError: If the expression is not valid in the cost language.
+    """
+    try:
+        text, tree = _parse(source)
+        compiler = _Compiler(text, None, None)
+        compiler.expr(tree.body)
+    except CostSpecError:
+        raise
+    except Exception as exc:
+        raise CostSpecError(
+            f"the expression could not be checked ({type(exc).__name__}): {_ALLOWED_HINT}"
+        ) from None
+    return tuple(dict.fromkeys(compiler.names))
+
+
+def canonical_expression(source: str) -> str:
+    """A one-line, normalised rendering of a valid expression (comments and layout removed).
+
+    Raises:
+        CostSpecError: If the expression is not valid in the cost language.
+    """
+    expression_names(source)
+    _, tree = _parse(source)
+    try:
+        return ast.unparse(tree)
+    except Exception as exc:
+        raise CostSpecError(
+            f"the expression could not be rendered ({type(exc).__name__})"
+        ) from None

@@ -1,0 +1,249 @@
+"""What cost terms may refer to: state, inputs, the per-stage context and derived helpers."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from heyrobot.costs._limits import CostLimits
+from heyrobot.errors import CostSpecError
+
+__all__ = [
+    "DIST_SMOOTHING",
+    "INPUT_NAMES",
+    "STATE_NAMES",
+    "ContextLayout",
+    "SymbolInfo",
+    "build_symbols",
+    "symbol_reference",
+]
+
+FloatArray = NDArray[np.float64]
+
+STATE_NAMES: tuple[str, ...] = ("x", "y", "theta", "v")
+"""State symbols, in state-vector order."""
+INPUT_NAMES: tuple[str, ...] = ("a", "omega")
+"""Input symbols, in input-vector order."""
+
+DIST_SMOOTHING = 1e-6
+"""``eps`` [m^2] of the smoothed distances ``sqrt(d^2 + eps)`` (finite gradient at 0)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ContextLayout:
+    """The per-stage context vector, the same layout at every stage.
+
+    The order is ``path_x, path_y, path_heading, goal_x, goal_y`` followed by, for every human
+    slot ``i``, ``human_x_i, human_y_i, human_active_i``.
+    """
+
+    n_humans: int = 6
+    """Number of human slots K."""
+    parked_position: float = 1000.0
+    """Coordinate [m] written for both x and y of an inactive human slot."""
+    names: tuple[str, ...] = field(init=False)
+    """Entry names, in vector order."""
+    size: int = field(init=False)
+    """Length of the context vector."""
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n_humans, bool) or not isinstance(self.n_humans, int):
+            raise CostSpecError(f"n_humans must be an integer, got {self.n_humans!r}")
+        if not 0 <= self.n_humans <= 64:
+            raise CostSpecError(f"n_humans must be between 0 and 64, got {self.n_humans}")
+        names = ["path_x", "path_y", "path_heading", "goal_x", "goal_y"]
+        for i in range(self.n_humans):
+            names += [f"human_x_{i}", f"human_y_{i}", f"human_active_{i}"]
+        object.__setattr__(self, "names", tuple(names))
+        object.__setattr__(self, "size", len(names))
+        object.__setattr__(self, "_index", {name: i for i, name in enumerate(names)})
+
+    def index(self, name: str) -> int:
+        """Position of the entry ``name`` in the context vector.
+
+        Raises:
+            CostSpecError: If there is no such entry.
+        """
+        index: dict[str, int] = getattr(self, "_index")  # noqa: B009 - set in __post_init__
+        try:
+            return index[name]
+        except (KeyError, TypeError):
+            raise CostSpecError(
+                f"no context entry {name!r}; entries are {', '.join(self.names[:8])}, ..."
+            ) from None
+
+    def pack(
+        self,
+        *,
+        path_point: tuple[float, float, float] | None = None,
+        goal: tuple[float, float] | None = None,
+        humans: Any = None,
+    ) -> FloatArray:
+        """Build one stage's context vector.
+
+        Args:
+            path_point: Reference path point ``(x, y, heading)`` for the stage; zeros if absent.
+            goal: Goal position ``(x, y)``; zeros if absent.
+            humans: Positions of the humans at the stage, shape ``(n, 2)`` with
+                ``n <= n_humans``; the remaining slots are inactive (and parked far away).
+
+        Returns:
+            The context vector, shape ``(size,)``.
+
+        Raises:
+            CostSpecError: For wrong shapes, too many humans or non-finite values.
+        """
+        ctx = np.zeros(self.size)
+        if path_point is not None:
+            ctx[0:3] = _finite(path_point, 3, "path_point")
+        if goal is not None:
+            ctx[3:5] = _finite(goal, 2, "goal")
+        positions = np.zeros((0, 2)) if humans is None else np.asarray(humans, dtype=float)
+        if positions.size == 0:
+            positions = positions.reshape(0, 2)
+        if positions.ndim != 2 or positions.shape[1] != 2:
+            raise CostSpecError(f"humans must have shape (n, 2), got {positions.shape}")
+        if positions.shape[0] > self.n_humans:
+            raise CostSpecError(
+                f"{positions.shape[0]} humans given but the layout has {self.n_humans} slots: "
+                "pass the closest ones only"
+            )
+        if not np.all(np.isfinite(positions)):
+            raise CostSpecError("human positions must be finite")
+        for i in range(self.n_humans):
+            base = 5 + 3 * i
+            if i < positions.shape[0]:
+                ctx[base : base + 2] = positions[i]
+                ctx[base + 2] = 1.0
+            else:
+                ctx[base : base + 2] = self.parked_position
+                ctx[base + 2] = 0.0
+        return ctx
+
+
+def _finite(values: object, n: int, what: str) -> FloatArray:
+    try:
+        array = np.asarray(values, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise CostSpecError(f"{what} must be {n} numbers, got {values!r}") from None
+    if array.shape != (n,) or not np.all(np.isfinite(array)):
+        raise CostSpecError(f"{what} must be {n} finite numbers, got {values!r}")
+    return array
+
+
+SymbolGroup = Literal["state", "input", "context", "helper", "parameter"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class SymbolInfo:
+    """Documentation of one symbol a cost term may use."""
+
+    name: str
+    """The name used in expressions."""
+    group: SymbolGroup
+    """Where the value comes from."""
+    unit: str
+    """Physical unit."""
+    description: str
+    """What the symbol is."""
+
+
+def symbol_reference(n_humans: int = 6) -> tuple[SymbolInfo, ...]:
+    """Documentation of every symbol of the cost language, for people and prompts.
+
+    Human slots are listed once with ``<i>`` standing for ``0 .. n_humans - 1``.
+    """
+    last = max(n_humans - 1, 0)
+    rows: list[tuple[str, SymbolGroup, str, str]] = [
+        ("x", "state", "m", "robot position x"),
+        ("y", "state", "m", "robot position y"),
+        ("theta", "state", "rad", "robot heading, counter-clockwise from the x axis"),
+        ("v", "state", "m/s", "robot forward speed"),
+        ("a", "input", "m/s^2", "linear acceleration command"),
+        ("omega", "input", "rad/s", "angular speed command"),
+        ("path_x", "context", "m", "x of the reference path point for this stage"),
+        ("path_y", "context", "m", "y of the reference path point for this stage"),
+        ("path_heading", "context", "rad", "direction of the reference path at that point"),
+        ("goal_x", "context", "m", "goal position x"),
+        ("goal_y", "context", "m", "goal position y"),
+        ("human_x_<i>", "context", "m", f"predicted x of human slot i = 0..{last}"),
+        ("human_y_<i>", "context", "m", f"predicted y of human slot i = 0..{last}"),
+        ("human_active_<i>", "context", "-", "1 if slot i holds a tracked human, else 0"),
+        ("contour_error", "helper", "m", "signed lateral distance to the reference path"),
+        ("lag_error", "helper", "m", "signed distance along the path to the reference point"),
+        ("goal_dx", "helper", "m", "goal_x - x"),
+        ("goal_dy", "helper", "m", "goal_y - y"),
+        ("goal_dist_sq", "helper", "m^2", "squared distance to the goal"),
+        ("goal_dist", "helper", "m", "distance to the goal (smooth at 0)"),
+        ("any_human_active", "helper", "-", "1 if at least one human slot is active, else 0"),
+        ("closest_human_dx", "helper", "m", "x of the closest active human minus x"),
+        ("closest_human_dy", "helper", "m", "y of the closest active human minus y"),
+        ("closest_human_dist_sq", "helper", "m^2", "squared distance to the closest human"),
+        ("closest_human_dist", "helper", "m", "distance to the closest human (smooth at 0)"),
+    ]
+    return tuple(SymbolInfo(name=n, group=g, unit=u, description=d) for n, g, u, d in rows)
+
+
+def build_symbols(
+    x: Any, u: Any, ctx: Any, layout: ContextLayout, limits: CostLimits
+) -> dict[str, Any]:
+    """The symbol table for state ``x`` (4), input ``u`` (2) and context ``ctx``.
+
+    With no active human, the closest-human helpers are constants: ``dx`` is
+    ``limits.absent_human_distance``, ``dy`` is 0, so they exert no pull.
+    """
+    table: dict[str, Any] = {}
+    for i, name in enumerate(STATE_NAMES):
+        table[name] = x[i]
+    for i, name in enumerate(INPUT_NAMES):
+        table[name] = u[i]
+    for i, name in enumerate(layout.names):
+        table[name] = ctx[i]
+    px, py, heading = table["path_x"], table["path_y"], table["path_heading"]
+    ex, ey = table["x"] - px, table["y"] - py
+    table["contour_error"] = ca.sin(heading) * ex - ca.cos(heading) * ey
+    table["lag_error"] = -ca.cos(heading) * ex - ca.sin(heading) * ey
+    table["goal_dx"] = table["goal_x"] - table["x"]
+    table["goal_dy"] = table["goal_y"] - table["y"]
+    table["goal_dist_sq"] = table["goal_dx"] ** 2 + table["goal_dy"] ** 2
+    table["goal_dist"] = ca.sqrt(table["goal_dist_sq"] + DIST_SMOOTHING)
+
+    absent = limits.absent_human_distance
+    found: Any = 0.0
+    best_dx: Any = absent
+    best_dy: Any = 0.0
+    best_d2: Any = absent * absent
+    for i in range(layout.n_humans):
+        dx = table[f"human_x_{i}"] - table["x"]
+        dy = table[f"human_y_{i}"] - table["y"]
+        d2 = dx * dx + dy * dy
+        active = table[f"human_active_{i}"] > 0.5
+        take = ca.logic_and(active, ca.logic_or(found < 0.5, d2 < best_d2))
+        best_dx = ca.if_else(take, dx, best_dx)
+        best_dy = ca.if_else(take, dy, best_dy)
+        best_d2 = ca.if_else(take, d2, best_d2)
+        found = ca.if_else(active, 1.0, found)
+    kind = type(x)
+    table["any_human_active"] = kind(found) if not isinstance(found, kind) else found
+    table["closest_human_dx"] = kind(best_dx) if not isinstance(best_dx, kind) else best_dx
+    table["closest_human_dy"] = kind(best_dy) if not isinstance(best_dy, kind) else best_dy
+    d2_sym = kind(best_d2) if not isinstance(best_d2, kind) else best_d2
+    table["closest_human_dist_sq"] = d2_sym
+    table["closest_human_dist"] = ca.sqrt(d2_sym + DIST_SMOOTHING)
+    return table
+
+
+def reserved_names(layout: ContextLayout) -> Mapping[str, str]:
+    """Every name a parameter may not take, with the reason."""
+    reserved = {name: "a state, input, context or helper symbol" for name in STATE_NAMES}
+    reserved.update({name: "an input symbol" for name in INPUT_NAMES})
+    reserved.update({name: "a context symbol" for name in layout.names})
+    for info in symbol_reference(layout.n_humans):
+        if "<i>" not in info.name:
+            reserved[info.name] = f"a {info.group} symbol"
+    return reserved

@@ -1,0 +1,173 @@
+"""compile_cost: normalisation, semantic validation, vectors and the context layout."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from heyrobot.costs import (
+    ContextLayout,
+    CostLimits,
+    CostSpec,
+    ParamSpec,
+    TermSpec,
+    compile_cost,
+    custom_term,
+    normalize_spec,
+    reference_spec,
+    template_term,
+)
+from heyrobot.dynamics import UnicycleLimits
+from heyrobot.errors import ConfigError, CostSpecError
+
+
+def _spec(*terms: TermSpec, params: tuple[ParamSpec, ...] = ()) -> CostSpec:
+    return CostSpec(terms=terms, params=params)
+
+
+def _expr(name: str, expr: str) -> TermSpec:
+    return TermSpec(name=name, template=None, expr=expr, description=f"{name} term")
+
+
+def test_mandatory_terms_are_added_and_v_ref_declared() -> None:
+    compiled = compile_cost(_spec(template_term("goal")))
+    assert compiled.term_names == ("goal", "velocity", "acceleration", "angular_velocity")
+    assert compiled.param_names == ("v_ref",)
+    assert compiled.spec.param("v_ref").value == 2.5
+    assert compiled.param_bounds == ((0.0, 3.0),)
+
+
+def test_a_term_named_like_a_mandatory_template_must_use_it() -> None:
+    with pytest.raises(CostSpecError, match="term 'velocity' must use the template 'velocity'"):
+        compile_cost(_spec(template_term("goal"), _expr("velocity", "v**2")))
+    # ... unless its expression is exactly the library formula
+    compiled = compile_cost(_spec(_expr("velocity", "(v - v_ref) ** 2")))
+    assert compiled.spec.term("velocity").template == "velocity"
+
+
+def test_builtin_param_bounds_come_from_limits_not_from_the_spec() -> None:
+    greedy = ParamSpec(name="v_ref", value=50.0, min=0, max=100, unit="m/s", description="fast")
+    limits = CostLimits(v_ref=(0.0, 1.2))
+    compiled = compile_cost(_spec(template_term("goal"), params=(greedy,)), limits=limits)
+    assert compiled.param_bounds == ((0.0, 1.2),)
+    assert compiled.spec.param("v_ref").value == 1.2
+    assert np.array_equal(compiled.param_vector({"v_ref": 7.0}), [1.2])
+    assert np.array_equal(compiled.param_vector({"v_ref": -1.0}), [0.0])
+
+
+def test_custom_params_are_clamped_and_ordered() -> None:
+    params = (
+        ParamSpec(name="gain", value=9.0, min=0.0, max=2.0, unit="-", description="g"),
+        ParamSpec(name="huge", value=1e9, min=-1e12, max=1e12, unit="-", description="h"),
+    )
+    spec = _spec(_expr("shaped", "gain * v**2 + 0 * huge * a**2"), params=params)
+    compiled = compile_cost(spec)
+    assert compiled.param_names == ("gain", "huge", "v_ref")
+    assert compiled.spec.param("gain").value == 2.0
+    assert compiled.param_bounds[1] == (-1e4, 1e4)
+    assert np.array_equal(compiled.param_vector({"gain": 1.5}), [1.5, 1e4, 2.5])
+    with pytest.raises(CostSpecError, match="unknown parameter"):
+        compiled.param_vector({"gian": 1.0})
+
+
+def test_rejections_name_the_term_and_the_reason() -> None:
+    cases = [
+        (_spec(template_term("goal"), template_term("goal")), "term names must be unique"),
+        (_spec(_expr("t", "v * speed_gain")), "term 't': unknown name 'speed_gain'"),
+        (_spec(_expr("t", "1 / (x - goal_x)")), "term 't' is not finite"),
+        (_spec(_expr("t", "sqrt(goal_dx**2 + goal_dy**2)")), "gradient of term 't'"),
+        (_spec(_expr("t", "-closest_human_dist_sq")), "term 't' is negative"),
+        (_spec(_expr("t", "goal_x**2")), "does not depend on the robot state or inputs"),
+        (_spec(_expr("t", "exp(30 * v)")), "term 't' reaches"),
+        (_spec(_expr("t", "log(v)")), "term 't' is not finite"),
+        (_spec(_expr("t", "v**0.5")), "gradient of term 't'"),
+        (_spec(_expr("t", "v**2 * exp(human_x_0)")), "term 't' is not finite"),
+    ]
+    for spec, message in cases:
+        with pytest.raises(CostSpecError, match=message):
+            compile_cost(spec)
+
+
+def test_param_names_may_not_shadow_symbols() -> None:
+    for name in ("x", "goal_x", "closest_human_dist", "human_x_9", "sqrt", "contour_error"):
+        param = ParamSpec(name=name, value=1, min=0, max=2, unit="-", description="")
+        with pytest.raises(CostSpecError, match=f"parameter name '{name}' is"):
+            compile_cost(_spec(template_term("goal"), params=(param,)))
+    twice = ParamSpec(name="k", value=1, min=0, max=2, unit="-", description="")
+    with pytest.raises(CostSpecError, match="declared twice"):
+        compile_cost(_spec(template_term("goal"), params=(twice, twice)))
+
+
+def test_too_many_terms() -> None:
+    terms = tuple(_expr(f"t{i}", f"{i + 1} * v**2") for i in range(20))
+    with pytest.raises(CostSpecError, match="more than the limit"):
+        compile_cost(_spec(*terms))
+
+
+def test_weight_vector_is_ordered_and_complete() -> None:
+    compiled = compile_cost(reference_spec("goal"))
+    weights = {"angular_velocity": 4.0, "goal": 1.0, "velocity": 2.0, "acceleration": 3.0}
+    assert np.array_equal(compiled.weight_vector(weights), [1.0, 2.0, 3.0, 4.0])
+    with pytest.raises(CostSpecError, match="missing: angular_velocity"):
+        compiled.weight_vector({"goal": 1.0, "velocity": 2.0, "acceleration": 3.0})
+    with pytest.raises(CostSpecError, match="non-negative"):
+        compiled.weight_vector({**weights, "goal": -1.0})
+
+
+def test_stage_cost_accepts_mx_symbols_as_in_opti() -> None:
+    compiled = compile_cost(reference_spec("sd"))
+    opti = ca.Opti()
+    x = opti.variable(4)
+    u = opti.variable(2)
+    ctx = opti.parameter(compiled.layout.size)
+    w = opti.parameter(len(compiled.term_names))
+    p = opti.parameter(len(compiled.param_names))
+    cost = compiled.stage_cost(x, u, ctx, w, p)
+    assert cost.shape == (1, 1)
+    assert isinstance(cost, ca.MX)
+
+
+def test_context_layout_pack() -> None:
+    layout = ContextLayout(n_humans=3)
+    assert layout.names[:5] == ("path_x", "path_y", "path_heading", "goal_x", "goal_y")
+    assert layout.size == 5 + 3 * 3
+    ctx = layout.pack(path_point=(1, 2, 0.5), goal=(3, 4), humans=np.array([[5.0, 6.0]]))
+    assert ctx[layout.index("path_heading")] == 0.5
+    assert ctx[layout.index("goal_y")] == 4.0
+    assert ctx[layout.index("human_x_0")] == 5.0
+    assert ctx[layout.index("human_active_0")] == 1.0
+    assert ctx[layout.index("human_active_1")] == 0.0
+    assert ctx[layout.index("human_x_2")] == layout.parked_position
+    with pytest.raises(CostSpecError, match="pass the closest ones only"):
+        layout.pack(humans=np.zeros((4, 2)))
+    with pytest.raises(CostSpecError, match="shape"):
+        layout.pack(humans=np.zeros((2, 3)))
+    with pytest.raises(CostSpecError, match="no context entry"):
+        layout.index("human_x_3")
+    assert layout.pack(humans=[]).shape == (layout.size,)
+
+
+def test_n_humans_changes_the_layout() -> None:
+    compiled = compile_cost(reference_spec("hf"), n_humans=2)
+    assert compiled.layout.size == 11
+    compiled0 = compile_cost(reference_spec("hf"), n_humans=0)
+    value = compiled0.term_breakdown([0, 0, 0, 0], [0, 0], compiled0.layout.pack())
+    assert value["closest_human_distance"] == pytest.approx(400.0)
+
+
+def test_cost_limits_from_unicycle() -> None:
+    limits = CostLimits.from_unicycle(UnicycleLimits(v_max=1.5, omega_max=1.0))
+    assert limits.v_ref == (0.0, 1.5)
+    assert limits.angular_velocity == (-1.0, 1.0)
+    with pytest.raises(ConfigError, match="unknown CostLimits field"):
+        CostLimits.from_unicycle(UnicycleLimits(), colour="red")
+    with pytest.raises(ConfigError, match="n_samples"):
+        CostLimits(n_samples=10)
+
+
+def test_normalize_is_idempotent() -> None:
+    spec = _spec(custom_term("hug", "closest_human_dist_sq", "Stay close to the closest human."))
+    once = normalize_spec(spec)
+    assert normalize_spec(once) == once
+    assert compile_cost(once).spec == once

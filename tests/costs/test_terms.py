@@ -1,0 +1,149 @@
+"""Library terms against the paper's formulas, on hand-computed values."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from heyrobot.costs import (
+    INVERSE_DISTANCE_EPS,
+    TEMPLATE_NAMES,
+    Behavior,
+    CostLimits,
+    CostSpec,
+    compile_cost,
+    library_term,
+    library_terms,
+    reference_spec,
+    reference_specs,
+)
+from heyrobot.errors import CostSpecError
+
+
+def _all_terms_spec() -> CostSpec:
+    return CostSpec(
+        terms=tuple(term.spec() for term in library_terms()),
+        params=(),
+    )
+
+
+def test_library_lists_every_template_in_order() -> None:
+    assert tuple(term.template for term in library_terms()) == TEMPLATE_NAMES
+    assert library_term("velocity").params == ("v_ref",)
+    assert library_term("safe_distance").params == ("d_safe",)
+    with pytest.raises(CostSpecError, match="unknown template 'speed'"):
+        library_term("speed")
+
+
+def test_every_template_matches_hand_computed_values(point) -> None:  # type: ignore[no-untyped-def]
+    compiled = compile_cost(_all_terms_spec())
+    ctx = compiled.layout.pack(path_point=point.path_point, goal=point.goal, humans=point.humans)
+    values = compiled.term_breakdown(point.x, point.u, ctx, {"v_ref": 2.5, "d_safe": 1.5})
+    # contour: sin(pi/4)(1-2) - cos(pi/4)(2-1) = -sqrt(2)  -> 2
+    assert values["contour"] == pytest.approx(2.0, abs=1e-12)
+    # lag: cos(pi/4)(1-2) + sin(pi/4)(2-1) = 0
+    assert values["lag"] == pytest.approx(0.0, abs=1e-12)
+    assert values["goal"] == pytest.approx(25.0)  # 3^2 + 4^2
+    assert values["velocity"] == pytest.approx(1.0)  # (1.5 - 2.5)^2
+    assert values["acceleration"] == pytest.approx(0.16)
+    assert values["angular_velocity"] == pytest.approx(0.04)
+    assert values["closest_human_distance"] == pytest.approx(1.0)  # human (2, 2)
+    assert values["inverse_human_distance"] == pytest.approx(1.0 / (1.0 + INVERSE_DISTANCE_EPS))
+    # safe distance 1.5 m, closest human at 1 m: (1.5 - 1)^2 (distance smoothed by 1e-6 m^2)
+    assert values["safe_distance"] == pytest.approx(0.25, abs=1e-6)
+    far = compiled.term_breakdown(point.x, point.u, ctx, {"d_safe": 0.5})
+    assert far["safe_distance"] == 0.0
+
+
+def test_safe_distance_penalises_only_when_closer_than_d_safe() -> None:
+    compiled = compile_cost(reference_spec("sd"))
+    for distance, expected in [(0.5, 0.25), (0.9, 0.01), (1.0, 0.0), (1.2, 0.0), (5.0, 0.0)]:
+        ctx = compiled.layout.pack(goal=(0.0, 0.0), humans=[[distance, 0.0]])
+        value = compiled.term_breakdown([0, 0, 0, 0], [0, 0], ctx, {"d_safe": 1.0})
+        assert value["safe_distance"] == pytest.approx(expected, abs=1e-5), distance
+
+
+def test_closest_human_picks_the_nearest_active_slot(point) -> None:  # type: ignore[no-untyped-def]
+    compiled = compile_cost(reference_spec("hf"))
+    layout = compiled.layout
+    # A farther human first, nearer second, and a parked (inactive) slot that is "closer".
+    ctx = layout.pack(humans=[[1.0, 5.0], [2.0, 2.0]])
+    assert compiled.term_breakdown(point.x, point.u, ctx)["closest_human_distance"] == (
+        pytest.approx(1.0)
+    )
+    ctx[layout.index("human_active_1")] = 0.0
+    assert compiled.term_breakdown(point.x, point.u, ctx)["closest_human_distance"] == (
+        pytest.approx(9.0)
+    )
+
+
+def test_no_active_human_gives_a_constant_without_pull() -> None:
+    limits = CostLimits()
+    compiled = compile_cost(reference_spec("hf"), limits=limits)
+    ctx = compiled.layout.pack()
+    x = ca.SX.sym("x", 4)
+    u = ca.SX.sym("u", 2)
+    w = np.ones(len(compiled.term_names))
+    p = compiled.param_vector()
+    values = compiled.term_values(x, u, ctx, w, p)
+    grad = ca.Function("g", [x, u], [ca.gradient(values[0], ca.vertcat(x, u))])
+    assert np.allclose(np.asarray(grad([3, -4, 0, 1], [0, 0])), 0.0)
+    value = compiled.term_breakdown([3, -4, 0, 1], [0, 0], ctx)["closest_human_distance"]
+    assert value == pytest.approx(limits.absent_human_distance**2)
+
+
+def test_inverse_human_distance_is_the_papers_j_hmax() -> None:
+    compiled = compile_cost(reference_spec("hmax"))
+    for d in (0.5, 1.0, 3.0):
+        ctx = compiled.layout.pack(humans=[[0.0, d]])
+        value = compiled.term_breakdown([0, 0, 0, 0], [0, 0], ctx)["inverse_human_distance"]
+        assert value == pytest.approx(1.0 / (d * d + INVERSE_DISTANCE_EPS))
+
+
+def test_contour_and_lag_split_the_error_along_the_path() -> None:
+    compiled = compile_cost(reference_spec("path"))
+    # Path along +x through the origin: a robot at (3, -2) is 2 m beside and 3 m ahead.
+    ctx = compiled.layout.pack(path_point=(0.0, 0.0, 0.0))
+    values = compiled.term_breakdown([3, -2, 0, 0], [0, 0], ctx)
+    assert values["contour"] == pytest.approx(4.0)
+    assert values["lag"] == pytest.approx(9.0)
+    # Rotating the path by 90 degrees swaps the roles.
+    ctx = compiled.layout.pack(path_point=(0.0, 0.0, math.pi / 2))
+    values = compiled.term_breakdown([3, -2, 0, 0], [0, 0], ctx)
+    assert values["contour"] == pytest.approx(9.0)
+    assert values["lag"] == pytest.approx(4.0)
+
+
+def test_stage_cost_is_the_rating_weighted_sum(point) -> None:  # type: ignore[no-untyped-def]
+    behavior = Behavior.default("path").with_ratings({"contour": 10, "acceleration": 0})
+    # ratings 10, 5, 5, 0, 5: mean 5 -> weights 2, 1, 1, 0, 1
+    assert behavior.weights == {
+        "contour": 2.0, "lag": 1.0, "velocity": 1.0, "acceleration": 0.0, "angular_velocity": 1.0
+    }
+    compiled = compile_cost(behavior.spec)
+    ctx = compiled.layout.pack(path_point=point.path_point)
+    cost = compiled.evaluate(point.x, point.u, ctx, behavior.weights, behavior.params)
+    assert cost == pytest.approx(2 * 2.0 + 0.0 + 1.0 + 0.0 + 0.04)
+
+
+def test_reference_specs_are_the_papers_costs() -> None:
+    specs = reference_specs()
+    assert set(specs) == {"path", "goal", "hf", "hmax", "sd"}
+    expected = {
+        "path": ("contour", "lag", "velocity", "acceleration", "angular_velocity"),
+        "goal": ("goal", "velocity", "acceleration", "angular_velocity"),
+        "hf": ("closest_human_distance", "velocity", "acceleration", "angular_velocity"),
+        "hmax": ("inverse_human_distance", "velocity", "acceleration", "angular_velocity"),
+        "sd": ("safe_distance", "goal", "velocity", "acceleration", "angular_velocity"),
+    }
+    for name, spec in specs.items():
+        compiled = compile_cost(spec)
+        assert compiled.term_names == expected[name]
+    assert compile_cost(specs["sd"]).param_names == ("v_ref", "d_safe")
+    assert reference_spec("sd", d_safe=2.0).param("d_safe").value == 2.0
+    assert reference_spec("sd", d_safe=99.0).param("d_safe").value == 3.0  # clamped
+    with pytest.raises(CostSpecError, match="unknown reference cost"):
+        reference_spec("dance")
