@@ -208,7 +208,7 @@ def test_backoff_grows_exponentially_with_jitter(chat_answer: ChatAnswer) -> Non
     server = Server(httpx.Response(500), httpx.Response(500), ok(chat_answer()))
     with client_for(server, backoff_base_s=0.1, max_backoff_s=1.0, max_retries=2) as client:
         client.complete(USER, Route)
-    first, second = (b - a for a, b in zip(server.times, server.times[1:]))
+    first, second = (b - a for a, b in zip(server.times, server.times[1:], strict=False))
     assert 0.05 <= first <= 0.2  # 0.1 * [0.5, 1]
     assert 0.1 <= second <= 0.3  # 0.2 * [0.5, 1]
 
