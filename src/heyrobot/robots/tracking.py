@@ -344,6 +344,8 @@ class UdpJsonHumanSource:
                 raise ValueError(f"person id must be an integer, got {track_id!r}")
             stamp = person.get("t", default_stamp)
             radius = person.get("radius")
+            if radius is not None and not (math.isfinite(float(radius)) and float(radius) > 0):
+                raise ValueError(f"person radius must be positive, got {radius!r}")
             measurements.append(
                 (
                     track_id,

@@ -211,6 +211,11 @@ class TurtlebotRobot:
         return self._limits
 
     @property
+    def checksum_errors(self) -> int:
+        """Feedback packets rejected so far for a bad checksum (line noise)."""
+        return self._finder.checksum_errors
+
+    @property
     def commanded_velocity(self) -> tuple[float, float]:
         """The velocity ``(v, omega)`` currently being sent to the base."""
         with self._lock:

@@ -1,0 +1,282 @@
+"""TurtlebotRobot against the Kobuki emulator over a real pseudo-terminal and pyserial."""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+import serial
+
+from heyrobot.errors import MissingExtraError, RobotError, RobotLinkError
+from heyrobot.robots import Command, HumanState, RobotInterface, TaskContext
+from heyrobot.robots.turtlebot import (
+    IMAGE_SHAPE,
+    KOBUKI_LIMITS,
+    BaseControl,
+    KobukiEmulator,
+    TurtlebotRobot,
+    base_control_speed_radius,
+    emulated_turtlebot,
+    frame,
+)
+from heyrobot.robots.turtlebot import _protocol as p
+
+ZERO = BaseControl(speed=0, radius=0)
+
+
+@pytest.fixture
+def emulator() -> Iterator[KobukiEmulator]:
+    with KobukiEmulator() as emu:
+        yield emu
+
+
+@pytest.fixture
+def robot(emulator: KobukiEmulator) -> Iterator[TurtlebotRobot]:
+    with TurtlebotRobot(emulator.port) as bot:
+        bot.reset()
+        yield bot
+
+
+def drive(robot: TurtlebotRobot, steps: int, a: float, omega: float = 0.0) -> None:
+    for _ in range(steps):
+        robot.step(Command(a=a, omega=omega))
+
+
+def wait_for(predicate: object, timeout: float = 1.0) -> bool:
+    assert callable(predicate)
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.01)
+    return bool(predicate())
+
+
+def test_implements_robot_interface(robot: TurtlebotRobot) -> None:
+    assert isinstance(robot, RobotInterface)
+    assert robot.dt == pytest.approx(0.1)
+
+
+def test_closed_loop_drive_follows_the_base(
+    robot: TurtlebotRobot, emulator: KobukiEmulator
+) -> None:
+    # Accelerate for 1 s (0.5 m/s^2 -> 0.5 m/s), cruise straight 1 s, then arc left 1 s.
+    drive(robot, 10, a=0.5)
+    obs = robot.step(Command(a=0.0, omega=0.0))
+    assert obs.robot.v == pytest.approx(0.5, abs=0.03)
+    assert obs.robot.x == pytest.approx(0.25 + 0.05, abs=0.06)  # 1/2 a t^2 + 0.1 s at 0.5
+    drive(robot, 9, a=0.0)
+    drive(robot, 10, a=0.0, omega=0.8)
+    obs = robot.step(Command(a=0.0, omega=0.8))
+    true = emulator.state
+    # Odometry follows the true pose up to one feedback period of motion.
+    assert math.hypot(obs.robot.x - true.x, obs.robot.y - true.y) < 0.03
+    assert abs(obs.robot.theta - true.theta) < 0.05
+    assert obs.robot.theta == pytest.approx(0.8 * 1.1, abs=0.06)
+    assert obs.robot.y > 0.15  # turned left
+    assert obs.robot.omega == pytest.approx(0.8, abs=0.02)
+    assert obs.stopped is None
+    assert robot.checksum_errors == 0
+    assert emulator.invalid_packets == 0
+
+
+def test_commands_reach_the_base_byte_exact(
+    robot: TurtlebotRobot, emulator: KobukiEmulator
+) -> None:
+    robot.step(Command(a=10.0, omega=5.0))  # clamped to a_max and omega_max
+    v, omega = robot.commanded_velocity
+    assert v == pytest.approx(KOBUKI_LIMITS.a_max * robot.dt)
+    assert omega == KOBUKI_LIMITS.omega_max
+    speed, radius = base_control_speed_radius(v, omega)
+    assert emulator.base_controls[-1] == BaseControl(speed=speed, radius=radius)
+    drive(robot, 20, a=10.0)
+    assert robot.commanded_velocity[0] == KOBUKI_LIMITS.v_max
+
+
+def test_step_is_paced_by_wall_time(robot: TurtlebotRobot) -> None:
+    start = time.monotonic()
+    times = [robot.step(Command.zero()).time for _ in range(5)]
+    elapsed = time.monotonic() - start
+    assert 0.45 <= elapsed < 0.75
+    assert np.diff(times) == pytest.approx([0.1] * 4, abs=0.03)
+
+
+def test_current_command_is_resent_at_50_hz(
+    robot: TurtlebotRobot, emulator: KobukiEmulator
+) -> None:
+    robot.step(Command(a=0.5, omega=0.0))
+    before = len(emulator.base_controls)
+    time.sleep(0.5)
+    sent = len(emulator.base_controls) - before
+    assert 20 <= sent <= 30
+    assert emulator.base_controls[-1] == BaseControl(speed=50, radius=0)
+
+
+def test_corrupted_feedback_is_skipped(robot: TurtlebotRobot, emulator: KobukiEmulator) -> None:
+    drive(robot, 3, a=0.5)
+    emulator.corrupt_next_packets(4)
+    emulator.inject_bytes(b"\xaa\x55\x20garbage\x00\xff\xaa")
+    drive(robot, 5, a=0.0)
+    obs = robot.step(Command.zero())
+    assert robot.checksum_errors >= 4
+    assert obs.stopped is None
+    true = emulator.state
+    assert math.hypot(obs.robot.x - true.x, obs.robot.y - true.y) < 0.03
+
+
+def test_link_loss_stops_the_base_and_raises(
+    robot: TurtlebotRobot, emulator: KobukiEmulator
+) -> None:
+    drive(robot, 5, a=0.5)
+    emulator.stall()
+    with pytest.raises(RobotLinkError, match="no feedback"):
+        for _ in range(10):
+            robot.step(Command(a=0.5, omega=0.0))
+    assert wait_for(lambda: emulator.base_controls[-1] == ZERO)
+    assert emulator.state.v == 0.0
+    with pytest.raises(RobotLinkError):
+        robot.step(Command.zero())
+    emulator.resume()
+    obs = robot.reset()
+    assert obs.robot.x == 0.0
+    assert robot.step(Command(a=0.5, omega=0.0)).stopped is None
+
+
+@pytest.mark.parametrize(
+    ("fault", "reason"),
+    [("bumper", "bumper"), ("cliff", "cliff"), ("wheel_drop", "wheel_drop")],
+)
+def test_safety_sensors_stop_the_base(
+    robot: TurtlebotRobot, emulator: KobukiEmulator, fault: str, reason: str
+) -> None:
+    drive(robot, 5, a=0.5)
+    set_fault = {
+        "bumper": emulator.press_bumper,
+        "cliff": emulator.set_cliff,
+        "wheel_drop": emulator.set_wheel_drop,
+    }[fault]
+    set_fault(0x02)
+    obs = robot.step(Command(a=0.5, omega=0.3))
+    assert obs.stopped == reason
+    assert robot.commanded_velocity == (0.0, 0.0)
+    assert wait_for(lambda: emulator.base_controls[-1] == ZERO)
+    assert robot.step(Command(a=0.5, omega=0.3)).stopped == reason  # stays stopped
+    set_fault(0)
+    time.sleep(0.05)
+    obs = robot.step(Command(a=0.5, omega=0.0))
+    assert obs.stopped is None
+    assert robot.commanded_velocity[0] == pytest.approx(0.05)
+
+
+def test_command_timeout_stops_the_base(
+    robot: TurtlebotRobot, emulator: KobukiEmulator
+) -> None:
+    drive(robot, 5, a=0.5)
+    time.sleep(0.5)
+    assert emulator.base_controls[-1] != ZERO  # still moving within the timeout
+    assert wait_for(lambda: emulator.base_controls[-1] == ZERO, timeout=0.5)
+    obs = robot.step(Command(a=0.0, omega=0.0))
+    assert obs.stopped == "command_timeout"
+    assert robot.commanded_velocity == (0.0, 0.0)
+    assert robot.step(Command(a=0.5, omega=0.0)).stopped is None
+
+
+def test_close_sends_a_zero_command(emulator: KobukiEmulator) -> None:
+    robot = TurtlebotRobot(emulator.port)
+    robot.reset()
+    drive(robot, 5, a=0.5)
+    robot.close()
+    assert wait_for(lambda: emulator.base_controls[-1] == ZERO)
+    robot.close()  # twice is fine
+    time.sleep(0.05)
+    assert emulator.state.v == 0.0
+    with pytest.raises(RobotError, match="closed"):
+        robot.step(Command.zero())
+
+
+def test_an_exception_in_the_with_block_stops_the_base(emulator: KobukiEmulator) -> None:
+    with pytest.raises(ZeroDivisionError), TurtlebotRobot(emulator.port) as robot:
+        robot.reset()
+        drive(robot, 3, a=0.5)
+        _ = 1 / 0
+    assert wait_for(lambda: emulator.base_controls[-1] == ZERO)
+
+
+def test_non_finite_command_stops_and_raises(
+    robot: TurtlebotRobot, emulator: KobukiEmulator
+) -> None:
+    drive(robot, 3, a=0.5)
+    with pytest.raises(RobotError, match="finite"):
+        robot.step(Command(a=math.nan, omega=0.0))
+    assert robot.commanded_velocity == (0.0, 0.0)
+
+
+def test_versions_are_requested_and_decoded(robot: TurtlebotRobot) -> None:
+    assert wait_for(lambda: robot.unique_device_id is not None)
+    assert robot.hardware_version == p.HardwareVersion(major=1, minor=0, patch=4)
+    assert robot.firmware_version == p.FirmwareVersion(major=1, minor=2, patch=0)
+
+
+def test_capture_image_is_a_placeholder(robot: TurtlebotRobot) -> None:
+    image = robot.capture_image()
+    assert image.shape == IMAGE_SHAPE
+    assert image.dtype == np.uint8
+
+
+def test_missing_pyserial_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "serial", None)
+    with pytest.raises(MissingExtraError, match=r"heyrobot\[serial\]"):
+        TurtlebotRobot("/dev/null")
+
+
+def test_unopenable_port_is_a_link_error(tmp_path: object) -> None:
+    with pytest.raises(RobotLinkError, match="cannot open"):
+        TurtlebotRobot(f"{tmp_path}/no-such-device")
+
+
+def test_silent_base_is_a_link_error() -> None:
+    emu = KobukiEmulator()  # never started: the port exists but nothing answers
+    try:
+        with pytest.raises(RobotLinkError, match="no feedback"):
+            TurtlebotRobot(emu.port, connect_timeout_s=0.3)
+    finally:
+        emu.close()
+
+
+def test_emulator_validates_incoming_packets(emulator: KobukiEmulator) -> None:
+    with serial.Serial(emulator.port, p.BAUDRATE, timeout=0.1) as port:
+        port.write(frame(p.encode_sound_sequence(p.SoundSequence.BUTTON)))
+        port.write(frame(p.encode_general_purpose_output(0x00F0)))
+        port.write(frame(bytes([0x63, 1, 0])))  # unknown command
+        bad = bytearray(frame(p.encode_base_control(100, 0)))
+        bad[5] ^= 0x01
+        port.write(bytes(bad))  # bad checksum
+        port.write(frame(p.encode_base_control(100, 0)))
+        port.flush()
+        assert wait_for(lambda: len(emulator.commands) >= 3)
+    kinds = [r.command for r in emulator.commands]
+    assert kinds[:3] == [
+        p.SoundSequenceCommand(sequence=3),
+        p.GeneralPurposeOutput(flags=0x00F0),
+        BaseControl(speed=100, radius=0),
+    ]
+    assert emulator.invalid_packets == 1
+    assert emulator.checksum_errors == 1
+
+
+def test_emulated_turtlebot_factory_with_walking_humans() -> None:
+    walker = HumanState(id=7, x=3.0, y=0.0, vx=-0.5, vy=0.0)
+    task = TaskContext(goal=(4.0, 0.0))
+    with emulated_turtlebot(humans=[walker], task=task, initial_pose=(1.0, 2.0, 0.5)) as robot:
+        first = robot.reset()
+        assert (first.robot.x, first.robot.y, first.robot.theta) == (1.0, 2.0, 0.5)
+        assert first.task.goal == (4.0, 0.0)
+        drive(robot, 4, a=0.5)
+        obs = robot.step(Command.zero())
+        assert [h.id for h in obs.humans] == [7]
+        assert obs.humans[0].x < first.humans[0].x - 0.2
+        assert obs.robot.x > 1.0 and obs.robot.y > 2.0  # drove along heading 0.5 rad
