@@ -405,6 +405,18 @@ def test_server_without_json_schema_is_downgraded_once(chat_answer: ChatAnswer) 
     assert [stats.attempts for stats in client.calls] == [2, 1]
 
 
+def test_a_rejected_schema_downgrades_only_that_call(chat_answer: ChatAnswer) -> None:
+    message = "Invalid schema for response_format 'Route': 'additionalProperties' is required"
+    reject = httpx.Response(400, json={"error": {"message": message}})
+    server = Server(reject, ok(chat_answer()), ok(chat_answer()))
+    with client_for(server) as client:
+        client.complete(USER, Route)
+        assert client.response_format == "json_schema"
+        client.complete(USER, Route)
+    formats = [server.body(i)["response_format"]["type"] for i in range(3)]
+    assert formats == ["json_schema", "json_object", "json_schema"]
+
+
 def test_downgrade_can_be_switched_off() -> None:
     reject = httpx.Response(400, json={"error": {"message": "unknown response_format"}})
     server = Server(reject)

@@ -53,6 +53,8 @@ ResponseFormat = Literal["json_schema", "json_object"]
 _RETRY_STATUSES = frozenset({408, 409, 429})
 _DOWNGRADE_STATUSES = frozenset({400, 422})
 _DOWNGRADE_HINTS = ("response_format", "json_schema")
+# A server that supports json_schema but rejected this particular schema.
+_SCHEMA_REJECTED_HINTS = ("invalid schema", "schema for response_format")
 _LOOPBACK_HOSTS = frozenset({"localhost", "127.0.0.1", "::1", "[::1]"})
 _MAX_ERROR_TEXT = 500
 
@@ -460,14 +462,20 @@ class OpenAIClient:
                     else:
                         return result
                 elif self._should_downgrade(outcome, mode):
+                    detail = self._error_text(outcome)
+                    sticky = not any(hint in detail.lower() for hint in _SCHEMA_REJECTED_HINTS)
                     _log.warning(
-                        "%s rejected response_format json_schema (HTTP %d); switching to "
-                        "json_object mode for this client",
+                        "%s rejected response_format json_schema (HTTP %d: %s); using "
+                        "json_object mode %s",
                         self._base_url,
                         outcome.status,
+                        detail,
+                        "for this client from now on" if sticky else "for this call",
                     )
-                    with self._lock:
-                        self._format = mode = "json_object"
+                    mode = "json_object"
+                    if sticky:
+                        with self._lock:
+                            self._format = mode
                     payload = self._payload(messages, response_model, mode)
                     continue
                 else:
