@@ -24,6 +24,7 @@ from heyrobot.robots.turtlebot import (
     frame,
 )
 from heyrobot.robots.turtlebot import _protocol as p
+from heyrobot.testing import check_robot
 
 ZERO = BaseControl(speed=0, radius=0)
 
@@ -280,3 +281,9 @@ def test_emulated_turtlebot_factory_with_walking_humans() -> None:
         assert [h.id for h in obs.humans] == [7]
         assert obs.humans[0].x < first.humans[0].x - 0.2
         assert obs.robot.x > 1.0 and obs.robot.y > 2.0  # drove along heading 0.5 rad
+
+
+def test_check_robot_passes(emulator: KobukiEmulator) -> None:
+    robot = TurtlebotRobot(emulator.port)
+    check_robot(robot, determinism=False)  # closes the robot
+    assert wait_for(lambda: emulator.base_controls[-1] == ZERO)
