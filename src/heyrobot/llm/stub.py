@@ -376,10 +376,10 @@ _add(
         "defensive defensively conservative conservatively polite politely courteous "
         "courteously respectful respectfully wary warily"
     ).split(),
-    ("speed", -1.2),
+    ("speed", -1.5),
     ("smooth", 1.0),
 )
-_add(["with care", "with caution", "play it safe", "be safe", "drive safe"], ("speed", -1.2),
+_add(["with care", "with caution", "play it safe", "be safe", "drive safe"], ("speed", -1.5),
      ("smooth", 1.0))
 _add(
     (
@@ -1166,15 +1166,17 @@ def _answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
         reasons.append("a goal term reaches the goal")
     if main & {"follow", "minimize"}:
         if feats.distance_value is not None or "follow" in main and feats.distance > 0:
-            d = feats.distance_value if feats.distance_value is not None else _DEFAULT_D_FOLLOW
+            d_follow = (
+                feats.distance_value if feats.distance_value is not None else _DEFAULT_D_FOLLOW
+            )
             terms.append({
                 "name": "follow_human",
                 "template": None,
                 "expr": "(closest_human_dist_sq - d_follow ** 2) ** 2",
                 "description": "Keep the closest human at the following distance d_follow.",
             })
-            params.append({"name": "d_follow", "value": d, "min": 0.3, "max": 5.0, "unit": "m",
-                           "description": "Distance kept to the followed human."})
+            params.append({"name": "d_follow", "value": d_follow, "min": 0.3, "max": 5.0,
+                           "unit": "m", "description": "Distance kept to the followed human."})
             reasons.append("a custom term keeps the closest human at a tunable distance")
         else:
             template_or_expr("human_following", "closest_human_distance",
@@ -1187,10 +1189,10 @@ def _answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
                          "Inverse squared distance to the closest human (maximises distance).")
         reasons.append("an inverse term maximises the distance to the closest human")
     if safe:
+        current_d = current_values.get("d_safe")
         d = feats.distance_value
         if d is None:
-            d = current_values.get("d_safe") if isinstance(current_values.get("d_safe"),
-                                                           (int, float)) else _DEFAULT_D_SAFE
+            d = float(current_d) if isinstance(current_d, (int, float)) else _DEFAULT_D_SAFE
         template_or_expr(
             "safe_distance", "safe_distance",
             "if_else(closest_human_dist < d_safe, (d_safe - closest_human_dist) ** 2, 0)",
@@ -1288,7 +1290,7 @@ def _answer_weights(context: Mapping[str, Any]) -> dict[str, Any]:
             elif speed < 0:
                 value = value * max(0.2, 1.0 - 0.3 * abs(speed))
         elif role == "safe":
-            if feats.distance_value is not None and not ("follow" in feats.tasks):
+            if feats.distance_value is not None and "follow" not in feats.tasks:
                 value = feats.distance_value
             elif feats.distance:
                 value = max(0.0, value + 0.5 * feats.distance)

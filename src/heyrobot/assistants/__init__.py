@@ -1,0 +1,62 @@
+"""The four assistants of the paper and the pipeline that chains them.
+
+- :class:`CapabilityAssistant` routes a query: ``"new_cost"``, ``"perceive"`` or ``"update"``.
+- :class:`CostGenerationAssistant` writes a new :class:`~heyrobot.costs.CostSpec`.
+- :class:`CameraAssistant` describes the camera image for driving.
+- :class:`WeightRetrievalAssistant` rates each term 0-10 and sets the tunable parameters.
+- :class:`Pipeline` chains them (speculatively, to save round trips) and returns a
+  :class:`Reconfiguration`.
+
+Each assistant owns its prompt (``prompts/<name>.md``), its response model and its
+validation; invalid answers are retried with the problem fed back to the model.
+"""
+
+from heyrobot.assistants._base import DEFAULT_MAX_RETRIES, AnswerRejected, Asked
+from heyrobot.assistants._camera import CameraAssistant
+from heyrobot.assistants._capability import CapabilityAssistant
+from heyrobot.assistants._cost_generation import (
+    CostGenerationAssistant,
+    GeneratedCost,
+    compile_cached,
+)
+from heyrobot.assistants._models import (
+    CameraAnswer,
+    CapabilityAnswer,
+    CostGenerationAnswer,
+    ParamValue,
+    Rating,
+    Route,
+    WeightAnswer,
+)
+from heyrobot.assistants._pipeline import Pipeline, Reconfiguration, summarize_change
+from heyrobot.assistants._weight_retrieval import (
+    QuerySource,
+    RetrievedWeights,
+    WeightRetrievalAssistant,
+    apply_weights,
+)
+
+__all__ = [
+    "DEFAULT_MAX_RETRIES",
+    "AnswerRejected",
+    "Asked",
+    "CameraAnswer",
+    "CameraAssistant",
+    "CapabilityAnswer",
+    "CapabilityAssistant",
+    "CostGenerationAnswer",
+    "CostGenerationAssistant",
+    "GeneratedCost",
+    "ParamValue",
+    "Pipeline",
+    "QuerySource",
+    "Rating",
+    "Reconfiguration",
+    "RetrievedWeights",
+    "Route",
+    "WeightAnswer",
+    "WeightRetrievalAssistant",
+    "apply_weights",
+    "compile_cached",
+    "summarize_change",
+]

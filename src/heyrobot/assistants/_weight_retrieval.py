@@ -1,0 +1,194 @@
+"""The weight retrieval assistant: importance ratings and parameter values for a query."""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Collection, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+from heyrobot.assistants._base import (
+    DEFAULT_MAX_RETRIES,
+    AnswerRejected,
+    Asked,
+    ask_validated,
+    check_retries,
+    cost_context,
+    render_prompt,
+)
+from heyrobot.assistants._models import WeightAnswer
+from heyrobot.costs import MAX_RATING, Behavior
+from heyrobot.llm import LLMClient, Message
+
+__all__ = ["RetrievedWeights", "WeightRetrievalAssistant"]
+
+QuerySource = Literal["user", "camera"]
+"""Where the query text comes from: the user, or the camera assistant's description."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class RetrievedWeights:
+    """A validated answer applied to the cost."""
+
+    answer: WeightAnswer
+    """What the model answered."""
+    behavior: Behavior
+    """The new behaviour: the same cost with the new ratings and (clamped) parameters."""
+    clamped: tuple[str, ...]
+    """Parameters whose answered value was outside their bounds and was clamped."""
+
+
+class WeightRetrievalAssistant:
+    """Rates every term 0-10 (``w = z / mean(z)``) and sets the tunable parameters.
+
+    Args:
+        llm: The language model.
+        max_retries: Retries after an invalid answer.
+        prompt_dir: A directory whose ``weight_retrieval.md`` overrides the packaged prompt.
+
+    Raises:
+        ConfigError: For an invalid ``max_retries``.
+    """
+
+    prompt_name = "weight_retrieval"
+
+    def __init__(
+        self,
+        llm: LLMClient,
+        *,
+        max_retries: int = DEFAULT_MAX_RETRIES,
+        prompt_dir: str | os.PathLike[str] | None = None,
+    ) -> None:
+        self._llm = llm
+        self._max_retries = check_retries(max_retries)
+        self._prompt_dir = prompt_dir
+
+    def messages(
+        self,
+        query: str,
+        behavior: Behavior,
+        *,
+        history: Sequence[str] = (),
+        source: QuerySource = "user",
+        new_terms: Collection[str] = (),
+    ) -> list[Message]:
+        """The messages sent for ``query``."""
+        ratings: dict[str, int | None] = {
+            name: (None if name in new_terms else rating)
+            for name, rating in behavior.ratings.items()
+        }
+        context = {
+            "assistant": "weight_retrieval",
+            "query": query,
+            "source": source,
+            "history": list(history),
+            "cost": cost_context(behavior.spec, ratings=ratings),
+        }
+        text = render_prompt(self.prompt_name, context, prompt_dir=self._prompt_dir)
+        return [Message(role="user", text=text)]
+
+    def retrieve(
+        self,
+        query: str,
+        behavior: Behavior,
+        *,
+        history: Sequence[str] = (),
+        source: QuerySource = "user",
+        new_terms: Collection[str] = (),
+    ) -> RetrievedWeights:
+        """New ratings and parameter values of ``behavior``'s cost for ``query``.
+
+        Args:
+            query: The user's request, or the camera description.
+            behavior: The cost with its current ratings and parameter values.
+            history: Earlier queries, oldest first.
+            source: ``"camera"`` when ``query`` is a camera description.
+            new_terms: Terms of a just-generated cost that were never rated (shown as such).
+
+        Raises:
+            AssistantError: If no valid answer came within the retries.
+            LLMError: If the model could not be reached or refused.
+        """
+        return self.ask(
+            query, behavior, history=history, source=source, new_terms=new_terms
+        ).value
+
+    def ask(
+        self,
+        query: str,
+        behavior: Behavior,
+        *,
+        history: Sequence[str] = (),
+        source: QuerySource = "user",
+        new_terms: Collection[str] = (),
+    ) -> Asked[RetrievedWeights]:
+        """Like :meth:`retrieve`, also reporting the number of calls made."""
+
+        def check(answer: WeightAnswer) -> RetrievedWeights:
+            return apply_weights(answer, behavior)
+
+        return ask_validated(
+            self._llm,
+            self.messages(query, behavior, history=history, source=source, new_terms=new_terms),
+            WeightAnswer,
+            check,
+            max_retries=self._max_retries,
+            assistant="weight retrieval",
+        )
+
+
+def apply_weights(answer: WeightAnswer, behavior: Behavior) -> RetrievedWeights:
+    """Check ``answer`` against ``behavior``'s cost and apply it.
+
+    Every term must be rated exactly once with an integer from 0 to 10 (not all 0); parameter
+    names must exist; values must be finite and are clamped to the bounds. Parameters the
+    answer leaves out keep their value.
+
+    Raises:
+        AnswerRejected: Naming every problem found.
+    """
+    terms = list(behavior.ratings)
+    problems: list[str] = []
+    ratings: dict[str, int] = {}
+    for item in answer.ratings:
+        if item.term not in behavior.ratings:
+            problems.append(f"unknown term {item.term!r}")
+        elif item.term in ratings:
+            problems.append(f"term {item.term!r} is rated twice")
+        elif not 0 <= item.rating <= MAX_RATING:
+            problems.append(
+                f"the rating of {item.term!r} is {item.rating}, outside 0..{MAX_RATING}"
+            )
+        else:
+            ratings[item.term] = item.rating
+    missing = [name for name in terms if name not in ratings and not any(
+        r.term == name for r in answer.ratings)]
+    if missing:
+        problems.append(f"no rating for {', '.join(missing)}")
+    if ratings and len(ratings) == len(terms) and not any(ratings.values()):
+        problems.append("all ratings are 0; rate at least one term above 0")
+    declared = {p.name: p for p in behavior.spec.params}
+    params: dict[str, float] = {}
+    clamped: list[str] = []
+    for value in answer.params:
+        if value.name not in declared:
+            problems.append(f"unknown parameter {value.name!r}")
+        elif value.name in params:
+            problems.append(f"parameter {value.name!r} is given twice")
+        elif not math.isfinite(value.value):
+            problems.append(f"parameter {value.name!r} must be a finite number")
+        else:
+            spec = declared[value.name]
+            if not spec.min <= value.value <= spec.max:
+                clamped.append(value.name)
+            params[value.name] = spec.clamped(value.value)
+    if problems:
+        raise AnswerRejected(
+            "; ".join(problems)
+            + f". The terms are {', '.join(terms)}; the parameters are "
+            + (", ".join(declared) or "none")
+            + "."
+        )
+    new = behavior.with_ratings(ratings).with_params(params)
+    return RetrievedWeights(answer=answer, behavior=new, clamped=tuple(clamped))
