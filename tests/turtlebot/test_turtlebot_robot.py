@@ -173,9 +173,7 @@ def test_safety_sensors_stop_the_base(
     assert robot.commanded_velocity[0] == pytest.approx(0.05)
 
 
-def test_command_timeout_stops_the_base(
-    robot: TurtlebotRobot, emulator: KobukiEmulator
-) -> None:
+def test_command_timeout_stops_the_base(robot: TurtlebotRobot, emulator: KobukiEmulator) -> None:
     drive(robot, 5, a=0.5)
     time.sleep(0.5)
     assert emulator.base_controls[-1] != ZERO  # still moving within the timeout
@@ -287,3 +285,26 @@ def test_check_robot_passes(emulator: KobukiEmulator) -> None:
     robot = TurtlebotRobot(emulator.port)
     check_robot(robot, determinism=False)  # closes the robot
     assert wait_for(lambda: emulator.base_controls[-1] == ZERO)
+
+
+def test_feedback_controller_reaches_a_goal_through_the_emulator() -> None:
+    # A pursuit law closes the loop through pyserial, the pty and the emulated base: it only
+    # sees the odometry the robot reports, so reaching the goal checks the whole chain.
+    goal = (1.2, 0.6)
+    emulator = KobukiEmulator()
+    with emulated_turtlebot(task=TaskContext(goal=goal), emulator=emulator) as robot:
+        obs = robot.reset()
+        for _ in range(60):
+            dx, dy = goal[0] - obs.robot.x, goal[1] - obs.robot.y
+            distance = math.hypot(dx, dy)
+            if distance < 0.1:
+                break
+            bearing = math.atan2(dy, dx) - obs.robot.theta
+            bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
+            v_target = min(0.6, 1.5 * distance) * max(0.0, math.cos(bearing))
+            a = (v_target - robot.commanded_velocity[0]) / robot.dt
+            obs = robot.step(Command(a=a, omega=2.0 * bearing))
+        assert math.hypot(goal[0] - obs.robot.x, goal[1] - obs.robot.y) < 0.12
+        assert obs.stopped is None
+        true = emulator.state
+        assert math.hypot(goal[0] - true.x, goal[1] - true.y) < 0.15
