@@ -197,6 +197,8 @@ def test_required_fields_stay_required() -> None:
         '```\n{"label": "a"}\n```',
         'Here you go: {"label": "a"} -- done',
         '  {"label": "a"}\n',
+        '<think>\nThe user wants {label}. So {"label": "b"}? No.\n</think>\n\n{"label": "a"}',
+        '<think>{}</think>```json\n{"label": "a"}\n```',
     ],
 )
 def test_answers_wrapped_in_fences_or_prose_are_accepted(text: str) -> None:

@@ -62,6 +62,20 @@ def test_spec_with_base_url(spec: str, model: str, base_url: str) -> None:
         assert (client.model, client.base_url) == (model, base_url)
 
 
+def test_spec_options_reach_the_client() -> None:
+    client = from_spec("openai:m@http://127.0.0.1:9/v1", timeout=3.0, response_format="json_object")
+    assert isinstance(client, OpenAIClient)
+    with client:
+        assert client.response_format == "json_object"
+        assert "timeout=3.0" in repr(client)
+    with pytest.raises(ConfigError, match="into the spec"):
+        from_spec("openai:m", base_url="http://x/v1")
+    with pytest.raises(ConfigError, match="no options"):
+        from_spec("stub", timeout=1.0)
+    with pytest.raises(TypeError):
+        from_spec("openai:m@http://127.0.0.1:9/v1", tiemout=1.0)
+
+
 def test_spec_stub_builds_the_offline_client() -> None:
     from heyrobot.llm.stub import StubClient
 

@@ -274,12 +274,15 @@ def format_validation_error(error: ValidationError) -> str:
 
 
 _FENCE = re.compile(r"^\s*```(?:json|JSON)?\s*\n?(.*?)\n?\s*```\s*$", re.DOTALL)
+_THINK = re.compile(r"^\s*<think>.*?</think>", re.DOTALL)
 
 
 def _load_json(text: str) -> Any:
     try:
         return json.loads(text)
     except json.JSONDecodeError as first_error:
+        # Reasoning models served locally may put a <think>...</think> block first.
+        text = _THINK.sub("", text, count=1)
         fenced = _FENCE.match(text)
         candidates = [fenced.group(1)] if fenced else []
         start, end = text.find("{"), text.rfind("}")
@@ -297,7 +300,8 @@ def parse_answer(text: str, response_model: type[T]) -> T:
     """Validate a model's text answer against ``response_model``.
 
     Accepts a bare JSON object, a JSON object in a Markdown code fence, or a JSON object
-    surrounded by prose (some local servers in ``json_object`` mode). A ``null`` for an
+    surrounded by prose or after a ``<think>...</think>`` block (some local servers and
+    reasoning models in ``json_object`` mode). A ``null`` for an
     optional field whose type does not accept ``None`` means "use the default".
 
     Args:

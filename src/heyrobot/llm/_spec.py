@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from heyrobot.errors import ConfigError
 from heyrobot.llm._types import LLMClient
 
@@ -19,7 +21,7 @@ def _bad(spec: object, why: str) -> ConfigError:
     )
 
 
-def from_spec(spec: str) -> LLMClient:
+def from_spec(spec: str, **options: Any) -> LLMClient:
     """Build a language-model client from a backend spec string.
 
     Forms:
@@ -35,17 +37,24 @@ def from_spec(spec: str) -> LLMClient:
 
     Args:
         spec: The spec string (surrounding whitespace is ignored).
+        **options: Keyword options for :class:`~heyrobot.llm.OpenAIClient` (``timeout``,
+            ``max_retries``, ``response_format``, ...); not accepted for ``"stub"``.
 
     Returns:
         A client implementing :class:`~heyrobot.llm.LLMClient`.
 
     Raises:
-        ConfigError: If the spec has none of the forms above.
+        ConfigError: If the spec has none of the forms above, or options are given for
+            ``"stub"`` or clash with the spec (``base_url``).
     """
     if not isinstance(spec, str):
         raise _bad(spec, "a spec must be a string")
     text = spec.strip()
     if text == "stub":
+        if options:
+            raise ConfigError(
+                f"the 'stub' backend takes no options, got {', '.join(sorted(options))}"
+            )
         from heyrobot.llm.stub import StubClient
 
         return StubClient()
@@ -66,6 +75,8 @@ def from_spec(spec: str) -> LLMClient:
         raise _bad(spec, "the model name is empty or contains whitespace")
     if base_url is not None and (len(base_url.split("://", 1)[1]) == 0 or " " in base_url):
         raise _bad(spec, f"the base URL {base_url!r} is not a URL")
+    if "base_url" in options or "model" in options:
+        raise ConfigError("put the model and base URL into the spec, not into the options")
     from heyrobot.llm.openai import OpenAIClient
 
-    return OpenAIClient(model, base_url=base_url)
+    return OpenAIClient(model, base_url=base_url, **options)
