@@ -1,0 +1,194 @@
+"""The scenario registry: named factories of ready-made simulated worlds."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from heyrobot.dynamics import UnicycleLimits
+from heyrobot.errors import ConfigError, ScenarioError
+from heyrobot.robots.sim import (
+    CameraConfig,
+    ObservationNoise,
+    Scene,
+    SimConfig,
+    SimRobot,
+    SocialForceParams,
+)
+
+__all__ = [
+    "ScenarioInfo",
+    "ScenarioOptions",
+    "describe",
+    "make",
+    "names",
+    "options_of",
+    "register",
+]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScenarioOptions:
+    """Options every scenario accepts; scenarios subclass this to add their own."""
+
+    humans: int = 10
+    """Number of pedestrians (besides a person to follow)."""
+    dt: float = 0.1
+    """Control period [s]."""
+    limits: UnicycleLimits = field(default_factory=UnicycleLimits)
+    """Robot actuator and speed limits."""
+    max_time: float = 60.0
+    """Episode time limit [s]."""
+    robot_radius: float = 0.3
+    """Robot radius [m]."""
+    human_radius: float = 0.3
+    """Pedestrian radius [m]."""
+    goal_tolerance: float = 1.0
+    """Distance to the path end or goal at which the task is reached [m]."""
+    obstacle_radius: float = 8.0
+    """Walls closer than this are reported in observations [m]."""
+    sensing_radius: float = math.inf
+    """Pedestrians closer than this are reported in observations [m]."""
+    noise: ObservationNoise = field(default_factory=ObservationNoise)
+    """Observation noise."""
+    social_force: SocialForceParams = field(default_factory=SocialForceParams)
+    """Pedestrian model parameters."""
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    """Camera settings."""
+
+    def __post_init__(self) -> None:
+        if (
+            isinstance(self.humans, bool)
+            or not isinstance(self.humans, int)
+            or not 0 <= self.humans <= 500
+        ):
+            raise ScenarioError(f"humans must be an integer in 0..500, got {self.humans!r}")
+
+    def sim_config(self) -> SimConfig:
+        """The :class:`SimConfig` these options describe."""
+        return SimConfig(
+            dt=self.dt,
+            limits=self.limits,
+            robot_radius=self.robot_radius,
+            human_radius=self.human_radius,
+            max_time=self.max_time,
+            goal_tolerance=self.goal_tolerance,
+            obstacle_radius=self.obstacle_radius,
+            sensing_radius=self.sensing_radius,
+            noise=self.noise,
+            social_force=self.social_force,
+            camera=self.camera,
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScenarioInfo:
+    """A registered scenario."""
+
+    name: str
+    """Registry name."""
+    description: str
+    """One line on what the scenario is."""
+    options: type[ScenarioOptions]
+    """Options dataclass the factory takes."""
+    build: Callable[[Any], Scene]
+    """Builds the scene from validated options."""
+
+
+_REGISTRY: dict[str, ScenarioInfo] = {}
+
+
+def register(
+    name: str,
+    build: Callable[[Any], Scene],
+    *,
+    options: type[ScenarioOptions] = ScenarioOptions,
+    description: str = "",
+    replace: bool = False,
+) -> None:
+    """Add a scenario to the registry.
+
+    Args:
+        name: Registry name (an identifier such as ``"my_hall"``).
+        build: Function from an ``options`` instance to the :class:`~heyrobot.robots.sim.Scene`.
+        options: The options dataclass (a subclass of :class:`ScenarioOptions`).
+        description: One line shown by :func:`describe`.
+        replace: Allow replacing an existing scenario of that name.
+
+    Raises:
+        ScenarioError: If the name is taken (and ``replace`` is false), not an identifier, or
+            ``options`` is not a :class:`ScenarioOptions` dataclass.
+    """
+    if not name.isidentifier():
+        raise ScenarioError(f"scenario names must be identifiers, got {name!r}")
+    if name in _REGISTRY and not replace:
+        raise ScenarioError(
+            f"scenario {name!r} is already registered; pass replace=True to replace it"
+        )
+    if not (isinstance(options, type) and issubclass(options, ScenarioOptions)):
+        raise ScenarioError("options must be a subclass of ScenarioOptions")
+    _REGISTRY[name] = ScenarioInfo(name=name, description=description, options=options, build=build)
+
+
+def names() -> tuple[str, ...]:
+    """Names of the registered scenarios, sorted."""
+    return tuple(sorted(_REGISTRY))
+
+
+def describe() -> dict[str, str]:
+    """Scenario names mapped to their one-line descriptions."""
+    return {name: _REGISTRY[name].description for name in names()}
+
+
+def _info(name: str) -> ScenarioInfo:
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise ScenarioError(
+            f"unknown scenario {name!r}; choose one of: {', '.join(names())}"
+        ) from None
+
+
+def options_of(name: str) -> tuple[str, ...]:
+    """The option names scenario ``name`` accepts, sorted.
+
+    Raises:
+        ScenarioError: If the scenario is unknown.
+    """
+    return tuple(sorted(f.name for f in dataclasses.fields(_info(name).options)))
+
+
+def make(name: str, *, seed: int | None = None, **options: Any) -> SimRobot:
+    """Build a :class:`~heyrobot.robots.sim.SimRobot` for a named scenario.
+
+    Args:
+        name: A registered scenario (see :func:`names`).
+        seed: Seed of the first episode (``reset()`` without a seed uses it).
+        **options: Scenario options (see :func:`options_of`), e.g. ``humans=12``.
+
+    Returns:
+        A robot ready to be reset.
+
+    Raises:
+        ScenarioError: For an unknown scenario, an unknown option or an invalid value.
+    """
+    info = _info(name)
+    valid = options_of(name)
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        raise ScenarioError(
+            f"unknown option(s) {', '.join(unknown)} for scenario {name!r}; "
+            f"valid options: {', '.join(valid)}"
+        )
+    try:
+        opts = info.options(**options)
+        scene = info.build(opts)
+        config = opts.sim_config()
+    except ScenarioError:
+        raise
+    except (ConfigError, TypeError) as exc:
+        raise ScenarioError(f"invalid option for scenario {name!r}: {exc}") from exc
+    return SimRobot(scene, config=config, seed=seed)
