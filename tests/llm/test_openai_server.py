@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import email.utils
 import json
 import socket
 import threading
@@ -13,7 +14,13 @@ from typing import Any, Literal
 import pytest
 from pydantic import BaseModel
 
-from heyrobot.errors import LLMConnectionError, LLMRateLimited, LLMRefusal, LLMTimeout
+from heyrobot.errors import (
+    LLMConnectionError,
+    LLMInvalidResponse,
+    LLMRateLimited,
+    LLMRefusal,
+    LLMTimeout,
+)
 from heyrobot.llm import Message, OpenAIClient, from_spec
 
 ChatAnswer = Callable[..., dict[str, Any]]
@@ -94,6 +101,22 @@ class _Handler(BaseHTTPRequestHandler):
             self.wfile.flush()
             self.connection.shutdown(socket.SHUT_RDWR)
             self.close_connection = True
+        elif kind == "close_delimited":  # no Content-Length: the body ends when the socket does
+            (payload,) = args
+            raw = json.dumps(payload).encode()
+            self._head(200, {"Connection": "close"})
+            self.wfile.write(raw[: len(raw) // 2])
+            self.wfile.flush()
+            self.connection.shutdown(socket.SHUT_RDWR)
+            self.close_connection = True
+        elif kind == "chunked":
+            (payload,) = args
+            raw = json.dumps(payload).encode()
+            self._head(200, {"Transfer-Encoding": "chunked"})
+            for start in range(0, len(raw), 16):
+                piece = raw[start : start + 16]
+                self.wfile.write(b"%x\r\n%s\r\n" % (len(piece), piece))
+            self.wfile.write(b"0\r\n\r\n")
         elif kind == "hangup":  # close without answering at all
             self.connection.shutdown(socket.SHUT_RDWR)
             self.close_connection = True
@@ -255,3 +278,50 @@ def test_nobody_listening_is_a_connection_error() -> None:
         client.complete(USER, Route)
     assert time.monotonic() - started < 1.5
     assert client.calls[0].attempts == 3
+
+
+def test_chunked_answer(server: FakeOpenAI, chat_answer: ChatAnswer) -> None:
+    server.script = [("chunked", chat_answer(json.dumps({"action": "retune", "reason": "r"})))]
+    with make_client(server) as client:
+        assert client.complete(USER, Route).reason == "r"
+
+
+def test_close_delimited_body_cut_off(server: FakeOpenAI, chat_answer: ChatAnswer) -> None:
+    ok = json.dumps({"action": "retune", "reason": "r"})
+    server.script = [("close_delimited", chat_answer()), ("answer", chat_answer(ok))]
+    with make_client(server) as client:
+        assert client.complete(USER, Route).action == "retune"
+    server.script = [("close_delimited", chat_answer())] * 2
+    with make_client(server, max_retries=1) as client, pytest.raises(LLMConnectionError):
+        client.complete(USER, Route)
+
+
+def test_retry_after_http_date(server: FakeOpenAI, chat_answer: ChatAnswer) -> None:
+    ok = json.dumps({"action": "retune", "reason": "r"})
+    target = int(time.time()) + 2  # HTTP dates have one-second resolution: wait in (1, 2] s
+    date = email.utils.formatdate(target, usegmt=True)
+    server.script = [("error", 503, {"Retry-After": date}, b""), ("answer", chat_answer(ok))]
+    started = time.monotonic()
+    with make_client(server) as client:
+        client.complete(USER, Route)
+    assert time.monotonic() - started >= 0.95
+
+
+def test_malformed_content_is_not_retried(server: FakeOpenAI, chat_answer: ChatAnswer) -> None:
+    server.script = [("answer", chat_answer('{"action": "retune", "reason": '))]
+    with make_client(server) as client, pytest.raises(LLMInvalidResponse) as info:
+        client.complete(USER, Route)
+    assert info.value.raw_text == '{"action": "retune", "reason": '
+    assert len(server.bodies) == 1
+
+
+def test_the_client_recovers_after_a_cut_connection(
+    server: FakeOpenAI, chat_answer: ChatAnswer
+) -> None:
+    ok = json.dumps({"action": "perceive", "reason": "r"})
+    server.script = [("stall_body", 30.0, chat_answer()), ("answer", chat_answer(ok))]
+    with make_client(server, timeout=0.5) as client:
+        with pytest.raises(LLMTimeout):
+            client.complete(USER, Route)
+        assert client.complete(USER, Route).action == "perceive"
+    assert [stats.error for stats in client.calls] == ["LLMTimeout", None]
