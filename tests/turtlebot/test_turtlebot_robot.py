@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import serial
 
-from heyrobot.errors import MissingExtraError, RobotError, RobotLinkError
+from heyrobot.errors import ConfigError, MissingExtraError, RobotError, RobotLinkError
 from heyrobot.robots import Command, HumanState, RobotInterface, TaskContext
 from heyrobot.robots.turtlebot import (
     IMAGE_SHAPE,
@@ -237,6 +237,13 @@ def test_unopenable_port_is_a_link_error(tmp_path: object) -> None:
         TurtlebotRobot(f"{tmp_path}/no-such-device")
 
 
+def test_invalid_arguments_raise_config_errors(emulator: KobukiEmulator) -> None:
+    with pytest.raises(ConfigError, match="dt"):
+        TurtlebotRobot(emulator.port, dt=0.0)
+    with pytest.raises(ConfigError, match="obstacles"):
+        TurtlebotRobot(emulator.port, obstacles=[[1.0, 2.0]])
+
+
 def test_silent_base_is_a_link_error() -> None:
     emu = KobukiEmulator()  # never started: the port exists but nothing answers
     try:
@@ -270,8 +277,12 @@ def test_emulator_validates_incoming_packets(emulator: KobukiEmulator) -> None:
 def test_emulated_turtlebot_factory_with_walking_humans() -> None:
     walker = HumanState(id=7, x=3.0, y=0.0, vx=-0.5, vy=0.0)
     task = TaskContext(goal=(4.0, 0.0))
-    with emulated_turtlebot(humans=[walker], task=task, initial_pose=(1.0, 2.0, 0.5)) as robot:
+    wall = [[[0.0, 3.0], [5.0, 3.0]]]
+    with emulated_turtlebot(
+        humans=[walker], task=task, initial_pose=(1.0, 2.0, 0.5), obstacles=wall
+    ) as robot:
         first = robot.reset()
+        assert first.obstacles.tolist() == wall
         assert (first.robot.x, first.robot.y, first.robot.theta) == (1.0, 2.0, 0.5)
         assert first.task.goal == (4.0, 0.0)
         drive(robot, 4, a=0.5)

@@ -47,7 +47,11 @@ from heyrobot.robots.turtlebot._protocol import (
     velocity_from_base_control,
 )
 
-__all__ = ["EmulatorState", "KobukiEmulator", "RecordedCommand"]
+__all__ = [
+    "EmulatorState",
+    "KobukiEmulator",
+    "RecordedCommand",
+]
 
 _log = logging.getLogger(__name__)
 

@@ -13,7 +13,12 @@ from heyrobot.robots.turtlebot._protocol import (
     InertialSensorData,
 )
 
-__all__ = ["Odometry", "encoder_delta", "timestamp_delta_ms", "wrap_angle"]
+__all__ = [
+    "Odometry",
+    "encoder_delta",
+    "timestamp_delta_ms",
+    "wrap_angle",
+]
 
 
 def wrap_angle(angle: float) -> float:

@@ -12,7 +12,7 @@ from types import TracebackType
 from typing import Any, Literal
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from heyrobot.dynamics import UnicycleLimits
 from heyrobot.errors import ConfigError, MissingExtraError, RobotError, RobotLinkError
@@ -35,7 +35,13 @@ from heyrobot.robots.turtlebot._protocol import (
     frame,
 )
 
-__all__ = ["IMAGE_SHAPE", "KOBUKI_LIMITS", "StopReason", "TurtlebotRobot", "emulated_turtlebot"]
+__all__ = [
+    "IMAGE_SHAPE",
+    "KOBUKI_LIMITS",
+    "StopReason",
+    "TurtlebotRobot",
+    "emulated_turtlebot",
+]
 
 _log = logging.getLogger(__name__)
 
@@ -85,6 +91,8 @@ class TurtlebotRobot:
             tracker's world frame.
         send_rate_hz: Rate at which the current command is resent [Hz].
         connect_timeout_s: How long to wait for the first feedback [s].
+        obstacles: Known static walls as segments ``(M, 2, 2)`` in the world frame (from a
+            map of the room), reported in every observation; none by default.
 
     Raises:
         MissingExtraError: If pyserial is not installed.
@@ -105,6 +113,7 @@ class TurtlebotRobot:
         initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
         send_rate_hz: float = 50.0,
         connect_timeout_s: float = 2.0,
+        obstacles: ArrayLike | None = None,
     ) -> None:
         checks = {
             "dt": dt,
@@ -132,6 +141,12 @@ class TurtlebotRobot:
         self._send_period = 1.0 / send_rate_hz
         self._connect_timeout = float(connect_timeout_s)
         self._task = task if task is not None else TaskContext()
+        walls = np.zeros((0, 2, 2)) if obstacles is None else np.asarray(obstacles, dtype=float)
+        if walls.size == 0:
+            walls = walls.reshape((0, 2, 2))
+        if walls.ndim != 3 or walls.shape[1:] != (2, 2) or not np.all(np.isfinite(walls)):
+            raise ConfigError(f"obstacles must be finite segments (M, 2, 2), got {walls.shape}")
+        self._obstacles = walls
         x0, y0, theta0 = initial_pose
         self._initial_pose = (float(x0), float(y0), float(theta0))
         self._humans: HumanSource = humans if humans is not None else StaticHumanSource()
@@ -351,6 +366,7 @@ class TurtlebotRobot:
             time=time.monotonic() - self._t0,
             robot=RobotState(x=odo.x, y=odo.y, theta=odo.theta, v=odo.v, omega=odo.omega),
             humans=humans,
+            obstacles=self._obstacles,
             task=self._task,
             stopped=stopped,
         )
@@ -476,6 +492,7 @@ def emulated_turtlebot(
     limits: UnicycleLimits = KOBUKI_LIMITS,
     command_timeout_s: float = 0.6,
     feedback_timeout_s: float = 0.2,
+    obstacles: ArrayLike | None = None,
 ) -> Iterator[TurtlebotRobot]:
     """A :class:`TurtlebotRobot` connected to a running :class:`KobukiEmulator`.
 
@@ -494,6 +511,8 @@ def emulated_turtlebot(
         limits: Speed, acceleration and turn-rate limits.
         command_timeout_s: See :class:`TurtlebotRobot`.
         feedback_timeout_s: See :class:`TurtlebotRobot`.
+        obstacles: Static walls ``(M, 2, 2)`` reported in the observations (the emulated
+            base itself drives through them).
     """
     if humans is None or isinstance(humans, HumanSource):
         source = humans
@@ -512,6 +531,7 @@ def emulated_turtlebot(
             feedback_timeout_s=feedback_timeout_s,
             task=task,
             initial_pose=initial_pose,
+            obstacles=obstacles,
         )
         with robot:
             yield robot
