@@ -8,7 +8,8 @@ holds the active spec with its importance ratings and parameter values.
 """
 
 from heyrobot.costs._behavior import DEFAULT_RATING, MAX_RATING, Behavior, weights_from_ratings
-from heyrobot.costs._compile import CompiledCost, compile_cost, normalize_spec
+from heyrobot.costs._bench import benchmark_compile_cost
+from heyrobot.costs._compile import CompiledCost, ValidationSample, compile_cost, normalize_spec
 from heyrobot.costs._expr import (
     FUNCTIONS,
     MAX_DEPTH,
@@ -78,6 +79,8 @@ __all__ = [
     "TEMPLATE_NAMES",
     "TemplateName",
     "TermSpec",
+    "ValidationSample",
+    "benchmark_compile_cost",
     "builtin_param",
     "canonical_expression",
     "compile_cost",

@@ -31,7 +31,7 @@ from heyrobot.costs._templates import (
 )
 from heyrobot.errors import CostSpecError
 
-__all__ = ["CompiledCost", "compile_cost", "normalize_spec"]
+__all__ = ["CompiledCost", "ValidationSample", "compile_cost", "normalize_spec"]
 
 FloatArray = NDArray[np.float64]
 
@@ -228,6 +228,13 @@ class CompiledCost:
             raise CostSpecError(f"weights must be finite and non-negative, got {dict(weights)}")
         return out
 
+    def validation_sample(self) -> ValidationSample:
+        """The deterministic points at which the cost was validated."""
+        samples = _samples(self.layout, self.spec, self.limits)
+        return ValidationSample(
+            x=samples.x, u=samples.u, ctx=samples.ctx, p=samples.p, n_active=samples.n_active
+        )
+
     def evaluate(
         self,
         x: Any,
@@ -261,16 +268,25 @@ class CompiledCost:
         return {name: float(v) for name, v in zip(self.term_names, flat, strict=True)}
 
 
-@dataclass(frozen=True)
-class _Samples:
-    x: FloatArray  # (4, n)
-    u: FloatArray  # (2, n)
-    ctx: FloatArray  # (size, n)
-    p: FloatArray  # (n_params, n)
+@dataclass(frozen=True, kw_only=True)
+class ValidationSample:
+    """Sample points, one per column: where :func:`compile_cost` checks a cost."""
+
+    x: FloatArray
+    """States, shape ``(4, n)``."""
+    u: FloatArray
+    """Inputs, shape ``(2, n)``."""
+    ctx: FloatArray
+    """Contexts, shape ``(layout.size, n)``."""
+    p: FloatArray
+    """Parameter values, shape ``(n_params, n)``."""
     n_active: NDArray[np.int64]
+    """Number of active human slots at each point, shape ``(n,)``."""
 
 
-def _samples(layout: ContextLayout, spec: CostSpec, limits: CostLimits) -> _Samples:
+
+
+def _samples(layout: ContextLayout, spec: CostSpec, limits: CostLimits) -> ValidationSample:
     """A deterministic sample of states, inputs, contexts and parameters within bounds."""
     n = limits.n_samples
     rng = np.random.default_rng(_SEED)
@@ -313,10 +329,10 @@ def _samples(layout: ContextLayout, spec: CostSpec, limits: CostLimits) -> _Samp
         p[j] = rng.uniform(param.min, param.max, n) if param.max > param.min else param.min
         p[j, 0], p[j, 1] = param.min, param.max
         p[j, 2] = param.value
-    return _Samples(x=x, u=u, ctx=ctx, p=p, n_active=n_active)
+    return ValidationSample(x=x, u=u, ctx=ctx, p=p, n_active=n_active)
 
 
-def _describe_sample(samples: _Samples, k: int, spec: CostSpec) -> str:
+def _describe_sample(samples: ValidationSample, k: int, spec: CostSpec) -> str:
     x, u = samples.x[:, k], samples.u[:, k]
     text = (
         f"x={x[0]:.3g}, y={x[1]:.3g}, theta={x[2]:.3g}, v={x[3]:.3g}, a={u[0]:.3g}, "
@@ -484,7 +500,7 @@ def _culprit(
     ctx: Any,
     p: Any,
     terms: Any,
-    samples: _Samples,
+    samples: ValidationSample,
     k: int,
     what: str,
 ) -> str:

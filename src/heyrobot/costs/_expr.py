@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import ast
 import math
+import re
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -43,7 +44,7 @@ MAX_SOURCE_LENGTH = 1000
 """Longest accepted expression source, in characters (checked before parsing)."""
 MAX_NODES = 300
 """Largest accepted number of syntax-tree nodes."""
-MAX_DEPTH = 30
+MAX_DEPTH = 40
 """Deepest accepted nesting of the syntax tree (and of brackets, checked before parsing)."""
 MAX_EXPONENT = 4.0
 """Largest accepted magnitude of a constant exponent in ``base ** e``."""
@@ -176,7 +177,7 @@ def _prescan(source: object) -> str:
         if char == "\n":
             line, col = line + 1, 0
             continue
-        if not (char.isascii() and (char.isprintable() or char == "\t")):
+        if not (char.isascii() and (char.isprintable() or char in "\t\r")):
             raise CostSpecError(
                 f"character {char!r} at line {line}, column {col} is not allowed: "
                 "use plain ASCII letters, digits, spaces and operators"
@@ -221,7 +222,8 @@ def _parse(source: object) -> tuple[str, ast.Expression]:
         if depth > MAX_DEPTH:
             raise CostSpecError(
                 f"the expression is nested more than {MAX_DEPTH} levels deep "
-                f"{_position(node)}: simplify it"
+                f"{_position(node)} (a long chain of + or * counts as nesting): simplify it or "
+                "split it into several terms"
             )
         for child in ast.iter_child_nodes(node):
             if isinstance(child, (ast.expr_context, ast.operator, ast.unaryop, ast.cmpop,
@@ -318,9 +320,7 @@ class _Compiler:
             self.names.append(ident)
             return None
         if ident not in self.symbols:
-            known = ", ".join(sorted(self.symbols))
-            if len(known) > 600:
-                known = known[:600] + ", ..."
+            known = _known_names(self.symbols)
             raise CostSpecError(
                 f"unknown name {ident!r} {_position(node)}: use one of the known symbols "
                 f"({known}), or declare a new tunable parameter in 'params'"
@@ -439,6 +439,29 @@ class _Compiler:
         return self.expr(node)
 
 
+def _known_names(symbols: Mapping[str, Any]) -> str:
+    """Sorted symbol names, with numbered families shortened to ``human_x_0..5``."""
+    families: dict[str, list[int]] = {}
+    plain: list[str] = []
+    for name in symbols:
+        match = _NUMBERED.match(name)
+        if match:
+            families.setdefault(match.group(1), []).append(int(match.group(2)))
+        else:
+            plain.append(name)
+    for stem, numbers in families.items():
+        numbers.sort()
+        if len(numbers) > 2 and numbers == list(range(numbers[0], numbers[-1] + 1)):
+            plain.append(f"{stem}_{numbers[0]}..{numbers[-1]}")
+        else:
+            plain.extend(f"{stem}_{n}" for n in numbers)
+    text = ", ".join(sorted(plain))
+    return text if len(text) <= 800 else text[:800] + ", ..."
+
+
+_NUMBERED = re.compile(r"(.+)_(\d+)\Z")
+
+
 def _symbol_kind(symbols: Mapping[str, Any]) -> Any:
     kinds: set[Any] = set()
     for name, value in symbols.items():
@@ -470,7 +493,7 @@ def _compile(source: object, symbols: Mapping[str, Any]) -> tuple[Any, tuple[str
                 "use scalar symbols"
             )
         if result.is_constant():
-            value = float(ca.evalf(result)) if kind is ca.SX else float(ca.DM(result))
+            value = float(ca.evalf(result))
             if not math.isfinite(value):
                 raise CostSpecError(
                     f"the expression is the constant {value}, which is not finite (division by "

@@ -176,7 +176,8 @@ class CostSpec(_Frozen):
         description=(
             "Tunable parameters used by the terms (e.g. v_ref for the velocity template, "
             "d_safe for safe_distance, or new ones your custom terms need). Use a parameter "
-            "rather than a hard-coded number for any value a user may want to change."
+            "rather than a hard-coded number for any value a user may want to change. The "
+            "bounds of v_ref and d_safe are fixed by the robot's configuration."
         )
     )
 
