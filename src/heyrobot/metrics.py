@@ -1,0 +1,414 @@
+"""Navigation metrics per episode and their aggregation into the paper's table.
+
+Per episode (:func:`episode_metrics`, from arrays of times, robot states, commands and human
+positions):
+
+- ``collisions``: number of collision events (a contact that starts; a contact lasting several
+  samples counts once). ``collided`` is whether there was at least one.
+- ``success``: whether the task was reached (given, or computed from a target point).
+- ``duration`` [s]: last time minus first time.
+- ``path_length`` [m]: length of the driven polyline.
+- ``min_distance`` [m]: the paper's "Min Dist.": the smallest surface-to-surface distance to a
+  human, i.e. centre distance minus robot radius minus human radius (``inf`` without humans).
+- ``mean_speed`` [m/s]: mean of ``|v|`` over the samples.
+- ``mean_abs_acceleration`` [m/s^2], ``mean_abs_angular_velocity`` [rad/s]: means of the
+  commanded ``|a|`` and ``|omega|``.
+- ``mean_abs_jerk`` [m/s^3]: mean of ``|da/dt|`` between consecutive commands.
+- ``time_intimate`` / ``time_personal`` [s]: time during which the closest human is nearer
+  than 0.45 m / 1.2 m (surface to surface; Hall's intimate and personal zones). Sample ``k``
+  stands for the interval ``[t_k, t_k+1)``.
+
+Across episodes (:func:`aggregate`): the collision rate (fraction of episodes with at least one
+collision), the success rate, and mean and standard deviation (sample, ``ddof=1``; 0 for a
+single episode) of every other metric. :func:`format_table` renders rows the way the paper's
+navigation table does: ``14.1 (0.8)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from heyrobot.errors import ConfigError
+
+__all__ = [
+    "ALL_COLUMNS",
+    "INTIMATE_DISTANCE",
+    "PAPER_COLUMNS",
+    "PERSONAL_DISTANCE",
+    "Column",
+    "EpisodeMetrics",
+    "MetricsSummary",
+    "Stat",
+    "aggregate",
+    "episode_metrics",
+    "format_row",
+    "format_table",
+    "reached_target",
+]
+
+FloatArray = NDArray[np.float64]
+
+INTIMATE_DISTANCE = 0.45
+"""Upper bound of the intimate zone [m] (surface to surface)."""
+PERSONAL_DISTANCE = 1.2
+"""Upper bound of the personal zone [m] (surface to surface)."""
+
+Column = Literal[
+    "collision_rate",
+    "success_rate",
+    "duration",
+    "path_length",
+    "min_distance",
+    "mean_speed",
+    "mean_abs_acceleration",
+    "mean_abs_angular_velocity",
+    "mean_abs_jerk",
+    "time_intimate",
+    "time_personal",
+]
+"""A column of the navigation table."""
+
+PAPER_COLUMNS: tuple[Column, ...] = (
+    "collision_rate",
+    "duration",
+    "path_length",
+    "min_distance",
+    "mean_speed",
+    "mean_abs_acceleration",
+    "mean_abs_angular_velocity",
+)
+"""The columns of the paper's navigation table, in its order."""
+
+ALL_COLUMNS: tuple[Column, ...] = (
+    *PAPER_COLUMNS[:1],
+    "success_rate",
+    *PAPER_COLUMNS[1:],
+    "mean_abs_jerk",
+    "time_intimate",
+    "time_personal",
+)
+"""Every column."""
+
+_HEADERS: dict[Column, str] = {
+    "collision_rate": "Col. rate",
+    "success_rate": "Success",
+    "duration": "Dur. [s]",
+    "path_length": "Path len [m]",
+    "min_distance": "Min Dist. [m]",
+    "mean_speed": "v [m/s]",
+    "mean_abs_acceleration": "a [m/s^2]",
+    "mean_abs_angular_velocity": "omega [rad/s]",
+    "mean_abs_jerk": "jerk [m/s^3]",
+    "time_intimate": "Intimate [s]",
+    "time_personal": "Personal [s]",
+}
+_DECIMALS: dict[Column, int] = {
+    "collision_rate": 2,
+    "success_rate": 2,
+    "duration": 1,
+    "path_length": 2,
+    "min_distance": 2,
+    "mean_speed": 2,
+    "mean_abs_acceleration": 2,
+    "mean_abs_angular_velocity": 2,
+    "mean_abs_jerk": 2,
+    "time_intimate": 1,
+    "time_personal": 1,
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class EpisodeMetrics:
+    """Metrics of one episode (definitions in the module docstring)."""
+
+    collisions: int
+    """Number of collision events."""
+    success: bool
+    """Whether the task was reached."""
+    duration: float
+    """Episode duration [s]."""
+    path_length: float
+    """Driven distance [m]."""
+    min_distance: float
+    """Smallest surface-to-surface distance to a human [m]; ``inf`` without humans."""
+    mean_speed: float
+    """Mean ``|v|`` [m/s]."""
+    mean_abs_acceleration: float
+    """Mean commanded ``|a|`` [m/s^2]."""
+    mean_abs_angular_velocity: float
+    """Mean commanded ``|omega|`` [rad/s]."""
+    mean_abs_jerk: float
+    """Mean ``|da/dt|`` [m/s^3]."""
+    time_intimate: float
+    """Time with a human closer than 0.45 m [s]."""
+    time_personal: float
+    """Time with a human closer than 1.2 m [s]."""
+
+    @property
+    def collided(self) -> bool:
+        """Whether at least one collision happened."""
+        return self.collisions > 0
+
+
+@dataclass(frozen=True, kw_only=True)
+class Stat:
+    """Mean and standard deviation of a metric over episodes."""
+
+    mean: float
+    """Mean (``nan`` when no episode has a finite value)."""
+    std: float
+    """Sample standard deviation (0 for one episode)."""
+
+    def format(self, decimals: int) -> str:
+        """``"mean (std)"`` with ``decimals`` digits, or ``"-"`` when undefined."""
+        if not math.isfinite(self.mean):
+            return "-"
+        return f"{self.mean:.{decimals}f} ({self.std:.{decimals}f})"
+
+
+@dataclass(frozen=True, kw_only=True)
+class MetricsSummary:
+    """Metrics aggregated over episodes: one row of the navigation table."""
+
+    episodes: int
+    """Number of episodes."""
+    collision_rate: float
+    """Fraction of episodes with at least one collision."""
+    success_rate: float
+    """Fraction of successful episodes."""
+    duration: Stat
+    """Episode duration [s]."""
+    path_length: Stat
+    """Driven distance [m]."""
+    min_distance: Stat
+    """Smallest surface distance to a human [m] (over episodes that had humans)."""
+    mean_speed: Stat
+    """Mean speed [m/s]."""
+    mean_abs_acceleration: Stat
+    """Mean ``|a|`` [m/s^2]."""
+    mean_abs_angular_velocity: Stat
+    """Mean ``|omega|`` [rad/s]."""
+    mean_abs_jerk: Stat
+    """Mean ``|jerk|`` [m/s^3]."""
+    time_intimate: Stat
+    """Time in the intimate zone [s]."""
+    time_personal: Stat
+    """Time in the personal zone [s]."""
+
+
+def _array(values: ArrayLike, what: str, ndim: int) -> FloatArray:
+    try:
+        array = np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{what} must be numeric: {exc}") from exc
+    if array.ndim != ndim:
+        raise ConfigError(f"{what} must have {ndim} dimension(s), got shape {array.shape}")
+    return array
+
+
+def reached_target(
+    states: ArrayLike, target: tuple[float, float], *, tolerance: float = 1.0
+) -> bool:
+    """Whether any position in ``states`` ``(T, >=2)`` came within ``tolerance`` of ``target``."""
+    xy = _array(states, "states", 2)[:, :2]
+    if xy.shape[0] == 0:
+        return False
+    distance = np.hypot(xy[:, 0] - target[0], xy[:, 1] - target[1])
+    return bool(np.min(distance) < tolerance)
+
+
+def _events(flags: NDArray[np.bool_]) -> int:
+    if flags.size == 0:
+        return 0
+    starts = flags[1:] & ~flags[:-1]
+    return int(flags[0]) + int(np.count_nonzero(starts))
+
+
+def episode_metrics(
+    times: ArrayLike,
+    states: ArrayLike,
+    commands: ArrayLike,
+    humans: ArrayLike | None = None,
+    *,
+    human_radii: ArrayLike = 0.3,
+    robot_radius: float = 0.3,
+    collisions: ArrayLike | None = None,
+    success: bool | None = None,
+    target: tuple[float, float] | None = None,
+    goal_tolerance: float = 1.0,
+) -> EpisodeMetrics:
+    """Compute the metrics of one episode.
+
+    Args:
+        times: Sample times ``(T,)`` [s], increasing.
+        states: Robot states ``(T, >=4)``: ``x, y, theta, v`` per sample.
+        commands: Commands ``(K, 2)``: ``a, omega``; ``commands[k]`` is applied from
+            ``times[k]`` on, so ``K`` is ``T - 1`` (or ``T``, the last one then unused).
+        humans: Human positions ``(T, n, 2)``; ``nan`` where a person is absent.
+        human_radii: Human radii: a scalar, ``(n,)`` or ``(T, n)`` [m].
+        robot_radius: Robot radius [m].
+        collisions: Per-sample collision flags ``(T,)`` (e.g. ``Observation.collision``).
+            Without them, a collision is a negative surface distance to a human.
+        success: Whether the task was reached; if ``None``, computed from ``target``
+            (``False`` without a target).
+        target: Point whose reaching is success [m].
+        goal_tolerance: Distance to ``target`` that counts as reached [m].
+
+    Returns:
+        The episode's metrics.
+
+    Raises:
+        ConfigError: If the shapes do not match or ``times`` is not increasing.
+    """
+    t = _array(times, "times", 1)
+    x = _array(states, "states", 2)
+    u = _array(commands, "commands", 2)
+    count = t.shape[0]
+    if count < 1:
+        raise ConfigError("an episode needs at least one sample")
+    if x.shape[0] != count or x.shape[1] < 4:
+        raise ConfigError(f"states must have shape ({count}, >=4), got {x.shape}")
+    if u.shape[1:] != (2,) or u.shape[0] not in (count - 1, count):
+        raise ConfigError(
+            f"commands must have shape ({count - 1}, 2) or ({count}, 2), got {u.shape}"
+        )
+    dt = np.diff(t)
+    if np.any(dt <= 0.0):
+        raise ConfigError("times must be strictly increasing")
+    u = u[: max(count - 1, 0)]
+
+    surface = np.full(count, np.inf)
+    if humans is not None:
+        h = _array(humans, "humans", 3)
+        if h.shape[0] != count or h.shape[2] != 2:
+            raise ConfigError(f"humans must have shape ({count}, n, 2), got {h.shape}")
+        if h.shape[1]:
+            radii = np.broadcast_to(np.asarray(human_radii, dtype=float), h.shape[:2])
+            centre = np.hypot(h[..., 0] - x[:, None, 0], h[..., 1] - x[:, None, 1])
+            gap = centre - robot_radius - radii
+            gap = np.where(np.isnan(gap), np.inf, gap)
+            surface = gap.min(axis=1)
+
+    if collisions is not None:
+        flags = np.asarray(collisions, dtype=bool).reshape(-1)
+        if flags.shape[0] != count:
+            raise ConfigError(f"collisions must have shape ({count},), got {flags.shape}")
+    else:
+        flags = surface < 0.0
+    if success is None:
+        success = target is not None and reached_target(x, target, tolerance=goal_tolerance)
+
+    step = np.hypot(np.diff(x[:, 0]), np.diff(x[:, 1]))
+    a = u[:, 0]
+    jerk = np.abs(np.diff(a)) / dt[: max(len(a) - 1, 0)] if len(a) > 1 else np.zeros(0)
+    inside = surface[:-1]
+    return EpisodeMetrics(
+        collisions=_events(flags),
+        success=bool(success),
+        duration=float(t[-1] - t[0]),
+        path_length=float(step.sum()),
+        min_distance=float(surface.min()),
+        mean_speed=float(np.mean(np.abs(x[:, 3]))),
+        mean_abs_acceleration=float(np.mean(np.abs(a))) if len(a) else 0.0,
+        mean_abs_angular_velocity=float(np.mean(np.abs(u[:, 1]))) if len(u) else 0.0,
+        mean_abs_jerk=float(np.mean(jerk)) if len(jerk) else 0.0,
+        time_intimate=float(dt[inside < INTIMATE_DISTANCE].sum()),
+        time_personal=float(dt[inside < PERSONAL_DISTANCE].sum()),
+    )
+
+
+def _stat(values: Sequence[float]) -> Stat:
+    finite = np.array([v for v in values if math.isfinite(v)], dtype=float)
+    if finite.size == 0:
+        return Stat(mean=math.nan, std=math.nan)
+    std = float(np.std(finite, ddof=1)) if finite.size > 1 else 0.0
+    return Stat(mean=float(np.mean(finite)), std=std)
+
+
+def aggregate(episodes: Sequence[EpisodeMetrics]) -> MetricsSummary:
+    """Aggregate episodes into one table row.
+
+    Raises:
+        ConfigError: If ``episodes`` is empty.
+    """
+    if not episodes:
+        raise ConfigError("aggregate needs at least one episode")
+    n = len(episodes)
+    return MetricsSummary(
+        episodes=n,
+        collision_rate=sum(e.collided for e in episodes) / n,
+        success_rate=sum(e.success for e in episodes) / n,
+        duration=_stat([e.duration for e in episodes]),
+        path_length=_stat([e.path_length for e in episodes]),
+        min_distance=_stat([e.min_distance for e in episodes]),
+        mean_speed=_stat([e.mean_speed for e in episodes]),
+        mean_abs_acceleration=_stat([e.mean_abs_acceleration for e in episodes]),
+        mean_abs_angular_velocity=_stat([e.mean_abs_angular_velocity for e in episodes]),
+        mean_abs_jerk=_stat([e.mean_abs_jerk for e in episodes]),
+        time_intimate=_stat([e.time_intimate for e in episodes]),
+        time_personal=_stat([e.time_personal for e in episodes]),
+    )
+
+
+def _check_columns(columns: Sequence[Column]) -> None:
+    unknown = [c for c in columns if c not in _HEADERS]
+    if unknown:
+        raise ConfigError(f"unknown column(s) {unknown}; choose from {', '.join(ALL_COLUMNS)}")
+
+
+def format_row(summary: MetricsSummary, columns: Sequence[Column] = PAPER_COLUMNS) -> list[str]:
+    """The cells of one table row: rates as ``0.00``, the rest as ``mean (std)``.
+
+    Raises:
+        ConfigError: For an unknown column.
+    """
+    _check_columns(columns)
+    cells = []
+    for column in columns:
+        decimals = _DECIMALS[column]
+        if column == "collision_rate":
+            cells.append(f"{summary.collision_rate:.{decimals}f}")
+        elif column == "success_rate":
+            cells.append(f"{summary.success_rate:.{decimals}f}")
+        else:
+            stat: Stat = getattr(summary, column)
+            cells.append(stat.format(decimals))
+    return cells
+
+
+def format_table(
+    rows: Mapping[str, MetricsSummary] | Sequence[tuple[str, MetricsSummary]],
+    columns: Sequence[Column] = PAPER_COLUMNS,
+    *,
+    label: str = "Instructions",
+) -> str:
+    """A Markdown table with one row per labelled summary, like the paper's navigation table.
+
+    Args:
+        rows: Labels mapped to summaries (or ``(label, summary)`` pairs), in display order.
+        columns: Columns to show (default: the paper's).
+        label: Header of the first column.
+
+    Returns:
+        The Markdown table, ending with a newline.
+
+    Raises:
+        ConfigError: For an unknown column.
+    """
+    _check_columns(columns)
+    items = list(rows.items()) if isinstance(rows, Mapping) else list(rows)
+    header = [label, *(_HEADERS[c] for c in columns)]
+    lines = [
+        "| " + " | ".join(header) + " |",
+        "|" + "|".join([":---"] + [" ---: "] * len(columns)) + "|",
+    ]
+    for name, summary in items:
+        cells = [name.replace("|", "\\|"), *format_row(summary, columns)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
