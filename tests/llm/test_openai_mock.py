@@ -282,6 +282,17 @@ def test_connection_errors_are_retried_then_raise_connection_error(
     assert client.calls[0].error == "LLMConnectionError"
 
 
+def test_undecodable_body_is_a_connection_error() -> None:
+    def broken(request: httpx.Request) -> httpx.Response:
+        gzip = {"Content-Encoding": "gzip"}
+        return httpx.Response(200, headers=gzip, stream=httpx.ByteStream(b"not gzip"))
+
+    server = Server(broken, broken)
+    with client_for(server, max_retries=1) as client, pytest.raises(LLMConnectionError):
+        client.complete(USER, Route)
+    assert len(server.requests) == 2
+
+
 def test_cut_off_envelope_is_retried_as_a_dropped_connection(chat_answer: ChatAnswer) -> None:
     whole = json.dumps(chat_answer())
     server = Server(httpx.Response(200, text=whole[: len(whole) // 2]), ok(chat_answer()))

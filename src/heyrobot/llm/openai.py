@@ -536,7 +536,7 @@ class OpenAIClient:
                 response.close()
         except httpx.TimeoutException as exc:
             return self._timed_out(exc, deadline)
-        except httpx.TransportError as exc:
+        except httpx.RequestError as exc:  # transport errors, undecodable bodies
             if time.monotonic() >= attempt_deadline - 1e-3:
                 return self._timed_out(exc, deadline)
             kind = type(exc).__name__
