@@ -1,0 +1,5 @@
+"""``python -m heyrobot.cli``."""
+
+from heyrobot.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,26 @@
+"""The navigator: the facade that ties robot, MPC and assistants together."""
+
+from heyrobot.navigator._config import (
+    Clock,
+    FixedLatency,
+    LatencyModel,
+    MeasuredLatency,
+    NavigatorConfig,
+    RoundTripLatency,
+)
+from heyrobot.navigator._navigator import Navigator
+from heyrobot.navigator._records import Episode, QueryRecord, QueryStatus, TickRecord
+
+__all__ = [
+    "Clock",
+    "Episode",
+    "FixedLatency",
+    "LatencyModel",
+    "MeasuredLatency",
+    "Navigator",
+    "NavigatorConfig",
+    "QueryRecord",
+    "QueryStatus",
+    "RoundTripLatency",
+    "TickRecord",
+]

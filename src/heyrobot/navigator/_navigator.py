@@ -1,0 +1,683 @@
+"""The :class:`Navigator` facade: a fixed-rate control loop and a reconfiguration worker."""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from types import MappingProxyType, TracebackType
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heyrobot.costs import Behavior, CostLimits, reference_spec
+from heyrobot.errors import ConfigError, HeyRobotError, ReconfigurationError
+from heyrobot.navigator._config import NavigatorConfig
+from heyrobot.navigator._records import Episode, QueryRecord, TickRecord
+from heyrobot.perception import ConstantVelocityPredictor, HumanPredictor
+from heyrobot.robots import Observation, RobotInterface
+
+if TYPE_CHECKING:
+    from heyrobot.assistants import Reconfiguration
+    from heyrobot.llm import LLMClient
+    from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver, Plan
+
+__all__ = ["Navigator"]
+
+logger = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, kw_only=True)
+class _BlendedBehavior(Behavior):
+    """A behaviour on its way from one set of weights/parameters to another.
+
+    Only the solver sees it: it has the target's cost structure and ratings, but weights and
+    parameter values interpolated between the previous and the target behaviour.
+    """
+
+    blended_weights: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def weights(self) -> dict[str, float]:
+        return dict(self.blended_weights)
+
+
+@dataclass
+class _Pending:
+    """A query on its way through the worker."""
+
+    record: QueryRecord
+    future: Future[Reconfiguration]
+    done: threading.Event = field(default_factory=threading.Event)
+    result: Reconfiguration | None = None
+    solver: MPCSolver | None = None
+    failed: bool = False
+
+
+@dataclass
+class _Blend:
+    start: float
+    weights: dict[str, float]
+    params: dict[str, float]
+    target: Behavior
+
+
+def _initial_behavior(obs: Observation, limits: CostLimits) -> Behavior:
+    task = obs.task
+    if task.follow_id is not None:
+        return Behavior.from_spec(reference_spec("hf", limits=limits), limits=limits)
+    if len(task.path) >= 2:
+        return Behavior.default("path", limits=limits)
+    if task.goal is not None:
+        return Behavior.default("goal", limits=limits)
+    return Behavior.default("path", limits=limits)
+
+
+class Navigator:
+    """Drive a robot with an MPC whose cost users change by talking to it.
+
+    Two loops share the navigator. The **control loop** (:meth:`step`, :meth:`run`) observes,
+    predicts the people around, builds the safe flight corridor, solves the MPC and sends the
+    command, at a fixed rate; it never waits for a language model. The **reconfiguration
+    worker** (one background thread) turns each :meth:`ask` into a new behaviour with the
+    assistants and, when the cost structure changed, builds the new solver; the result is
+    swapped in between two ticks. Queries are processed in order, each on top of the
+    previous result; a failure leaves the behaviour untouched.
+
+    With the simulated clock (the default for the simulator), a query asked at robot time
+    ``t`` takes effect at the first tick at or after ``t + latency`` (see
+    :class:`~heyrobot.navigator.NavigatorConfig`), so runs are deterministic; the simulation
+    waits for the worker rather than outrunning it. With the wall clock, the loop is paced
+    by wall time and a query takes effect at the first tick after it is ready.
+
+    Args:
+        robot: The robot to drive (it is reset here and closed by :meth:`close`).
+        llm: The language model; ``None`` uses the offline :class:`~heyrobot.llm.StubClient`.
+        mpc: The MPC configuration; by default :class:`~heyrobot.mpc.MPCConfig` with the
+            robot's actuator limits when the robot exposes them.
+        config: How the loops run (clock, latency model, blending).
+        behavior: The starting behaviour; by default the task's (path following, goal
+            reaching or following a person).
+        predictor: Human motion prediction; constant velocity by default.
+        seed: Seed for the robot's reset.
+        prompt_dir: A directory whose prompt files override the packaged ones.
+
+    Raises:
+        ConfigError: For invalid arguments.
+        SolverError: If the initial solver cannot be built.
+    """
+
+    def __init__(
+        self,
+        robot: RobotInterface,
+        *,
+        llm: LLMClient | None = None,
+        mpc: MPCConfig | None = None,
+        config: NavigatorConfig | None = None,
+        behavior: Behavior | None = None,
+        predictor: HumanPredictor | None = None,
+        seed: int | None = None,
+        prompt_dir: str | None = None,
+    ) -> None:
+        from heyrobot.assistants import Pipeline
+        from heyrobot.llm.stub import StubClient
+        from heyrobot.mpc import MPCConfig, MPCSolver
+
+        if not isinstance(robot, RobotInterface):
+            raise ConfigError(
+                f"robot must implement RobotInterface (reset/step/close/dt), got {robot!r}"
+            )
+        self._config = config if config is not None else NavigatorConfig()
+        if not isinstance(self._config, NavigatorConfig):
+            raise ConfigError(f"config must be a NavigatorConfig, got {self._config!r}")
+        if mpc is None:
+            limits = _robot_limits(robot)
+            mpc = MPCConfig() if limits is None else MPCConfig(limits=limits)
+        if not isinstance(mpc, MPCConfig):
+            raise ConfigError(f"mpc must be an MPCConfig, got {mpc!r}")
+        self._mpc_config = mpc
+        self._robot = robot
+        self._llm: LLMClient = llm if llm is not None else StubClient()
+        self._predictor: HumanPredictor = (
+            predictor if predictor is not None else ConstantVelocityPredictor()
+        )
+        self._simulated = self._resolve_clock(robot)
+        self._cost_limits = CostLimits.from_unicycle(mpc.limits)
+        self._robot_lock = threading.Lock()
+        self._lock = threading.Lock()
+        self._closed = False
+        self._stop = threading.Event()
+
+        self._obs = robot.reset(seed=seed)
+        start_behavior = (
+            behavior if behavior is not None else _initial_behavior(self._obs, self._cost_limits)
+        )
+        if not isinstance(start_behavior, Behavior):
+            raise ConfigError(f"behavior must be a Behavior, got {start_behavior!r}")
+        self._solver: MPCSolver = MPCSolver(mpc, start_behavior.spec, cost_limits=self._cost_limits)
+        self._behavior = start_behavior
+        self._version = 0
+        self._blend: _Blend | None = None
+        self._ticks: list[TickRecord] = []
+        self._queries: list[QueryRecord] = []
+        self._pending: list[_Pending] = []
+        self._scheduled: list[tuple[float, str, Future[Reconfiguration]]] = []
+        self._last_plan: Plan | None = None
+        self._next_wall: float | None = None
+        # Worker-side view: the behaviour and cost structure the next query builds on.
+        self._worker_behavior = start_behavior
+        self._worker_key = start_behavior.spec.structure_key()
+        self._pipeline = Pipeline(
+            self._llm,
+            image_source=self._camera_png,
+            speculative=self._config.speculative,
+            max_retries=self._config.max_retries,
+            limits=self._cost_limits,
+            n_humans=mpc.n_humans,
+            prompt_dir=prompt_dir,
+        )
+        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="heyrobot-reconf")
+        logger.info(
+            "navigator ready (%s clock, solver built in %.0f ms)",
+            "simulated" if self._simulated else "wall",
+            1e3 * self._solver.build_time_s,
+        )
+
+    # ---- properties -----------------------------------------------------------------------
+    @property
+    def robot(self) -> RobotInterface:
+        """The robot being driven."""
+        return self._robot
+
+    @property
+    def behavior(self) -> Behavior:
+        """The behaviour in effect (the target, while weights are still being blended)."""
+        return self._behavior
+
+    @property
+    def version(self) -> int:
+        """Version of the behaviour in effect: 0 at start, +1 per applied query."""
+        return self._version
+
+    @property
+    def history(self) -> tuple[QueryRecord, ...]:
+        """Every query asked so far, oldest first, with what became of it."""
+        with self._lock:
+            return tuple(self._queries)
+
+    @property
+    def observation(self) -> Observation:
+        """The latest observation."""
+        return self._obs
+
+    @property
+    def time(self) -> float:
+        """Robot time of the latest observation [s]."""
+        return self._obs.time
+
+    @property
+    def last_plan(self) -> Plan | None:
+        """The plan of the latest tick."""
+        return self._last_plan
+
+    @property
+    def mpc_config(self) -> MPCConfig:
+        """The MPC configuration."""
+        return self._mpc_config
+
+    @property
+    def simulated_clock(self) -> bool:
+        """Whether the loop runs on the simulated clock."""
+        return self._simulated
+
+    # ---- queries --------------------------------------------------------------------------
+    def ask(self, text: str) -> Future[Reconfiguration]:
+        """Ask for a change of behaviour; returns at once.
+
+        The future resolves with the :class:`~heyrobot.assistants.Reconfiguration` as soon as
+        the new behaviour is ready (its solver built); the behaviour takes effect at a later
+        tick (see the class docs; :attr:`history` tells when). On any failure the future
+        raises :class:`~heyrobot.errors.ReconfigurationError` and the behaviour stays.
+
+        Raises:
+            ConfigError: If ``text`` is empty or the navigator is closed.
+        """
+        self._check_open()
+        if not isinstance(text, str) or not text.strip():
+            raise ConfigError("the query must be a non-empty string")
+        future: Future[Reconfiguration] = Future()
+        self._submit(text.strip(), future)
+        return future
+
+    def schedule(self, text: str, *, at: float) -> Future[Reconfiguration]:
+        """Ask ``text`` when the robot time reaches ``at`` [s] (deterministic in simulation).
+
+        Raises:
+            ConfigError: For an empty query or a time that is not a finite number.
+        """
+        self._check_open()
+        if not isinstance(text, str) or not text.strip():
+            raise ConfigError("the query must be a non-empty string")
+        if isinstance(at, bool) or not isinstance(at, (int, float)) or not math.isfinite(at):
+            raise ConfigError(f"at must be a finite time in seconds, got {at!r}")
+        future: Future[Reconfiguration] = Future()
+        with self._lock:
+            self._scheduled.append((float(at), text.strip(), future))
+            self._scheduled.sort(key=lambda item: item[0])
+        return future
+
+    def _submit(self, text: str, future: Future[Reconfiguration]) -> None:
+        record = QueryRecord(text=text, issued_at=self._obs.time)
+        pending = _Pending(record=record, future=future)
+        with self._lock:
+            self._queries.append(record)
+            self._pending.append(pending)
+        logger.info("query at t=%.2f s: %r", record.issued_at, text)
+        self._worker.submit(self._process, pending)
+
+    def _process(self, pending: _Pending) -> None:
+        """Worker thread: assistants, then the solver build when the structure changed."""
+        from heyrobot.mpc import MPCSolver
+
+        record = pending.record
+        started = time.monotonic()
+        try:
+            result = self._pipeline.process(record.text, self._worker_behavior)
+            key = result.behavior.spec.structure_key()
+            solver = None
+            if key != self._worker_key:
+                solver = MPCSolver(
+                    self._mpc_config, result.behavior.spec, cost_limits=self._cost_limits
+                )
+            measured = time.monotonic() - started
+        except Exception as exc:  # the worker must never die, whatever failed
+            if isinstance(exc, ReconfigurationError):
+                error: ReconfigurationError = exc
+            else:
+                if not isinstance(exc, HeyRobotError):
+                    logger.exception("unexpected failure while processing %r", record.text)
+                error = ReconfigurationError(
+                    f"the query {record.text!r} could not be applied; the behaviour is "
+                    f"unchanged: {exc}"
+                )
+                error.__cause__ = exc
+            with self._lock:
+                record.status = "failed"
+                record.error = str(error)
+                pending.failed = True
+            pending.done.set()
+            logger.warning("%s", error)
+            pending.future.set_exception(error)
+            return
+        latency = self._config.latency.latency_s(
+            round_trips=result.round_trips, rebuilt=solver is not None, measured_s=measured
+        )
+        self._worker_behavior = result.behavior
+        self._worker_key = key
+        with self._lock:
+            pending.result = result
+            pending.solver = solver
+            record.reconfiguration = result
+            record.status = "ready"
+            record.ready_at = record.issued_at + (latency if self._simulated else measured)
+        pending.done.set()
+        logger.info("query %r ready: %s", record.text, result.summary)
+        pending.future.set_result(result)
+
+    def _apply_due(self, now: float) -> None:
+        """Control thread: swap in every processed query that is due, in order."""
+        with self._lock:
+            due = [item for item in self._scheduled if item[0] <= now + 1e-9]
+            self._scheduled = self._scheduled[len(due) :]
+        for _, text, future in due:
+            self._submit(text, future)
+        while True:
+            with self._lock:
+                if not self._pending:
+                    return
+                head = self._pending[0]
+            if self._simulated and not head.done.is_set():
+                # Simulated time stands still while the assistants think: deterministic.
+                if not head.done.wait(self._config.wait_timeout_s):
+                    self._abandon(head)
+                    continue
+            if not head.done.is_set():
+                return
+            with self._lock:
+                ready_at = head.record.ready_at
+                if head.failed:
+                    self._pending.pop(0)
+                    continue
+                if ready_at is not None and ready_at > now + 1e-9:
+                    return
+                self._pending.pop(0)
+            self._swap(head, now)
+
+    def _abandon(self, pending: _Pending) -> None:
+        error = ReconfigurationError(
+            f"the query {pending.record.text!r} took longer than "
+            f"{self._config.wait_timeout_s:.0f} s; it was abandoned and the behaviour is unchanged"
+        )
+        with self._lock:
+            pending.failed = True
+            pending.record.status = "failed"
+            pending.record.error = str(error)
+            self._pending.remove(pending)
+        if not pending.future.done():
+            pending.future.set_exception(error)
+
+    def _swap(self, pending: _Pending, now: float) -> None:
+        result = pending.result
+        if result is None:  # pragma: no cover - guarded by the caller
+            return
+        target = result.behavior
+        if pending.solver is not None:
+            pending.solver.copy_warm_start_from(self._solver)
+            self._solver = pending.solver
+            self._blend = None
+        elif self._config.blend_time_s > 0.0:
+            current = self._effective(now)
+            self._blend = _Blend(
+                start=now,
+                weights=dict(current.weights),
+                params=dict(current.params),
+                target=target,
+            )
+        else:
+            self._blend = None
+        self._behavior = target
+        self._version += 1
+        with self._lock:
+            pending.record.status = "applied"
+            pending.record.applied_at = now
+            pending.record.version = self._version
+        logger.info("t=%.2f s: behaviour v%d in effect (%s)", now, self._version, result.summary)
+
+    def _effective(self, now: float) -> Behavior:
+        """The behaviour the solver uses at ``now``: the target, or a blend towards it."""
+        blend = self._blend
+        if blend is None:
+            return self._behavior
+        alpha = (now - blend.start) / self._config.blend_time_s
+        if alpha >= 1.0 - 1e-9:
+            self._blend = None
+            return self._behavior
+        alpha = max(alpha, 0.0)
+        target = blend.target
+        weights = target.weights
+        mixed_w = {
+            name: (1 - alpha) * blend.weights.get(name, value) + alpha * value
+            for name, value in weights.items()
+        }
+        mixed_p = {
+            name: (1 - alpha) * blend.params.get(name, value) + alpha * value
+            for name, value in target.params.items()
+        }
+        return _BlendedBehavior(
+            spec=target.spec,
+            ratings=target.ratings,
+            params=mixed_p,
+            limits=target.limits,
+            blended_weights=MappingProxyType(mixed_w),
+        )
+
+    # ---- control loop ---------------------------------------------------------------------
+    def step(self) -> TickRecord:
+        """One control tick: apply due reconfigurations, plan, command the robot.
+
+        Raises:
+            ConfigError: If the navigator is closed.
+            RobotError: If the robot backend failed (for example a lost serial link).
+        """
+        self._check_open()
+        tick_start = time.perf_counter()
+        obs = self._obs
+        now = obs.time
+        self._apply_due(now)
+        behavior = self._effective(now)
+        blending = self._blend is not None
+        context = self._context(obs)
+        plan = self._solver.solve(obs.robot, context, behavior)
+        with self._robot_lock:
+            next_obs = self._robot.step(plan.command)
+        if obs.humans:
+            humans = np.array([(h.x, h.y) for h in obs.humans], dtype=float)
+            radii = np.array([h.radius for h in obs.humans], dtype=float)
+        else:
+            humans, radii = np.zeros((0, 2)), np.zeros(0)
+        record = TickRecord(
+            index=len(self._ticks),
+            time=now,
+            state=obs.robot,
+            command=plan.command,
+            status=plan.status,
+            solve_time_s=plan.solve_time_s,
+            tick_time_s=time.perf_counter() - tick_start,
+            cost=plan.cost,
+            behavior_version=self._version,
+            blending=blending,
+            humans=humans,
+            human_radii=radii,
+            collision=next_obs.collision,
+            plan_states=plan.states,
+        )
+        self._ticks.append(record)
+        self._last_plan = plan
+        self._obs = next_obs
+        if plan.status != "optimal":
+            logger.debug("t=%.2f s: plan %s (%s)", now, plan.status, plan.message)
+        if not self._simulated:
+            self._pace()
+        return record
+
+    def _pace(self) -> None:
+        """Keep the wall-clock period: sleep until the next tick is due."""
+        period = self._robot.dt
+        now = time.monotonic()
+        if self._next_wall is None or now - self._next_wall > period:
+            self._next_wall = now + period  # first tick, or we fell behind: restart the grid
+        else:
+            self._next_wall += period
+        delay = self._next_wall - now
+        if delay > 0:
+            time.sleep(delay)
+
+    def _context(self, obs: Observation) -> MPCContext:
+        from heyrobot.mpc import MPCContext, safe_flight_corridor
+
+        cfg = self._mpc_config
+        humans = obs.humans
+        predictions = self._predictor.predict(humans, cfg.horizon, cfg.dt)
+        radii = np.array([h.radius for h in humans], dtype=float) if humans else None
+        halfspaces = None
+        obstacles = obs.obstacles
+        if len(obstacles):
+            seeds = self._corridor_seeds(obs)
+            halfspaces = safe_flight_corridor(
+                obstacles,
+                seeds,
+                n_halfspaces=cfg.n_halfspaces,
+                max_radius=self._config.obstacle_radius,
+            )
+        path = obs.task.path if len(obs.task.path) >= 2 else None
+        return MPCContext(
+            humans=predictions,
+            human_radii=radii,
+            halfspaces=halfspaces,
+            path=path,
+            goal=obs.task.goal,
+        )
+
+    def _corridor_seeds(self, obs: Observation) -> FloatArray:
+        """Seed points of the corridor: the previous plan shifted by one stage."""
+        n = self._mpc_config.horizon
+        here = np.array([obs.robot.x, obs.robot.y], dtype=float)
+        plan = self._last_plan
+        if plan is None or plan.states.shape[0] != n + 1:
+            return np.tile(here, (n + 1, 1))
+        points = np.asarray(plan.states[:, :2], dtype=float)
+        seeds = np.vstack([points[1:], points[-1:]])
+        seeds[0] = here
+        return seeds
+
+    def run(
+        self,
+        *,
+        max_time: float | None = None,
+        until: Callable[[Observation], bool] | None = None,
+        on_tick: Callable[[TickRecord], None] | None = None,
+    ) -> Episode:
+        """Run the control loop until the task is done, ``until`` holds, or ``max_time``.
+
+        Args:
+            max_time: Stop after this much robot time from now [s].
+            until: Stop when this returns true for the latest observation.
+            on_tick: Called after every tick (progress display, logging).
+
+        Returns:
+            The episode so far (all ticks since the last reset).
+
+        Raises:
+            ConfigError: If no stopping rule applies (the robot cannot tell when it is done
+                and neither ``max_time`` nor ``until`` is given).
+        """
+        self._check_open()
+        done_flag = _done_flag(self._robot)
+        if max_time is None and until is None and done_flag is None:
+            raise ConfigError("give max_time or until: this robot cannot tell when it is done")
+        if max_time is not None and not (math.isfinite(max_time) and max_time >= 0):
+            raise ConfigError(f"max_time must be a non-negative number of seconds, got {max_time}")
+        end = None if max_time is None else self._obs.time + max_time
+        self._stop.clear()
+        while not self._stop.is_set():
+            if done_flag is not None and done_flag():
+                break
+            if until is not None and until(self._obs):
+                break
+            if end is not None and self._obs.time >= end - 1e-9:
+                break
+            record = self.step()
+            if on_tick is not None:
+                on_tick(record)
+        return self.episode()
+
+    def stop(self) -> None:
+        """Ask a running :meth:`run` (in another thread) to return after its current tick."""
+        self._stop.set()
+
+    def episode(self) -> Episode:
+        """The records since the last reset as an :class:`Episode`."""
+        done_flag = _success_flag(self._robot)
+        with self._lock:
+            queries = tuple(self._queries)
+        return Episode(
+            ticks=tuple(self._ticks),
+            queries=queries,
+            dt=self._robot.dt,
+            path=np.array(self._obs.task.path, dtype=float),
+            goal=self._obs.task.goal,
+            robot_radius=self._mpc_config.robot_radius,
+            success=None if done_flag is None else done_flag(),
+        )
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """Wait until every query asked so far is processed (ready or failed).
+
+        Returns:
+            Whether the worker became idle within ``timeout`` seconds.
+        """
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            with self._lock:
+                waiting = [p for p in self._pending if not p.done.is_set()]
+            if not waiting:
+                return True
+            remaining = None if deadline is None else max(0.0, deadline - time.monotonic())
+            if not waiting[0].done.wait(remaining) and remaining is not None and remaining <= 0:
+                return False
+
+    # ---- camera ---------------------------------------------------------------------------
+    def _camera_png(self) -> bytes:
+        from heyrobot.robots.sim import encode_png
+
+        with self._robot_lock:
+            image = self._robot.capture_image()
+        return encode_png(image)
+
+    # ---- lifecycle ------------------------------------------------------------------------
+    def _resolve_clock(self, robot: RobotInterface) -> bool:
+        clock = self._config.clock
+        if clock == "auto":
+            from heyrobot.robots.sim import SimRobot
+
+            return isinstance(robot, SimRobot)
+        return clock == "simulated"
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise ConfigError("the navigator is closed")
+
+    def close(self) -> None:
+        """Stop the worker, the assistants and the robot. Safe to call twice."""
+        if self._closed:
+            return
+        self._closed = True
+        self._stop.set()
+        self._worker.shutdown(wait=False, cancel_futures=True)
+        with self._lock:
+            pending, self._pending = self._pending, []
+            scheduled, self._scheduled = self._scheduled, []
+        for item in pending:
+            if not item.future.done():
+                item.future.cancel()
+        for _, _, future in scheduled:
+            future.cancel()
+        self._pipeline.close()
+        self._robot.close()
+
+    def __enter__(self) -> Navigator:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return (
+            f"Navigator(robot={type(self._robot).__name__}, version={self._version}, "
+            f"t={self._obs.time:.2f}s, clock={'simulated' if self._simulated else 'wall'})"
+        )
+
+
+def _robot_limits(robot: Any) -> Any:
+    """The robot's UnicycleLimits when it exposes them (``model.limits`` or ``limits``)."""
+    from heyrobot.dynamics import UnicycleLimits
+
+    for candidate in (getattr(getattr(robot, "model", None), "limits", None),
+                      getattr(robot, "limits", None)):
+        if isinstance(candidate, UnicycleLimits):
+            return candidate
+    return None
+
+
+def _done_flag(robot: Any) -> Callable[[], bool] | None:
+    if isinstance(getattr(type(robot), "done", None), property):
+        return lambda: bool(robot.done)
+    return None
+
+
+def _success_flag(robot: Any) -> Callable[[], bool] | None:
+    if isinstance(getattr(type(robot), "success", None), property):
+        return lambda: bool(robot.success)
+    return None
