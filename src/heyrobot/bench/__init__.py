@@ -1,0 +1,1 @@
+"""Benchmarks behind ``heyrobot bench``: each module offers ``add_arguments`` and ``run``."""

@@ -1,0 +1,24 @@
+"""Model predictive control with hard human and static-obstacle constraints.
+
+:class:`MPCSolver` transcribes the second-order unicycle with RK4 direct multiple shooting in
+CasADi Opti. Human predictions, the safe-flight-corridor halfspaces, the reference path, the
+goal, the cost weights and the tunable parameters are all parameters of one compiled
+problem, so only a change of the cost *structure* needs a new solver.
+"""
+
+from heyrobot.mpc._config import MPCConfig, SolverName
+from heyrobot.mpc._context import MPCContext
+from heyrobot.mpc._path import Polyline
+from heyrobot.mpc._solver import MPCSolver, Plan, PlanStatus
+from heyrobot.mpc.corridor import safe_flight_corridor
+
+__all__ = [
+    "MPCConfig",
+    "MPCContext",
+    "MPCSolver",
+    "Plan",
+    "PlanStatus",
+    "Polyline",
+    "SolverName",
+    "safe_flight_corridor",
+]

@@ -1,0 +1,114 @@
+"""Configuration of the MPC solver."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+from heyrobot.dynamics import UnicycleLimits
+from heyrobot.errors import ConfigError
+
+__all__ = ["MPCConfig", "SolverName"]
+
+SolverName = Literal["fatrop", "ipopt", "rti"]
+"""Names of the NLP solvers the MPC can use."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class MPCConfig:
+    """Problem size, robot geometry and solver choice of an :class:`~heyrobot.mpc.MPCSolver`.
+
+    Everything here is fixed when a solver is built; changing a field needs a new solver.
+    The defaults suit a Jackal-like base driving among pedestrians at up to 3 m/s.
+    """
+
+    horizon: int = 20
+    """Number of shooting intervals N (the plan has N + 1 stages)."""
+    dt: float = 0.1
+    """Length of one shooting interval [s]."""
+    limits: UnicycleLimits = field(default_factory=UnicycleLimits)
+    """Speed and actuator bounds, enforced as hard constraints."""
+    robot_radius: float = 0.3
+    """Radius of the disc that covers the robot [m]."""
+    human_radius: float = 0.3
+    """Radius of a person [m], used when a context gives no per-person radii."""
+    safety_margin: float = 0.05
+    """Extra clearance added to ``robot_radius + human_radius`` in the human constraint [m]."""
+    n_humans: int = 6
+    """Number of human slots K. Unused slots are parked far away and marked inactive."""
+    n_halfspaces: int = 8
+    """Number of static-obstacle halfspaces per stage (safe flight corridor rows)."""
+    solver: SolverName = "rti"
+    """Primary solver: ``"rti"`` (one SQP iteration with hpipm per tick, the fastest),
+    ``"fatrop"`` (structure-exploiting interior point, solved to convergence) or ``"ipopt"``."""
+    fallback_solver: Literal["fatrop", "ipopt"] | None = "fatrop"
+    """Solver used to converge when the primary one fails or has no warm start (the first
+    tick, after :meth:`~heyrobot.mpc.MPCSolver.reset_warm_start`). ``None`` disables it."""
+    tol: float = 1e-4
+    """Convergence tolerance of fatrop and ipopt."""
+    max_iter: int = 50
+    """Iteration cap of fatrop and ipopt."""
+    rti_iterations: int = 1
+    """SQP iterations per tick in ``"rti"`` mode."""
+    qp_max_iter: int = 50
+    """Iteration cap of the hpipm QP solver inside the RTI step."""
+    constraint_tol: float = 1e-3
+    """Largest accepted violation of a collision constraint by a plan (normalised units:
+    metres for halfspaces, ``1 - d^2/r^2`` for humans)."""
+    park_distance: float = 50.0
+    """Distance from the robot at which unused human slots are parked [m]."""
+    planner: Literal["single", "tmpc"] = "single"
+    """``"single"``: one trajectory optimisation per tick. ``"tmpc"`` (topology-guided,
+    several optimisations in parallel) is not available yet."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.horizon, int) or self.horizon < 2:
+            raise ConfigError(f"horizon must be an integer >= 2, got {self.horizon!r}")
+        if not (math.isfinite(self.dt) and self.dt > 0.0):
+            raise ConfigError(f"dt must be a positive number of seconds, got {self.dt!r}")
+        for name in ("robot_radius", "human_radius"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ConfigError(f"{name} must be a positive length in metres, got {value!r}")
+        if not (math.isfinite(self.safety_margin) and self.safety_margin >= 0.0):
+            raise ConfigError(f"safety_margin must be >= 0, got {self.safety_margin!r}")
+        if not isinstance(self.n_humans, int) or self.n_humans < 0:
+            raise ConfigError(f"n_humans must be an integer >= 0, got {self.n_humans!r}")
+        if not isinstance(self.n_halfspaces, int) or self.n_halfspaces < 0:
+            raise ConfigError(f"n_halfspaces must be an integer >= 0, got {self.n_halfspaces!r}")
+        if self.solver not in ("fatrop", "ipopt", "rti"):
+            raise ConfigError(f"solver must be 'fatrop', 'ipopt' or 'rti', got {self.solver!r}")
+        if self.fallback_solver not in ("fatrop", "ipopt", None):
+            raise ConfigError(
+                f"fallback_solver must be 'fatrop', 'ipopt' or None, got {self.fallback_solver!r}"
+            )
+        if not (math.isfinite(self.tol) and self.tol > 0.0):
+            raise ConfigError(f"tol must be positive, got {self.tol!r}")
+        for name in ("max_iter", "rti_iterations", "qp_max_iter"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1:
+                raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
+        if not (math.isfinite(self.constraint_tol) and self.constraint_tol > 0.0):
+            raise ConfigError(f"constraint_tol must be positive, got {self.constraint_tol!r}")
+        if not (math.isfinite(self.park_distance) and self.park_distance >= 10.0):
+            raise ConfigError(
+                f"park_distance must be at least 10 m (and below ~200 m), got "
+                f"{self.park_distance!r}"
+            )
+        if self.park_distance > 200.0:
+            raise ConfigError(
+                "park_distance above 200 m makes parked constraints numerically huge; "
+                f"use 10-200 m, got {self.park_distance!r}"
+            )
+        if self.planner == "tmpc":
+            raise ConfigError(
+                "planner='tmpc' (topology-guided MPC) is not available yet; use 'single'"
+            )
+        if self.planner != "single":
+            raise ConfigError(f"planner must be 'single', got {self.planner!r}")
+
+    @property
+    def min_distance(self) -> float:
+        """Centre distance the human constraint keeps for the default human radius [m]."""
+        return self.robot_radius + self.human_radius + self.safety_margin

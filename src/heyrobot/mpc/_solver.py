@@ -1,0 +1,603 @@
+"""The MPC solver: per-tick parameter packing, warm starts, solver cascade and fallbacks."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Literal, cast
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heyrobot.dynamics import UnicycleModel
+from heyrobot.errors import SolverError
+from heyrobot.mpc._config import MPCConfig, SolverName
+from heyrobot.mpc._context import MPCContext
+from heyrobot.mpc._path import Polyline
+from heyrobot.mpc._problem import NU, NX, CompiledProblem, ParameterLayout, build_problem
+from heyrobot.mpc._safety import brake_inputs, collision_violation, rollout
+from heyrobot.robots import Command, RobotState
+
+if TYPE_CHECKING:
+    from heyrobot.costs import Behavior, CompiledCost, CostLimits, CostSpec
+
+__all__ = ["MPCSolver", "Plan", "PlanStatus"]
+
+logger = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+
+PlanStatus = Literal["optimal", "fallback", "brake"]
+"""How a plan was obtained: solved, shifted from the previous plan, or a braking manoeuvre."""
+
+_TRIVIAL_B = 1e3
+"""Right-hand side of the padding halfspace rows ``0 . p <= 1000``."""
+_RTI_GAP_TOL = 0.05
+"""Largest dynamics defect [state units] an RTI iterate may have to be used as a plan."""
+_CONVERGED_GAP_TOL = 1e-3
+"""Largest dynamics defect of a plan from a converging solver."""
+_COLD_RTI_ITERATIONS = 10
+"""RTI iterations at a cold start when no converging fallback solver is configured."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Plan:
+    """The result of one MPC tick."""
+
+    command: Command
+    """The input to apply now (the first input of the plan)."""
+    states: FloatArray
+    """Planned robot states ``(x, y, theta, v)`` per stage, shape ``(N + 1, 4)``."""
+    inputs: FloatArray
+    """Planned inputs ``(a, omega)`` per interval, shape ``(N, 2)``."""
+    status: PlanStatus
+    """``"optimal"``: a solver produced a collision-free plan for this tick. ``"fallback"``:
+    the previous plan, shifted by one step and re-simulated from the current state, still
+    clear of the current predictions. ``"brake"``: neither; a straight stop at maximum
+    deceleration."""
+    cost: float
+    """Objective value of the plan (``nan`` for fallback and brake plans)."""
+    iterations: int
+    """Solver iterations spent this tick (all attempts)."""
+    solve_time_s: float
+    """Wall time of the whole :meth:`MPCSolver.solve` call [s]."""
+    message: str
+    """Which solver produced the plan, or why the solvers were not used."""
+    progress: FloatArray = field(default_factory=lambda: np.zeros(0))
+    """Progress ``s`` along the reference path per stage [m], shape ``(N + 1,)``."""
+    solver: str = ""
+    """``"rti"``, ``"fatrop"``, ``"ipopt"``, ``"shifted"`` or ``"brake"``."""
+
+
+@dataclass
+class _Attempt:
+    z: FloatArray
+    cost: float
+    iterations: int
+    ok: bool
+    message: str
+
+
+class _SolverIO:
+    """Numpy arrays bound to the solvers' inputs and outputs (zero-copy evaluation)."""
+
+    def __init__(self, problem: CompiledProblem, z_in: FloatArray, z_out: FloatArray) -> None:
+        n_z = problem.layout.n_z
+        n_g = problem.lbg.shape[0]
+        self.p = np.zeros(problem.layout.size)
+        self.lbx = np.full(n_z, -np.inf)
+        self.ubx = np.full(n_z, np.inf)
+        self.lbg = problem.lbg.copy()
+        self.ubg = problem.ubg.copy()
+        self.lam_x0 = np.zeros(n_z)
+        self.lam_g0 = np.zeros(n_g)
+        self.f = np.zeros(1)
+        self.g = np.zeros(n_g)
+        self.lam_x = np.zeros(n_z)
+        self.lam_g = np.zeros(n_g)
+        self.lam_p = np.zeros(problem.layout.size)
+        self.collision_rows = problem.collision_rows
+        self.gap_rows = problem.gap_rows
+        inputs: list[Any] = [
+            z_in[:n_z],
+            self.p,
+            self.lbx,
+            self.ubx,
+            self.lbg,
+            self.ubg,
+            self.lam_x0,
+            self.lam_g0,
+        ]
+        outputs: list[Any] = [z_out[:n_z], self.f, self.g, self.lam_x, self.lam_g, self.lam_p]
+        self.buffers: dict[str, Any] = {}
+        self.triggers: dict[str, Any] = {}
+        for name, fn in problem.solvers.items():
+            buf, trigger = fn.buffer()
+            buf = cast(Any, buf)  # the stubs' set_arg/set_res signatures differ from the binding
+            for i, array in enumerate(inputs):
+                buf.set_arg(i, memoryview(array))
+            for i, array in enumerate(outputs):
+                buf.set_res(i, memoryview(array))
+            self.buffers[name] = buf
+            self.triggers[name] = trigger
+
+
+def _state_vector(state: FloatArray | RobotState) -> FloatArray:
+    if isinstance(state, RobotState):
+        return state.as_array()
+    try:
+        x = np.asarray(state, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise SolverError(f"state must be (x, y, theta, v) or a RobotState: {exc}") from exc
+    if x.shape != (4,) or not np.all(np.isfinite(x)):
+        raise SolverError(
+            f"state must be 4 finite numbers (x, y, theta, v) or a RobotState, got {state!r}"
+        )
+    return x
+
+
+class MPCSolver:
+    """A built MPC: one optimisation problem compiled for one cost structure.
+
+    Per tick, :meth:`solve` takes the robot state, an :class:`~heyrobot.mpc.MPCContext`
+    (human predictions, corridor, path, goal) and a :class:`~heyrobot.costs.Behavior`
+    (weights and parameter values). Only a different cost structure needs a new solver
+    (:meth:`rebuild`); the build time is in :attr:`build_time_s`.
+
+    A solver keeps per-tick buffers and its warm start: use one instance per control loop
+    (thread). Numerical failures never raise; they show in :attr:`Plan.status`.
+
+    Args:
+        config: Problem size, robot geometry and solver choice.
+        cost_spec: The cost to minimise; compiled with ``n_humans = config.n_humans``.
+        cost_limits: Bounds of the built-in cost parameters; by default derived from
+            ``config.limits`` (``v_ref`` in ``[0, v_max]``).
+
+    Raises:
+        CostSpecError: If the cost does not compile.
+        SolverError: If the problem cannot be built.
+    """
+
+    def __init__(
+        self,
+        config: MPCConfig,
+        cost_spec: CostSpec,
+        *,
+        cost_limits: CostLimits | None = None,
+    ) -> None:
+        from heyrobot.costs import CostLimits, compile_cost
+
+        start = time.perf_counter()
+        limits = cost_limits if cost_limits is not None else CostLimits.from_unicycle(config.limits)
+        compiled = compile_cost(cost_spec, n_humans=config.n_humans, limits=limits)
+        self._cost_limits: CostLimits | None = limits
+        self._setup(config, compiled, {cost_spec.structure_key()}, start)
+
+    @classmethod
+    def from_compiled(cls, config: MPCConfig, cost: CompiledCost) -> MPCSolver:
+        """Build a solver for an already compiled cost (compiled with ``config.n_humans``)."""
+        start = time.perf_counter()
+        solver = cls.__new__(cls)
+        solver._setup(config, cost, set(), start)
+        solver._cost_limits = None
+        return solver
+
+    def _setup(self, config: MPCConfig, cost: CompiledCost, keys: set[str], start: float) -> None:
+        if not isinstance(config, MPCConfig):
+            raise SolverError(f"config must be an MPCConfig, got {type(config).__name__}")
+        self._config = config
+        self._cost = cost
+        self._keys = keys | {cost.spec.structure_key()}
+        self._model = UnicycleModel(limits=config.limits)
+        primary: SolverName = config.solver
+        fallback = config.fallback_solver
+        names: list[SolverName] = [primary]
+        if fallback is not None and fallback != primary:
+            names.append(fallback)
+        self._primary = primary
+        self._fallback: SolverName | None = fallback if fallback != primary else None
+        self._problem = build_problem(config, cost, tuple(names))
+        layout = self._layout = self._problem.layout
+        n = config.horizon
+        # The decision vector x0, u0, ..., xN is stored padded to (N + 1) x (NX + NU) so
+        # states and inputs are plain views.
+        self._z_in_pad = np.zeros((n + 1) * (NX + NU))
+        self._z_out_pad = np.zeros((n + 1) * (NX + NU))
+        self._io = _SolverIO(self._problem, self._z_in_pad, self._z_out_pad)
+        self._p = self._io.p
+        self._stages = self._p[layout.stages_start :].reshape(n + 1, layout.stride)
+        self._hum_pos = np.zeros((n + 1, config.n_humans, 2))
+        self._inv_r2 = np.zeros((n + 1, config.n_humans))
+        self._hs = np.zeros((n + 1, config.n_halfspaces, 3))
+        self._behavior: Behavior | None = None
+        self._polyline: Polyline | None = None
+        self._path_points: FloatArray | None = None
+        self._prev_z: FloatArray | None = None
+        self._prev_inputs: FloatArray | None = None
+        self._converge_next = True
+        self.build_time_s = time.perf_counter() - start
+        """Time it took to compile the cost and build the solver(s) [s]."""
+        logger.debug("built MPC (%s) in %.1f ms", ", ".join(names), 1e3 * self.build_time_s)
+
+    # ---- public surface -----------------------------------------------------------------
+    @property
+    def config(self) -> MPCConfig:
+        """The configuration the solver was built with."""
+        return self._config
+
+    @property
+    def cost(self) -> CompiledCost:
+        """The compiled cost the solver minimises."""
+        return self._cost
+
+    @property
+    def layout(self) -> ParameterLayout:
+        """Layout of the parameter vector (for diagnostics)."""
+        return self._layout
+
+    @property
+    def parameters(self) -> FloatArray:
+        """A copy of the parameter vector packed at the last tick (see :attr:`layout`)."""
+        return self._p.copy()
+
+    def rebuild(self, cost_spec: CostSpec) -> MPCSolver:
+        """A new solver with the same configuration for another cost.
+
+        The new solver starts from this solver's current warm start. Building takes about
+        0.1 s and does not touch this solver, so it can run off the control thread; see
+        also :meth:`copy_warm_start_from` to refresh the warm start at swap time.
+        """
+        solver = MPCSolver(self._config, cost_spec, cost_limits=self._cost_limits)
+        solver.copy_warm_start_from(self)
+        return solver
+
+    def copy_warm_start_from(self, other: MPCSolver) -> None:
+        """Take over another solver's warm start (same horizon needed, else ignored)."""
+        if other._config.horizon != self._config.horizon:
+            return
+        self._prev_z = None if other._prev_z is None else other._prev_z.copy()
+        self._prev_inputs = None if other._prev_inputs is None else other._prev_inputs.copy()
+        self._polyline = other._polyline
+        self._path_points = other._path_points
+        self._converge_next = other._converge_next
+
+    def reset_warm_start(self) -> None:
+        """Forget the previous plan; the next tick starts cold (and uses the fallback)."""
+        self._prev_z = None
+        self._prev_inputs = None
+        self._polyline = None
+        self._path_points = None
+        self._converge_next = True
+
+    def solve(
+        self, state: FloatArray | RobotState, context: MPCContext, behavior: Behavior
+    ) -> Plan:
+        """Plan from ``state`` for this tick's ``context`` under ``behavior``.
+
+        Args:
+            state: The robot state ``(x, y, theta, v)`` or a :class:`RobotState`.
+            context: Human predictions, corridor halfspaces, path and goal.
+            behavior: Weights and parameter values; its cost structure must be the one the
+                solver was built for.
+
+        Returns:
+            The plan; numerical failures are reported in its status, never raised.
+
+        Raises:
+            SolverError: For wrong shapes, or a behaviour whose cost structure differs from
+                the built one (build a new solver with :meth:`rebuild` off the control
+                thread, then swap).
+        """
+        start = time.perf_counter()
+        x0 = _state_vector(state)
+        if not isinstance(context, MPCContext):
+            raise SolverError(f"context must be an MPCContext, got {type(context).__name__}")
+        self._apply_behavior(behavior)
+        self._fill_humans(x0, context)
+        self._fill_halfspaces(context)
+        guess = self._fill_path_and_guess(x0, context)
+
+        attempts: list[str] = []
+        iterations = 0
+        for name in self._attempt_order():
+            attempt = self._attempt(name, guess)
+            iterations += attempt.iterations
+            if attempt.ok:
+                self._converge_next = False
+                return self._plan_from_z(attempt, name, iterations, start)
+            attempts.append(f"{name}: {attempt.message}")
+        self._converge_next = True
+        reason = "; ".join(attempts) or "no solver attempted"
+        logger.debug("MPC solvers failed (%s)", reason)
+        return self._fallback_plan(x0, iterations, start, reason)
+
+    # ---- per-tick packing -----------------------------------------------------------
+    def _apply_behavior(self, behavior: Behavior) -> None:
+        if behavior is self._behavior:
+            return
+        try:
+            key = behavior.spec.structure_key()
+        except AttributeError as exc:
+            raise SolverError(
+                f"behavior must be a Behavior, got {type(behavior).__name__}"
+            ) from exc
+        if key not in self._keys:
+            raise SolverError(
+                "the behavior's cost structure differs from the one this solver was built "
+                "for; build a new solver with MPCSolver.rebuild(behavior.spec) (off the "
+                "control thread) and swap it in"
+            )
+        layout = self._layout
+        self._p[layout.weights] = self._cost.weight_vector(behavior.weights)
+        self._p[layout.params] = self._cost.param_vector(behavior.params)
+        self._behavior = behavior
+
+    def _fill_humans(self, x0: FloatArray, context: MPCContext) -> None:
+        cfg = self._config
+        n = cfg.horizon
+        k_slots = cfg.n_humans
+        humans = context.humans
+        if humans.shape[0] != n + 1:
+            raise SolverError(
+                f"context.humans has {humans.shape[0]} stages but the solver plans N + 1 = "
+                f"{n + 1}; predict the people over the solver's horizon"
+            )
+        count = humans.shape[1]
+        base = cfg.robot_radius + cfg.safety_margin
+        radii = (
+            np.full(count, cfg.human_radius) if context.human_radii is None else context.human_radii
+        )
+        if count > k_slots:
+            d = np.sum((humans[0] - x0[:2]) ** 2, axis=1)
+            keep = np.argsort(d, kind="stable")[:k_slots]
+            humans = humans[:, keep]
+            radii = radii[keep]
+            count = k_slots
+        pos = self._hum_pos
+        pos[:, :count] = humans
+        back = np.array([math.cos(x0[2]), math.sin(x0[2])])
+        pos[:, count:] = x0[:2] - cfg.park_distance * back
+        inv = self._inv_r2
+        inv[:, :count] = 1.0 / (base + radii) ** 2
+        inv[:, count:] = 1.0 / (base + cfg.human_radius) ** 2
+        layout = self._layout
+        st = self._stages
+        st[:, layout.human_xy] = pos.reshape(n + 1, 2 * k_slots)
+        st[:, layout.human_inv_r2] = inv
+        active = st[:, layout.human_active]
+        active[:, :count] = 1.0
+        active[:, count:] = 0.0
+
+    def _fill_halfspaces(self, context: MPCContext) -> None:
+        cfg = self._config
+        n = cfg.horizon
+        out = self._hs
+        out[:, :, 0:2] = 0.0
+        out[:, :, 2] = _TRIVIAL_B
+        hs = context.halfspaces
+        if hs is not None and hs.shape[1] > 0:
+            if hs.shape[0] != n + 1:
+                raise SolverError(
+                    f"context.halfspaces has {hs.shape[0]} stages but the solver plans "
+                    f"N + 1 = {n + 1}"
+                )
+            rows = hs.shape[1]
+            if rows > cfg.n_halfspaces:
+                raise SolverError(
+                    f"context.halfspaces has {rows} rows per stage but the solver has "
+                    f"n_halfspaces={cfg.n_halfspaces}; build the corridor with at most that many"
+                )
+            norm = np.hypot(hs[:, :, 0], hs[:, :, 1])
+            zero = norm < 1e-12
+            if np.any(zero & (hs[:, :, 2] < 0.0)):
+                raise SolverError("a halfspace row with a = 0 and b < 0 can never be satisfied")
+            safe = np.where(zero, 1.0, norm)
+            out[:, :rows, 0:2] = np.where(zero[..., None], 0.0, hs[:, :, 0:2] / safe[..., None])
+            out[:, :rows, 2] = np.where(zero, _TRIVIAL_B, hs[:, :, 2] / safe - cfg.robot_radius)
+        self._stages[:, self._layout.halfspaces] = out.reshape(n + 1, 3 * cfg.n_halfspaces)
+
+    def _path_for(self, x0: FloatArray, context: MPCContext) -> tuple[Polyline, bool]:
+        """The reference polyline and whether it is the same as at the previous tick."""
+        path = context.path
+        if path is not None:
+            last = self._path_points
+            same = last is not None and (
+                last is path or (last.shape == path.shape and np.array_equal(last, path))
+            )
+            if same and self._polyline is not None:
+                return self._polyline, True
+            polyline = Polyline.from_points(path)
+            self._polyline, self._path_points = polyline, path
+            return polyline, False
+        self._polyline = self._path_points = None
+        if context.goal is not None:
+            goal = np.asarray(context.goal)
+            if float(np.hypot(*(goal - x0[:2]))) > 1e-3:
+                return Polyline.from_points(np.stack([x0[:2], goal])), False
+        return Polyline.ray(x0[:2], float(x0[2])), False
+
+    def _fill_path_and_guess(self, x0: FloatArray, context: MPCContext) -> FloatArray:
+        n = self._config.horizon
+        dt = self._config.dt
+        polyline, same = self._path_for(x0, context)
+        prev = self._prev_z
+        hint = None
+        if prev is not None and same:
+            hint = float(prev[1, 4])  # s at stage 1 of the previous plan
+        s0 = polyline.project(x0[:2], hint)
+        z = np.empty((n + 1, NX + NU))
+        xs = z[:, :NX]
+        us = z[:, NX:]
+        if prev is not None:
+            xs[:-1] = prev[1:, :NX]
+            last = prev[-1]
+            a, om = prev[-2, NX:]
+            v = last[3]
+            xs[-1] = last[:NX]
+            xs[-1, 0] += dt * v * math.cos(last[2])
+            xs[-1, 1] += dt * v * math.sin(last[2])
+            xs[-1, 2] += dt * om
+            xs[-1, 3] += dt * a
+            xs[-1, 4] += dt * v
+            us[:-2] = prev[1:-1, NX:]
+            us[-2:] = prev[-2, NX:]
+            xs[:, 4] += s0 - xs[0, 4]
+            xs[:, 2] += 2.0 * math.pi * round((x0[2] - xs[0, 2]) / (2.0 * math.pi))
+        else:
+            t = dt * np.arange(n + 1)
+            v = max(float(x0[3]), 0.0)
+            xs[:, 0] = x0[0] + v * t * math.cos(x0[2])
+            xs[:, 1] = x0[1] + v * t * math.sin(x0[2])
+            xs[:, 2] = x0[2]
+            xs[:, 3] = x0[3]
+            xs[:, 4] = s0 + v * t
+            us[:] = 0.0
+        xs[0, :4] = x0
+        xs[0, 4] = s0
+        layout = self._layout
+        self._stages[:, layout.segment] = polyline.stage_segments(xs[:, 4])
+        self._p[layout.x0] = (x0[0], x0[1], x0[2], x0[3], s0)
+        if context.goal is not None:
+            self._p[layout.goal] = context.goal
+        else:
+            self._p[layout.goal] = polyline.points[-1]
+        return z.reshape(-1)
+
+    # ---- solving --------------------------------------------------------------------
+    def _attempt_order(self) -> list[SolverName]:
+        if self._converge_next and self._fallback is not None:
+            return [self._fallback]
+        order: list[SolverName] = [self._primary]
+        if self._fallback is not None:
+            order.append(self._fallback)
+        return order
+
+    def _call(self, name: SolverName, guess: FloatArray) -> tuple[float, float, float]:
+        """Run one solver from ``guess``; the solution lands in ``self._z_out_pad``."""
+        io = self._io
+        self._z_in_pad[:] = guess
+        io.triggers[name]()
+        g = io.g
+        violation = float(np.max(g[io.collision_rows])) if io.collision_rows.size else -math.inf
+        gap = float(np.max(np.abs(g[io.gap_rows])))
+        return float(io.f[0]), violation, gap
+
+    def _attempt(self, name: SolverName, guess: FloatArray) -> _Attempt:
+        tol = self._config.constraint_tol
+        repeats = 1
+        if name == "rti" and self._converge_next:
+            repeats = _COLD_RTI_ITERATIONS
+        iterations = 0
+        z = guess
+        try:
+            for _ in range(repeats):
+                cost, violation, gap = self._call(name, z)
+                z = self._z_out_pad.copy()
+                if name == "rti":
+                    iterations += self._config.rti_iterations
+        except RuntimeError as exc:
+            return _Attempt(guess, math.nan, iterations, False, f"raised {exc}")
+        if name == "rti":
+            gap_tol = _RTI_GAP_TOL
+        else:
+            stats = self._io.buffers[name].stats()
+            iterations += int(stats.get("iter_count", 0))
+            if not stats.get("success", False):
+                status = stats.get("return_status", stats.get("unified_return_status", "?"))
+                return _Attempt(z, cost, iterations, False, f"not converged ({status})")
+            gap_tol = _CONVERGED_GAP_TOL
+        if not (math.isfinite(cost) and np.all(np.isfinite(z))):
+            return _Attempt(z, cost, iterations, False, "non-finite result")
+        if violation > tol:
+            return _Attempt(z, cost, iterations, False, f"collision constraint {violation:.2g}")
+        if gap > gap_tol:
+            return _Attempt(z, cost, iterations, False, f"dynamics defect {gap:.2g}")
+        return _Attempt(z, cost, iterations, True, "ok")
+
+    def _plan_from_z(self, attempt: _Attempt, name: str, iterations: int, start: float) -> Plan:
+        n = self._config.horizon
+        z = attempt.z.reshape(n + 1, NX + NU)
+        xs = z[:, :NX]
+        us = z[:n, NX:]
+        self._prev_z = z
+        self._prev_inputs = us
+        lim = self._config.limits
+        command = Command(
+            a=min(max(float(us[0, 0]), lim.a_min), lim.a_max),
+            omega=min(max(float(us[0, 1]), -lim.omega_max), lim.omega_max),
+        )
+        return Plan(
+            command=command,
+            states=xs[:, :4].copy(),
+            inputs=us.copy(),
+            status="optimal",
+            cost=attempt.cost,
+            iterations=iterations,
+            solve_time_s=time.perf_counter() - start,
+            message=name,
+            progress=xs[:, 4].copy(),
+            solver=name,
+        )
+
+    def _fallback_plan(self, x0: FloatArray, iterations: int, start: float, reason: str) -> Plan:
+        cfg = self._config
+        n = cfg.horizon
+        hs = self._hs
+        if self._prev_inputs is not None:
+            inputs = np.vstack([self._prev_inputs[1:], self._prev_inputs[-1:]])
+            states = rollout(self._model, x0, inputs, cfg.dt)
+            violation = collision_violation(states[:, :2], self._hum_pos, self._inv_r2, hs)
+            if violation <= cfg.constraint_tol:
+                return self._stored_plan(
+                    states,
+                    inputs,
+                    "fallback",
+                    iterations,
+                    start,
+                    f"shifted previous plan ({reason})",
+                    "shifted",
+                )
+        inputs = brake_inputs(self._model, float(x0[3]), n, cfg.dt)
+        states = rollout(self._model, x0, inputs, cfg.dt)
+        return self._stored_plan(
+            states, inputs, "brake", iterations, start, f"braking ({reason})", "brake"
+        )
+
+    def _stored_plan(
+        self,
+        states: FloatArray,
+        inputs: FloatArray,
+        status: PlanStatus,
+        iterations: int,
+        start: float,
+        message: str,
+        solver: str,
+    ) -> Plan:
+        n = self._config.horizon
+        dt = self._config.dt
+        s0 = float(self._p[self._layout.x0][4])
+        advance = states[:-1, 3] * dt + 0.5 * dt * dt * inputs[:, 0]
+        steps = np.concatenate(([0.0], np.cumsum(advance)))
+        progress = s0 + steps
+        z = np.zeros((n + 1, NX + NU))
+        z[:, :4] = states
+        z[:, 4] = progress
+        z[:n, NX:] = inputs
+        self._prev_z = z
+        self._prev_inputs = inputs
+        if n != inputs.shape[0]:  # pragma: no cover - internal invariant
+            raise SolverError("internal error: plan length mismatch")
+        return Plan(
+            command=Command(a=float(inputs[0, 0]), omega=float(inputs[0, 1])),
+            states=states,
+            inputs=inputs,
+            status=status,
+            cost=math.nan,
+            iterations=iterations,
+            solve_time_s=time.perf_counter() - start,
+            message=message,
+            progress=progress,
+            solver=solver,
+        )
