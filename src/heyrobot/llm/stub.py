@@ -176,7 +176,9 @@ class Features:
     goal: float = 0.0
     """More emphasis on reaching the goal."""
     distance: float = 0.0
-    """More distance to humans (> 0) or less (< 0)."""
+    """More distance to humans (> 0) or less (< 0), asked for explicitly."""
+    soft_distance: float = 0.0
+    """More distance to humans implied by the place (tunes existing terms only)."""
     attract: float = 0.0
     """Stay closer to the followed human (> 0)."""
     speed_value: float | None = None
@@ -448,7 +450,9 @@ _add(
     ).split(),
     ("path_keep", 1.0),
 )
-_add(["on track", "on the path", "on course", "on the route", "on the line", "keep to",
+_add(["stay close to the path", "keep close to the path", "stay close to the route",
+      "keep close to the route", "stay near the path", "stay close to the reference",
+      "on track", "on the path", "on course", "on the route", "on the line", "keep to",
       "stay on", "keep on", "remain on", "close to the path", "closer to the path",
       "near the path", "to the path", "to the route"], ("path_keep", 1.0))
 _add(
@@ -488,9 +492,9 @@ _add(["stay away from", "keep away from", "keep clear of", "stay clear of", "kee
       "steer clear of", "keep your distance"], ("distance_noun", 0.0))
 _add(("minimise minimize minimising minimizing minimum minimal approach approaching").split(),
      ("min_cue", 0.0))
-_add(["as close as possible", "as near as possible", "get close to", "get closer to",
-      "stay close to", "stay closer to", "stay near", "keep close to", "come close to",
-      "move close to", "move closer to", "go near", "close in on", "smallest distance",
+_add(["as close as possible", "as near as possible", "get close to",
+      "stay close to", "stay near", "keep close to", "come close to",
+      "move close to", "go near", "close in on", "smallest distance",
       "least distance"], ("min_cue", 0.0))
 _add(
     (
@@ -615,11 +619,14 @@ _place("empty", ["empty", "deserted", "vacant", "unoccupied", "abandoned", "nobo
 _place("narrow", ["narrow", "confined", "cramped", "tight space", "tight spaces", "corridor",
                   "corridors", "hallway", "hallways", "aisle", "aisles", "passage",
                   "passageway", "tunnel", "doorway", "bottleneck", "small room", "alley"],
-       (-0.3, 0.3, 0.0, 0.0, 1.0, 1.0))
+       (-0.3, 0.3, 0.0, 0.0, 0.8, 1.0))
 _place("open", ["open", "wide", "spacious", "open space", "open area", "large hall", "field",
                 "outdoors", "outside", "park", "roomy"],
-       (0.3, 0.0, 0.0, 0.0, -0.5, -1.0))
+       (0.3, 0.0, 0.0, 0.0, -0.3, -1.0))
 
+_PATH_WORDS = frozenset(
+    "path route track trajectory lane reference centerline centreline line course".split()
+)
 _PHRASES = sorted({*_LEX, *_PLACES}, key=lambda p: -len(p.split()))
 _MAX_PHRASE = max(len(p.split()) for p in _PHRASES)
 _CLAUSE_BREAKS = frozenset({",", ".", ";", "!", "?", "but", "while", "and", "then",
@@ -682,7 +689,7 @@ def _has(tokens: Iterable[_Token], feature: str) -> bool:
 
 def _modifiers(tokens: Sequence[_Token], i: int) -> tuple[float, float]:
     """Sign (-1 under negation / complaint) and intensity of the word at ``i``."""
-    left = _clause_window(tokens, i, 4, 0)
+    left = _clause_window(tokens, i, 6, 0)
     right = _clause_window(tokens, i, 0, 3)
     sign = 1.0
     if _has(left, "too"):
@@ -733,12 +740,13 @@ def interpret_query(query: str) -> Features:
             sign, strength = _modifiers(tokens, i)
             if kind in {"crowded", "empty", "narrow", "open"} and sign < 0:
                 ds, dm, dd, dc, dp, dsp = (-ds * 0.5, -dm * 0.5, -dd, -dc, -dp, -dsp)
-            if kind not in feats.places:
-                feats.places.append(kind)
+            if kind in feats.places:
+                continue  # "narrow, confined corridor" is one narrow place
+            feats.places.append(kind)
             k = min(strength, 1.6)
             feats.speed += ds * k
             feats.smooth += dm * k
-            feats.distance += dd * k
+            feats.soft_distance += dd * k
             feats.crowd += dc * k
             feats.path += dp * k
             feats.space += dsp * k
@@ -751,21 +759,16 @@ def interpret_query(query: str) -> Features:
                 _rotation(feats, tokens, i, polarity)
             elif name == "path_keep":
                 sign, strength = _modifiers(tokens, i)
-                if polarity > 0 and tok.text in {"closely", "tightly", "precisely", "exactly",
-                                                 "accurately", "strictly"}:
-                    # "follow the path closely" (adherence) vs "follow the human closely".
-                    if not _has(window, "path_noun") and _has(window, "human"):
-                        feats.attract += strength
-                        continue
-                    if not _has(window, "path_noun"):
-                        continue
+                path_here = _has(window, "path_noun") or bool(
+                    _PATH_WORDS & set(tok.text.split())
+                )
                 if polarity > 0 and tok.text in {"on track", "on course"}:
                     feats.path += sign * strength
                     continue
-                if polarity > 0 and not _has(window, "path_noun") and tok.text not in {
-                    "on the path", "on the route", "on the line", "close to the path",
-                    "closer to the path", "near the path", "to the path", "to the route",
-                }:
+                if polarity > 0 and not path_here:
+                    # "follow the human closely" is about the human, not the path.
+                    if _has(window, "human") and tok.text in {"closely", "tightly"}:
+                        feats.attract += strength
                     continue
                 feats.path += polarity * sign * strength
                 if polarity * sign > 0:
@@ -790,7 +793,7 @@ def interpret_query(query: str) -> Features:
             elif name == "min_cue" and has_human_ref:
                 if _has(window, "human") or _has(window, "distance_noun"):
                     feats.tasks.add("minimize")
-            elif name == "distance_noun" and has_human_ref:
+            elif name == "distance_noun" and (has_human_ref or _has([tok], "safe_cue")):
                 _distance(feats, tokens, i)
             elif name == "near" and has_human_ref:
                 sign, strength = _modifiers(tokens, i)
@@ -874,7 +877,12 @@ def _perceive_verb(tokens: Sequence[_Token]) -> bool:
 def _speed_word(feats: Features, tokens: Sequence[_Token], i: int) -> None:
     window = _clause_window(tokens, i, 3, 2)
     sign, strength = _modifiers(tokens, i)
-    if _has(window, "more") and not _has(window, "neg"):
+    right = [t.text for t in _clause_window(tokens, i, 0, 3)]
+    if "up" in right and not _has(window, "neg"):
+        feats.speed += strength
+    elif "down" in right and not _has(window, "neg"):
+        feats.speed -= strength
+    elif _has(window, "more") and not _has(window, "neg"):
         feats.speed += strength
     elif _has(window, "less") or (_has(window, "more") and _has(window, "neg")):
         feats.speed -= strength
@@ -928,7 +936,7 @@ def _distance(feats: Features, tokens: Sequence[_Token], i: int) -> None:
     left = _clause_window(tokens, i, 5, 0)
     sign, strength = _modifiers(tokens, i)
     text = tokens[i].text
-    if not _has(window, "human") and not _has(window, "safe_cue") and text not in {
+    if not _has(window, "human") and not _has([tokens[i]], "safe_cue") and text not in {
         "personal space", "safe distance", "safety distance", "wide berth"
     }:
         return
@@ -1264,11 +1272,9 @@ def _answer_weights(context: Mapping[str, Any]) -> dict[str, Any]:
     bump("angular_velocity", 2.0 * feats.smooth - 2.5 * feats.rotation)
     bump("path", 3.0 * feats.path)
     bump("goal", 2.5 * feats.goal)
-    bump("safe", 2.0 * feats.distance)
-    bump("repel", 2.0 * feats.distance)
+    bump("safe", 2.0 * (feats.distance + feats.soft_distance))
+    bump("repel", 2.0 * (feats.distance + feats.soft_distance))
     bump("attract", 2.0 * feats.attract - (1.0 * feats.distance if feats.distance > 0 else 0.0))
-    if feats.crowd > 0 or feats.space > 0:
-        bump("path", 1.0 * feats.space)
     for name in start:
         ratings[name] = int(min(10, max(1, round(start[name] + delta[name]))))
 
@@ -1292,15 +1298,15 @@ def _answer_weights(context: Mapping[str, Any]) -> dict[str, Any]:
         elif role == "safe":
             if feats.distance_value is not None and "follow" not in feats.tasks:
                 value = feats.distance_value
-            elif feats.distance:
-                value = max(0.0, value + 0.5 * feats.distance)
+            elif feats.distance or feats.soft_distance:
+                value = max(0.0, value + 0.5 * (feats.distance + feats.soft_distance))
         elif role == "follow":
             if feats.distance_value is not None:
                 value = feats.distance_value
             elif feats.distance or feats.attract:
                 value = max(0.0, value + 0.5 * feats.distance - 0.3 * feats.attract)
         value = min(hi, max(lo, value))
-        params_out.append({"name": name, "value": round(value, 3)})
+        params_out.append({"name": name, "value": value})
 
     reason = _weights_reason(feats)
     return {
@@ -1547,21 +1553,18 @@ def describe_scene(stats: SceneStats) -> tuple[str, list[str]]:
     some = stats.pedestrians >= 1
     bullets: list[str] = []
     if narrow:
-        bullets.append("Narrow, confined corridor with walls on both sides: stay on the path.")
+        bullets.append("Narrow corridor with walls close on both sides.")
     else:
-        bullets.append("Open, wide space with room to manoeuvre.")
+        bullets.append("Open, wide area.")
     if crowded:
         bullets.append(
-            f"Crowded: about {stats.pedestrians} pedestrians close by; slow down and move "
-            "smoothly and carefully."
+            f"Crowded: {stats.pedestrians} or more people close by."
         )
     elif some:
-        bullets.append(
-            f"A few pedestrians ({stats.pedestrians}) around; keep a moderate speed and smooth "
-            "motion."
-        )
+        noun = "person" if stats.pedestrians == 1 else "people"
+        bullets.append(f"A few people around ({stats.pedestrians} {noun}).")
     else:
-        bullets.append("Empty: no people visible, the robot can drive efficiently.")
+        bullets.append("Empty: no people visible.")
     reason = (
         f"Walls cover {stats.wall_sides:.0%} of the image sides above the horizon; "
         f"{stats.pedestrians} people visible."
