@@ -240,7 +240,8 @@ class MPCSolver:
     @property
     def parameters(self) -> FloatArray:
         """A copy of the parameter vector packed at the last tick (see :attr:`layout`)."""
-        return self._p.copy()
+        values: FloatArray = self._p.copy()
+        return values
 
     def rebuild(self, cost_spec: CostSpec) -> MPCSolver:
         """A new solver with the same configuration for another cost.
