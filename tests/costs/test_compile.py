@@ -171,3 +171,34 @@ def test_normalize_is_idempotent() -> None:
     once = normalize_spec(spec)
     assert normalize_spec(once) == once
     assert compile_cost(once).spec == once
+
+
+def test_path_reference_derivatives_are_checked() -> None:
+    # The MPC computes path_x/path_y/path_heading from its progress variable, so the cost must
+    # be differentiable in them too.
+    with pytest.raises(CostSpecError, match="gradient of term 't'.*path reference"):
+        compile_cost(_spec(_expr("t", "v**2 * (1 + sqrt(fabs(path_heading)))")))
+
+
+def test_a_spec_built_without_validation_is_revalidated() -> None:
+    broken = CostSpec.model_construct(
+        terms=(TermSpec.model_construct(name="Bad", template="goal", expr="x", description=3),),
+        params=(),
+    )
+    with pytest.raises(CostSpecError, match="invalid cost specification"):
+        compile_cost(broken)
+    with pytest.raises(CostSpecError, match="expected a CostSpec"):
+        compile_cost({"terms": [], "params": []})  # type: ignore[arg-type]
+    with pytest.raises(CostSpecError, match="limits must be a CostLimits"):
+        compile_cost(reference_spec("goal"), limits={"v_ref": (0, 1)})  # type: ignore[arg-type]
+    with pytest.raises(CostSpecError, match="n_humans"):
+        compile_cost(reference_spec("goal"), n_humans=-1)
+
+
+def test_error_messages_point_at_the_sample() -> None:
+    with pytest.raises(CostSpecError, match="robot exactly at the goal"):
+        compile_cost(_spec(_expr("t", "1 / goal_dist_sq")))
+    with pytest.raises(CostSpecError, match=r"parameters .*k=") as info:
+        params = (ParamSpec(name="k", value=1, min=-50, max=50, unit="-", description=""),)
+        compile_cost(_spec(_expr("t", "exp(k * v)"), params=params))
+    assert "term 't'" in str(info.value)

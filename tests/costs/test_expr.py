@@ -168,12 +168,17 @@ REJECTED = [
     ("log(-1)", "not finite"),
     ("sqrt(-1)", "not finite"),
     ("x\ty", "syntax error"),
+    ("1and x", "the number '1' at line 1, column 1 is directly followed by 'a'"),
+    ("if_else(x<1or y>2, 1, 2)", "directly followed by 'o'"),
+    ("x \\ + 1", "the backslash at line 1, column 3"),
+    ("'\\N{DIGIT ONE}'", "backslash"),
     (b"x", "must be a string"),  # type: ignore[list-item]
     (None, "must be a string"),
     (42, "must be a string"),
 ]
 
 
+@pytest.mark.filterwarnings("error")
 @pytest.mark.parametrize(("source", "message"), REJECTED)
 def test_hostile_and_broken_expressions_are_rejected_quickly(
     sx: dict[str, ca.SX], source: str, message: str

@@ -7,6 +7,7 @@ import time
 
 import casadi as ca
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
@@ -42,6 +43,7 @@ TOKENS = st.sampled_from(
 )
 
 
+@pytest.mark.filterwarnings("error")  # the parser must not even warn
 @settings(max_examples=300, deadline=None)
 @given(st.one_of(st.text(max_size=200), st.lists(TOKENS, max_size=60).map("".join)))
 def test_random_text_gives_an_expression_or_costspecerror(source: str) -> None:
@@ -118,6 +120,7 @@ def _extend(children: st.SearchStrategy[ast.expr]) -> st.SearchStrategy[ast.expr
 TREES = st.recursive(_leaf(), _extend, max_leaves=25)
 
 
+@pytest.mark.filterwarnings("error")
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(TREES)
 def test_random_syntax_trees_give_an_expression_or_costspecerror(tree: ast.expr) -> None:

@@ -22,6 +22,7 @@ from heyrobot.costs._expr import (
     expression_names,
 )
 from heyrobot.costs._limits import DEFAULT_LIMITS, CostLimits
+from heyrobot.costs._reference import language_reference
 from heyrobot.costs._spec import (
     TEMPLATE_NAMES,
     CostSpec,
@@ -87,6 +88,7 @@ __all__ = [
     "compile_expression",
     "custom_term",
     "expression_names",
+    "language_reference",
     "library_term",
     "library_terms",
     "normalize_spec",

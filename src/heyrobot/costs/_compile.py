@@ -96,6 +96,12 @@ def normalize_spec(
     """
     if not isinstance(spec, CostSpec):
         raise CostSpecError(f"expected a CostSpec, got {type(spec).__name__}")
+    if not isinstance(limits, CostLimits):
+        raise CostSpecError(f"limits must be a CostLimits, got {type(limits).__name__}")
+    try:  # re-validate: a spec may have been built with model_construct or altered
+        spec = CostSpec.model_validate(spec.model_dump(warnings=False))
+    except Exception as exc:  # pydantic errors and anything a broken object raises
+        raise CostSpecError(f"invalid cost specification: {exc}") from None
     layout = ContextLayout(n_humans=n_humans, parked_position=limits.parked_human_position)
     terms = [_as_template(term) for term in spec.terms]
     names = [term.name for term in terms]
@@ -312,7 +318,8 @@ def _samples(layout: ContextLayout, spec: CostSpec, limits: CostLimits) -> Valid
     ctx[2] = rng.uniform(-math.pi, math.pi, n)
     ctx[3] = rng.uniform(-half, half, n)
     ctx[4] = rng.uniform(-half, half, n)
-    ctx[0:2, 3] = x[0:2, 3]  # robot exactly on the path point
+    ctx[0:2, 3] = x[0:2, 3]  # robot exactly on the path point, path along +x
+    ctx[2, 3] = 0.0
     ctx[3:5, 4] = x[0:2, 4]  # robot exactly at the goal
     n_active = np.arange(n) % (layout.n_humans + 1)
     for i in range(layout.n_humans):
@@ -339,7 +346,7 @@ def _describe_sample(samples: ValidationSample, k: int, spec: CostSpec) -> str:
         f"omega={u[1]:.3g}, {int(samples.n_active[k])} active human(s)"
     )
     if k == 3:
-        text += ", robot exactly on the path point"
+        text += ", robot exactly on the path point, path_heading=0"
     if k == 4:
         text += ", robot exactly at the goal"
     if spec.params:
@@ -367,7 +374,8 @@ def compile_cost(
     is then checked at ``limits.n_samples`` deterministic points within bounds (humans active
     and inactive, parameters across their bounds): every term value must be finite,
     non-negative and at most ``limits.max_term_value``, and the gradient and Hessian of the
-    cost with respect to ``(x, u)`` must be finite.
+    cost with respect to ``(x, u)`` and the path reference (``path_x, path_y, path_heading``,
+    which the MPC computes from its progress variable) must be finite.
 
     Args:
         spec: The specification (e.g. from the Cost Generation assistant).
@@ -443,7 +451,7 @@ def _validate(
     p: Any,
     terms: Any,
 ) -> None:
-    z = ca.vertcat(x, u)
+    z = ca.vertcat(x, u, ctx[0:3])  # the path reference depends on the MPC's progress variable
     total = ca.sum1(terms)
     hess, grad = ca.hessian(total, z)
     try:
@@ -487,8 +495,8 @@ def _validate(
             k = int(columns[0])
             name = _culprit(spec, names, x, u, ctx, p, terms, samples, k, what)
             raise CostSpecError(
-                f"the {what} of term {name!r} with respect to the state and inputs is not "
-                f"finite at {_describe_sample(samples, k, spec)}: {_SMOOTH_HINT}"
+                f"the {what} of term {name!r} with respect to the state, inputs and path "
+                f"reference is not finite at {_describe_sample(samples, k, spec)}: {_SMOOTH_HINT}"
             )
 
 
@@ -505,7 +513,7 @@ def _culprit(
     what: str,
 ) -> str:
     """The first term whose gradient or Hessian is not finite at sample ``k``."""
-    z = ca.vertcat(x, u)
+    z = ca.vertcat(x, u, ctx[0:3])
     args = (samples.x[:, k], samples.u[:, k], samples.ctx[:, k], samples.p[:, k])
     for i, name in enumerate(names):
         term = terms[i]

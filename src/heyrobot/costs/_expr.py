@@ -191,7 +191,65 @@ def _prescan(source: object) -> str:
                 )
         elif char in ")]}":
             depth -= 1
+    _scan_tokens(source)
     return source
+
+
+def _line_col(source: str, index: int) -> str:
+    line = source.count("\n", 0, index) + 1
+    col = index - (source.rfind("\n", 0, index) + 1) + 1
+    return f"line {line}, column {col}"
+
+
+def _scan_tokens(source: str) -> None:
+    """Reject what would make the parser warn: stray backslashes, numbers glued to names."""
+    n = len(source)
+    i = 0
+    while i < n:
+        char = source[i]
+        if char == "\\":
+            rest = source[i + 1 : i + 3]
+            if not (rest.startswith("\n") or rest == "\r\n"):
+                raise CostSpecError(
+                    f"the backslash at {_line_col(source, i)} is not allowed: "
+                    "a backslash may only end a line"
+                )
+            i += 1
+            continue
+        starts_number = char.isdigit() or (char == "." and source[i + 1 : i + 2].isdigit())
+        prev = source[i - 1] if i else " "
+        if not starts_number or prev.isalnum() or prev in "_.":
+            i += 1
+            continue
+        j = i
+        if source[i : i + 2].lower() in ("0x", "0o", "0b"):
+            j = i + 2
+            while j < n and (source[j].isalnum() or source[j] == "_"):
+                j += 1
+            i = j
+            continue
+        while j < n and (source[j].isdigit() or source[j] == "_"):
+            j += 1
+        if j < n and source[j] == ".":
+            j += 1
+            while j < n and (source[j].isdigit() or source[j] == "_"):
+                j += 1
+        if j < n and source[j] in "eE":
+            k = j + 1
+            if k < n and source[k] in "+-":
+                k += 1
+            if k < n and source[k].isdigit():
+                j = k
+                while j < n and (source[j].isdigit() or source[j] == "_"):
+                    j += 1
+        if j < n and source[j] in "jJ":
+            j += 1
+        if j < n and (source[j].isalpha() or source[j] == "_"):
+            raise CostSpecError(
+                f"the number {source[i:j]!r} at {_line_col(source, i)} is directly followed by "
+                f"{source[j]!r}: put a space or an operator between a number and a name"
+            )
+        i = j
 
 
 def _parse(source: object) -> tuple[str, ast.Expression]:
