@@ -20,7 +20,9 @@ Runner = Callable[[argparse.Namespace], int]
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``heyrobot`` command."""
-    from heyrobot.cli import _bench, _cost, _demo
+    from heyrobot.cli._bench import register as register_bench
+    from heyrobot.cli._cost import register as register_cost
+    from heyrobot.cli._demo import register as register_demo
 
     parser = argparse.ArgumentParser(
         prog="heyrobot",
@@ -30,9 +32,9 @@ def build_parser() -> argparse.ArgumentParser:
         "-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)"
     )
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    _cost.register(commands)
-    _demo.register(commands)
-    _bench.register(commands)
+    register_cost(commands)
+    register_demo(commands)
+    register_bench(commands)
     return parser
 
 

@@ -100,8 +100,6 @@ class NavigatorConfig:
     wait_timeout_s: float = 600.0
     """Simulated clock only: how long a tick waits (in wall time) for a query being processed
     before the query is abandoned with a :class:`~heyrobot.errors.ReconfigurationError`."""
-    obstacle_radius: float = 8.0
-    """Static obstacles farther than this from the robot are ignored by the corridor [m]."""
 
     def __post_init__(self) -> None:
         if self.clock not in ("auto", "simulated", "wall"):
@@ -113,7 +111,6 @@ class NavigatorConfig:
             )
         _non_negative(self.blend_time_s, "blend_time_s")
         _non_negative(self.wait_timeout_s, "wait_timeout_s")
-        _non_negative(self.obstacle_radius, "obstacle_radius")
         if isinstance(self.max_retries, bool) or not isinstance(self.max_retries, int):
             raise ConfigError(f"max_retries must be an integer, got {self.max_retries!r}")
         if self.max_retries < 0:

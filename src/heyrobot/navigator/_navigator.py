@@ -501,10 +501,7 @@ class Navigator:
         if len(obstacles):
             seeds = self._corridor_seeds(obs)
             halfspaces = safe_flight_corridor(
-                obstacles,
-                seeds,
-                n_halfspaces=cfg.n_halfspaces,
-                max_radius=self._config.obstacle_radius,
+                seeds, segments=obstacles, n_halfspaces=cfg.n_halfspaces
             )
         path = obs.task.path if len(obs.task.path) >= 2 else None
         return MPCContext(
@@ -567,6 +564,26 @@ class Navigator:
             if on_tick is not None:
                 on_tick(record)
         return self.episode()
+
+    def reset(self, *, seed: int | None = None) -> Observation:
+        """Start a new episode on the robot; the behaviour and pending queries are kept.
+
+        Returns:
+            The first observation of the new episode.
+        """
+        self._check_open()
+        with self._robot_lock:
+            self._obs = self._robot.reset(seed=seed)
+        self._ticks = []
+        self._last_plan = None
+        self._next_wall = None
+        self._solver.reset_warm_start()
+        with self._lock:
+            for pending in self._pending:
+                pending.record.issued_at = min(pending.record.issued_at, self._obs.time)
+                if pending.record.ready_at is not None:
+                    pending.record.ready_at = self._obs.time
+        return self._obs
 
     def stop(self) -> None:
         """Ask a running :meth:`run` (in another thread) to return after its current tick."""

@@ -14,6 +14,7 @@ from heyrobot.robots import Command, RobotState
 
 if TYPE_CHECKING:
     from heyrobot.assistants import Reconfiguration
+    from heyrobot.metrics import EpisodeMetrics
 
 __all__ = ["Episode", "QueryRecord", "QueryStatus", "TickRecord"]
 
@@ -143,6 +144,39 @@ class Episode:
     def collisions(self) -> int:
         """Number of ticks during which the robot touched a person or a wall."""
         return sum(1 for t in self.ticks if t.collision)
+
+    def humans_padded(self) -> tuple[FloatArray, FloatArray]:
+        """Observed people per tick padded with NaN: positions ``(T, n, 2)``, radii ``(T, n)``."""
+        width = max((len(t.humans) for t in self.ticks), default=0)
+        positions = np.full((len(self.ticks), width, 2), np.nan)
+        radii = np.full((len(self.ticks), width), 0.3)
+        for k, tick in enumerate(self.ticks):
+            positions[k, : len(tick.humans)] = tick.humans
+            radii[k, : len(tick.humans)] = tick.human_radii
+        return positions, radii
+
+    def metrics(self) -> EpisodeMetrics:
+        """The navigation metrics of this episode (see :mod:`heyrobot.metrics`).
+
+        Raises:
+            ConfigError: If the episode has fewer than two ticks.
+        """
+        from heyrobot.errors import ConfigError
+        from heyrobot.metrics import episode_metrics
+
+        if len(self.ticks) < 2:
+            raise ConfigError("an episode needs at least two ticks for metrics")
+        positions, radii = self.humans_padded()
+        return episode_metrics(
+            self.times,
+            self.states,
+            self.commands,
+            positions,
+            human_radii=radii,
+            robot_radius=self.robot_radius,
+            collisions=np.array([t.collision for t in self.ticks], dtype=float),
+            success=bool(self.success),
+        )
 
     def status_counts(self) -> dict[str, int]:
         """How many ticks ended with each plan status."""

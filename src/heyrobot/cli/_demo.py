@@ -1,0 +1,247 @@
+"""``heyrobot demo`` and ``heyrobot chat``: drive a simulated (or emulated) robot by talking."""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import sys
+import threading
+import time
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from heyrobot.navigator import Navigator, TickRecord
+
+DEFAULT_QUERIES = ("Drive carefully, there are many people around.", "Now drive quickly.")
+DEFAULT_TIMES = (2.0, 9.0)
+
+
+def register(commands: Any) -> None:
+    """Add the ``demo`` and ``chat`` subcommands."""
+    demo: argparse.ArgumentParser = commands.add_parser(
+        "demo",
+        help="run a scenario and change the robot's behaviour with queries (offline by default)",
+        description=(
+            "Run a simulated scenario, issue the queries at the given times, print what each "
+            "query changed and the episode's navigation metrics. Without arguments: the "
+            "corridor with two queries, on the offline stub backend."
+        ),
+    )
+    _common(demo)
+    demo.add_argument(
+        "--query", action="append", metavar="TEXT", help="a request (repeat for several)"
+    )
+    demo.add_argument(
+        "--at", action="append", type=float, metavar="SECONDS",
+        help="robot time of each --query (default: 2 s, then every 6 s)",
+    )
+    demo.add_argument("--max-time", type=float, default=60.0, help="robot-time limit [s]")
+    demo.add_argument("--plot", metavar="PATH", help="save a trajectory plot (needs [plot])")
+    demo.add_argument("--json", metavar="PATH", help="write the episode as JSON")
+    demo.add_argument(
+        "--robot", choices=("sim", "kobuki-emulator"), default="sim",
+        help="the simulator, or a Turtlebot driver talking to an emulated Kobuki base",
+    )
+    demo.set_defaults(run=run_demo)
+
+    chat: argparse.ArgumentParser = commands.add_parser(
+        "chat",
+        help="drive a simulated robot in real time while you type requests",
+        description=(
+            "The simulation runs in real time; type a request and press enter. Each change is "
+            "printed when it lands. Type 'status' for the live status, 'quit' to leave."
+        ),
+    )
+    _common(chat)
+    chat.set_defaults(run=run_chat)
+
+
+def _common(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scenario", default="corridor", help="scenario name (default corridor)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed of the scenario")
+    parser.add_argument(
+        "--llm", default="stub",
+        help="language model: stub (offline), openai:MODEL or openai:MODEL@BASE_URL",
+    )
+
+
+def _make_navigator(args: argparse.Namespace, *, clock: str) -> Navigator:
+    from heyrobot import scenarios
+    from heyrobot.llm import from_spec
+    from heyrobot.navigator import Navigator, NavigatorConfig
+
+    robot = scenarios.make(args.scenario, seed=args.seed)
+    config = NavigatorConfig(clock="wall" if clock == "wall" else "simulated")
+    return Navigator(robot, llm=from_spec(args.llm), config=config, seed=args.seed)
+
+
+def _status(nav: Navigator) -> str:
+    obs = nav.observation
+    robot = obs.robot
+    nearest = min(
+        (
+            ((h.x - robot.x) ** 2 + (h.y - robot.y) ** 2) ** 0.5 - h.radius
+            - nav.mpc_config.robot_radius
+            for h in obs.humans
+        ),
+        default=float("inf"),
+    )
+    near = "nobody near" if nearest == float("inf") else f"nearest person {nearest:4.1f} m"
+    return f"t={obs.time:5.1f} s  v={robot.v:4.2f} m/s  {near}  (behaviour v{nav.version})"
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """Run the demo and print the summaries and the metrics."""
+    from heyrobot.metrics import aggregate, format_table
+
+    queries = list(args.query) if args.query else list(DEFAULT_QUERIES)
+    times = list(args.at) if args.at else []
+    if args.query is None and not times:
+        times = list(DEFAULT_TIMES)
+    if len(times) > len(queries):
+        print("heyrobot: error: more --at than --query", file=sys.stderr)
+        return 2
+    while len(times) < len(queries):
+        times.append(times[-1] + 6.0 if times else 2.0)
+
+    if args.robot == "kobuki-emulator":
+        return _demo_kobuki(args, queries, times)
+
+    started = time.perf_counter()
+    with _make_navigator(args, clock="simulated") as nav:
+        print(f"heyrobot demo: scenario {args.scenario!r}, llm {args.llm!r}, seed {args.seed}")
+        for text, at in zip(queries, times, strict=True):
+            nav.schedule(text, at=at)
+        printed: set[int] = set()
+
+        def on_tick(record: TickRecord) -> None:
+            for index, query in enumerate(nav.history):
+                if index in printed or query.status not in ("applied", "failed"):
+                    continue
+                printed.add(index)
+                if query.status == "applied" and query.reconfiguration is not None:
+                    rec = query.reconfiguration
+                    print(
+                        f"[t={query.applied_at:5.1f} s] {query.text!r} -> {rec.route} "
+                        f"({rec.round_trips} round trip(s), asked at t={query.issued_at:.1f} s)"
+                    )
+                    print(f"    {rec.summary}")
+                else:
+                    print(f"[t={record.time:5.1f} s] {query.text!r} failed: {query.error}")
+            if record.index % 50 == 0:
+                print(f"  {_status(nav)}", file=sys.stderr)
+
+        episode = nav.run(max_time=args.max_time, on_tick=on_tick)
+        wall = time.perf_counter() - started
+        metrics = episode.metrics()
+        print()
+        print(format_table([(args.scenario, aggregate([metrics]))], label="Scenario"), end="")
+        solve_ms = 1e3 * episode.solve_times_s
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(episode.status_counts().items()))
+        print(
+            f"\n{len(episode.ticks)} ticks, success: {episode.success}, plans: {counts}; "
+            f"MPC solve median {float(_median(solve_ms)):.2f} ms, max {float(solve_ms.max()):.2f} "
+            f"ms; wall time {wall:.1f} s"
+        )
+        if args.json:
+            with open(args.json, "w", encoding="utf-8") as handle:
+                handle.write(episode.to_json())
+            print(f"episode written to {args.json}")
+        if args.plot:
+            from heyrobot.plotting import plot_episode
+
+            plot_episode(episode, args.plot, title=f"heyrobot demo: {args.scenario}")
+            print(f"plot written to {args.plot}")
+    return 0
+
+
+def _median(values: Any) -> float:
+    import numpy as np
+
+    return float(np.median(values)) if len(values) else float("nan")
+
+
+def _demo_kobuki(args: argparse.Namespace, queries: list[str], times: list[float]) -> int:
+    from heyrobot.llm import from_spec
+    from heyrobot.navigator import Navigator, NavigatorConfig
+    from heyrobot.robots.turtlebot import emulated_turtlebot
+
+    max_time = min(args.max_time, 20.0)
+    with emulated_turtlebot() as robot:
+        nav = Navigator(robot, llm=from_spec(args.llm), config=NavigatorConfig(clock="wall"))
+        with nav:
+            print("heyrobot demo: Turtlebot driver on an emulated Kobuki base (real time)")
+            for text, at in zip(queries, times, strict=True):
+                nav.schedule(text, at=at)
+            episode = nav.run(
+                max_time=max_time,
+                on_tick=lambda r: print(f"  {_status(nav)}") if r.index % 20 == 0 else None,
+            )
+            for query in nav.history:
+                print(f"{query.text!r}: {query.status} {query.error or ''}")
+                if query.reconfiguration is not None:
+                    print(f"    {query.reconfiguration.summary}")
+            print(f"{len(episode.ticks)} ticks; final pose {episode.states[-1][:3].round(2)}")
+    return 0
+
+
+def run_chat(args: argparse.Namespace) -> int:
+    """Run the simulation in real time and read requests from standard input."""
+    nav = _make_navigator(args, clock="wall")
+    errors: list[BaseException] = []
+
+    def loop() -> None:
+        try:
+            while not stop.is_set():
+                nav.run(max_time=3600.0)
+                if stop.is_set():
+                    break
+                print(f"\n[{_status(nav)}] episode over (success: {nav.episode().success}); "
+                      "restarting the scenario")
+                nav.reset()
+        except BaseException as exc:  # report it in the main thread
+            errors.append(exc)
+            stop.set()
+
+    stop = threading.Event()
+    thread = threading.Thread(target=loop, name="heyrobot-control", daemon=True)
+    with nav:
+        print(f"heyrobot chat: scenario {args.scenario!r}, llm {args.llm!r}. "
+              "Type a request; 'status' shows the robot, 'quit' leaves.")
+        thread.start()
+        try:
+            while not stop.is_set():
+                try:
+                    line = input(f"[{_status(nav)}] > ")
+                except EOFError:
+                    break
+                text = line.strip()
+                if not text:
+                    continue
+                if text.lower() in ("quit", "exit", "q"):
+                    break
+                if text.lower() == "status":
+                    print(_status(nav))
+                    continue
+                future = nav.ask(text)
+                future.add_done_callback(functools.partial(_report, text=text, nav=nav))
+        finally:
+            stop.set()
+            nav.stop()
+            thread.join(timeout=5.0)
+    if errors:
+        raise errors[0]
+    return 0
+
+
+def _report(future: Any, *, text: str, nav: Navigator) -> None:
+    try:
+        rec = future.result()
+    except Exception as exc:  # the failure is the message to show
+        print(f"\n  {text!r} failed: {exc}", flush=True)
+        return
+    print(
+        f"\n  {text!r} -> {rec.route} in {rec.elapsed_s:.2f} s: {rec.summary}\n"
+        f"  [{_status(nav)}]",
+        flush=True,
+    )
