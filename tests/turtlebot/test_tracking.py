@@ -15,6 +15,7 @@ from heyrobot.robots import HumanState
 from heyrobot.robots.tracking import (
     ConstantVelocityTracker,
     HumanSource,
+    PoseSource,
     ScriptedHumanSource,
     StaticHumanSource,
     TrackerConfig,
@@ -151,3 +152,21 @@ def test_static_and_scripted_sources() -> None:
     for source in (StaticHumanSource(), scripted):
         assert isinstance(source, HumanSource)
         source.close()
+
+
+def test_udp_source_also_localises_the_robot() -> None:
+    clock = FakeClock()
+    config = TrackerConfig(stale_after_s=0.5)
+    with UdpJsonHumanSource("127.0.0.1", 0, config=config, clock=clock) as source:
+        assert isinstance(source, PoseSource)
+        assert source.pose() is None
+        send(source.address, {"robot": {"x": 1.5, "y": -0.5, "theta": 0.25}})
+        send(source.address, {"robot": {"x": 1.0, "y": 0.0}})  # no theta: rejected
+        deadline = time.monotonic() + 2.0
+        while source.datagrams + source.rejected < 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert (source.datagrams, source.rejected) == (1, 1)
+        assert source.pose() == (1.5, -0.5, 0.25)
+        assert source.humans() == ()
+        clock.t += 0.6
+        assert source.pose() is None  # stale

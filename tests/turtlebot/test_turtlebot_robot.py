@@ -319,3 +319,35 @@ def test_feedback_controller_reaches_a_goal_through_the_emulator() -> None:
         assert obs.stopped is None
         true = emulator.state
         assert math.hypot(goal[0] - true.x, goal[1] - true.y) < 0.15
+
+
+class SwitchablePose:
+    def __init__(self) -> None:
+        self.value: tuple[float, float, float] | None = (5.0, 5.0, 1.0)
+        self.closed = False
+
+    def pose(self) -> tuple[float, float, float] | None:
+        return self.value
+
+    def close(self) -> None:
+        self.closed = True
+
+
+def test_external_localisation_overrides_and_reanchors_odometry(
+    emulator: KobukiEmulator,
+) -> None:
+    mocap = SwitchablePose()
+    with TurtlebotRobot(emulator.port, localization=mocap) as robot:
+        obs = robot.reset()
+        assert (obs.robot.x, obs.robot.y, obs.robot.theta) == (5.0, 5.0, 1.0)
+        drive(robot, 3, a=0.5)
+        obs = robot.step(Command.zero())
+        assert (obs.robot.x, obs.robot.y, obs.robot.theta) == (5.0, 5.0, 1.0)
+        mocap.value = None  # tracking lost: odometry carries on from the last fix
+        drive(robot, 5, a=0.0)
+        obs = robot.step(Command.zero())
+        travelled = math.hypot(obs.robot.x - 5.0, obs.robot.y - 5.0)
+        assert travelled == pytest.approx(0.15 * 0.6, abs=0.03)  # 0.15 m/s for 0.6 s
+        assert math.atan2(obs.robot.y - 5.0, obs.robot.x - 5.0) == pytest.approx(1.0, abs=0.05)
+        assert obs.robot.theta == pytest.approx(1.0, abs=0.02)
+    assert mocap.closed

@@ -9,11 +9,15 @@ silent.
 
 The datagram format (UTF-8 JSON, one object per datagram)::
 
-    {"t": 12.345, "humans": [{"id": 3, "x": 1.20, "y": -0.40, "radius": 0.3}, ...]}
+    {"t": 12.345,
+     "humans": [{"id": 3, "x": 1.20, "y": -0.40, "radius": 0.3}, ...],
+     "robot": {"x": 0.10, "y": 0.00, "theta": 0.05}}
 
 ``t`` (optional, seconds on the sender's clock) time-stamps the measurements; a person may
 carry its own ``"t"``. Without one, the arrival time is used. ``radius`` is optional.
-Positions are in the world frame the robot's odometry starts in.
+``robot`` (optional) is the robot's own pose when the tracker localises it too (a
+motion-capture system does); the source then also serves as a :class:`PoseSource`. At least
+one of ``humans`` and ``robot`` must be present. Positions are in the world frame.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from heyrobot.robots._types import HumanState
 __all__ = [
     "ConstantVelocityTracker",
     "HumanSource",
+    "PoseSource",
     "ScriptedHumanSource",
     "StaticHumanSource",
     "TrackerConfig",
@@ -53,6 +58,19 @@ class HumanSource(Protocol):
 
     def humans(self) -> tuple[HumanState, ...]:
         """The people tracked now, with velocity estimates, in the world frame."""
+        ...
+
+    def close(self) -> None:
+        """Release the source's resources. Safe to call twice."""
+        ...
+
+
+@runtime_checkable
+class PoseSource(Protocol):
+    """An external localisation of the robot itself (e.g. motion capture)."""
+
+    def pose(self) -> tuple[float, float, float] | None:
+        """The latest ``(x, y, theta)`` in the world frame, or ``None`` when none is fresh."""
         ...
 
     def close(self) -> None:
@@ -255,7 +273,8 @@ class UdpJsonHumanSource:
     """Tracked people from JSON datagrams on a UDP port, filtered by a Kalman tracker.
 
     A background thread receives the datagrams (format in the module docstring); malformed
-    ones are logged and skipped.
+    ones are logged and skipped. When the datagrams carry the robot's pose, :meth:`pose`
+    returns it (a :class:`PoseSource`), until it is older than ``config.stale_after_s``.
 
     Args:
         host: Address to bind; ``"127.0.0.1"`` accepts only local senders.
@@ -286,6 +305,9 @@ class UdpJsonHumanSource:
             ) from exc
         self._sock.settimeout(0.05)
         self._stop = threading.Event()
+        self._clock = clock
+        self._stale_after = config.stale_after_s
+        self._pose: tuple[float, float, float, float] | None = None
         self.datagrams = 0
         """Datagrams accepted so far."""
         self.rejected = 0
@@ -302,6 +324,13 @@ class UdpJsonHumanSource:
     def humans(self) -> tuple[HumanState, ...]:
         """Live tracks, extrapolated to now."""
         return self._tracker.humans()
+
+    def pose(self) -> tuple[float, float, float] | None:
+        """The robot's latest tracked pose ``(x, y, theta)``, or ``None`` if none is fresh."""
+        latest = self._pose
+        if latest is None or self._clock() - latest[3] > self._stale_after:
+            return None
+        return latest[0], latest[1], latest[2]
 
     def close(self) -> None:
         """Stop listening. Safe to call twice."""
@@ -332,11 +361,22 @@ class UdpJsonHumanSource:
 
     def _ingest(self, data: bytes) -> None:
         message = json.loads(data.decode("utf-8"))
-        if not isinstance(message, dict) or not isinstance(message.get("humans"), list):
-            raise ValueError('expected an object with a "humans" list')
+        if not isinstance(message, dict):
+            raise ValueError("expected a JSON object")
+        people = message.get("humans", [])
+        robot = message.get("robot")
+        if not isinstance(people, list) or ("humans" not in message and robot is None):
+            raise ValueError('expected an object with a "humans" list and/or a "robot" pose')
+        pose: tuple[float, float, float] | None = None
+        if robot is not None:
+            if not isinstance(robot, dict):
+                raise ValueError('"robot" must be an object with x, y and theta')
+            pose = (float(robot["x"]), float(robot["y"]), float(robot["theta"]))
+            if not all(math.isfinite(c) for c in pose):
+                raise ValueError(f"robot pose must be finite, got {pose}")
         default_stamp = message.get("t")
         measurements = []
-        for person in message["humans"]:
+        for person in people:
             if not isinstance(person, dict):
                 raise ValueError("each person must be an object")
             track_id = person["id"]
@@ -357,4 +397,6 @@ class UdpJsonHumanSource:
             )
         for track_id, x, y, stamp, radius in measurements:
             self._tracker.update(track_id, x, y, stamp=stamp, radius=radius)
+        if pose is not None:
+            self._pose = (*pose, self._clock())
         self.datagrams += 1

@@ -82,9 +82,19 @@ class Odometry:
         self.distance = 0.0
         self._theta0 = self.theta
         self._gyro_offset: float | None = None
+        self._last_gyro: float | None = None
         self._last: BasicSensorData | None = None
         self._elapsed_ms = 0
         self._window.clear()
+
+    def set_pose(self, x: float, y: float, theta: float) -> None:
+        """Re-anchor the pose (e.g. to an external localisation) without losing the speed.
+
+        Later updates continue from this pose; the gyro heading is re-referenced to it.
+        """
+        self.x, self.y = x, y
+        self.theta = self._theta0 = wrap_angle(theta)
+        self._gyro_offset = self._last_gyro
 
     def update(self, basic: BasicSensorData, inertia: InertialSensorData | None = None) -> None:
         """Advance the pose with one feedback packet."""
@@ -92,6 +102,7 @@ class Odometry:
         self._last = basic
         if inertia is not None:
             self.omega = inertia.rate
+            self._last_gyro = inertia.heading
         if last is None:
             if inertia is not None:
                 self._gyro_offset = inertia.heading

@@ -17,7 +17,12 @@ from numpy.typing import ArrayLike, NDArray
 from heyrobot.dynamics import UnicycleLimits
 from heyrobot.errors import ConfigError, MissingExtraError, RobotError, RobotLinkError
 from heyrobot.robots._types import Command, HumanState, Observation, RobotState, TaskContext
-from heyrobot.robots.tracking import HumanSource, ScriptedHumanSource, StaticHumanSource
+from heyrobot.robots.tracking import (
+    HumanSource,
+    PoseSource,
+    ScriptedHumanSource,
+    StaticHumanSource,
+)
 from heyrobot.robots.turtlebot._emulator import KobukiEmulator
 from heyrobot.robots.turtlebot._odometry import Odometry
 from heyrobot.robots.turtlebot._protocol import (
@@ -82,6 +87,11 @@ class TurtlebotRobot:
         port: Serial device of the base, e.g. ``/dev/kobuki`` or ``/dev/ttyUSB0``.
         humans: Where tracked people come from; ``None`` means no tracker (no people). The
             robot takes ownership and closes it in :meth:`close`.
+        localization: External localisation of the robot (e.g. motion capture, often the
+            same :class:`~heyrobot.robots.tracking.UdpJsonHumanSource` as ``humans``). While
+            it reports a fresh pose, the observed pose is that pose and odometry is
+            re-anchored to it, so odometry carries on from there when it drops out. ``None``:
+            odometry alone. Closed in :meth:`close`.
         limits: Speed, acceleration and turn-rate limits.
         dt: Control period [s].
         command_timeout_s: Stop when no ``step`` arrives for this long [s].
@@ -105,6 +115,7 @@ class TurtlebotRobot:
         port: str,
         *,
         humans: HumanSource | None = None,
+        localization: PoseSource | None = None,
         limits: UnicycleLimits = KOBUKI_LIMITS,
         dt: float = 0.1,
         command_timeout_s: float = 0.6,
@@ -150,6 +161,7 @@ class TurtlebotRobot:
         x0, y0, theta0 = initial_pose
         self._initial_pose = (float(x0), float(y0), float(theta0))
         self._humans: HumanSource = humans if humans is not None else StaticHumanSource()
+        self._localization = localization
         self._port = port
 
         self._lock = threading.Lock()
@@ -189,6 +201,8 @@ class TurtlebotRobot:
             )
         except (serial.SerialException, OSError, ValueError) as exc:
             self._humans.close()
+            if localization is not None:
+                localization.close()
             raise RobotLinkError(
                 f"cannot open the Kobuki serial port {port!r}: {exc}; check the cable, the "
                 "udev rule and that your user may access the device (see docs/turtlebot.md)"
@@ -330,6 +344,8 @@ class TurtlebotRobot:
         except self._serial_errors:
             pass
         self._humans.close()
+        if self._localization is not None:
+            self._localization.close()
 
     def __enter__(self) -> TurtlebotRobot:
         return self
@@ -361,6 +377,10 @@ class TurtlebotRobot:
 
     def _observation(self, *, stopped: StopReason | None) -> Observation:
         odo = self._odometry
+        if self._localization is not None:
+            pose = self._localization.pose()
+            if pose is not None:
+                odo.set_pose(*pose)
         humans: tuple[HumanState, ...] = self._humans.humans()
         return Observation(
             time=time.monotonic() - self._t0,
