@@ -19,6 +19,7 @@ Allowed:
 from __future__ import annotations
 
 import ast
+import difflib
 import math
 import re
 from collections.abc import Callable, Mapping
@@ -164,13 +165,14 @@ def _prescan(source: object) -> str:
         raise CostSpecError(
             f"an expression must be a string, got {type(source).__name__}: {_ALLOWED_HINT}"
         )
-    if not source.strip():
-        raise CostSpecError(f"the expression is empty: {_ALLOWED_HINT}")
+    source = str.__str__(source)  # a plain str, whatever subclass came in
     if len(source) > MAX_SOURCE_LENGTH:
         raise CostSpecError(
             f"the expression is {len(source)} characters long, more than the limit of "
             f"{MAX_SOURCE_LENGTH}: write a shorter expression (split it into several terms)"
         )
+    if not source.strip():
+        raise CostSpecError(f"the expression is empty: {_ALLOWED_HINT}")
     line, col, depth = 1, 0, 0
     for char in source:
         col += 1
@@ -274,8 +276,8 @@ def _parse(source: object) -> tuple[str, ast.Expression]:
         count += 1
         if count > MAX_NODES:
             raise CostSpecError(
-                f"the expression has more than {MAX_NODES} syntax nodes: write a shorter "
-                "expression (split it into several terms)"
+                f"the expression has more than {MAX_NODES} syntax nodes (the limit is reached "
+                f"{_position(node)}): write a shorter expression (split it into several terms)"
             )
         if depth > MAX_DEPTH:
             raise CostSpecError(
@@ -379,8 +381,10 @@ class _Compiler:
             return None
         if ident not in self.symbols:
             known = _known_names(self.symbols)
+            close = difflib.get_close_matches(ident, list(self.symbols), n=1, cutoff=0.75)
+            guess = f" (did you mean {close[0]!r}?)" if close else ""
             raise CostSpecError(
-                f"unknown name {ident!r} {_position(node)}: use one of the known symbols "
+                f"unknown name {ident!r} {_position(node)}{guess}: use one of the known symbols "
                 f"({known}), or declare a new tunable parameter in 'params'"
             )
         self.names.append(ident)
