@@ -82,7 +82,7 @@ def test_slow_llm_does_not_delay_ticks_on_the_wall_clock(delayed_client: type) -
         assert all(name.startswith("heyrobot") for name in llm.threads)
 
 
-def test_failing_llm_leaves_behaviour_unchanged_and_fails_the_future(failing_client: object) -> None:
+def test_failing_llm_leaves_behaviour_unchanged_and_fails_future(failing_client: object) -> None:
     with corridor_navigator(llm=failing_client) as nav:
         before = nav.behavior
         future = nav.schedule("Drive quickly.", at=0.3)
