@@ -38,7 +38,15 @@ from pydantic import BaseModel, ValidationError
 from heyrobot.errors import ConfigError, LLMInvalidResponse, LLMRefusal
 from heyrobot.llm._types import CallLog, CallStats, Message, T
 
-__all__ = ["StubClient", "interpret_query"]
+__all__ = [
+    "Features",
+    "SceneStats",
+    "StubClient",
+    "analyse_image",
+    "decode_png",
+    "describe_scene",
+    "interpret_query",
+]
 
 _CONTEXT_BLOCK = re.compile(r"```context[ \t]*\r?\n(.*?)\r?\n[ \t]*```", re.DOTALL)
 
@@ -1390,7 +1398,7 @@ def _weights_reason(feats: Features) -> str:
 # --------------------------------------------------------------------------------------------
 
 
-def _decode_png(data: bytes) -> np.ndarray:
+def decode_png(data: bytes) -> np.ndarray:
     """Decode an 8-bit RGB/RGBA/grey PNG into an (h, w, 3) uint8 array."""
     if not data.startswith(b"\x89PNG\r\n\x1a\n"):
         raise LLMRefusal("the stub reads PNG camera images only")
@@ -1488,10 +1496,11 @@ def analyse_image(rgb: np.ndarray) -> SceneStats:
     people standing in front of each other in different clothes are told apart.
     """
     h, w, _ = rgb.shape
-    img = rgb.astype(np.float64)
-    r, g, b = img[:, :, 0], img[:, :, 1], img[:, :, 2]
-    mx = img.max(axis=2)
-    mn = img.min(axis=2)
+    r = rgb[:, :, 0].astype(np.float64)
+    g = rgb[:, :, 1].astype(np.float64)
+    b = rgb[:, :, 2].astype(np.float64)
+    mx = np.maximum(np.maximum(r, g), b)
+    mn = np.minimum(np.minimum(r, g), b)
     sat = (mx - mn) / np.maximum(mx, 1.0)
     skyish = (b >= g) & (b >= r + 15.0) & (sat < 0.45) & (mx > 120.0)
     colourful = (sat > 0.4) & (mx > 50.0) & ~skyish
@@ -1500,19 +1509,24 @@ def analyse_image(rgb: np.ndarray) -> SceneStats:
     side = max(1, w // 5)
     wall_sides = float(np.concatenate([wall[:, :side], wall[:, -side:]], axis=1).mean())
 
-    hue = _hue(r, g, b, mx, mn)
+    angle = 2.0 * math.pi * _hue(r, g, b, mx, mn)
+    weight = colourful.astype(np.float64)
+    counts = weight.sum(axis=0)
+    column_hue = (
+        np.arctan2((np.sin(angle) * weight).sum(axis=0), (np.cos(angle) * weight).sum(axis=0))
+        / (2.0 * math.pi)
+    ) % 1.0
     blobs = 0
     run_hue: float | None = None
     run_len = 0
     min_pixels = max(2, h // 40)
-    counts = colourful.sum(axis=0)
     for col in range(w):
         if int(counts[col]) < min_pixels:
             if run_len >= 2:
                 blobs += 1
             run_hue, run_len = None, 0
             continue
-        hue_col = float(np.median(hue[colourful[:, col], col]))
+        hue_col = float(column_hue[col])
         if run_hue is not None and _hue_distance(hue_col, run_hue) > 0.05:
             if run_len >= 2:
                 blobs += 1
@@ -1576,6 +1590,6 @@ def _answer_camera(context: Mapping[str, Any], images: Sequence[bytes]) -> dict[
     del context
     if not images:
         raise LLMRefusal("the camera request carries no image")
-    stats = analyse_image(_decode_png(bytes(images[-1])))
+    stats = analyse_image(decode_png(bytes(images[-1])))
     reason, bullets = describe_scene(stats)
     return {"reason": reason, "bullets": bullets}
