@@ -158,6 +158,12 @@ class Behavior:
     ) -> Behavior:
         """A behaviour for ``spec`` where unrated terms get rating 5.
 
+        Args:
+            spec: The cost (normalised here: mandatory terms added).
+            ratings: Ratings 0..10 of some or all terms; the others get 5.
+            params: Values of some or all parameters; the others keep the spec's values.
+            limits: Bounds of the built-in parameters.
+
         Raises:
             CostSpecError: For unknown names or invalid values.
         """
@@ -174,6 +180,9 @@ class Behavior:
     def with_ratings(self, ratings: Mapping[str, int]) -> Behavior:
         """A copy with some ratings replaced (the others are kept).
 
+        Args:
+            ratings: New ratings 0..10, keyed by term name.
+
         Raises:
             CostSpecError: For unknown terms or invalid ratings.
         """
@@ -188,6 +197,9 @@ class Behavior:
 
     def with_params(self, params: Mapping[str, float]) -> Behavior:
         """A copy with some parameter values replaced (clamped to their bounds).
+
+        Args:
+            params: New values, keyed by parameter name.
 
         Raises:
             CostSpecError: For unknown parameters or non-finite values.

@@ -91,6 +91,11 @@ def normalize_spec(
     - Custom parameter bounds are clipped to ``+-limits.custom_param_bound`` and every value
       is clamped to its bounds.
 
+    Args:
+        spec: The specification.
+        limits: Bounds of built-in parameters and size limits.
+        n_humans: Number of human slots K (decides which context names exist).
+
     Raises:
         CostSpecError: For duplicate or reserved names, bad expressions or too many terms.
     """
@@ -197,6 +202,12 @@ class CompiledCost:
     def param_vector(self, values: Mapping[str, float] | None = None) -> FloatArray:
         """The parameter vector ``p``: given values (clamped), the spec's values otherwise.
 
+        Args:
+            values: Values keyed by parameter name (e.g. ``Behavior.params``); may be partial.
+
+        Returns:
+            ``p``, ordered by :attr:`param_names`.
+
         Raises:
             CostSpecError: For an unknown name or a non-finite value.
         """
@@ -217,6 +228,9 @@ class CompiledCost:
 
     def weight_vector(self, weights: Mapping[str, float]) -> FloatArray:
         """The weight vector ``w`` ordered by :attr:`term_names`.
+
+        Args:
+            weights: One weight per term name (e.g. ``Behavior.weights``).
 
         Raises:
             CostSpecError: For missing, unknown, negative or non-finite weights.
@@ -249,7 +263,18 @@ class CompiledCost:
         weights: Mapping[str, float],
         params: Mapping[str, float] | None = None,
     ) -> float:
-        """The numeric stage cost at one point (a convenience for tests and tools)."""
+        """The numeric stage cost at one point (a convenience for tests and tools).
+
+        Args:
+            x: State ``(x, y, theta, v)``.
+            u: Input ``(a, omega)``.
+            ctx: Context vector (see :meth:`ContextLayout.pack`).
+            weights: One weight per term name.
+            params: Parameter values (default: the spec's), clamped.
+
+        Raises:
+            CostSpecError: For unknown names or invalid weights.
+        """
         value = self.stage_cost(
             np.asarray(x, dtype=float),
             np.asarray(u, dtype=float),
@@ -262,7 +287,14 @@ class CompiledCost:
     def term_breakdown(
         self, x: Any, u: Any, ctx: Any, params: Mapping[str, float] | None = None
     ) -> dict[str, float]:
-        """The unweighted value of every term at one point, keyed by term name."""
+        """The unweighted value of every term at one point, keyed by term name.
+
+        Args:
+            x: State ``(x, y, theta, v)``.
+            u: Input ``(a, omega)``.
+            ctx: Context vector (see :meth:`ContextLayout.pack`).
+            params: Parameter values (default: the spec's), clamped.
+        """
         values = self.term_values(
             np.asarray(x, dtype=float),
             np.asarray(u, dtype=float),
@@ -321,6 +353,10 @@ def _samples(layout: ContextLayout, spec: CostSpec, limits: CostLimits) -> Valid
     ctx[0:2, 3] = x[0:2, 3]  # robot exactly on the path point, path along +x
     ctx[2, 3] = 0.0
     ctx[3:5, 4] = x[0:2, 4]  # robot exactly at the goal
+    x[:, 5], u[:, 5], ctx[0:5, 5] = 0.0, 0.0, 0.0  # everything at the origin and at rest
+    x[3, 5] = min(max(0.0, limits.speed[0]), limits.speed[1])
+    u[0, 5] = min(max(0.0, limits.acceleration[0]), limits.acceleration[1])
+    u[1, 5] = min(max(0.0, limits.angular_velocity[0]), limits.angular_velocity[1])
     n_active = np.arange(n) % (layout.n_humans + 1)
     for i in range(layout.n_humans):
         base = 5 + 3 * i
@@ -349,6 +385,8 @@ def _describe_sample(samples: ValidationSample, k: int, spec: CostSpec) -> str:
         text += ", robot exactly on the path point, path_heading=0"
     if k == 4:
         text += ", robot exactly at the goal"
+    if k == 5:
+        text += ", robot at rest at the origin, which is also the path point and the goal"
     if spec.params:
         values = ", ".join(
             f"{param.name}={samples.p[j, k]:.3g}" for j, param in enumerate(spec.params)

@@ -596,6 +596,9 @@ def expression_names(source: str) -> tuple[str, ...]:
 
     The expression is checked against the allowlist (but not against a symbol table).
 
+    Args:
+        source: The expression.
+
     Raises:
         CostSpecError: If the expression is not valid in the cost language.
     """
@@ -614,6 +617,9 @@ def expression_names(source: str) -> tuple[str, ...]:
 
 def canonical_expression(source: str) -> str:
     """A one-line, normalised rendering of a valid expression (comments and layout removed).
+
+    Args:
+        source: The expression.
 
     Raises:
         CostSpecError: If the expression is not valid in the cost language.

@@ -106,7 +106,14 @@ class ParamSpec(_Frozen):
         return self
 
     def clamped(self, value: float | None = None) -> float:
-        """``value`` (default: this parameter's value) clamped to ``[min, max]``."""
+        """A value clamped to ``[min, max]``.
+
+        Args:
+            value: The value to clamp (default: this parameter's value).
+
+        Raises:
+            CostSpecError: If the value is NaN.
+        """
         number = self.value if value is None else float(value)
         if math.isnan(number):
             raise CostSpecError(f"parameter {self.name!r} got NaN: give a number")
@@ -140,6 +147,15 @@ class TermSpec(_Frozen):
     )
     description: str = Field(description="One short sentence: what the term makes the robot do.")
 
+    @model_validator(mode="before")
+    @classmethod
+    def _blank_expr_is_null(cls, data: object) -> object:
+        # Some models write "" instead of null for the unused field.
+        if isinstance(data, dict) and isinstance(data.get("expr"), str):
+            if not data["expr"].strip() and data.get("template") is not None:
+                return {**data, "expr": None}
+        return data
+
     @field_validator("name")
     @classmethod
     def _check_name(cls, value: str) -> str:
@@ -154,6 +170,8 @@ class TermSpec(_Frozen):
 
     @model_validator(mode="after")
     def _check_kind(self) -> TermSpec:
+        if self.expr is not None and not self.expr.strip():
+            raise ValueError(f"term {self.name!r} has an empty 'expr': write the expression")
         if (self.template is None) == (self.expr is None):
             raise ValueError(
                 f"term {self.name!r} must set exactly one of 'template' and 'expr' "
@@ -185,6 +203,9 @@ class CostSpec(_Frozen):
     def from_json(cls, data: str | bytes) -> CostSpec:
         """Parse a JSON document into a spec.
 
+        Args:
+            data: The JSON text.
+
         Raises:
             CostSpecError: If the JSON is malformed or does not match the schema.
         """
@@ -195,6 +216,9 @@ class CostSpec(_Frozen):
 
     def term(self, name: str) -> TermSpec:
         """The term called ``name``.
+
+        Args:
+            name: The term name.
 
         Raises:
             CostSpecError: If there is no such term.
@@ -208,6 +232,9 @@ class CostSpec(_Frozen):
 
     def param(self, name: str) -> ParamSpec:
         """The parameter called ``name``.
+
+        Args:
+            name: The parameter name.
 
         Raises:
             CostSpecError: If there is no such parameter.

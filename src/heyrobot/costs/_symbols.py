@@ -66,6 +66,9 @@ class ContextLayout:
     def index(self, name: str) -> int:
         """Position of the entry ``name`` in the context vector.
 
+        Args:
+            name: A context entry, e.g. ``"goal_x"`` or ``"human_active_2"``.
+
         Raises:
             CostSpecError: If there is no such entry.
         """
@@ -157,6 +160,9 @@ def symbol_reference(n_humans: int = 6) -> tuple[SymbolInfo, ...]:
     """Documentation of every symbol of the cost language, for people and prompts.
 
     Human slots are listed once with ``<i>`` standing for ``0 .. n_humans - 1``.
+
+    Args:
+        n_humans: Number of human slots K.
     """
     last = max(n_humans - 1, 0)
     rows: list[tuple[str, SymbolGroup, str, str]] = [

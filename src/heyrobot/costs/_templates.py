@@ -133,6 +133,9 @@ def library_terms() -> tuple[LibraryTerm, ...]:
 def library_term(template: str) -> LibraryTerm:
     """The library term called ``template``.
 
+    Args:
+        template: A template name (see ``TEMPLATE_NAMES``).
+
     Raises:
         CostSpecError: If there is no such template.
     """
@@ -150,6 +153,11 @@ def template_term(
 ) -> TermSpec:
     """A validated :class:`TermSpec` for a library template.
 
+    Args:
+        template: A template name (see ``TEMPLATE_NAMES``).
+        name: The term name (default: the template name).
+        description: The description (default: the library's).
+
     Raises:
         CostSpecError: If the template or the name is invalid.
     """
@@ -164,6 +172,11 @@ def custom_term(name: str, expr: str, description: str) -> TermSpec:
     """A validated :class:`TermSpec` for a custom expression (syntax checked here).
 
     Names are checked against the symbol table only by ``compile_cost``.
+
+    Args:
+        name: The term name (snake_case).
+        expr: The expression in the cost language.
+        description: One sentence: what the term makes the robot do.
 
     Raises:
         CostSpecError: If the name is invalid or the expression is outside the language.
@@ -258,5 +271,9 @@ def reference_spec(
 
 
 def reference_specs(*, limits: CostLimits = DEFAULT_LIMITS) -> dict[str, CostSpec]:
-    """All reference costs of the paper, keyed ``path``, ``goal``, ``hf``, ``hmax``, ``sd``."""
+    """All reference costs of the paper, keyed ``path``, ``goal``, ``hf``, ``hmax``, ``sd``.
+
+    Args:
+        limits: Bounds and defaults of the built-in parameters.
+    """
     return {name: reference_spec(name, limits=limits) for name in _REFERENCE_TERMS}
