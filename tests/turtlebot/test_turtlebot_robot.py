@@ -12,6 +12,7 @@ import pytest
 import serial
 
 from heyrobot.errors import ConfigError, MissingExtraError, RobotError, RobotLinkError
+from heyrobot.navigator import Navigator
 from heyrobot.robots import Command, HumanState, RobotInterface, TaskContext
 from heyrobot.robots.turtlebot import (
     IMAGE_SHAPE,
@@ -351,3 +352,30 @@ def test_external_localisation_overrides_and_reanchors_odometry(
         assert math.atan2(obs.robot.y - 5.0, obs.robot.x - 5.0) == pytest.approx(1.0, abs=0.05)
         assert obs.robot.theta == pytest.approx(1.0, abs=0.02)
     assert mocap.closed
+
+
+def test_navigator_reaches_a_goal_on_the_emulated_base() -> None:
+    # The whole stack on the pseudo-terminal: Navigator (MPC with the robot's limits) ->
+    # TurtlebotRobot -> pyserial -> KobukiEmulator, with a person standing beside the route.
+    goal = (1.8, 0.4)
+    person = HumanState(id=1, x=0.9, y=0.9, vx=0.0, vy=0.0)
+    emulator = KobukiEmulator()
+    with emulated_turtlebot(
+        task=TaskContext(goal=goal), emulator=emulator, humans=[person]
+    ) as robot:
+        navigator = Navigator(robot)
+        assert navigator.mpc_config.limits == KOBUKI_LIMITS
+        episode = navigator.run(
+            max_time=7.0,
+            until=lambda o: math.hypot(o.robot.x - goal[0], o.robot.y - goal[1]) < 0.1,
+        )
+        final = navigator.observation
+        true = emulator.state
+        navigator.close()
+    assert math.hypot(final.robot.x - goal[0], final.robot.y - goal[1]) < 0.1
+    assert math.hypot(true.x - goal[0], true.y - goal[1]) < 0.15
+    assert all(t.status != "brake" for t in episode.ticks)
+    clearance = min(math.hypot(t.state.x - person.x, t.state.y - person.y) for t in episode.ticks)
+    assert clearance > person.radius
+    assert max(t.state.v for t in episode.ticks) <= KOBUKI_LIMITS.v_max + 0.02
+    assert wait_for(lambda: emulator.base_controls[-1] == ZERO)

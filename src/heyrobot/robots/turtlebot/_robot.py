@@ -235,6 +235,15 @@ class TurtlebotRobot:
         return self._dt
 
     @property
+    def self_paced(self) -> bool:
+        """Always ``True``: :meth:`step` waits for the control period itself.
+
+        A control loop must not sleep on top of it: that would make every command act on an
+        observation one period old.
+        """
+        return True
+
+    @property
     def limits(self) -> UnicycleLimits:
         """Speed, acceleration and turn-rate limits applied to commands."""
         return self._limits
