@@ -483,7 +483,8 @@ _add(
 )
 _add(
     (
-        "follow following follows accompany accompanying escort escorting shadow "
+        "follow following follows accompany accompanying escort escorting shadow track "
+        "tracking "
         "shadowing tail tailing chase chasing pursue pursuing trail trailing"
     ).split(),
     ("follow_verb", 0.0),
@@ -498,7 +499,7 @@ _add(["as far as possible", "as far away as possible", "as much distance as poss
       "keep as far"], ("max_cue", 0.0))
 _add(["stay away from", "keep away from", "keep clear of", "stay clear of", "keep off",
       "steer clear of", "keep your distance"], ("distance_noun", 0.0))
-_add(("minimise minimize minimising minimizing minimum minimal approach approaching").split(),
+_add(("minimise minimize minimising minimizing approach approaching").split(),
      ("min_cue", 0.0))
 _add(["as close as possible", "as near as possible", "get close to",
       "stay close to", "stay near", "keep close to", "come close to",
@@ -514,6 +515,8 @@ _add(
 _add(["personal space", "safe distance", "safety distance", "safety margin", "wide berth",
       "safe gap", "more room", "give way"], ("distance_noun", 0.0), ("safe_cue", 0.0))
 _add(("close closer near nearer tightly").split(), ("near", 0.0))
+_add(["minimum distance", "minimal distance", "minimum clearance", "minimum gap",
+      "minimum separation"], ("distance_noun", 0.0), ("at_least", 0.0))
 _add(["at least", "no closer than", "not closer than", "minimum of", "a minimum of",
       "never closer than", "no less than"], ("at_least", 0.0))
 _add(
@@ -529,7 +532,12 @@ _add(("adapt adapting adjust adjusting react reacting tune tailor accordingly su
       "appropriate appropriately fit match").split(), ("adapt_word", 0.0))
 _add(["where you are", "what you see", "what is around", "what's around", "take a look",
       "look around", "figure out", "find out", "check out"], ("perceive_word", 0.0))
-_add(("more increase increased increasing raise raising higher boost boosting extra bigger "
+_add(("afraid hesitate hesitant scared shy reluctant").split(), ("fear", 0.0))
+_add(["prioritise", "prioritize", "priority", "focus on", "concentrate on", "emphasise",
+      "emphasize", "emphasis", "important", "most important", "care about", "matters"],
+     ("path_keep", 1.0), ("emphasis", 0.0))
+_add(("okay ok fine acceptable alright "
+      "more increase increased increasing raise raising higher boost boosting extra bigger "
       "larger greater add enhance improve allow allowed let free freely feel can may "
       "permitted permit enable unlock").split(), ("more", 0.0))
 _add(("less fewer decrease decreased decreasing reduce reduced reducing lower lowering "
@@ -632,6 +640,9 @@ _place("open", ["open", "wide", "spacious", "open space", "open area", "large ha
                 "outdoors", "outside", "park", "roomy"],
        (0.3, 0.0, 0.0, 0.0, -0.3, -1.0))
 
+_AS_FAR_AS_POSSIBLE = re.compile(
+    r"\bas (?:much|far|far away|distant) as (?:possible|you can)\b|\bat all costs\b"
+)
 _PATH_WORDS = frozenset(
     "path route track trajectory lane reference centerline centreline line course".split()
 )
@@ -706,6 +717,8 @@ def _modifiers(tokens: Sequence[_Token], i: int) -> tuple[float, float]:
         sign = -1.0
     if _has(left, "less") and not _has(left, "neg"):
         sign = -sign
+    if _has(left, "fear"):
+        sign = -sign  # "don't be afraid to speed up"
     strength = 1.0
     around = left + right
     if _has(left, "mild") or _has(right[:2], "mild"):
@@ -782,6 +795,8 @@ def interpret_query(query: str) -> Features:
                 if polarity * sign > 0:
                     feats.tasks.add("path")
             elif name == "path_noun":
+                if _has([tok], "follow_verb") and _has(_clause_window(tokens, i, 0, 4), "human"):
+                    continue
                 if _has(window, "human") and _has(window, "follow_verb") and not _has(
                     [tokens[j] for j in range(max(0, i - 3), i)], "follow_verb"
                 ):
@@ -790,6 +805,8 @@ def interpret_query(query: str) -> Features:
             elif name == "goal_noun":
                 feats.tasks.add("goal")
                 sign, strength = _modifiers(tokens, i)
+                if _has(window, "emphasis"):
+                    feats.goal += 1.0
                 if _has(window, "speed") and sign > 0:
                     feats.goal += 0.5
             elif name == "follow_verb":
@@ -848,6 +865,11 @@ def interpret_query(query: str) -> Features:
         _has(tokens, "safe_cue") or _has(tokens, "at_least")
     ):
         feats.tasks.add("safe")
+    if has_human_ref and _AS_FAR_AS_POSSIBLE.search(text) and (
+        feats.distance > 0 or "avoid" in text.split()
+    ) and not feats.tasks & {"follow", "minimize"}:
+        feats.tasks.add("maximize")
+        feats.tasks.discard("safe")
     if ("minimize" in feats.tasks or "follow" in feats.tasks) and "maximize" in feats.tasks:
         feats.tasks.discard("minimize")
     if "follow" in feats.tasks and "path" in feats.tasks and not _path_after_follow(tokens):
@@ -917,6 +939,8 @@ def _rotation(feats: Features, tokens: Sequence[_Token], i: int, polarity: float
     less = _has(window, "less")
     neg = _has(left, "neg")
     too = _has(left, "too")
+    if _has(left, "fear"):
+        more, neg = neg or more, not neg  # "don't be afraid to turn" = turn more
     if _has(window, "smooth") or _has(window, "mild") and not more:
         return
     if too:
