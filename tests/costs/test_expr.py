@@ -136,7 +136,7 @@ REJECTED = [
     ("sqrt()", "sqrt takes exactly 1"),
     ("atan2(x)", "atan2 takes exactly 2"),
     ("(x := 1)", "assignment expression"),
-    ("x; y", "syntax error at line 1, column 2"),
+    ("x; y", "syntax error near '; y' at line 1, column 2"),
     ("import os", "syntax error"),
     ("x = 1", "syntax error"),
     ("def f(): pass", "syntax error"),

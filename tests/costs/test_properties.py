@@ -281,8 +281,7 @@ def test_weights_average_to_one_and_keep_proportions(ratings: dict[str, int]) ->
 @given(RATINGS, st.integers(2, 5))
 def test_weights_do_not_change_when_all_ratings_scale(ratings: dict[str, int], k: int) -> None:
     small = {name: value % 3 for name, value in ratings.items()}
-    if not any(small.values()):
-        return
+    assume(any(small.values()))
     scaled = {name: value * k for name, value in small.items()}
     a, b = weights_from_ratings(small), weights_from_ratings(scaled)
     assert all(abs(a[name] - b[name]) < 1e-12 for name in a)

@@ -260,10 +260,16 @@ def _parse(source: object) -> tuple[str, ast.Expression]:
     try:
         tree = ast.parse(text, mode="eval")
     except SyntaxError as exc:
-        where = f"at line {exc.lineno}, column {exc.offset}" if exc.lineno else "in the expression"
-        raise CostSpecError(
-            f"syntax error {where}: {exc.msg}; {_ALLOWED_HINT}"
-        ) from None
+        where = "in the expression"
+        if exc.lineno:
+            where = f"at line {exc.lineno}, column {max(exc.offset or 1, 1)}"
+            lines = text.splitlines() or [""]
+            line = lines[min(exc.lineno, len(lines)) - 1]
+            start = max((exc.offset or 1) - 1, 0)
+            near = line[start : start + 20].strip()
+            if near:
+                where = f"near {near!r} {where}"
+        raise CostSpecError(f"syntax error {where}: {exc.msg}; {_ALLOWED_HINT}") from None
     except (ValueError, RecursionError, MemoryError, OverflowError) as exc:
         raise CostSpecError(
             f"the expression could not be parsed ({type(exc).__name__}): {_ALLOWED_HINT}"
