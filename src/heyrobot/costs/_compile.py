@@ -429,6 +429,18 @@ def compile_cost(
     if not isinstance(limits, CostLimits):
         raise CostSpecError(f"limits must be a CostLimits, got {type(limits).__name__}")
     normalized = normalize_spec(spec, limits=limits, n_humans=n_humans)
+    try:
+        return _compile_normalized(normalized, n_humans, limits)
+    except CostSpecError:
+        raise
+    except Exception as exc:  # translate CasADi (and any other) errors at the boundary
+        raise CostSpecError(
+            f"the cost could not be compiled ({type(exc).__name__}: "
+            f"{' '.join(str(exc).split())[:200]})"
+        ) from None
+
+
+def _compile_normalized(normalized: CostSpec, n_humans: int, limits: CostLimits) -> CompiledCost:
     layout = ContextLayout(n_humans=n_humans, parked_position=limits.parked_human_position)
     n_terms, n_params = len(normalized.terms), len(normalized.params)
     x = ca.SX.sym("x", 4)
