@@ -68,3 +68,53 @@ def test_every_subcommand_has_help() -> None:
     text = parser.format_help()
     for name in ("demo", "chat", "cost", "bench"):
         assert name in text
+
+
+def test_chat_takes_requests_while_the_simulation_runs(tmp_path: Path) -> None:
+    import queue
+    import threading
+    import time
+
+    env = {k: v for k, v in os.environ.items() if not k.startswith("OPENAI_")}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "heyrobot.cli", "chat", "--seed", "2"],
+        cwd=tmp_path, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True, bufsize=1,
+    )
+    assert proc.stdin is not None and proc.stdout is not None
+    lines: queue.Queue[str] = queue.Queue()
+    reader = threading.Thread(
+        target=lambda: [lines.put(line) for line in iter(proc.stdout.readline, "")],  # type: ignore[union-attr]
+        daemon=True,
+    )
+    reader.start()
+    seen: list[str] = []
+
+    def wait_for(text: str, timeout: float = 60.0) -> None:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(text in line for line in seen):
+                return
+            try:
+                seen.append(lines.get(timeout=0.5))
+            except queue.Empty:
+                continue
+        raise AssertionError(f"{text!r} not printed; got {seen[-10:]}")
+
+    try:
+        wait_for("heyrobot chat")
+        proc.stdin.write("Drive carefully.\n")
+        proc.stdin.flush()
+        wait_for("'Drive carefully.' -> update")
+        time.sleep(0.5)
+        proc.stdin.write("status\n")
+        proc.stdin.flush()
+        wait_for("(behaviour v1)")
+        proc.stdin.write("quit\n")
+        proc.stdin.flush()
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert any("v_ref 2.5 ->" in line for line in seen)
