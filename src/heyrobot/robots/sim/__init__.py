@@ -9,6 +9,7 @@ from heyrobot.robots.sim._camera import CameraConfig, render_view
 from heyrobot.robots.sim._crowd import Leg, PedestrianFlow, SocialForceParams
 from heyrobot.robots.sim._flows import RegionFlow, RouteFlow, StreamFlow
 from heyrobot.robots.sim._geometry import WallSet, as_segments, box, polygon
+from heyrobot.robots.sim._plot import plot_top_view
 from heyrobot.robots.sim._png import encode_png
 from heyrobot.robots.sim._robot import ObservationNoise, SimConfig, SimRobot
 from heyrobot.robots.sim._scene import CrowdGroup, Scene, SuccessRule
@@ -31,6 +32,7 @@ __all__ = [
     "as_segments",
     "box",
     "encode_png",
+    "plot_top_view",
     "polygon",
     "render_view",
 ]

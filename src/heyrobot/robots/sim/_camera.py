@@ -1,9 +1,10 @@
 """A pure-numpy perspective camera: floor, walls, furniture and pedestrians.
 
 The renderer casts one ray per image column (like a classic ray-casting engine) against the
-wall segments and the pedestrians' cylinders, then fills each column from the depth of what
-it hit. Pedestrians are drawn as cylinders with dark legs, a coloured shirt (a distinct colour
-per track id) and a narrower head; the floor is a 1 m checkerboard; distance fades into a haze
+wall segments and the pedestrians' cylinders and draws every hit as a vertical span through
+a depth buffer, so low furniture hides only what is behind it and below its top.
+Pedestrians are drawn as cylinders with dark legs, a coloured shirt (a distinct colour per
+track id) and a narrower head; the floor is a 1 m checkerboard; distance fades into a haze
 so depth is visible. The result is an RGB ``uint8`` image.
 """
 
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +22,7 @@ from heyrobot.errors import ConfigError
 __all__ = ["CameraConfig", "render_view"]
 
 FloatArray = NDArray[np.float64]
+AnyFloat = NDArray[np.floating[Any]]
 
 _SHIRTS = np.array(
     [
@@ -82,9 +85,10 @@ class CameraConfig:
         return 0.5 * self.width / math.tan(math.radians(self.fov_deg) / 2.0)
 
 
-def _shade(color: FloatArray, light: FloatArray, depth: FloatArray, haze: float) -> FloatArray:
+def _shade(color: AnyFloat, light: AnyFloat, depth: AnyFloat, haze: float) -> FloatArray:
     fade = np.exp(-haze * depth)[..., None]
-    return (color * light[..., None]) * fade + _HAZE * (1.0 - fade)
+    shaded: FloatArray = (color * light[..., None]) * fade + _HAZE * (1.0 - fade)
+    return shaded
 
 
 def render_view(
@@ -140,8 +144,8 @@ def render_view(
         floor_depth = np.broadcast_to(depth[:, None], checker.shape)
         image[below] = _shade(floor, np.ones(checker.shape), floor_depth, config.haze)
 
-    # --- walls: nearest segment per column ----------------------------------------------------
-    wall_depth = np.full(w, np.inf)
+    # --- walls and furniture, then pedestrians, through a depth buffer ---------------------
+    zbuf = np.full((h, w), np.inf)
     m = segments.shape[0]
     if m:
         a = segments[:, 0]
@@ -152,49 +156,43 @@ def render_view(
             t = (ao[None, :, 0] * d[None, :, 1] - ao[None, :, 1] * d[None, :, 0]) / denom
             s = (ao[None, :, 0] * rays[:, None, 1] - ao[None, :, 1] * rays[:, None, 0]) / denom
         valid = (np.abs(denom) > 1e-12) & (t > 1e-6) & (s >= 0.0) & (s <= 1.0)
-        t = np.where(valid, t, np.inf)
-        nearest = np.argmin(t, axis=1)
-        cols = np.arange(w)
-        t_hit = t[cols, nearest]
-        hit = np.isfinite(t_hit) & (t_hit < config.max_range)
-        wall_depth = np.where(hit, t_hit * cos_off, np.inf)
+        valid &= t < config.max_range
         seg_len = np.sqrt(np.einsum("mi,mi->m", d, d))
         normal = np.stack([-d[:, 1], d[:, 0]], axis=1) / seg_len[:, None]
-        facing = np.abs(np.einsum("wi,wi->w", rays, normal[nearest]))
-        along = s[cols, nearest] * seg_len[nearest]
-        seam = np.abs(along - np.round(along / 2.0) * 2.0) < 0.04 * np.maximum(1.0, t_hit / 4.0)
-        top = segment_heights[nearest]
-        with np.errstate(invalid="ignore"):
-            height_at = ch + tv * wall_depth[None, :]  # (H, W) height of each pixel on the wall
-        mask = hit[None, :] & (height_at >= 0.0) & (height_at <= top[None, :])
-        light = np.broadcast_to(0.55 + 0.45 * facing, (h, w)).copy()
-        light[:, seam] *= 0.8
-        light[height_at < 0.12] *= 0.55  # skirting board
-        color = np.broadcast_to(segment_colors[nearest][None, :, :], (h, w, 3))
-        shaded = _shade(color, light, np.broadcast_to(wall_depth, (h, w)), config.haze)
-        image[mask] = shaded[mask]
+        for k in np.flatnonzero(valid.any(axis=0)):
+            cols = valid[:, k]
+            depth = np.where(cols, t[:, k] * cos_off, np.inf)
+            height_at = ch + tv * depth[None, :]  # (H, W) height of each pixel on the wall
+            mask = (height_at >= 0.0) & (height_at <= segment_heights[k]) & (depth < zbuf)
+            if not mask.any():
+                continue
+            facing = np.abs(rays @ normal[k])
+            along = np.where(cols, s[:, k], 0.0) * seg_len[k]
+            seam = np.abs(along - np.round(along / 2.0) * 2.0) < 0.04 * np.maximum(1.0, depth / 4.0)
+            light = np.broadcast_to(0.55 + 0.45 * facing, (h, w)).copy()
+            light[:, seam] *= 0.8
+            light[height_at < 0.12] *= 0.55  # skirting board
+            color = np.broadcast_to(segment_colors[k], (h, w, 3))
+            shaded = _shade(color, light, np.broadcast_to(depth, (h, w)), config.haze)
+            image[mask] = shaded[mask]
+            zbuf[mask] = np.broadcast_to(depth, (h, w))[mask]
 
-    # --- pedestrians: cylinders, far to near ------------------------------------------------
     n = humans.shape[0]
     if n:
         rel = humans - origin  # (n, 2)
         b = rays @ rel.T  # (W, n) distance along the ray to the closest approach
         c2 = np.einsum("ni,ni->n", rel, rel)[None, :] - b**2  # squared miss distance
         r2 = (radii**2)[None, :]
-        inside = c2 < r2
         t_h = b - np.sqrt(np.maximum(r2 - c2, 0.0))
-        visible = inside & (t_h > 0.05)
-        depth_h = np.where(visible, t_h * cos_off[:, None], np.inf)
-        visible &= depth_h < wall_depth[:, None]
-        lateral = np.sqrt(np.clip(c2 / r2, 0.0, 1.0))  # 0 at the centre line, 1 at the rim
-        order = np.argsort(-np.einsum("ni,ni->n", rel, rel))
-        for k in order:
-            cols_k = visible[:, k]
-            if not cols_k.any():
-                continue
+        visible = (c2 < r2) & (t_h > 0.05) & (t_h < config.max_range)
+        depth_h: FloatArray = np.where(visible, t_h * cos_off[:, None], np.inf)
+        lateral: FloatArray = np.sqrt(
+            np.clip(c2 / r2, 0.0, 1.0)
+        )  # 0 at the centre line, 1 at the rim
+        for k in np.flatnonzero(visible.any(axis=0)):
             z = depth_h[:, k]
-            height_at = ch + tv * np.where(cols_k, z, np.inf)[None, :]
-            body = cols_k[None, :] & (height_at >= 0.0) & (height_at <= config.human_height)
+            height_at = ch + tv * z[None, :]
+            body = (height_at >= 0.0) & (height_at <= config.human_height) & (z < zbuf)
             head_zone = height_at > config.human_height - 0.25
             body &= ~head_zone | (lateral[None, :, k] < 0.6)
             if not body.any():
@@ -205,9 +203,11 @@ def render_view(
                 _TROUSERS,
                 np.where(head_zone[..., None], _SKIN, shirt),
             )
-            light = np.broadcast_to(1.0 - 0.5 * lateral[None, :, k] ** 2, (h, w))
-            shaded = _shade(color, light, np.broadcast_to(z, (h, w)), config.haze)
+            light = np.broadcast_to(1.0 - 0.5 * np.square(lateral[None, :, k]), (h, w))
+            depth = np.broadcast_to(z, (h, w))
+            shaded = _shade(color, light, depth, config.haze)
             image[body] = shaded[body]
+            zbuf[body] = depth[body]
 
     out: NDArray[np.uint8] = np.clip(np.rint(image), 0, 255).astype(np.uint8)
     return out

@@ -131,9 +131,12 @@ class Crowd:
 
     def __init__(self, params: SocialForceParams) -> None:
         self.params = params
-        self.pos: FloatArray = np.zeros((0, 2))
-        self.vel: FloatArray = np.zeros((0, 2))
-        self.goal: FloatArray = np.zeros((0, 2))
+        self.z: ComplexArray = np.zeros(0, dtype=np.complex128)
+        """Positions as complex numbers ``x + iy``."""
+        self.vz: ComplexArray = np.zeros(0, dtype=np.complex128)
+        """Velocities as complex numbers."""
+        self.gz: ComplexArray = np.zeros(0, dtype=np.complex128)
+        """Current goals as complex numbers."""
         self.speed: FloatArray = np.zeros(0)
         self.radius: FloatArray = np.zeros(0)
         self.stop: NDArray[np.bool_] = np.zeros(0, dtype=bool)
@@ -141,26 +144,83 @@ class Crowd:
         self.ids: NDArray[np.int64] = np.zeros(0, dtype=np.int64)
         self.group: NDArray[np.int64] = np.zeros(0, dtype=np.int64)
         self._wall_cache: tuple[ComplexArray, FloatArray] | None = None
+        self._pair_key: tuple[int, float] | None = None
+        self._bodies: ComplexArray = np.zeros(1, dtype=np.complex128)
+        self._vmax: FloatArray = np.zeros(0)
+        self._vmax_max = 0.0
+        self.robot_gap = np.inf
+        """Smallest surface distance between a person and the robot at the last step's start."""
+        self.max_move = 0.0
+        """Upper bound on how far anyone moved in the last step [m]."""
+        self._pair: tuple[FloatArray, FloatArray, FloatArray] = (np.zeros(0),) * 3
 
     def __len__(self) -> int:
-        return int(self.pos.shape[0])
+        return int(self.z.shape[0])
+
+    @property
+    def pos(self) -> FloatArray:
+        """Positions ``(n, 2)`` (a view: writing to it moves people)."""
+        return as_points(self.z)
+
+    @pos.setter
+    def pos(self, value: FloatArray) -> None:
+        self.z = as_complex(value).copy()
+        self._wall_cache = None
+
+    @property
+    def vel(self) -> FloatArray:
+        """Velocities ``(n, 2)`` (a view)."""
+        return as_points(self.vz)
+
+    @vel.setter
+    def vel(self, value: FloatArray) -> None:
+        self.vz = as_complex(value).copy()
+
+    @property
+    def goal(self) -> FloatArray:
+        """Current goals ``(n, 2)`` (a view)."""
+        return as_points(self.gz)
+
+    @goal.setter
+    def goal(self, value: FloatArray) -> None:
+        self.gz = as_complex(value).copy()
 
     def set_leg(self, i: int, leg: Leg) -> None:
         """Give pedestrian ``i`` a new goal (and position, if the leg re-enters it)."""
+        goal = complex(leg.goal[0], leg.goal[1])
         if leg.start is not None:
-            self.pos[i] = leg.start
-            direction = np.subtract(leg.goal, leg.start)
-            norm = float(np.hypot(direction[0], direction[1]))
-            self.vel[i] = direction / norm * leg.speed if norm > 1e-9 else 0.0
+            start = complex(leg.start[0], leg.start[1])
+            self.z[i] = start
+            norm = abs(goal - start)
+            self.vz[i] = (goal - start) / norm * leg.speed if norm > 1e-9 else 0.0
             self._wall_cache = None
-        self.goal[i] = leg.goal
+        self.gz[i] = goal
         self.speed[i] = leg.speed
+        self._vmax = self.params.max_speed_factor * np.maximum(self.speed, 0.8)
+        self._vmax_max = float(self._vmax.max())
         self.stop[i] = leg.stop
         self.parked[i] = False
 
+    def _pair_constants(self, robot_radius: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Per-column strength, inverse range and radius sums for people plus the robot."""
+        n = len(self)
+        key = (n, robot_radius)
+        if self._pair_key != key:
+            prm = self.params
+            strength = np.full(n + 1, prm.pedestrian_strength)
+            strength[n] = prm.robot_strength
+            inv_range = np.full(n + 1, 1.0 / prm.pedestrian_range)
+            inv_range[n] = 1.0 / prm.robot_range
+            rsum = self.radius[:, None] + np.append(self.radius, robot_radius)
+            self._pair = (strength, inv_range, rsum)
+            self._pair_key = key
+            self._bodies = np.zeros(n + 1, dtype=np.complex128)
+        return self._pair
+
     def invalidate(self) -> None:
-        """Forget cached wall distances (call after moving pedestrians by hand)."""
+        """Forget cached distances and radii (call after changing pedestrians by hand)."""
         self._wall_cache = None
+        self._pair_key = None
 
     def step(
         self,
@@ -180,38 +240,40 @@ class Crowd:
             return np.zeros(0, dtype=np.intp)
         prm = self.params
         r = self.radius
-        z = as_complex(self.pos)
-        vz = as_complex(self.vel).copy()
+        z = self.z
+        vz = self.vz.copy()
         c1 = 0.5 * (1.0 - prm.anisotropy)  # w(phi) = c0 + c1 cos(phi)
         c0 = prm.anisotropy + c1
 
-        to_goal = as_complex(self.goal) - z
+        to_goal = self.gz - z
         dist_goal = np.abs(to_goal)
         ez = to_goal / np.maximum(dist_goal, 1e-9)
         ez_conj = ez.conj()
         speed = self.speed
-        if self.stop.any():
+        any_stop = bool(self.stop.any())
+        if any_stop:
             speed = np.where(self.stop, np.minimum(speed, dist_goal), speed)
         fz = (speed * ez - vz) * (1.0 / prm.tau)
 
-        if n > 1:
-            dz = z[:, None] - z  # dz[i, j] = p_i - p_j
-            d = np.abs(dz)
-            np.fill_diagonal(d, np.inf)
-            inv_d = 1.0 / d
-            rsum = r[:, None] + r
-            mag = np.exp((rsum - d) * (1.0 / prm.pedestrian_range))
-            # cos(phi_ij) = e_i . (p_j - p_i) / d_ij = -Re(dz_ij conj(e_i)) / d_ij
-            proj = (dz * ez_conj[:, None]).real
-            mag *= (c0 - c1 * proj * inv_d) * (prm.pedestrian_strength * inv_d)
-            fz += (mag * dz).sum(axis=1)
-
-        if prm.robot_strength > 0.0:
-            rz = z - complex(float(robot_xy[0]), float(robot_xy[1]))
-            rd = np.maximum(np.abs(rz), 1e-9)
-            cos_r = -(rz * ez_conj).real / rd
-            rmag = prm.robot_strength * np.exp((r + robot_radius - rd) * (1.0 / prm.robot_range))
-            fz += rmag * (c0 + c1 * cos_r) / rd * rz
+        # Other pedestrians and the robot (the last column) in one pass over all pairs.
+        strength, inv_range, rsum = self._pair_constants(robot_radius)
+        bodies = self._bodies
+        bodies[:n] = z
+        bodies[n] = complex(float(robot_xy[0]), float(robot_xy[1]))
+        dz = z[:, None] - bodies  # dz[i, j] = p_i - p_j
+        d = np.abs(dz)
+        d.ravel()[:: n + 2] = np.inf  # nobody repels itself
+        np.maximum(d, 1e-9, out=d)
+        inv_d = 1.0 / d
+        gap = d - rsum  # surface-to-surface distances
+        gap_min = float(gap[:, :n].min()) if n > 1 else np.inf
+        self.robot_gap = float(gap[:, n].min())
+        gap *= -inv_range
+        mag = np.exp(gap, out=gap)
+        # cos(phi_ij) = e_i . (p_j - p_i) / d_ij = -Re(dz_ij conj(e_i)) / d_ij
+        proj = (dz * ez_conj[:, None]).real
+        mag *= (c0 - c1 * proj * inv_d) * (strength * inv_d)
+        fz += (mag * dz).sum(axis=1)
 
         nwalls = len(walls)
         if nwalls:
@@ -222,7 +284,7 @@ class Crowd:
             wall_min = wd.min(axis=1)
 
         if prm.fluctuation_std > 0.0:
-            fz += as_complex(rng.normal(0.0, prm.fluctuation_std, size=(n, 2)))
+            fz += rng.normal(0.0, prm.fluctuation_std, size=2 * n).view(np.complex128)
 
         fabs = np.abs(fz)
         amax = prm.max_acceleration
@@ -230,25 +292,33 @@ class Crowd:
             fz *= np.minimum(1.0, amax / np.maximum(fabs, 1e-18))
 
         vz += fz * dt
-        vmax = prm.max_speed_factor * np.maximum(self.speed, 0.8)
+        vmax = self._vmax
         vabs = np.abs(vz)
         if (vabs > vmax).any():
             vz *= np.minimum(1.0, vmax / np.maximum(vabs, 1e-18))
         new = z + vz * dt
+        max_move = self._vmax_max * dt
+        pushed = False
 
         # Hard safety net: separate people who would overlap (each moves half the overlap).
-        if n > 1:
+        # Nobody can overlap if the closest pair was farther apart than two moves.
+        if n > 1 and gap_min <= 2.0 * max_move:
             dz = new[:, None] - new
             d = np.abs(dz)
-            np.fill_diagonal(d, np.inf)
-            overlap = rsum - d
+            d.ravel()[:: n + 1] = np.inf
+            overlap = rsum[:, :n] - d
             if overlap.max() > 0.0:
                 np.maximum(overlap, 0.0, out=overlap)
                 new += (overlap / d * dz).sum(axis=1) * 0.5
+                pushed = True
 
         # Walls win: undo moves that would cross one, push people out of them.
         if nwalls:
-            candidates = np.abs(new - z) >= wall_min
+            # A move shorter than the distance to the nearest wall cannot cross it.
+            if pushed or float(wall_min.min()) <= max_move:
+                candidates = np.abs(new - z) >= wall_min
+            else:
+                candidates = np.zeros(n, dtype=bool)
             if candidates.any():
                 idx = np.flatnonzero(candidates)
                 crossed = walls.crossed(as_points(z[idx]), as_points(new[idx]))
@@ -270,10 +340,11 @@ class Crowd:
             else:
                 self._wall_cache = (cz, wd)
 
-        self.pos = as_points(new)
-        self.vel = as_points(vz)
-        arrived = np.abs(as_complex(self.goal) - new) < prm.arrival_radius
-        if self.stop.any():
+        self.max_move = float(np.abs(new - z).max()) if pushed else max_move
+        self.z = new
+        self.vz = vz
+        arrived = np.abs(self.gz - new) < prm.arrival_radius
+        if any_stop:
             self.parked |= arrived & self.stop
             arrived &= ~self.stop
         result: NDArray[np.intp] = np.flatnonzero(arrived)

@@ -287,17 +287,19 @@ class SimRobot:
         if not (math.isfinite(command.a) and math.isfinite(command.omega)):
             raise RobotError(f"command must be finite, got {command!r}")
         dt = self._config.dt
-        u = self._model.clip_input(np.array([command.a, command.omega]))
-        old_xy = self._state[:2].copy()
-        old_humans = self._crowd.pos.copy()
-        self._state = self._model.step(self._state, u, dt)
-        self._omega = float(u[1])
+        omega_max = self._config.limits.omega_max
+        old_xy = self._state[:2]
+        old_humans = self._crowd.pos  # the crowd step replaces this array, never mutates it
+        self._state = self._model.step(self._state, np.array([command.a, command.omega]), dt)
+        self._omega = max(-omega_max, min(omega_max, command.omega))
 
         arrived = self._crowd.step(
             dt, self._walls, old_xy, self._config.robot_radius, self._world_rng
         )
-        for i in arrived.tolist():
-            self._arrive(i)
+        entered = [i for i in arrived.tolist() if self._arrive(i)]
+        if entered:  # a re-entered person did not sweep across the world
+            old_humans = old_humans.copy()
+            old_humans[entered] = self._crowd.pos[entered]
         self._steps += 1
         self._time = self._steps * dt
 
@@ -410,22 +412,26 @@ class SimRobot:
                 return False
         return True
 
-    def _arrive(self, i: int) -> None:
+    def _arrive(self, i: int) -> bool:
+        """Give pedestrian ``i`` its next leg; return whether it re-entered elsewhere."""
         crowd = self._crowd
         flow = self._scene.crowd[int(crowd.group[i])].flow
         position = (float(crowd.pos[i, 0]), float(crowd.pos[i, 1]))
         goal = (float(crowd.goal[i, 0]), float(crowd.goal[i, 1]))
         leg = flow.arrival(self._world_rng, position, goal)
-        if leg.start is not None:
-            for _ in range(10):
-                if self._clear(leg.start, i, others=len(crowd)):
-                    break
-                leg = flow.arrival(self._world_rng, position, goal)
-            else:
-                return  # no free entry point now: try again at the next step
-            crowd.ids[i] = self._next_id  # a person re-entering is a new track
-            self._next_id += 1
+        if leg.start is None:
+            crowd.set_leg(i, leg)
+            return False
+        for _ in range(10):
+            if leg.start is not None and self._clear(leg.start, i, others=len(crowd)):
+                break
+            leg = flow.arrival(self._world_rng, position, goal)
+        else:
+            return False  # no free entry point now: try again at the next step
+        crowd.ids[i] = self._next_id  # a person re-entering is a new track
+        self._next_id += 1
         crowd.set_leg(i, leg)
+        return True
 
     def _contact(self, old_xy: FloatArray, old_humans: FloatArray, wall_dist: FloatArray) -> bool:
         """Whether the robot touched a person or a wall during the last step (swept check)."""
@@ -440,6 +446,10 @@ class SimRobot:
                 return True
         n = len(self._crowd)
         if n == 0 or old_humans.shape[0] != n:
+            return False
+        # Nobody can have reached the robot if the gap exceeded both moves together.
+        robot_move = float(np.hypot(new_xy[0] - old_xy[0], new_xy[1] - old_xy[1]))
+        if self._crowd.robot_gap > robot_move + self._crowd.max_move:
             return False
         # Relative motion is linear within a step: minimum distance over the segment.
         d0 = old_humans - old_xy
