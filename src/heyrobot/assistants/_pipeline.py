@@ -13,7 +13,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
-from heyrobot.assistants._base import DEFAULT_MAX_RETRIES, Asked, check_retries
+from heyrobot.assistants._base import DEFAULT_MAX_RETRIES, Asked, check_retries, cost_context
 from heyrobot.assistants._camera import CameraAssistant
 from heyrobot.assistants._capability import CapabilityAssistant
 from heyrobot.assistants._cost_generation import CostGenerationAssistant, GeneratedCost
@@ -28,6 +28,7 @@ from heyrobot.assistants._weight_retrieval import RetrievedWeights, WeightRetrie
 from heyrobot.costs import DEFAULT_LIMITS, Behavior, CostLimits
 from heyrobot.errors import AssistantError, ConfigError, HeyRobotError, ReconfigurationError
 from heyrobot.llm import LLMClient
+from heyrobot.llm.stub import guess_route
 
 __all__ = ["Pipeline", "Reconfiguration", "summarize_change"]
 
@@ -87,10 +88,11 @@ class Pipeline:
     The capability assistant routes the query; a new cost is written by the cost generation
     assistant, the camera assistant describes the scene for ``"perceive"``, and the weight
     retrieval assistant always sets the ratings and parameters last. With ``speculative``,
-    weight retrieval on the current cost (and cost generation, or the camera, when the query
-    looks like it needs them) runs concurrently with the capability decision, and what the
-    route does not need is discarded: an update costs one sequential round trip, a new cost
-    or perception two.
+    weight retrieval on the current cost (and cost generation, or the camera, when a cheap
+    local guess says the query may need them: keywords, and the offline interpreter's own
+    routing) runs concurrently with the capability decision, and what the route does not
+    need is discarded: an update costs one sequential round trip, a new cost or perception
+    two (three when the guess missed).
 
     The history of successful queries is kept (newest last) and shown to the assistants.
 
@@ -214,15 +216,18 @@ class Pipeline:
         spec_camera: Future[Asked[CameraAnswer]] | None = None
         speculated: list[str] = []
         if self.speculative:
+            guess = guess_route(query, cost_context(behavior.spec))
             pool = self._executor()
             spec_weights = pool.submit(self.weights.ask, query, behavior, history=history)
             speculated.append("weight_retrieval")
-            if _TASK_HINT.search(query):
+            if guess == "new_cost" or _TASK_HINT.search(query):
                 spec_generation = pool.submit(
                     self.generation.ask, query, behavior, history=history
                 )
                 speculated.append("cost_generation")
-            if self.image_source is not None and _PERCEPTION_HINT.search(query):
+            if self.image_source is not None and (
+                guess == "perceive" or _PERCEPTION_HINT.search(query)
+            ):
                 spec_camera = pool.submit(self._camera_ask, query, behavior, history)
                 speculated.append("camera")
         try:

@@ -45,6 +45,7 @@ __all__ = [
     "analyse_image",
     "decode_png",
     "describe_scene",
+    "guess_route",
     "interpret_query",
 ]
 
@@ -373,6 +374,11 @@ _add(
         "walking pace",
         "walking speed",
         "snail pace",
+        "half speed",
+        "half the speed",
+        "half your speed",
+        "halve the speed",
+        "halve your speed",
         "no rush",
         "no hurry",
         "not in a hurry",
@@ -477,7 +483,7 @@ _add(
         "individual individuals walker walkers passerby passersby bystander bystanders "
         "man woman men women guy guys user him her them crowd crowds worker workers "
         "visitor visitors patient patients child children kid kids others everyone "
-        "anyone customer customers shopper shoppers staff employee employees"
+        "anyone customer customers shopper shoppers staff employee employees me us"
     ).split(),
     ("human", 0.0),
 )
@@ -501,7 +507,8 @@ _add(["stay away from", "keep away from", "keep clear of", "stay clear of", "kee
       "steer clear of", "keep your distance"], ("distance_noun", 0.0))
 _add(("minimise minimize minimising minimizing approach approaching").split(),
      ("min_cue", 0.0))
-_add(["as close as possible", "as near as possible", "get close to",
+_add(["as close as possible", "as near as possible", "as close as you can",
+      "as near as you can", "get close to",
       "stay close to", "stay near", "keep close to", "come close to",
       "move close to", "go near", "close in on", "smallest distance",
       "least distance"], ("min_cue", 0.0))
@@ -1144,6 +1151,20 @@ def _answer_capability(context: Mapping[str, Any]) -> dict[str, Any]:
         "setting its parameters is enough.",
         "route": "update",
     }
+
+
+def guess_route(query: str, cost: Mapping[str, Any]) -> str:
+    """The route the stub's capability answer would take, computed locally.
+
+    Args:
+        query: The user's request.
+        cost: The current cost as in a context block (``terms`` with ``name``, ``template``,
+            ``expr``; ``params`` with ``name`` and ``unit``).
+
+    Returns:
+        ``"new_cost"``, ``"perceive"`` or ``"update"``.
+    """
+    return str(_answer_capability({"query": query, "cost": cost})["route"])
 
 
 # --------------------------------------------------------------------------------------------
