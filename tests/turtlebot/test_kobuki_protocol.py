@@ -48,6 +48,11 @@ def test_velocity_frames_match_hand_computed_bytes(
     assert p.encode_velocity(*command).hex(" ") == expected
 
 
+def test_radius_saturates_like_the_driver() -> None:
+    # R = 500 / 0.001 = 500000 mm -> 32767; speed = (500000 + 115) * 0.001 = 500.1 -> 500
+    assert p.base_control_speed_radius(0.5, 0.001) == (500, 32767)
+
+
 def test_truncation_is_towards_zero_for_negative_speeds() -> None:
     # R = -200, speed = (-200 - 115) * 0.5 = -157.5 -> -157 (static_cast<short>)
     assert p.base_control_speed_radius(-0.1, 0.5) == (-157, -200)
@@ -88,9 +93,11 @@ def test_encoder_agrees_with_reference_transcription(v: float, w: float) -> None
 )
 def test_base_control_round_trip_is_close(v: float, w: float) -> None:
     v2, w2 = p.velocity_from_base_control(*p.base_control_speed_radius(v, w))
-    # Truncation to whole mm/s and mm costs at most a few mm/s.
+    # Truncation to whole mm/s and mm costs at most a few mm/s. The radius saturates at
+    # 32767 mm like the driver's, so gentler turns come out at v / 32.767 m.
+    saturated = abs(w) >= 1e-4 and abs(1000.0 * v / w) > 32767
     assert abs(v2 - v) < 0.01
-    assert abs(w2 - w) < 0.02 + 0.01 * abs(w)
+    assert abs(w2 - w) < 0.02 + 0.01 * abs(w) + (1000.0 * v / 32767 if saturated else 0.0)
 
 
 def test_other_commands_match_hand_computed_bytes() -> None:

@@ -224,6 +224,9 @@ def base_control_speed_radius(v: float, omega: float) -> tuple[int, int]:
     * otherwise radius ``R = 1000 v / omega`` and the outer wheel's speed
       ``(R + 115) * omega`` for ``R > 0``, ``(R - 115) * omega`` for ``R < 0``.
 
+    Both fields saturate at the int16 range; in particular a turn gentler than a 32.767 m
+    radius is sent as that radius (the base then turns at ``v / 32.767`` rad/s).
+
     Args:
         v: Forward speed [m/s].
         omega: Angular speed [rad/s], counter-clockwise positive.
