@@ -860,7 +860,7 @@ def interpret_query(query: str) -> Features:
     for match in _PERCENT.finditer(text):
         pct = float(match.group(1).replace(",", ".")) / 100.0
         if feats.speed > 0:
-            feats.speed = max(feats.speed, 0.0) and pct * 4.0
+            feats.speed = pct * 4.0
         elif feats.speed < 0:
             feats.speed = -pct * 3.3
     if "walking pace" in text or "walking speed" in text:
@@ -888,10 +888,6 @@ def interpret_query(query: str) -> Features:
         and ("adapt_word" in feats.mentions or _perceive_verb(tokens))
     )
     return feats
-
-
-def _path_words(tokens: Sequence[_Token]) -> set[str]:
-    return {t.text for t in tokens if any(f == "path_noun" for f, _ in t.features)}
 
 
 def _path_after_follow(tokens: Sequence[_Token]) -> bool:
@@ -923,9 +919,6 @@ def _speed_word(feats: Features, tokens: Sequence[_Token], i: int) -> None:
         feats.speed += strength
     elif _has(window, "less") or (_has(window, "more") and _has(window, "neg")):
         feats.speed -= strength
-    elif _has(window, "strong") and not _has(window, "neg") and not _has(window, "too"):
-        # "more speed" / "much speed"
-        feats.speed += 0.0
     else:
         feats.mentions.add("speed")
 
