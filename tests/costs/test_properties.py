@@ -296,3 +296,52 @@ def test_weights_from_arbitrary_input_raise_only_costspecerror(ratings: dict[str
     except CostSpecError:
         return
     assert abs(np.mean(list(weights.values())) - 1.0) < 1e-12
+
+
+@st.composite
+def hostile_specs(draw: st.DrawFn) -> CostSpec:
+    names = st.sampled_from(
+        ["velocity", "goal", "t", "x", "sqrt", "w_t", "d_safe", "v_ref", "k_gain", "human_x_3"]
+    )
+    terms = []
+    for _ in range(draw(st.integers(0, 5))):
+        if draw(st.booleans()):
+            terms.append(
+                TermSpec(name=draw(names).replace("w_", "w"), template=draw(
+                    st.sampled_from(TEMPLATE_NAMES)), expr=None, description="")
+            )
+        else:
+            expr = draw(st.one_of(st.lists(TOKENS, min_size=1, max_size=30).map("".join),
+                                  _expressions()))
+            if not expr.strip():
+                expr = "x"
+            terms.append(
+                TermSpec(name=draw(names).replace("w_", "w"), template=None, expr=expr,
+                         description="")
+            )
+    params = []
+    for _ in range(draw(st.integers(0, 3))):
+        low = draw(st.floats(-1e12, 1e12))
+        params.append(
+            ParamSpec(name=draw(names).replace("w_", "w"), value=draw(st.floats(-1e12, 1e12)),
+                      min=low, max=low + draw(st.floats(0, 1e12)), unit="", description="")
+        )
+    return CostSpec(terms=tuple(terms), params=tuple(params))
+
+
+@pytest.mark.filterwarnings("error")
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(hostile_specs(), st.integers(0, 7))
+def test_hostile_specs_compile_or_raise_costspecerror(spec: CostSpec, n_humans: int) -> None:
+    start = time.perf_counter()
+    try:
+        compiled = compile_cost(spec, n_humans=n_humans)
+    except CostSpecError as exc:
+        event("rejected")
+        assert str(exc)
+    else:
+        event("compiled")
+        _check_finite_at_samples(compiled)
+        for low, high in compiled.param_bounds:
+            assert -1e4 <= low <= high <= 1e4
+    assert time.perf_counter() - start < 1.0

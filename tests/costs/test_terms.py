@@ -7,6 +7,8 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from heyrobot.costs import (
     INVERSE_DISTANCE_EPS,
@@ -147,3 +149,72 @@ def test_reference_specs_are_the_papers_costs() -> None:
     assert reference_spec("sd", d_safe=99.0).param("d_safe").value == 3.0  # clamped
     with pytest.raises(CostSpecError, match="unknown reference cost"):
         reference_spec("dance")
+
+
+def _gradient(compiled, x, u, ctx, params=None):  # type: ignore[no-untyped-def]
+    xs = ca.SX.sym("x", 4)
+    us = ca.SX.sym("u", 2)
+    values = compiled.term_values(
+        xs, us, ctx, np.ones(len(compiled.term_names)), compiled.param_vector(params)
+    )
+    jac = ca.Function("j", [xs, us], [ca.jacobian(values, ca.vertcat(xs, us))])
+    rows = np.asarray(jac(x, u))
+    return {name: rows[i] for i, name in enumerate(compiled.term_names)}
+
+
+def test_gradients_match_the_analytic_derivatives(point) -> None:  # type: ignore[no-untyped-def]
+    compiled = compile_cost(_all_terms_spec())
+    ctx = compiled.layout.pack(path_point=point.path_point, goal=point.goal, humans=point.humans)
+    grads = _gradient(compiled, point.x, point.u, ctx, {"v_ref": 2.5, "d_safe": 1.5})
+    px, py, h = point.path_point
+    x, y, _, v = point.x
+    a, omega = point.u
+    e_c = np.sin(h) * (x - px) - np.cos(h) * (y - py)
+    np.testing.assert_allclose(grads["contour"], [2 * e_c * np.sin(h), -2 * e_c * np.cos(h),
+                                                  0, 0, 0, 0], atol=1e-12)
+    gx, gy = point.goal
+    np.testing.assert_allclose(grads["goal"], [-2 * (gx - x), -2 * (gy - y), 0, 0, 0, 0])
+    np.testing.assert_allclose(grads["velocity"], [0, 0, 0, 2 * (v - 2.5), 0, 0])
+    np.testing.assert_allclose(grads["acceleration"], [0, 0, 0, 0, 2 * a, 0])
+    np.testing.assert_allclose(grads["angular_velocity"], [0, 0, 0, 0, 0, 2 * omega])
+    hx, hy = point.humans[0]  # the closest human, 1 m away along +x
+    np.testing.assert_allclose(
+        grads["closest_human_distance"], [-2 * (hx - x), -2 * (hy - y), 0, 0, 0, 0]
+    )
+    d2 = (hx - x) ** 2 + (hy - y) ** 2
+    factor = 1.0 / (d2 + INVERSE_DISTANCE_EPS) ** 2
+    np.testing.assert_allclose(
+        grads["inverse_human_distance"], [2 * (hx - x) * factor, 2 * (hy - y) * factor, 0, 0,
+                                          0, 0]
+    )
+    # safe distance: d/dx (d_safe - d)^2 = -2 (d_safe - d) * dd/dx, dd/dx = (x - hx) / d
+    d = np.sqrt(d2)
+    expected = -2 * (1.5 - d) * np.array([(x - hx) / d, (y - hy) / d, 0, 0, 0, 0])
+    np.testing.assert_allclose(grads["safe_distance"], expected, atol=1e-5)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(-20, 20), st.floats(-20, 20), st.booleans()), min_size=6, max_size=6
+    ),
+    st.floats(-10, 10),
+    st.floats(-10, 10),
+)
+def test_closest_human_is_the_nearest_active_one(
+    slots: list[tuple[float, float, bool]], rx: float, ry: float
+) -> None:
+    compiled = _HF
+    layout = compiled.layout
+    ctx = layout.pack()
+    for i, (hx, hy, active) in enumerate(slots):
+        ctx[layout.index(f"human_x_{i}")] = hx
+        ctx[layout.index(f"human_y_{i}")] = hy
+        ctx[layout.index(f"human_active_{i}")] = float(active)
+    value = compiled.term_breakdown([rx, ry, 0, 0], [0, 0], ctx)["closest_human_distance"]
+    d2 = [(hx - rx) ** 2 + (hy - ry) ** 2 for hx, hy, active in slots if active]
+    expected = min(d2) if d2 else CostLimits().absent_human_distance ** 2
+    assert value == pytest.approx(expected, rel=1e-12, abs=1e-12)
+
+
+_HF = compile_cost(reference_spec("hf"))

@@ -467,13 +467,12 @@ def _compile_normalized(normalized: CostSpec, n_humans: int, limits: CostLimits)
             )
         values.append(value)
     terms = ca.vertcat(*values)
-    _validate(normalized, layout, limits, x, u, ctx, p, terms)
+    cost = ca.dot(w, terms)
+    _validate(normalized, layout, limits, x, u, ctx, w, p, terms, cost)
 
     names = ["x", "u", "ctx", "w", "p"]
     try:
-        stage_cost = ca.Function(
-            "stage_cost", [x, u, ctx, w, p], [ca.dot(w, terms)], names, ["cost"]
-        )
+        stage_cost = ca.Function("stage_cost", [x, u, ctx, w, p], [cost], names, ["cost"])
         term_values = ca.Function(
             "term_values", [x, u, ctx, w, p], [terms], names, ["terms"]
         )
@@ -498,17 +497,23 @@ def _validate(
     x: Any,
     u: Any,
     ctx: Any,
+    w: Any,
     p: Any,
     terms: Any,
+    cost: Any,
 ) -> None:
+    # Derivatives of the weighted cost with symbolic weights: the expression the MPC
+    # differentiates (CasADi simplifies it differently from each term alone).
     z = ca.vertcat(x, u, ctx[0:3])  # the path reference depends on the MPC's progress variable
-    total = ca.sum1(terms)
-    hess, grad = ca.hessian(total, z)
+    hess, grad = ca.hessian(cost, z)
     try:
-        check = ca.Function("check", [x, u, ctx, p], [terms, grad, ca.vec(hess)])
+        check = ca.Function("check", [x, u, ctx, w, p], [terms, grad, ca.vec(hess)])
         samples = _samples(layout, spec, limits)
+        weights = np.random.default_rng(_SEED + 1).uniform(
+            0.5, 2.0, (len(spec.terms), limits.n_samples)
+        )
         mapped = check.map(limits.n_samples)
-        out = mapped(samples.x, samples.u, samples.ctx, samples.p)
+        out = mapped(samples.x, samples.u, samples.ctx, weights, samples.p)
     except Exception as exc:
         raise CostSpecError(f"the cost could not be evaluated: {exc}") from None
     value_m, grad_m, hess_m = (np.asarray(item, dtype=float) for item in out)
@@ -543,7 +548,7 @@ def _validate(
         columns = np.nonzero(~np.all(np.isfinite(matrix), axis=0))[0]
         if columns.size:
             k = int(columns[0])
-            name = _culprit(spec, names, x, u, ctx, p, terms, samples, k, what)
+            name = _culprit(names, x, u, ctx, w, p, terms, samples, k, what)
             raise CostSpecError(
                 f"the {what} of term {name!r} with respect to the state, inputs and path "
                 f"reference is not finite at {_describe_sample(samples, k, spec)}: {_SMOOTH_HINT}"
@@ -551,24 +556,25 @@ def _validate(
 
 
 def _culprit(
-    spec: CostSpec,
     names: list[str],
     x: Any,
     u: Any,
     ctx: Any,
+    w: Any,
     p: Any,
     terms: Any,
     samples: ValidationSample,
     k: int,
     what: str,
 ) -> str:
-    """The first term whose gradient or Hessian is not finite at sample ``k``."""
+    """The first term whose weighted gradient or Hessian is not finite at sample ``k``."""
     z = ca.vertcat(x, u, ctx[0:3])
-    args = (samples.x[:, k], samples.u[:, k], samples.ctx[:, k], samples.p[:, k])
+    ones = np.ones(len(names))
+    args = (samples.x[:, k], samples.u[:, k], samples.ctx[:, k], ones, samples.p[:, k])
     for i, name in enumerate(names):
-        term = terms[i]
+        term = w[i] * terms[i]
         expr = ca.gradient(term, z) if what == "gradient" else ca.vec(ca.hessian(term, z)[0])
-        value = np.asarray(ca.Function("probe", [x, u, ctx, p], [expr])(*args), dtype=float)
+        value = np.asarray(ca.Function("probe", [x, u, ctx, w, p], [expr])(*args), dtype=float)
         if not np.all(np.isfinite(value)):
             return name
     return ", ".join(names)
