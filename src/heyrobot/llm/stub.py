@@ -204,6 +204,8 @@ class Features:
     """Narrow, confined (> 0) or open, wide (< 0)."""
     perceive: bool = False
     """The query asks to sense the surroundings and adapt."""
+    dropped: set[str] = field(default_factory=set)
+    """Tasks the query abandons ("forget the path")."""
     mentions: set[str] = field(default_factory=set)
     """Topics named without a direction (e.g. ``speed`` in "adapt your speed")."""
 
@@ -555,6 +557,8 @@ _add(("not no never without stop avoid dont neither nor nothing none refrain qui
 _add(["do not", "does not", "must not", "should not", "will not", "can not", "cannot",
       "no more", "no longer", "free of", "devoid of"], ("neg", 0.0))
 _add(["too", "overly", "excessively", "so much"], ("too", 0.0))
+_add(["forget", "forget about", "abandon", "ignore", "instead of", "rather than", "no longer",
+      "give up", "leave behind", "quit", "cancel"], ("drop", 0.0))
 _add(("bit little slightly somewhat tad marginally mildly moderately touch lightly").split(),
      ("mild", 0.0))
 _add(["a bit", "a little", "a little bit", "a tad", "a touch", "kind of", "sort of",
@@ -647,6 +651,11 @@ _place("open", ["open", "wide", "spacious", "open space", "open area", "large ha
                 "outdoors", "outside", "park", "roomy"],
        (0.3, 0.0, 0.0, 0.0, -0.3, -1.0))
 
+_AVOID_HUMANS = re.compile(
+    r"\b(?:avoid|evade|dodge|steer clear of|stay clear of|keep clear of)\s+(?:the\s+|any\s+|"
+    r"all\s+|other\s+)?(?:closest\s+|nearest\s+)?(?:humans?|people|persons?|pedestrians?|"
+    r"crowds?)\b"
+)
 _AS_FAR_AS_POSSIBLE = re.compile(
     r"\bas (?:much|far|far away|distant) as (?:possible|you can)\b|\bat all costs\b"
 )
@@ -808,8 +817,14 @@ def interpret_query(query: str) -> Features:
                     [tokens[j] for j in range(max(0, i - 3), i)], "follow_verb"
                 ):
                     continue
+                if _dropped(tokens, i):
+                    feats.dropped.add("path")
+                    continue
                 feats.tasks.add("path")
             elif name == "goal_noun":
+                if _dropped(tokens, i):
+                    feats.dropped.add("goal")
+                    continue
                 feats.tasks.add("goal")
                 sign, strength = _modifiers(tokens, i)
                 if _has(window, "emphasis"):
@@ -819,7 +834,12 @@ def interpret_query(query: str) -> Features:
             elif name == "follow_verb":
                 right = _clause_window(tokens, i, 0, 6)
                 if _has(right, "human") and not _has(right[:2], "path_noun"):
-                    feats.tasks.add("follow")
+                    if _has(_clause_window(tokens, i, 3, 0), "neg") or _has(
+                        _clause_window(tokens, i, 3, 0), "drop"
+                    ):
+                        feats.dropped.add("follow")
+                    else:
+                        feats.tasks.add("follow")
             elif name == "max_cue" and has_human_ref:
                 feats.tasks.add("maximize")
             elif name == "min_cue" and has_human_ref:
@@ -883,11 +903,26 @@ def interpret_query(query: str) -> Features:
         feats.tasks.discard("path")
     feats.speed = max(-2.5, min(2.5, feats.speed))
     feats.smooth = max(-2.5, min(2.5, feats.smooth))
-    feats.perceive = (
-        "perceive_word" in feats.mentions
-        and ("adapt_word" in feats.mentions or _perceive_verb(tokens))
+    if _AVOID_HUMANS.search(text) and not feats.tasks & {"maximize", "follow", "minimize"}:
+        feats.distance += 1.0
+        feats.tasks.add("safe")
+    feats.tasks -= feats.dropped
+    feats.perceive = "adapt_word" in feats.mentions or (
+        "perceive_word" in feats.mentions and _perceive_verb(tokens)
     )
     return feats
+
+
+def _dropped(tokens: Sequence[_Token], i: int) -> bool:
+    """Whether the task word at ``i`` is being abandoned ("forget the path", "instead of
+    the goal", "don't follow the path", "stop going to the goal")."""
+    left = _clause_window(tokens, i, 4, 0)
+    if _has(left, "drop"):
+        return True
+    verbs = {"go", "going", "reach", "reaching", "head", "heading", "drive", "driving"}
+    if _has(left, "neg") and (_has(left, "follow_verb") or any(t.text in verbs for t in left)):
+        return True
+    return any(t.text == "anymore" for t in _clause_window(tokens, i, 0, 3))
 
 
 def _path_after_follow(tokens: Sequence[_Token]) -> bool:
@@ -1132,6 +1167,13 @@ def _answer_capability(context: Mapping[str, Any]) -> dict[str, Any]:
         }
     needs = _needs(feats, cost)
     missing = sorted(needs - cost.capabilities)
+    unwanted = sorted({_TASK_NEEDS[t] for t in feats.dropped} & cost.capabilities)
+    if unwanted and not missing:
+        words = ", ".join(_TASK_WORDS.get(m, m) for m in unwanted)
+        return {
+            "reason": f"The query drops the task to {words}, so the cost must change.",
+            "route": "new_cost",
+        }
     if missing:
         words = ", ".join(_TASK_WORDS.get(m, "keep a set distance from the followed human")
                           for m in missing)
@@ -1185,10 +1227,10 @@ def _answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
         # Keep the current task; the query only adds a requirement.
         for role, task in (("path", "path"), ("goal", "goal"), ("attract", "follow"),
                            ("repel", "maximize")):
-            if role in old_roles:
+            if role in old_roles and task not in feats.dropped:
                 main.add(task)
         if not main:
-            main.add("path")
+            main.add("goal" if "path" in feats.dropped else "path")
     safe = "safe" in tasks or (
         (feats.distance > 0 or feats.distance_value is not None)
         and not main & {"follow", "minimize", "maximize"}
