@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import math
 import sys
 import threading
 import time
@@ -162,26 +163,43 @@ def _median(values: Any) -> float:
 
 
 def _demo_kobuki(args: argparse.Namespace, queries: list[str], times: list[float]) -> int:
+    """Drive the Turtlebot driver against an emulated Kobuki base, in real time."""
     from heyrobot.llm import from_spec
     from heyrobot.navigator import Navigator, NavigatorConfig
-    from heyrobot.robots.turtlebot import emulated_turtlebot
+    from heyrobot.robots import HumanState, TaskContext
+    from heyrobot.robots.turtlebot import KobukiEmulator, emulated_turtlebot
 
     max_time = min(args.max_time, 20.0)
-    with emulated_turtlebot() as robot:
+    people = [
+        HumanState(id=1, x=6.0, y=0.4, vx=-0.4, vy=0.0),
+        HumanState(id=2, x=3.0, y=-1.5, vx=0.0, vy=0.2),
+    ]
+    task = TaskContext(goal=(6.0, 0.0))
+    emulator = KobukiEmulator()
+    with emulated_turtlebot(humans=people, task=task, emulator=emulator) as robot:
         nav = Navigator(robot, llm=from_spec(args.llm), config=NavigatorConfig(clock="wall"))
         with nav:
-            print("heyrobot demo: Turtlebot driver on an emulated Kobuki base (real time)")
+            print(
+                "heyrobot demo: Turtlebot driver on an emulated Kobuki base over a "
+                "pseudo-terminal, real time, goal 6 m ahead, two people"
+            )
             for text, at in zip(queries, times, strict=True):
                 nav.schedule(text, at=at)
             episode = nav.run(
                 max_time=max_time,
+                until=lambda obs: math.hypot(obs.robot.x - 6.0, obs.robot.y) < 0.3,
                 on_tick=lambda r: print(f"  {_status(nav)}") if r.index % 20 == 0 else None,
             )
             for query in nav.history:
                 print(f"{query.text!r}: {query.status} {query.error or ''}")
                 if query.reconfiguration is not None:
                     print(f"    {query.reconfiguration.summary}")
-            print(f"{len(episode.ticks)} ticks; final pose {episode.states[-1][:3].round(2)}")
+            final = episode.states[-1]
+            print(
+                f"{len(episode.ticks)} ticks; final pose x={final[0]:.2f} y={final[1]:.2f} "
+                f"theta={final[2]:.2f}; base-control packets the base received: "
+                f"{len(emulator.base_controls)}"
+            )
     return 0
 
 

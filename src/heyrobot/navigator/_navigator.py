@@ -149,6 +149,8 @@ class Navigator:
             predictor if predictor is not None else ConstantVelocityPredictor()
         )
         self._simulated = self._resolve_clock(robot)
+        # Real robots whose step() already waits for the period must not be paced twice.
+        self._self_paced = bool(getattr(robot, "self_paced", False))
         self._cost_limits = CostLimits.from_unicycle(mpc.limits)
         self._robot_lock = threading.Lock()
         self._lock = threading.Lock()
@@ -473,7 +475,7 @@ class Navigator:
         self._obs = next_obs
         if plan.status != "optimal":
             logger.debug("t=%.2f s: plan %s (%s)", now, plan.status, plan.message)
-        if not self._simulated:
+        if not self._simulated and not self._self_paced:
             self._pace()
         return record
 

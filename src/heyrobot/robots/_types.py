@@ -26,7 +26,8 @@ def _frozen_array(values: object, shape_tail: tuple[int, ...], what: str) -> Flo
     if array.size == 0:
         array = array.reshape((0, *shape_tail))
     if array.ndim != 1 + len(shape_tail) or array.shape[1:] != shape_tail:
-        raise ValueError(f"{what} must have shape (n, {', '.join(map(str, shape_tail))}), got {array.shape}")
+        tail = ", ".join(map(str, shape_tail))
+        raise ValueError(f"{what} must have shape (n, {tail}), got {array.shape}")
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{what} must be finite")
     array.setflags(write=False)
