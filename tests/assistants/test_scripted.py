@@ -18,7 +18,12 @@ from heyrobot.assistants import (
     WeightRetrievalAssistant,
 )
 from heyrobot.costs import Behavior, ParamSpec, TermSpec
-from heyrobot.errors import AssistantError, LLMConnectionError, ReconfigurationError
+from heyrobot.errors import (
+    AssistantError,
+    ConfigError,
+    LLMConnectionError,
+    ReconfigurationError,
+)
 from heyrobot.llm import ScriptedClient, strict_json_schema
 
 PNG_1x1 = (
@@ -254,3 +259,20 @@ def test_transport_errors_propagate_as_cause() -> None:
     with pytest.raises(ReconfigurationError) as info:
         Pipeline(client).process("Be faster.", Behavior.default())
     assert isinstance(info.value.__cause__, LLMConnectionError)
+
+
+@pytest.mark.parametrize("query", ["", "   ", "x" * 2001])
+def test_bad_queries_are_rejected_before_any_call(query: str) -> None:
+    client = ScriptedClient([])
+    with pytest.raises(ConfigError):
+        Pipeline(client).process(query, Behavior.default())
+    assert client.calls == ()
+
+
+def test_bad_options_are_rejected() -> None:
+    with pytest.raises(ConfigError):
+        Pipeline(ScriptedClient([]), max_retries=-1)
+    with pytest.raises(ConfigError):
+        Pipeline(ScriptedClient([]), max_history=-1)
+    with pytest.raises(ConfigError):
+        Pipeline(ScriptedClient([]), image_source=b"not callable")  # type: ignore[arg-type]

@@ -28,7 +28,12 @@ from heyrobot.assistants._models import (
     Route,
     WeightAnswer,
 )
-from heyrobot.assistants._pipeline import Pipeline, Reconfiguration, summarize_change
+from heyrobot.assistants._pipeline import (
+    MAX_QUERY_CHARS,
+    Pipeline,
+    Reconfiguration,
+    summarize_change,
+)
 from heyrobot.assistants._weight_retrieval import (
     QuerySource,
     RetrievedWeights,
@@ -38,6 +43,7 @@ from heyrobot.assistants._weight_retrieval import (
 
 __all__ = [
     "DEFAULT_MAX_RETRIES",
+    "MAX_QUERY_CHARS",
     "AnswerRejected",
     "Asked",
     "CameraAnswer",

@@ -30,9 +30,12 @@ from heyrobot.errors import AssistantError, ConfigError, HeyRobotError, Reconfig
 from heyrobot.llm import LLMClient
 from heyrobot.llm.stub import guess_route
 
-__all__ = ["Pipeline", "Reconfiguration", "summarize_change"]
+__all__ = ["MAX_QUERY_CHARS", "Pipeline", "Reconfiguration", "summarize_change"]
 
 _log = logging.getLogger(__name__)
+
+MAX_QUERY_CHARS = 2000
+"""Longest accepted query."""
 
 _TASK_HINT = re.compile(
     r"\b(follow|goal|destination|target|reach|arrive|head\s+to|go\s+to|path|route|track|"
@@ -173,13 +176,17 @@ class Pipeline:
         On failure nothing changes (neither ``behavior``, which is immutable, nor the history).
 
         Raises:
-            ConfigError: If ``query`` is empty or ``behavior`` is not a Behavior.
+            ConfigError: If ``query`` is empty or too long, or ``behavior`` is not a Behavior.
             ReconfigurationError: If an assistant failed; the ``__cause__`` is the
                 :class:`~heyrobot.errors.AssistantError` (no valid answer within the retries,
                 or no camera image) or :class:`~heyrobot.errors.LLMError` (transport).
         """
         if not isinstance(query, str) or not query.strip():
             raise ConfigError("the query must be a non-empty string")
+        if len(query) > MAX_QUERY_CHARS:
+            raise ConfigError(
+                f"the query has {len(query)} characters, more than {MAX_QUERY_CHARS}: shorten it"
+            )
         if not isinstance(behavior, Behavior):
             raise ConfigError(f"behavior must be a Behavior, got {type(behavior).__name__}")
         query = query.strip()

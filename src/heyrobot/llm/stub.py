@@ -1555,7 +1555,7 @@ def decode_png(data: bytes) -> np.ndarray:
     return np.asarray(pixels[:, :, :3], dtype=np.uint8)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SceneStats:
     """What the camera heuristic measured in an image."""
 
