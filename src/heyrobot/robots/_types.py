@@ -9,6 +9,8 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from heyrobot.errors import ConfigError
+
 __all__ = [
     "Command",
     "HumanState",
@@ -27,9 +29,9 @@ def _frozen_array(values: object, shape_tail: tuple[int, ...], what: str) -> Flo
         array = array.reshape((0, *shape_tail))
     if array.ndim != 1 + len(shape_tail) or array.shape[1:] != shape_tail:
         tail = ", ".join(map(str, shape_tail))
-        raise ValueError(f"{what} must have shape (n, {tail}), got {array.shape}")
+        raise ConfigError(f"{what} must have shape (n, {tail}), got {array.shape}")
     if not np.all(np.isfinite(array)):
-        raise ValueError(f"{what} must be finite")
+        raise ConfigError(f"{what} must be finite")
     array.setflags(write=False)
     return array
 
