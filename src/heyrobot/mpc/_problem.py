@@ -11,6 +11,7 @@ calls the solver through a zero-copy buffer with no Opti (or wrapper) overhead.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,6 +23,7 @@ from heyrobot.costs import CompiledCost
 from heyrobot.dynamics import UnicycleModel
 from heyrobot.errors import SolverError
 from heyrobot.mpc._config import MPCConfig, SolverName
+from heyrobot.mpc._derivatives import structured_derivatives
 from heyrobot.mpc._path import SEGMENT_WIDTH
 
 __all__ = ["NU", "NX", "CompiledProblem", "ParameterLayout", "build_problem"]
@@ -120,8 +122,80 @@ def _extended_dynamics(model: UnicycleModel, dt: float) -> ca.Function:
     return ca.Function("F", [x, u], [ca.vertcat(f(x[:4], u), s_next)], ["x", "u"], ["x_next"])
 
 
+def _stage_constraints(config: MPCConfig, layout: ParameterLayout) -> ca.Function:
+    """A stage's own constraints ``(x, stage_column) -> c``.
+
+    Rows: the speed ``v`` (bounded), ``1 - |p - o_i|^2 / r_i^2`` per human slot and
+    ``a_j . p - b_j`` per halfspace (both ``<= 0`` when clear).
+    """
+    k_h, n_hs = config.n_humans, config.n_halfspaces
+    x = ca.SX.sym("x", NX)
+    col = ca.SX.sym("stage", layout.stride)
+    hxy = col[layout.human_xy]
+    inv_r2 = col[layout.human_inv_r2]
+    hs = col[layout.halfspaces]
+    rows = [x[3]]
+    for i in range(k_h):
+        dx = x[0] - hxy[2 * i]
+        dy = x[1] - hxy[2 * i + 1]
+        rows.append(1 - (dx * dx + dy * dy) * inv_r2[i])
+    for j in range(n_hs):
+        rows.append(hs[3 * j] * x[0] + hs[3 * j + 1] * x[1] - hs[3 * j + 2])
+    return ca.Function("stage_constraints", [x, col], [ca.vertcat(*rows)], ["x", "stage"], ["c"])
+
+
+def _stage_objective(cost: CompiledCost, layout: ParameterLayout) -> ca.Function:
+    """The stage cost ``(x, u, stage_column, globals) -> l`` with its context wired up.
+
+    ``globals`` is ``(goal_x, goal_y, weights..., params...)``. The reference path point
+    comes from the progress state: ``path = q + t s`` with the stage's segment ``(q, t)``.
+
+    Raises:
+        SolverError: If the cost needs a context entry the MPC does not provide.
+    """
+    x = ca.SX.sym("x", NX)
+    u = ca.SX.sym("u", NU)
+    col = ca.SX.sym("stage", layout.stride)
+    glob = ca.SX.sym("globals", 2 + layout.n_weights + layout.n_params)
+    seg = col[layout.segment]
+    hxy = col[layout.human_xy]
+    active = col[layout.human_active]
+    fields: dict[str, Any] = {
+        "path_x": seg[0] + seg[2] * x[4],
+        "path_y": seg[1] + seg[3] * x[4],
+        "path_heading": seg[4],
+        "goal_x": glob[0],
+        "goal_y": glob[1],
+    }
+    for i in range(layout.n_humans):
+        fields[f"human_x_{i}"] = hxy[2 * i]
+        fields[f"human_y_{i}"] = hxy[2 * i + 1]
+        fields[f"human_active_{i}"] = active[i]
+    missing = [name for name in cost.layout.names if name not in fields]
+    if missing:
+        raise SolverError(
+            f"the cost needs context fields the MPC does not provide: {missing}; "
+            f"available: {sorted(fields)}"
+        )
+    ctx = ca.vertcat(*[fields[name] for name in cost.layout.names])
+    w = glob[2 : 2 + layout.n_weights]
+    theta = glob[2 + layout.n_weights :]
+    value = cost.stage_cost(x[:4], u, ctx, w, theta)
+    return ca.Function(
+        "stage_objective", [x, u, col, glob], [value], ["x", "u", "stage", "g"], ["l"]
+    )
+
+
+_STRUCTURED_DERIVATIVES = True
+"""Give sqpmethod derivatives assembled from per-stage functions (fast to build)."""
+_EXPAND_DERIVATIVES = True
+"""Expand the structured derivative Functions to SX (faster evaluation)."""
+_EXPAND_CONVERGING = False
+"""Expand the NLP for fatrop and ipopt (faster evaluation, but a build N times longer)."""
+
+
 def _solver_options(config: MPCConfig, name: SolverName) -> tuple[str, dict[str, Any]]:
-    common: dict[str, Any] = {"expand": True, "print_time": False, "error_on_fail": False}
+    common: dict[str, Any] = {"print_time": False, "error_on_fail": False}
     if name == "fatrop":
         return "fatrop", {
             **common,
@@ -146,16 +220,17 @@ def _solver_options(config: MPCConfig, name: SolverName) -> tuple[str, dict[str,
                 "mu_init": 1e-2,
             },
         }
+    sqp = name == "sqp"
     return "sqpmethod", {
         **common,
         "qpsol": "hpipm",
-        "max_iter": config.rti_iterations,
-        "max_iter_ls": 0,
+        "max_iter": config.max_iter if sqp else config.rti_iterations,
+        "max_iter_ls": 3 if sqp else 0,
         "hessian_approximation": "exact",
         "convexify_strategy": "regularize",
         "convexify_margin": 1e-6,
-        "tol_pr": 1e-6,
-        "tol_du": 1e-6,
+        "tol_pr": config.tol if sqp else 1e-6,
+        "tol_du": config.tol if sqp else 1e-6,
         "print_header": False,
         "print_iteration": False,
         "print_status": False,
@@ -217,9 +292,9 @@ def build_problem(
         )
     model = UnicycleModel(limits=config.limits)
     dyn = _extended_dynamics(model, config.dt)
-    lim = config.limits
-    u_low = ca.DM([lim.a_min, -lim.omega_max])
-    u_high = ca.DM([lim.a_max, lim.omega_max])
+    stage_constraints = _stage_constraints(config, layout)
+    stage_objective = _stage_objective(cost, layout)
+    n_path = 1 + k_h + n_hs  # speed bound, humans, halfspaces
 
     opti = ca.Opti()
     xs: list[Any] = []
@@ -228,87 +303,105 @@ def build_problem(
         xs.append(opti.variable(NX))
         if k < n:
             us.append(opti.variable(NU))
+    x_mat = ca.horzcat(*xs)  # (NX, N + 1)
+    u_mat = ca.horzcat(*us)  # (NU, N)
     p = opti.parameter(layout.size)
-    x_init = p[layout.x0]
-    goal = p[layout.goal]
-    w = p[layout.weights]
-    theta = p[layout.params]
+    x_init, glob, stages_flat = ca.vertsplit(
+        p, [0, layout.x0.stop, layout.stages_start, layout.size]
+    )
+    stages = ca.reshape(stages_flat, layout.stride, n + 1)  # one column per stage
 
-    def stage(k: int, cols: slice) -> Any:
-        start = layout.stages_start + k * layout.stride
-        return p[start + cols.start : start + cols.stop]
+    # ---- cost: the stage cost mapped over the N + 1 stages (u = 0 at the last) ----------
+    u_all = ca.horzcat(u_mat, ca.DM.zeros(NU, 1))
+    stage_costs = stage_objective.map(n + 1)(x_mat, u_all, stages, ca.repmat(glob, 1, n + 1))
+    opti.minimize(ca.sum2(stage_costs))
 
-    # ---- cost -------------------------------------------------------------------------
-    total = 0
-    for k in range(n + 1):
-        x = xs[k]
-        u = us[k] if k < n else ca.DM.zeros(NU)
-        seg = stage(k, layout.segment)
-        fields: dict[str, Any] = {
-            "path_x": seg[0] + seg[2] * x[4],
-            "path_y": seg[1] + seg[3] * x[4],
-            "path_heading": seg[4],
-            "goal_x": goal[0],
-            "goal_y": goal[1],
-        }
-        hxy = stage(k, layout.human_xy)
-        act = stage(k, layout.human_active)
-        for i in range(k_h):
-            fields[f"human_x_{i}"] = hxy[2 * i]
-            fields[f"human_y_{i}"] = hxy[2 * i + 1]
-            fields[f"human_active_{i}"] = act[i]
-        missing = [name for name in cost.layout.names if name not in fields]
-        if missing:
-            raise SolverError(
-                f"the cost needs context fields the MPC does not provide: {missing}; "
-                f"available: {sorted(fields)}"
-            )
-        ctx = ca.vertcat(*[fields[name] for name in cost.layout.names])
-        total = total + cost.stage_cost(x[:4], u, ctx, w, theta)
-    opti.minimize(total)
+    # ---- constraints in stage order, as one vector with bounds --------------------------
+    # Stage k (0 <= k < N): gap-closing x[k+1] - F(x[k], u[k]) = 0, then the stage's own
+    # constraints (k = 0: x[0] = x_init; k >= 1: speed bound, humans, halfspaces), then the
+    # bounds of u[k]. The terminal stage's own constraints come last.
+    gaps = x_mat[:, 1:] - dyn.map(n)(x_mat[:, :n], u_mat)  # (NX, N)
+    own = stage_constraints.map(n)(x_mat[:, 1:], stages[:, 1:])
+    middle = ca.vertcat(gaps[:, 1:], own[:, : n - 1], u_mat[:, 1:])
+    g = ca.vertcat(gaps[:, 0], xs[0] - x_init, u_mat[:, 0], ca.vec(middle), own[:, n - 1])
 
-    # ---- constraints, in stage order --------------------------------------------------
-    rows = 0
+    lim = config.limits
+    inf = math.inf
+    path_lb = [lim.v_min] + [-inf] * (k_h + n_hs)
+    path_ub = [lim.v_max] + [0.0] * (k_h + n_hs)
+    u_lb = [lim.a_min, -lim.omega_max]
+    u_ub = [lim.a_max, lim.omega_max]
+    lb = [0.0] * NX + [0.0] * NX + u_lb + ([0.0] * NX + path_lb + u_lb) * (n - 1) + path_lb
+    ub = [0.0] * NX + [0.0] * NX + u_ub + ([0.0] * NX + path_ub + u_ub) * (n - 1) + path_ub
+    opti.subject_to(opti.bounded(ca.DM(lb), g, ca.DM(ub)))
+
+    # Row indices of the collision constraints and of the dynamics defects.
+    block = NX + n_path + NU
+    first = 2 * NX + NU
     collision_rows: list[int] = []
-    gap_rows: list[int] = []
+    gap_rows: list[int] = list(range(NX))
+    for k in range(1, n):
+        base = first + (k - 1) * block
+        gap_rows.extend(range(base, base + NX))
+        collision_rows.extend(range(base + NX + 1, base + NX + n_path))
+    last = first + (n - 1) * block
+    collision_rows.extend(range(last + 1, last + n_path))
+    rows = last + n_path
 
-    def add(constraint: Any, size: int, group: list[int] | None = None) -> None:
-        nonlocal rows
-        opti.subject_to(constraint)
-        if group is not None:
-            group.extend(range(rows, rows + size))
-        rows += size
-
-    def path_constraints(k: int) -> None:
-        x = xs[k]
-        add(opti.bounded(lim.v_min, x[3], lim.v_max), 1)
-        if k_h > 0:
-            hxy = ca.reshape(stage(k, layout.human_xy), 2, k_h)
-            inv_r2 = stage(k, layout.human_inv_r2)
-            d = ca.repmat(x[:2], 1, k_h) - hxy
-            add(1 - ca.sum1(d * d).T * inv_r2 <= 0, k_h, collision_rows)
-        if n_hs > 0:
-            hs = ca.reshape(stage(k, layout.halfspaces), 3, n_hs)
-            add((hs[0, :] * x[0] + hs[1, :] * x[1] - hs[2, :]).T <= 0, n_hs, collision_rows)
-
-    for k in range(n):
-        add(xs[k + 1] - dyn(xs[k], us[k]) == 0, NX, gap_rows)
-        if k == 0:
-            add(xs[0] - x_init == 0, NX)
-        else:
-            path_constraints(k)
-        add(opti.bounded(u_low, us[k], u_high), NU)
-    path_constraints(n)
-
-    if opti.ng != rows:  # pragma: no cover - internal invariant
+    if opti.ng != rows or g.shape[0] != rows:  # pragma: no cover - internal invariant
         raise SolverError(f"internal error: expected {rows} constraint rows, Opti has {opti.ng}")
-    lbg = np.asarray(ca.evalf(opti.lbg), dtype=float).reshape(-1)
-    ubg = np.asarray(ca.evalf(opti.ubg), dtype=float).reshape(-1)
-    nlp = {"x": opti.x, "p": opti.p, "f": opti.f, "g": opti.g}
+    lbg = np.array(lb, dtype=float)
+    ubg = np.array(ub, dtype=float)
+    # The NLP as Opti built it: MX, made of mapped stage functions. Solvers that derive
+    # their own derivatives (fatrop, ipopt) differentiate this graph, which differentiates
+    # each stage function once, instead of an expanded graph N times its size.
+    nlp_mx = {"x": opti.x, "p": opti.p, "f": opti.f, "g": opti.g}
+    nlp_sx: list[dict[str, Any]] = []
+
+    def expanded_nlp() -> dict[str, Any]:
+        """The NLP expanded to SX (for the solvers given structured derivatives)."""
+        if not nlp_sx:
+            fn = ca.Function("nlp", [opti.x, opti.p], [opti.f, opti.g]).expand()
+            z_sym = ca.SX.sym("z", opti.nx)
+            p_sym = ca.SX.sym("p", opti.np)
+            f_sx, g_sx = fn(z_sym, p_sym)
+            nlp_sx.append({"x": z_sym, "p": p_sym, "f": f_sx, "g": g_sx})
+        return nlp_sx[0]
+
+    equality = [bool(lo == hi) for lo, hi in zip(lbg, ubg, strict=True)]
+    cache: list[tuple[ca.Function, ca.Function]] = []
+
+    def derivatives() -> tuple[ca.Function, ca.Function]:
+        if not cache:
+            jac_fg, hess_lag = structured_derivatives(
+                horizon=n,
+                nx=NX,
+                nu=NU,
+                n_p=layout.size,
+                x0_slice=layout.x0,
+                glob_slice=slice(layout.x0.stop, layout.stages_start),
+                stages_start=layout.stages_start,
+                stride=layout.stride,
+                stage_objective=stage_objective,
+                stage_constraints=stage_constraints,
+                dynamics=dyn,
+            )
+            if _EXPAND_DERIVATIVES:
+                jac_fg, hess_lag = jac_fg.expand(), hess_lag.expand()
+            cache.append((jac_fg, hess_lag))
+        return cache[0]
+
     built: dict[str, ca.Function] = {}
     for name in dict.fromkeys(solvers):
         plugin, options = _solver_options(config, name)
-        options["equality"] = [bool(lo == hi) for lo, hi in zip(lbg, ubg, strict=True)]
+        options["equality"] = equality
+        if name in ("rti", "sqp"):
+            if _STRUCTURED_DERIVATIVES:
+                options["jac_fg"], options["hess_lag"] = derivatives()
+            nlp = expanded_nlp()
+        else:
+            nlp = nlp_mx
+            options["expand"] = _EXPAND_CONVERGING
         try:
             built[name] = ca.nlpsol(f"mpc_{name}", plugin, nlp, options)
         except RuntimeError as exc:

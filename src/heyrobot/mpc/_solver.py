@@ -296,9 +296,9 @@ class MPCSolver:
         if not isinstance(context, MPCContext):
             raise SolverError(f"context must be an MPCContext, got {type(context).__name__}")
         self._apply_behavior(behavior)
-        self._fill_humans(x0, context)
-        self._fill_halfspaces(context)
         guess = self._fill_path_and_guess(x0, context)
+        self._fill_humans(x0, context, guess)
+        self._fill_halfspaces(context)
 
         attempts: list[str] = []
         iterations = 0
@@ -335,7 +335,7 @@ class MPCSolver:
         self._p[layout.params] = self._cost.param_vector(behavior.params)
         self._behavior = behavior
 
-    def _fill_humans(self, x0: FloatArray, context: MPCContext) -> None:
+    def _fill_humans(self, x0: FloatArray, context: MPCContext, guess: FloatArray) -> None:
         cfg = self._config
         n = cfg.horizon
         k_slots = cfg.n_humans
@@ -360,8 +360,23 @@ class MPCSolver:
         pos[:, :count] = humans
         back = np.array([math.cos(x0[2]), math.sin(x0[2])])
         pos[:, count:] = x0[:2] - cfg.park_distance * back
+        # Constraints hold at the nodes only. Between two nodes the robot and a person move
+        # (relative to each other) along a chord of length at most L = |robot step| +
+        # |person step|; if both ends are at least sqrt(r^2 + (L/2)^2) apart, the whole
+        # chord stays at least r apart. So the radius of each node is inflated by the
+        # longer of its two adjacent chords, estimated from the warm start.
+        xy = guess.reshape(n + 1, NX + NU)[:, :2]
+        robot_step = np.hypot(*np.diff(xy, axis=0).T)
+        if self._prev_z is None:
+            robot_step = np.maximum(robot_step, cfg.limits.v_max * cfg.dt)
+        person_step = np.hypot(*np.diff(humans, axis=0).transpose(2, 0, 1))
+        chord = robot_step[:, None] + person_step  # (N, count)
+        half = np.zeros((n + 1, count))
+        half[1:] = chord
+        half[1:-1] = np.maximum(half[1:-1], chord[1:])
+        half *= 0.5
         inv = self._inv_r2
-        inv[:, :count] = 1.0 / (base + radii) ** 2
+        inv[:, :count] = 1.0 / ((base + radii) ** 2 + half * half)
         inv[:, count:] = 1.0 / (base + cfg.human_radius) ** 2
         layout = self._layout
         st = self._stages
