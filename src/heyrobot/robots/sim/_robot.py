@@ -156,6 +156,7 @@ class SimRobot:
             (np.arange(segment_count) < n_walls)[:, None], _WALL_COLOR, _FURNITURE_COLOR
         ).astype(float)
         self._seed = seed
+        self._target = scene.target
         self._rng: np.random.Generator | None = None
         self._world_rng = np.random.default_rng(0)
         self._noise_rng = np.random.default_rng(0)
@@ -208,9 +209,7 @@ class SimRobot:
     @property
     def humans(self) -> tuple[HumanState, ...]:
         """The true state of every pedestrian."""
-        return self._human_states(
-            self._crowd.pos, self._crowd.vel, np.ones(len(self._crowd), dtype=bool)
-        )
+        return self._human_states(self._crowd.pos, self._crowd.vel, None)
 
     @property
     def collisions(self) -> int:
@@ -441,14 +440,14 @@ class SimRobot:
             nearest = float(wall_dist.min())
             if nearest < rr:
                 return True
-            step = float(np.hypot(new_xy[0] - old_xy[0], new_xy[1] - old_xy[1]))
+            step = math.hypot(new_xy[0] - old_xy[0], new_xy[1] - old_xy[1])
             if step >= nearest and bool(self._walls.crossed(old_xy[None, :], new_xy[None, :])[0]):
                 return True
         n = len(self._crowd)
         if n == 0 or old_humans.shape[0] != n:
             return False
         # Nobody can have reached the robot if the gap exceeded both moves together.
-        robot_move = float(np.hypot(new_xy[0] - old_xy[0], new_xy[1] - old_xy[1]))
+        robot_move = math.hypot(new_xy[0] - old_xy[0], new_xy[1] - old_xy[1])
         if self._crowd.robot_gap > robot_move + self._crowd.max_move:
             return False
         # Relative motion is linear within a step: minimum distance over the segment.
@@ -466,9 +465,9 @@ class SimRobot:
     def _task_reached(self) -> bool:
         scene = self._scene
         xy = self._state[:2]
-        target = scene.target
+        target = self._target
         if target is not None:
-            return math.dist(target, xy.tolist()) < self._config.goal_tolerance
+            return math.hypot(target[0] - xy[0], target[1] - xy[1]) < self._config.goal_tolerance
         if scene.success == "follow" and scene.task.follow_id is not None:
             hits = np.flatnonzero(self._crowd.ids == scene.task.follow_id)
             if len(hits) == 0:
@@ -480,15 +479,16 @@ class SimRobot:
         return False
 
     def _human_states(
-        self, pos: FloatArray, vel: FloatArray, mask: NDArray[np.bool_]
+        self, pos: FloatArray, vel: FloatArray, mask: NDArray[np.bool_] | None
     ) -> tuple[HumanState, ...]:
-        ids = self._crowd.ids[mask].tolist()
-        radii = self._crowd.radius[mask].tolist()
-        p = pos[mask].tolist()
-        v = vel[mask].tolist()
+        ids, radii = self._crowd.ids, self._crowd.radius
+        if mask is not None:
+            ids, radii, pos, vel = ids[mask], radii[mask], pos[mask], vel[mask]
+        p = pos.tolist()
+        v = vel.tolist()
         return tuple(
             HumanState(id=i, x=pp[0], y=pp[1], vx=vv[0], vy=vv[1], radius=r)
-            for i, pp, vv, r in zip(ids, p, v, radii, strict=True)
+            for i, pp, vv, r in zip(ids.tolist(), p, v, radii.tolist(), strict=True)
         )
 
     def _observe(self) -> Observation:
@@ -517,9 +517,8 @@ class SimRobot:
                 pos = pos + rng.normal(0.0, noise.human_position_std, size=pos.shape)
             if n and noise.human_velocity_std:
                 vel = vel + rng.normal(0.0, noise.human_velocity_std, size=vel.shape)
-        if math.isinf(cfg.sensing_radius):
-            mask = np.ones(n, dtype=bool)
-        else:
+        mask: NDArray[np.bool_] | None = None
+        if not math.isinf(cfg.sensing_radius):
             rel = self._crowd.pos - self._state[:2]
             mask = np.einsum("ni,ni->n", rel, rel) < cfg.sensing_radius**2
         humans = self._human_states(pos, vel, mask)
