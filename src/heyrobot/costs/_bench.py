@@ -36,13 +36,20 @@ def benchmark_compile_cost(*, n_humans: int = 6, repeats: int = 20) -> str:
     specs = {**{f"J_{name}": reference_spec(name) for name in ("path", "goal", "hf", "hmax",
                                                                "sd")},
              "J_sd + custom (6 terms)": _six_term_spec()}
-    lines = [f"compile_cost, K={n_humans} human slots, {repeats} runs each (ms)",
-             f"{'spec':<26}{'median':>8}{'max':>8}"]
+    lines = [
+        f"compile_cost, K={n_humans} human slots, {repeats} runs each (ms; wall clock and "
+        "CPU time of this process)",
+        f"{'spec':<26}{'median':>8}{'max':>8}{'cpu med':>9}",
+    ]
     for name, spec in specs.items():
-        times = []
+        wall, cpu = [], []
         for _ in range(repeats):
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             compile_cost(spec, n_humans=n_humans)
-            times.append((time.perf_counter() - start) * 1000.0)
-        lines.append(f"{name:<26}{statistics.median(times):>8.1f}{max(times):>8.1f}")
+            wall.append((time.perf_counter() - start) * 1000.0)
+            cpu.append((time.process_time() - start_cpu) * 1000.0)
+        lines.append(
+            f"{name:<26}{statistics.median(wall):>8.1f}{max(wall):>8.1f}"
+            f"{statistics.median(cpu):>9.1f}"
+        )
     return "\n".join(lines)

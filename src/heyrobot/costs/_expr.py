@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import ast
 import difflib
+import functools
 import math
 import re
 from collections.abc import Callable, Mapping
@@ -159,18 +160,23 @@ def _reject(source: str, node: ast.AST, what: str, hint: str = _ALLOWED_HINT) ->
     return CostSpecError(f"{what} {_piece(source, node)} {_position(node)} is not allowed: {hint}")
 
 
-def _prescan(source: object) -> str:
-    """Cheap checks before parsing: type, length, characters and bracket depth."""
+def _checked_text(source: object) -> str:
+    """Type and length, checked before anything else; returns a plain ``str``."""
     if not isinstance(source, str):
         raise CostSpecError(
             f"an expression must be a string, got {type(source).__name__}: {_ALLOWED_HINT}"
         )
-    source = str.__str__(source)  # a plain str, whatever subclass came in
-    if len(source) > MAX_SOURCE_LENGTH:
+    text = str.__str__(source)  # a plain str, whatever subclass came in
+    if len(text) > MAX_SOURCE_LENGTH:
         raise CostSpecError(
-            f"the expression is {len(source)} characters long, more than the limit of "
+            f"the expression is {len(text)} characters long, more than the limit of "
             f"{MAX_SOURCE_LENGTH}: write a shorter expression (split it into several terms)"
         )
+    return text
+
+
+def _prescan(source: str) -> str:
+    """Cheap checks before parsing: characters, bracket depth and number tokens."""
     if not source.strip():
         raise CostSpecError(f"the expression is empty: {_ALLOWED_HINT}")
     line, col, depth = 1, 0, 0
@@ -255,8 +261,17 @@ def _scan_tokens(source: str) -> None:
 
 
 def _parse(source: object) -> tuple[str, ast.Expression]:
-    """Parse and check the size limits; returns the source and the syntax tree."""
-    text = _prescan(source)
+    """Parse and check the size limits; returns the source and the syntax tree.
+
+    The tree is cached per source text and must not be modified.
+    """
+    text = _checked_text(source)
+    return text, _parse_text(text)
+
+
+@functools.lru_cache(maxsize=1024)
+def _parse_text(text: str) -> ast.Expression:
+    _prescan(text)
     try:
         tree = ast.parse(text, mode="eval")
     except SyntaxError as exc:
@@ -296,7 +311,7 @@ def _parse(source: object) -> tuple[str, ast.Expression]:
                                   ast.boolop)):
                 continue
             stack.append((child, depth + 1))
-    return text, tree
+    return tree
 
 
 def _literal_value(source: str, node: ast.AST) -> float | None:

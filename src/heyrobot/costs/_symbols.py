@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import functools
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -15,6 +15,7 @@ from heyrobot.errors import CostSpecError
 
 __all__ = [
     "DIST_SMOOTHING",
+    "HELPER_NAMES",
     "INPUT_NAMES",
     "STATE_NAMES",
     "ContextLayout",
@@ -195,61 +196,76 @@ def symbol_reference(n_humans: int = 6) -> tuple[SymbolInfo, ...]:
     return tuple(SymbolInfo(name=n, group=g, unit=u, description=d) for n, g, u, d in rows)
 
 
-def build_symbols(
-    x: Any, u: Any, ctx: Any, layout: ContextLayout, limits: CostLimits
-) -> dict[str, Any]:
-    """The symbol table for state ``x`` (4), input ``u`` (2) and context ``ctx``.
+HELPER_NAMES: tuple[str, ...] = (
+    "contour_error",
+    "lag_error",
+    "goal_dx",
+    "goal_dy",
+    "goal_dist_sq",
+    "goal_dist",
+    "any_human_active",
+    "closest_human_dx",
+    "closest_human_dy",
+    "closest_human_dist_sq",
+    "closest_human_dist",
+)
+"""Derived helper symbols, computed inside the cost from the state and the context."""
 
-    With no active human, the closest-human helpers are constants: ``dx`` is
-    ``limits.absent_human_distance``, ``dy`` is 0, so they exert no pull.
-    """
-    table: dict[str, Any] = {}
-    for i, name in enumerate(STATE_NAMES):
-        table[name] = x[i]
-    for i, name in enumerate(INPUT_NAMES):
-        table[name] = u[i]
-    for i, name in enumerate(layout.names):
-        table[name] = ctx[i]
-    px, py, heading = table["path_x"], table["path_y"], table["path_heading"]
-    ex, ey = table["x"] - px, table["y"] - py
-    table["contour_error"] = ca.sin(heading) * ex - ca.cos(heading) * ey
-    table["lag_error"] = -ca.cos(heading) * ex - ca.sin(heading) * ey
-    table["goal_dx"] = table["goal_x"] - table["x"]
-    table["goal_dy"] = table["goal_y"] - table["y"]
-    table["goal_dist_sq"] = table["goal_dx"] ** 2 + table["goal_dy"] ** 2
-    table["goal_dist"] = ca.sqrt(table["goal_dist_sq"] + DIST_SMOOTHING)
 
-    absent = limits.absent_human_distance
-    found: Any = 0.0
-    best_dx: Any = absent
-    best_dy: Any = 0.0
-    best_d2: Any = absent * absent
-    for i in range(layout.n_humans):
-        dx = table[f"human_x_{i}"] - table["x"]
-        dy = table[f"human_y_{i}"] - table["y"]
+@functools.lru_cache(maxsize=64)
+def _helpers(n_humans: int, absent: float) -> Any:
+    """A CasADi function ``(x[4], ctx) -> helpers`` (built once per configuration)."""
+    layout = ContextLayout(n_humans=n_humans)
+    x = ca.SX.sym("x", 4)
+    ctx = ca.SX.sym("ctx", layout.size)
+    px, py, heading = ctx[0], ctx[1], ctx[2]
+    ex, ey = x[0] - px, x[1] - py
+    goal_dx, goal_dy = ctx[3] - x[0], ctx[4] - x[1]
+    goal_d2 = goal_dx**2 + goal_dy**2
+    found: Any = ca.SX(0.0)
+    best_dx: Any = ca.SX(absent)
+    best_dy: Any = ca.SX(0.0)
+    best_d2: Any = ca.SX(absent * absent)
+    for i in range(n_humans):
+        base = 5 + 3 * i
+        dx = ctx[base] - x[0]
+        dy = ctx[base + 1] - x[1]
         d2 = dx * dx + dy * dy
-        active = table[f"human_active_{i}"] > 0.5
+        active = ctx[base + 2] > 0.5
         take = ca.logic_and(active, ca.logic_or(found < 0.5, d2 < best_d2))
         best_dx = ca.if_else(take, dx, best_dx)
         best_dy = ca.if_else(take, dy, best_dy)
         best_d2 = ca.if_else(take, d2, best_d2)
         found = ca.if_else(active, 1.0, found)
-    kind = type(x)
-    table["any_human_active"] = kind(found) if not isinstance(found, kind) else found
-    table["closest_human_dx"] = kind(best_dx) if not isinstance(best_dx, kind) else best_dx
-    table["closest_human_dy"] = kind(best_dy) if not isinstance(best_dy, kind) else best_dy
-    d2_sym = kind(best_d2) if not isinstance(best_d2, kind) else best_d2
-    table["closest_human_dist_sq"] = d2_sym
-    table["closest_human_dist"] = ca.sqrt(d2_sym + DIST_SMOOTHING)
+    outputs = [
+        ca.sin(heading) * ex - ca.cos(heading) * ey,
+        -ca.cos(heading) * ex - ca.sin(heading) * ey,
+        goal_dx,
+        goal_dy,
+        goal_d2,
+        ca.sqrt(goal_d2 + DIST_SMOOTHING),
+        found,
+        best_dx,
+        best_dy,
+        best_d2,
+        ca.sqrt(best_d2 + DIST_SMOOTHING),
+    ]
+    return ca.Function("cost_helpers", [x, ctx], [ca.vertcat(*outputs)])
+
+
+def build_symbols(
+    x: Any, u: Any, ctx: Any, layout: ContextLayout, limits: CostLimits
+) -> dict[str, Any]:
+    """The symbol table for state ``x`` (4), input ``u`` (2) and context ``ctx``.
+
+    The closest human is selected among the active slots with a chain of ``if_else``. With
+    no active human, the closest-human helpers are constants: ``dx`` is
+    ``limits.absent_human_distance``, ``dy`` is 0, so they exert no pull.
+    """
+    table: dict[str, Any] = {}
+    table.update(zip(STATE_NAMES, ca.vertsplit(x), strict=True))
+    table.update(zip(INPUT_NAMES, ca.vertsplit(u), strict=True))
+    table.update(zip(layout.names, ca.vertsplit(ctx), strict=True))
+    helpers = _helpers(layout.n_humans, float(limits.absent_human_distance))(x, ctx)
+    table.update(zip(HELPER_NAMES, ca.vertsplit(helpers), strict=True))
     return table
-
-
-def reserved_names(layout: ContextLayout) -> Mapping[str, str]:
-    """Every name a parameter may not take, with the reason."""
-    reserved = {name: "a state, input, context or helper symbol" for name in STATE_NAMES}
-    reserved.update({name: "an input symbol" for name in INPUT_NAMES})
-    reserved.update({name: "a context symbol" for name in layout.names})
-    for info in symbol_reference(layout.n_humans):
-        if "<i>" not in info.name:
-            reserved[info.name] = f"a {info.group} symbol"
-    return reserved
