@@ -217,3 +217,16 @@ def test_assistants_all_is_sorted_and_complete() -> None:
     assert public <= set(exported)
     for name in exported:
         assert hasattr(assistants, name)
+
+
+def test_camera_heuristic_ignores_wide_furniture() -> None:
+    from heyrobot.robots.sim import CameraConfig, encode_png, render_view
+
+    crate = np.array([[[3.0, -1.0], [3.0, 1.0]]])  # a 2 m wide brown crate 3 m ahead
+    image = render_view(
+        CameraConfig(), (0.0, 0.0, 0.0), crate, np.array([0.8]),
+        np.array([[150.0, 95.0, 55.0]]), np.zeros((0, 2)), np.zeros(0),
+        np.zeros(0, dtype=np.int64),
+    )
+    stats = analyse_image(decode_png(encode_png(image)))
+    assert stats.pedestrians == 0

@@ -1562,9 +1562,10 @@ class SceneStats:
     wall_sides: float
     """Fraction of wall pixels above the horizon in the left and right fifths of the image."""
     pedestrians: int
-    """Number of pedestrian-like blobs (runs of columns with one saturated colour)."""
+    """Number of pedestrian-like blobs: runs of columns with one saturated colour that are
+    taller than wide."""
     pedestrian_area: float
-    """Fraction of the image covered by saturated, non-sky pixels."""
+    """Fraction of the image covered by those blobs."""
 
 
 def analyse_image(rgb: np.ndarray) -> SceneStats:
@@ -1596,30 +1597,36 @@ def analyse_image(rgb: np.ndarray) -> SceneStats:
         np.arctan2((np.sin(angle) * weight).sum(axis=0), (np.cos(angle) * weight).sum(axis=0))
         / (2.0 * math.pi)
     ) % 1.0
-    blobs = 0
+    runs: list[tuple[int, int]] = []  # (first column, last column) of one-hue runs
     run_hue: float | None = None
-    run_len = 0
+    run_start = -1
     min_pixels = max(2, h // 40)
-    for col in range(w):
-        if int(counts[col]) < min_pixels:
-            if run_len >= 2:
-                blobs += 1
-            run_hue, run_len = None, 0
-            continue
-        hue_col = float(column_hue[col])
-        if run_hue is not None and _hue_distance(hue_col, run_hue) > 0.05:
-            if run_len >= 2:
-                blobs += 1
-            run_len = 0
-        if run_len == 0:
-            run_hue = hue_col
-        run_len += 1
-    if run_len >= 2:
-        blobs += 1
+    for col in range(w + 1):
+        coloured = col < w and int(counts[col]) >= min_pixels
+        hue_col = float(column_hue[col]) if coloured else None
+        split = (
+            run_hue is not None
+            and hue_col is not None
+            and _hue_distance(hue_col, run_hue) > 0.05
+        )
+        if run_start >= 0 and (not coloured or split):
+            runs.append((run_start, col - 1))
+            run_start, run_hue = -1, None
+        if coloured and run_start < 0:
+            run_start, run_hue = col, hue_col
+    blobs = 0
+    area = 0.0
+    for first, last in runs:
+        width = last - first + 1
+        height = float(counts[first : last + 1].max())
+        # people are upright and narrow; furniture and crates are wide and low
+        if height >= 1.2 * width:
+            blobs += 1
+            area += float(counts[first : last + 1].sum())
     return SceneStats(
         wall_sides=wall_sides,
         pedestrians=blobs,
-        pedestrian_area=float(colourful.mean()),
+        pedestrian_area=area / float(h * w),
     )
 
 
