@@ -542,6 +542,19 @@ def test_concurrent_calls_and_readers_are_safe(chat_answer: ChatAnswer) -> None:
     assert len(client.calls) == 40
 
 
+def test_an_unusable_response_model_is_a_config_error() -> None:
+    class Later(BaseModel):
+        item: Undefined  # type: ignore[name-defined]  # noqa: F821
+
+    server = Server()
+    with client_for(server) as client:
+        with pytest.raises(ConfigError, match="Later"):
+            client.complete(USER, Later)
+        with pytest.raises(ConfigError, match="pydantic BaseModel class"):
+            client.complete(USER, dict)  # type: ignore[type-var]
+    assert server.requests == []
+
+
 def test_messages_must_be_message_objects() -> None:
     server = Server()
     with client_for(server) as client, pytest.raises(ConfigError):

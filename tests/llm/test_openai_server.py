@@ -53,6 +53,10 @@ class FakeOpenAI(ThreadingHTTPServer):
     def base_url(self) -> str:
         return f"http://127.0.0.1:{self.server_address[1]}/v1"
 
+    def handle_error(self, request: Any, client_address: Any) -> None:
+        # A client that gave up closes its socket; writing the late answer then fails.
+        return
+
     def next_fault(self) -> Fault:
         with self.lock:
             return self.script.pop(0) if self.script else ("error", 500, {}, b"unscripted")

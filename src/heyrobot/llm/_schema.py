@@ -17,7 +17,7 @@ import typing
 from collections.abc import Mapping
 from typing import Any, Union
 
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel, PydanticUserError, ValidationError
 
 from heyrobot.errors import ConfigError, LLMInvalidResponse
 from heyrobot.llm._types import T
@@ -25,6 +25,7 @@ from heyrobot.llm._types import T
 __all__ = [
     "format_validation_error",
     "parse_answer",
+    "plain_json_schema",
     "schema_name",
     "strict_json_schema",
 ]
@@ -74,6 +75,20 @@ def schema_name(model: type[BaseModel]) -> str:
     return name or "response"
 
 
+def plain_json_schema(model: type[BaseModel]) -> dict[str, Any]:
+    """Return pydantic's validation JSON schema of ``model``.
+
+    Raises:
+        ConfigError: If ``model`` is not a pydantic model class or is not fully defined.
+    """
+    if not (isinstance(model, type) and issubclass(model, BaseModel)):
+        raise ConfigError(f"response model must be a pydantic BaseModel class, got {model!r}")
+    try:
+        return model.model_json_schema(mode="validation")
+    except PydanticUserError as exc:
+        raise ConfigError(f"cannot build the JSON schema of {model.__name__}: {exc}") from exc
+
+
 def strict_json_schema(model: type[BaseModel]) -> dict[str, Any]:
     """Return the JSON schema of ``model`` transformed for OpenAI strict structured outputs.
 
@@ -97,9 +112,7 @@ def strict_json_schema(model: type[BaseModel]) -> dict[str, Any]:
         ConfigError: If the model cannot be expressed in strict mode: free-form mappings
             (``dict[str, X]``), ``Any``, tuples (``prefixItems``) or similar.
     """
-    if not (isinstance(model, type) and issubclass(model, BaseModel)):
-        raise ConfigError(f"response model must be a pydantic BaseModel class, got {model!r}")
-    root = copy.deepcopy(model.model_json_schema(mode="validation"))
+    root = copy.deepcopy(plain_json_schema(model))
     defs: dict[str, Any] = root.get("$defs", {})
     if "$ref" in root:
         # A self-referencing model: pydantic puts the model itself into $defs.

@@ -37,7 +37,12 @@ from heyrobot.errors import (
     LLMTimeout,
     LLMTruncated,
 )
-from heyrobot.llm._schema import parse_answer, schema_name, strict_json_schema
+from heyrobot.llm._schema import (
+    parse_answer,
+    plain_json_schema,
+    schema_name,
+    strict_json_schema,
+)
 from heyrobot.llm._types import CallLog, CallStats, Message, T, image_mime_type
 
 __all__ = ["DEFAULT_BASE_URL", "OpenAIClient", "ResponseFormat", "parse_retry_after"]
@@ -390,15 +395,13 @@ class OpenAIClient:
     def _payload(
         self, messages: Sequence[Message], response_model: type[BaseModel], mode: ResponseFormat
     ) -> bytes:
+        plain = plain_json_schema(response_model)
         try:
-            schema: dict[str, Any] = strict_json_schema(response_model)
+            schema = strict_json_schema(response_model)
             strict = True
         except ConfigError as exc:
-            if not (isinstance(response_model, type) and issubclass(response_model, BaseModel)):
-                raise
             _log.warning("sending a non-strict schema for %s: %s", response_model.__name__, exc)
-            schema = response_model.model_json_schema(mode="validation")
-            strict = False
+            schema, strict = plain, False
         wire = [self._wire_message(message) for message in messages]
         if not wire:
             raise ConfigError("complete() needs at least one message")
