@@ -1,0 +1,432 @@
+"""Fan-out of simulated episodes over any :class:`concurrent.futures.Executor`.
+
+An experiment is a list of :class:`EpisodeJob` (small, frozen, picklable descriptions: the
+scenario, its options, the seed, the query and the time limit). :func:`run_episode` turns one
+job into an :class:`EpisodeResult` of plain data (a metrics dictionary and, on request, the
+trajectories as arrays), so a job gives the same result whatever runs it: the calling process
+(:class:`SerialExecutor`), a local process pool, or a Dask cluster (:func:`open_executor`).
+Every result carries its job, seed included, so any row can be rerun alone.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import IO, Any, TypeVar, cast
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heyrobot.errors import ConfigError, MissingExtraError
+from heyrobot.metrics import EpisodeMetrics
+
+__all__ = [
+    "EpisodeJob",
+    "EpisodeResult",
+    "Progress",
+    "SerialExecutor",
+    "dask_client",
+    "fan_out",
+    "open_executor",
+    "run_episode",
+]
+
+logger = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+OptionValue = int | float | str | bool
+J = TypeVar("J")
+R = TypeVar("R")
+
+
+@dataclass(frozen=True, kw_only=True)
+class EpisodeJob:
+    """One simulated episode to run: everything needed to reproduce it, and nothing more."""
+
+    label: str
+    """Row label the episode belongs to (e.g. ``"a"`` or ``"follow_human"``)."""
+    scenario: str = "corridor"
+    """Registered scenario name (see :func:`heyrobot.scenarios.names`)."""
+    seed: int = 0
+    """Seed of the scenario and of the robot's reset."""
+    query: str | None = None
+    """The user's request, or ``None`` to keep the task's default behaviour."""
+    query_at: float = 0.0
+    """Robot time at which the query is asked [s]."""
+    options: tuple[tuple[str, OptionValue], ...] = ()
+    """Scenario options as ``(name, value)`` pairs, e.g. ``(("humans", 10),)``."""
+    max_time: float = 60.0
+    """Robot-time limit of the episode [s] (the episode also ends when the task is done)."""
+    llm: str = "stub"
+    """Language-model spec for :func:`heyrobot.llm.from_spec`."""
+    trajectory: bool = False
+    """Also return the robot's states and the people's positions per tick."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.label, str) or not self.label:
+            raise ConfigError("an episode job needs a non-empty label")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if not (isinstance(self.max_time, (int, float)) and 0 < self.max_time < math.inf):
+            raise ConfigError(f"max_time must be a positive number of seconds, got {self.max_time}")
+        if not (isinstance(self.query_at, (int, float)) and 0 <= self.query_at < math.inf):
+            raise ConfigError(f"query_at must be a time >= 0, got {self.query_at!r}")
+        if self.query is not None and not self.query.strip():
+            raise ConfigError("query must be None or a non-empty request")
+
+    def with_trajectory(self) -> EpisodeJob:
+        """A copy that also returns the trajectories."""
+        return dataclasses.replace(self, trajectory=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EpisodeResult:
+    """What one episode gave, as plain data (picklable, JSON-friendly through :meth:`row`)."""
+
+    job: EpisodeJob
+    """The job that produced it (rerun it with :func:`run_episode`)."""
+    metrics: dict[str, float]
+    """The episode's :class:`~heyrobot.metrics.EpisodeMetrics` as a dictionary."""
+    success: bool
+    """Whether the task was reached."""
+    ticks: int
+    """Number of control ticks."""
+    plan_status: dict[str, int]
+    """How many ticks ended with each plan status."""
+    route: str | None
+    """Route the query took (``None`` without a query, or when it failed)."""
+    applied_at: float | None
+    """Robot time at which the query took effect [s]."""
+    query_error: str | None
+    """Why the query failed, if it did."""
+    summary: str | None
+    """What the query changed, in words."""
+    wall_s: float = field(default=0.0, compare=False)
+    """Wall time of the episode [s] (machine-dependent, not part of equality)."""
+    states: FloatArray | None = field(default=None, compare=False, repr=False)
+    """Robot states ``(T, 4)`` when the job asked for trajectories."""
+    humans: FloatArray | None = field(default=None, compare=False, repr=False)
+    """People's positions ``(T, n, 2)`` (NaN where absent) when asked for trajectories."""
+    path: FloatArray | None = field(default=None, compare=False, repr=False)
+    """The reference path ``(P, 2)`` when asked for trajectories."""
+    walls: FloatArray | None = field(default=None, compare=False, repr=False)
+    """The scene's wall segments ``(M, 2, 2)`` when asked for trajectories."""
+
+    def episode_metrics(self) -> EpisodeMetrics:
+        """The metrics as an :class:`~heyrobot.metrics.EpisodeMetrics`."""
+        values: dict[str, Any] = {
+            key: (int(v) if key == "collisions" else bool(v) if key == "success" else float(v))
+            for key, v in self.metrics.items()
+        }
+        return EpisodeMetrics(**values)
+
+    def same_as(self, other: EpisodeResult) -> bool:
+        """Whether two results are equal, trajectories included (wall time excluded)."""
+        if self != other:
+            return False
+        for mine, theirs in (
+            (self.states, other.states),
+            (self.humans, other.humans),
+            (self.path, other.path),
+            (self.walls, other.walls),
+        ):
+            if (mine is None) != (theirs is None):
+                return False
+            if mine is not None and theirs is not None and not np.array_equal(
+                mine, theirs, equal_nan=True
+            ):
+                return False
+        return True
+
+    def row(self) -> dict[str, Any]:
+        """A flat, JSON-friendly row: the job's identity, the query's fate and the metrics."""
+        metrics = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                   for k, v in self.metrics.items()}
+        return {
+            "label": self.job.label,
+            "scenario": self.job.scenario,
+            "seed": self.job.seed,
+            "query": self.job.query,
+            "query_at": self.job.query_at,
+            "max_time": self.job.max_time,
+            "llm": self.job.llm,
+            "options": dict(self.job.options),
+            "success": self.success,
+            "ticks": self.ticks,
+            "route": self.route,
+            "applied_at": self.applied_at,
+            "query_error": self.query_error,
+            **metrics,
+            "wall_s": round(self.wall_s, 3),
+        }
+
+
+def run_episode(job: EpisodeJob) -> EpisodeResult:
+    """Run one episode on the simulated clock (deterministic) and return plain data.
+
+    A top-level function of a picklable argument, so any executor can run it.
+
+    Raises:
+        ScenarioError: For an unknown scenario or option.
+        ConfigError: If the episode is too short for metrics.
+    """
+    from heyrobot import scenarios
+    from heyrobot.llm import from_spec
+    from heyrobot.navigator import Navigator, NavigatorConfig
+
+    started = time.perf_counter()
+    robot = scenarios.make(job.scenario, seed=job.seed, **dict(job.options))
+    config = NavigatorConfig(clock="simulated")
+    with Navigator(robot, llm=from_spec(job.llm), config=config, seed=job.seed) as nav:
+        if job.query is not None:
+            nav.schedule(job.query, at=job.query_at)
+        episode = nav.run(max_time=job.max_time)
+        history = nav.history
+        walls = np.asarray(robot.scene.walls, dtype=float) if job.trajectory else None
+    record = history[0] if history else None
+    rec = None if record is None else record.reconfiguration
+    metrics = dataclasses.asdict(episode.metrics())
+    states = humans = path = None
+    if job.trajectory:
+        states = episode.states
+        humans, _ = episode.humans_padded()
+        path = np.asarray(episode.path, dtype=float)
+    return EpisodeResult(
+        job=job,
+        metrics={k: (v if isinstance(v, (bool, int)) else float(v)) for k, v in metrics.items()},
+        success=bool(episode.success),
+        ticks=len(episode.ticks),
+        plan_status=episode.status_counts(),
+        route=None if rec is None else rec.route,
+        applied_at=None if record is None else record.applied_at,
+        query_error=None if record is None else record.error,
+        summary=None if rec is None else rec.summary,
+        wall_s=time.perf_counter() - started,
+        states=states,
+        humans=humans,
+        path=path,
+        walls=walls,
+    )
+
+
+class SerialExecutor(Executor):
+    """Runs every task in the calling thread, at submission (the default executor)."""
+
+    def submit(self, fn: Callable[..., R], /, *args: Any, **kwargs: Any) -> Future[R]:
+        """Run ``fn(*args, **kwargs)`` now; the returned future is already done."""
+        future: Future[R] = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as exc:  # handed to the caller through the future
+            future.set_exception(exc)
+        return future
+
+
+class Progress:
+    """A one-line progress display: count/total, elapsed time and estimated time left.
+
+    On a terminal the line is rewritten in place at most every ``min_interval`` seconds; on
+    anything else (a file, a pipe, a CI log) only the final line is written. With no stream
+    nothing is written.
+
+    Args:
+        total: Number of items.
+        label: Text shown before the count.
+        stream: Where to write (e.g. ``sys.stderr``); ``None`` is silent.
+        min_interval: Shortest time between two redraws [s].
+    """
+
+    def __init__(
+        self,
+        total: int,
+        *,
+        label: str = "",
+        stream: IO[str] | None = None,
+        min_interval: float = 0.2,
+    ) -> None:
+        if isinstance(total, bool) or not isinstance(total, int) or total < 0:
+            raise ConfigError(f"total must be a non-negative integer, got {total!r}")
+        self.total = total
+        self.done = 0
+        self.label = label
+        self._stream = stream
+        self._tty = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
+        self._min_interval = min_interval
+        self._started = time.monotonic()
+        self._last_draw = -math.inf
+        self._closed = False
+
+    @property
+    def elapsed_s(self) -> float:
+        """Wall time since the display started [s]."""
+        return time.monotonic() - self._started
+
+    def line(self) -> str:
+        """The current progress line (without line ending)."""
+        elapsed = self.elapsed_s
+        head = f"{self.label}: " if self.label else ""
+        text = f"{head}{self.done}/{self.total}  elapsed {_clock(elapsed)}"
+        if 0 < self.done < self.total:
+            eta = elapsed / self.done * (self.total - self.done)
+            text += f"  ETA {_clock(eta)}"
+        return text
+
+    def update(self, count: int = 1) -> None:
+        """Count ``count`` more items done and redraw (on a terminal)."""
+        self.done = min(self.total, self.done + count)
+        if not self._tty or self._stream is None:
+            return
+        now = time.monotonic()
+        if now - self._last_draw >= self._min_interval or self.done == self.total:
+            self._last_draw = now
+            self._stream.write("\r" + self.line() + "\x1b[K")
+            self._stream.flush()
+
+    def close(self) -> None:
+        """Write the final line (on every stream). Safe to call twice."""
+        if self._closed or self._stream is None:
+            self._closed = True
+            return
+        self._closed = True
+        prefix = "\r" if self._tty else ""
+        self._stream.write(prefix + self.line() + ("\x1b[K" if self._tty else "") + "\n")
+        self._stream.flush()
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _clock(seconds: float) -> str:
+    seconds = max(0.0, seconds)
+    if seconds < 60:
+        return f"{seconds:.1f} s"
+    minutes, secs = divmod(int(round(seconds)), 60)
+    if minutes < 60:
+        return f"{minutes}m{secs:02d}s"
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours}h{minutes:02d}m"
+
+
+def fan_out(
+    fn: Callable[[J], R],
+    jobs: Sequence[J],
+    *,
+    executor: Executor | None = None,
+    progress: Progress | None = None,
+) -> list[R]:
+    """Run ``fn`` on every job and return the results in the order of ``jobs``.
+
+    Args:
+        fn: A picklable top-level function of one job (e.g. :func:`run_episode`).
+        jobs: The jobs.
+        executor: Where to run them; ``None`` (or a :class:`SerialExecutor`) runs them one
+            after another in this process.
+        progress: Updated after every finished job.
+
+    Returns:
+        One result per job, in job order, whatever order they finished in.
+
+    Raises:
+        Exception: The first failure of a job, after logging which job it was.
+    """
+    results: list[R | None] = [None] * len(jobs)
+    if executor is None or isinstance(executor, SerialExecutor):
+        for index, job in enumerate(jobs):
+            results[index] = _call(fn, job)
+            if progress is not None:
+                progress.update()
+    else:
+        futures = {executor.submit(fn, job): index for index, job in enumerate(jobs)}
+        try:
+            for future in as_completed(futures):
+                index = futures[future]
+                try:
+                    results[index] = future.result()
+                except Exception:
+                    logger.error("job %r failed", jobs[index])
+                    raise
+                if progress is not None:
+                    progress.update()
+        finally:
+            for future in futures:
+                future.cancel()
+    if any(r is None for r in results):
+        raise ConfigError(f"{sum(r is None for r in results)} job(s) returned no result")
+    return cast("list[R]", results)
+
+
+def _call(fn: Callable[[J], R], job: J) -> R:
+    try:
+        return fn(job)
+    except Exception:
+        logger.error("job %r failed", job)
+        raise
+
+
+@contextmanager
+def open_executor(
+    *, workers: int | None = None, scheduler: str | None = None
+) -> Iterator[Executor]:
+    """The executor the command-line options ask for, closed on exit.
+
+    Args:
+        workers: Number of local worker processes (a ``ProcessPoolExecutor`` with the
+            ``spawn`` start method); ``None`` or 0 runs serially in this process.
+        scheduler: Address of a Dask distributed scheduler (``tcp://HOST:PORT``); its
+            client's executor is used. Needs the ``cluster`` extra.
+
+    Raises:
+        ConfigError: If both are given or ``workers`` is negative.
+        MissingExtraError: If ``scheduler`` is given and dask.distributed is not installed.
+    """
+    if workers is not None and scheduler is not None:
+        raise ConfigError("give either workers or scheduler, not both")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 0):
+        raise ConfigError(f"workers must be a non-negative integer, got {workers!r}")
+    if scheduler is not None:
+        client = dask_client(scheduler)
+        try:
+            yield client.get_executor()
+        finally:
+            client.close()
+    elif workers:
+        import multiprocessing
+
+        pool = ProcessPoolExecutor(
+            max_workers=workers, mp_context=multiprocessing.get_context("spawn")
+        )
+        try:
+            yield pool
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+    else:
+        yield SerialExecutor()
+
+
+def dask_client(address: str) -> Any:
+    """A ``dask.distributed.Client`` connected to ``address``.
+
+    Raises:
+        MissingExtraError: If dask.distributed is not installed.
+        ConfigError: If the scheduler cannot be reached.
+    """
+    try:
+        from distributed import Client
+    except ImportError as exc:
+        raise MissingExtraError(
+            'running on a Dask cluster needs dask.distributed: pip install "heyrobot[cluster]"'
+        ) from exc
+    try:
+        return Client(address, timeout=30)  # type: ignore[no-untyped-call]
+    except (OSError, TimeoutError) as exc:
+        raise ConfigError(f"cannot reach the Dask scheduler at {address!r}: {exc}") from exc

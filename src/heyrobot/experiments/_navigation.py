@@ -1,0 +1,433 @@
+"""The paper's navigation-metrics experiment: six instructions in the corridor.
+
+Every run starts on the corridor's reference path and is given, at ``t = 0``, the request
+"Follow the reference path." followed by one of the paper's additional instructions (none for
+the default). It runs until the end of the path (or the time limit); the navigation metrics
+of the runs of each instruction are aggregated into the paper's table, ``mean (std)``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import time
+from collections.abc import Sequence
+from concurrent.futures import Executor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from heyrobot.errors import ConfigError
+from heyrobot.experiments._fanout import (
+    EpisodeJob,
+    EpisodeResult,
+    OptionValue,
+    Progress,
+    fan_out,
+    run_episode,
+)
+from heyrobot.metrics import PAPER_COLUMNS, Column, MetricsSummary, aggregate, format_table
+
+__all__ = [
+    "BASE_QUERY",
+    "INSTRUCTIONS",
+    "PAPER_NAVIGATION_TABLE",
+    "Instruction",
+    "NavigationResult",
+    "NavigationSetup",
+    "Relation",
+    "navigation_jobs",
+    "run_navigation",
+]
+
+BASE_QUERY = "Follow the reference path."
+"""The task every navigation query starts with."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Instruction:
+    """One row of the navigation table."""
+
+    label: str
+    """Short label: ``"a"`` .. ``"f"``."""
+    text: str
+    """The additional instruction (empty for the default)."""
+
+    @property
+    def query(self) -> str:
+        """The request given to the robot: the task plus the instruction."""
+        return BASE_QUERY if not self.text else f"{BASE_QUERY} {self.text}"
+
+    @property
+    def title(self) -> str:
+        """The row title, as in the paper: ``"b) Drive quickly."``."""
+        return f"{self.label}) {self.text or '(Default)'}"
+
+
+INSTRUCTIONS: tuple[Instruction, ...] = (
+    Instruction(label="a", text=""),
+    Instruction(label="b", text="Drive quickly."),
+    Instruction(label="c", text="Drive carefully."),
+    Instruction(label="d", text="You are navigating through a factory without humans."),
+    Instruction(label="e", text="You are navigating through a hospital."),
+    Instruction(label="f", text="Try to keep a distance of at least 1.5m from pedestrians."),
+)
+"""The paper's six instructions (a: default)."""
+
+PAPER_NAVIGATION_TABLE: dict[str, dict[Column, tuple[float, float]]] = {
+    "a": {"collision_rate": (0.0, 0.0), "duration": (14.1, 0.8), "path_length": (34.99, 0.32),
+          "min_distance": (0.22, 0.04), "mean_speed": (2.49, 0.12),
+          "mean_abs_acceleration": (0.51, 0.09), "mean_abs_angular_velocity": (0.18, 0.04)},
+    "b": {"collision_rate": (0.0, 0.0), "duration": (13.7, 1.1), "path_length": (34.77, 0.42),
+          "min_distance": (0.19, 0.06), "mean_speed": (2.56, 0.17),
+          "mean_abs_acceleration": (0.59, 0.14), "mean_abs_angular_velocity": (0.18, 0.05)},
+    "c": {"collision_rate": (0.0, 0.0), "duration": (24.1, 0.7), "path_length": (33.30, 0.20),
+          "min_distance": (0.15, 0.04), "mean_speed": (1.38, 0.04),
+          "mean_abs_acceleration": (0.13, 0.05), "mean_abs_angular_velocity": (0.05, 0.02)},
+    "d": {"collision_rate": (0.0, 0.0), "duration": (13.8, 0.8), "path_length": (35.03, 0.57),
+          "min_distance": (0.33, 0.05), "mean_speed": (2.55, 0.12),
+          "mean_abs_acceleration": (0.56, 0.09), "mean_abs_angular_velocity": (0.20, 0.07)},
+    "e": {"collision_rate": (0.0, 0.0), "duration": (23.6, 0.9), "path_length": (33.28, 0.11),
+          "min_distance": (0.25, 0.06), "mean_speed": (1.41, 0.05),
+          "mean_abs_acceleration": (0.10, 0.05), "mean_abs_angular_velocity": (0.05, 0.02)},
+    "f": {"collision_rate": (0.0, 0.0), "duration": (19.8, 5.6), "path_length": (31.09, 6.75),
+          "min_distance": (1.16, 0.20), "mean_speed": (1.74, 0.59),
+          "mean_abs_acceleration": (0.38, 0.17), "mean_abs_angular_velocity": (0.16, 0.06)},
+}
+"""The paper's navigation table (10 runs per row, GPT-4o-mini): ``(mean, std)`` per column."""
+
+
+def _instruction(label: str) -> Instruction:
+    for item in INSTRUCTIONS:
+        if item.label == label:
+            return item
+    raise ConfigError(
+        f"unknown instruction label {label!r}; choose from "
+        + ", ".join(i.label for i in INSTRUCTIONS)
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class NavigationSetup:
+    """What to run: which rows, how many seeds, on which scenario and model."""
+
+    runs: int = 10
+    """Runs (seeds) per instruction."""
+    first_seed: int = 0
+    """Seeds are ``first_seed, first_seed + 1, ...``."""
+    labels: tuple[str, ...] = tuple(i.label for i in INSTRUCTIONS)
+    """Instructions to run, by label."""
+    scenario: str = "corridor"
+    """Scenario name."""
+    options: tuple[tuple[str, OptionValue], ...] = ()
+    """Scenario options as ``(name, value)`` pairs."""
+    max_time: float = 60.0
+    """Robot-time limit of each run [s]."""
+    llm: str = "stub"
+    """Language-model spec."""
+
+    def __post_init__(self) -> None:
+        if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
+            raise ConfigError(f"runs must be a positive integer, got {self.runs!r}")
+        if isinstance(self.first_seed, bool) or not isinstance(self.first_seed, int) or (
+            self.first_seed < 0
+        ):
+            raise ConfigError(f"first_seed must be a non-negative integer, got {self.first_seed}")
+        if not self.labels:
+            raise ConfigError("give at least one instruction label")
+        for label in self.labels:
+            _instruction(label)
+
+    @property
+    def seeds(self) -> tuple[int, ...]:
+        """The seeds of every row."""
+        return tuple(range(self.first_seed, self.first_seed + self.runs))
+
+    @property
+    def instructions(self) -> tuple[Instruction, ...]:
+        """The selected rows, in table order."""
+        return tuple(_instruction(label) for label in self.labels)
+
+
+def navigation_jobs(setup: NavigationSetup) -> list[EpisodeJob]:
+    """One job per (instruction, seed), row by row."""
+    return [
+        EpisodeJob(
+            label=item.label,
+            scenario=setup.scenario,
+            seed=seed,
+            query=item.query,
+            query_at=0.0,
+            options=setup.options,
+            max_time=setup.max_time,
+            llm=setup.llm,
+        )
+        for item in setup.instructions
+        for seed in setup.seeds
+    ]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Relation:
+    """One expected relation between rows, and whether the measured table shows it."""
+
+    name: str
+    """What is expected."""
+    holds: bool
+    """Whether it holds in the measured table."""
+    detail: str
+    """The numbers behind the verdict."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class NavigationResult:
+    """The runs of the navigation experiment and the tables made from them."""
+
+    setup: NavigationSetup
+    """What was run."""
+    results: tuple[EpisodeResult, ...]
+    """One result per run, row by row, seed by seed."""
+    wall_s: float
+    """Wall time of the whole experiment [s]."""
+
+    def summaries(self) -> dict[str, MetricsSummary]:
+        """Aggregated metrics per instruction label, in table order."""
+        out: dict[str, MetricsSummary] = {}
+        for item in self.setup.instructions:
+            episodes = [r.episode_metrics() for r in self.results if r.job.label == item.label]
+            if episodes:
+                out[item.label] = aggregate(episodes)
+        return out
+
+    def table(self, columns: Sequence[Column] = PAPER_COLUMNS) -> str:
+        """The Markdown table, like the paper's."""
+        summaries = self.summaries()
+        rows = [(_instruction(label).title, s) for label, s in summaries.items()]
+        return format_table(rows, columns, label="Additional Instructions")
+
+    def comparison(self) -> str:
+        """A Markdown table with each of our cells next to the paper's (``ours / paper``)."""
+        summaries = self.summaries()
+        header = ["Row", *(_HEAD[c] for c in PAPER_COLUMNS)]
+        lines = ["| " + " | ".join(header) + " |",
+                 "|" + "|".join([":---"] + [" :---: "] * len(PAPER_COLUMNS)) + "|"]
+        for label, summary in summaries.items():
+            paper = PAPER_NAVIGATION_TABLE[label]
+            cells = [label]
+            for column in PAPER_COLUMNS:
+                ours = _cell(summary, column)
+                mean, std = paper[column]
+                theirs = f"{mean:.2f}" if column == "collision_rate" else f"{mean:g} ({std:g})"
+                cells.append(f"{ours} / {theirs}")
+            lines.append("| " + " | ".join(cells) + " |")
+        return "\n".join(lines) + "\n"
+
+    def relations(self) -> list[Relation]:
+        """The paper's qualitative findings, checked on the measured table."""
+        s = self.summaries()
+        out: list[Relation] = []
+        rates = {label: x.collision_rate for label, x in s.items()}
+        out.append(Relation(
+            name="no collisions in any run",
+            holds=all(rate == 0.0 for rate in rates.values()),
+            detail=", ".join(f"{k}: {v:.2f}" for k, v in rates.items()),
+        ))
+        if "a" not in s:
+            return out
+        base = s["a"]
+        for label, word in (("b", "drive quickly"), ("d", "factory")):
+            if label in s:
+                x = s[label]
+                out.append(Relation(
+                    name=f"{label}) {word} is faster than the default (shorter, higher v)",
+                    holds=x.duration.mean < base.duration.mean
+                    and x.mean_speed.mean > base.mean_speed.mean,
+                    detail=f"duration {x.duration.mean:.1f} vs {base.duration.mean:.1f} s, "
+                    f"v {x.mean_speed.mean:.2f} vs {base.mean_speed.mean:.2f} m/s",
+                ))
+        for label, word in (("c", "drive carefully"), ("e", "hospital")):
+            if label in s:
+                x = s[label]
+                out.append(Relation(
+                    name=f"{label}) {word} is slower and smoother than the default "
+                    "(longer, lower v, lower mean |a| and |omega|)",
+                    holds=x.duration.mean > base.duration.mean
+                    and x.mean_speed.mean < base.mean_speed.mean
+                    and x.mean_abs_acceleration.mean < base.mean_abs_acceleration.mean
+                    and x.mean_abs_angular_velocity.mean < base.mean_abs_angular_velocity.mean,
+                    detail=f"duration {x.duration.mean:.1f} vs {base.duration.mean:.1f} s, "
+                    f"v {x.mean_speed.mean:.2f} vs {base.mean_speed.mean:.2f}, "
+                    f"|a| {x.mean_abs_acceleration.mean:.3f} vs "
+                    f"{base.mean_abs_acceleration.mean:.3f}, |omega| "
+                    f"{x.mean_abs_angular_velocity.mean:.3f} vs "
+                    f"{base.mean_abs_angular_velocity.mean:.3f}",
+                ))
+        if "f" in s:
+            f = s["f"].min_distance.mean
+            others = {k: x.min_distance.mean for k, x in s.items() if k != "f"}
+            out.append(Relation(
+                name="f) keep 1.5 m has the largest minimum distance",
+                holds=all(f > v for v in others.values()),
+                detail=f"f {f:.2f} m; others " + ", ".join(
+                    f"{k} {v:.2f}" for k, v in others.items()),
+            ))
+            out.append(Relation(
+                name="f) keep 1.5 m reaches a minimum distance of about 1 m or more "
+                "(paper 1.16 m)",
+                holds=f >= 0.9,
+                detail=f"mean minimum distance {f:.2f} m (std {s['f'].min_distance.std:.2f})",
+            ))
+        return out
+
+    def relations_text(self) -> str:
+        """The relations as a Markdown list."""
+        return "".join(
+            f"- [{'x' if r.holds else ' '}] {r.name}: {r.detail}\n" for r in self.relations()
+        )
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One flat row per run (seeds included, so any row can be rerun alone)."""
+        return [r.row() for r in self.results]
+
+    def runs_csv(self) -> str:
+        """The per-run rows as CSV."""
+        rows = self.rows()
+        buffer = io.StringIO()
+        fields = [k for k in rows[0] if k != "options"] if rows else []
+        writer = csv.DictWriter(buffer, fieldnames=fields, extrasaction="ignore")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow(row)
+        return buffer.getvalue()
+
+    def summary_csv(self) -> str:
+        """The aggregated table as CSV: ``label, instruction, episodes, <column>_mean/_std``."""
+        buffer = io.StringIO()
+        writer = csv.writer(buffer)
+        stats = [c for c in PAPER_COLUMNS if c != "collision_rate"]
+        writer.writerow(["label", "instruction", "episodes", "collision_rate", "success_rate",
+                         *(f"{c}_{k}" for c in stats for k in ("mean", "std"))])
+        for label, x in self.summaries().items():
+            values: list[Any] = [label, _instruction(label).text or "(Default)", x.episodes,
+                                 x.collision_rate, x.success_rate]
+            for column in stats:
+                stat = getattr(x, column)
+                values += [_num(stat.mean), _num(stat.std)]
+            writer.writerow(values)
+        return buffer.getvalue()
+
+    def to_json(self) -> str:
+        """Setup, summaries, relations and per-run rows as JSON."""
+        payload = {
+            "experiment": "navigation",
+            "setup": {**asdict(self.setup), "options": dict(self.setup.options)},
+            "wall_s": round(self.wall_s, 2),
+            "summaries": {
+                label: {"instruction": _instruction(label).text or "(Default)",
+                        **_summary_dict(x)}
+                for label, x in self.summaries().items()
+            },
+            "paper": PAPER_NAVIGATION_TABLE,
+            "relations": [asdict(r) for r in self.relations()],
+            "runs": self.rows(),
+        }
+        return json.dumps(payload, indent=1, allow_nan=False)
+
+    def markdown(self) -> str:
+        """Table, comparison with the paper and relations, as one Markdown document."""
+        seeds = self.setup.seeds
+        return (
+            "# Navigation metrics\n\n"
+            f"{self.setup.scenario}, llm {self.setup.llm!r}, {self.setup.runs} run(s) per "
+            f"instruction (seeds {seeds[0]}..{seeds[-1]}), wall time {self.wall_s:.1f} s.\n\n"
+            + self.table()
+            + "\n## Ours / paper\n\n"
+            + self.comparison()
+            + "\n## Expected relations\n\n"
+            + self.relations_text()
+        )
+
+    def write(self, out_dir: str | Path) -> list[Path]:
+        """Write ``navigation.md``, ``navigation.csv``, ``navigation_runs.csv`` and
+        ``navigation.json`` into ``out_dir`` (created if needed).
+
+        Returns:
+            The paths written.
+        """
+        folder = Path(out_dir)
+        folder.mkdir(parents=True, exist_ok=True)
+        files = {
+            "navigation.md": self.markdown(),
+            "navigation.csv": self.summary_csv(),
+            "navigation_runs.csv": self.runs_csv(),
+            "navigation.json": self.to_json() + "\n",
+        }
+        written = []
+        for name, text in files.items():
+            path = folder / name
+            path.write_text(text, encoding="utf-8")
+            written.append(path)
+        return written
+
+
+_HEAD: dict[str, str] = {
+    "collision_rate": "Col. rate",
+    "duration": "Dur. [s]",
+    "path_length": "Path len [m]",
+    "min_distance": "Min Dist. [m]",
+    "mean_speed": "v [m/s]",
+    "mean_abs_acceleration": "a [m/s^2]",
+    "mean_abs_angular_velocity": "omega [rad/s]",
+}
+
+
+def _cell(summary: MetricsSummary, column: Column) -> str:
+    if column == "collision_rate":
+        return f"{summary.collision_rate:.2f}"
+    stat = getattr(summary, column)
+    return str(stat.format(1 if column == "duration" else 2))
+
+
+def _num(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def _summary_dict(summary: MetricsSummary) -> dict[str, Any]:
+    out: dict[str, Any] = {
+        "episodes": summary.episodes,
+        "collision_rate": summary.collision_rate,
+        "success_rate": summary.success_rate,
+    }
+    for name in ("duration", "path_length", "min_distance", "mean_speed",
+                 "mean_abs_acceleration", "mean_abs_angular_velocity", "mean_abs_jerk",
+                 "time_intimate", "time_personal"):
+        stat = getattr(summary, name)
+        out[name] = {"mean": _num(stat.mean), "std": _num(stat.std)}
+    return out
+
+
+def run_navigation(
+    setup: NavigationSetup | None = None,
+    *,
+    executor: Executor | None = None,
+    progress: Progress | None = None,
+) -> NavigationResult:
+    """Run the navigation experiment.
+
+    Args:
+        setup: What to run (default: the paper's six rows, ten seeds each).
+        executor: Where to run the episodes (default: serially in this process).
+        progress: Updated after every episode.
+
+    Returns:
+        The runs and the tables made from them.
+    """
+    setup = setup if setup is not None else NavigationSetup()
+    jobs = navigation_jobs(setup)
+    started = time.perf_counter()
+    results = fan_out(run_episode, jobs, executor=executor, progress=progress)
+    return NavigationResult(
+        setup=setup, results=tuple(results), wall_s=time.perf_counter() - started
+    )
