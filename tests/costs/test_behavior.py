@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import pytest
 
-from heyrobot.costs import Behavior, CostLimits, reference_spec, weights_from_ratings
+from heyrobot.costs import (
+    Behavior,
+    CostLimits,
+    parse_source,
+    reference_spec,
+    weights_from_ratings,
+)
 from heyrobot.errors import CostSpecError
 
 
@@ -71,3 +77,9 @@ def test_from_spec_adds_mandatory_terms() -> None:
     behavior = Behavior.from_spec(spec)
     assert list(behavior.ratings) == ["goal", "velocity", "acceleration", "angular_velocity"]
     assert "rating 5" in behavior.to_source()
+
+
+def test_behavior_source_reads_back_as_its_spec() -> None:
+    behavior = Behavior.from_spec(reference_spec("sd"), params={"d_safe": 1.7})
+    assert parse_source(behavior.to_source()) == behavior.spec
+    assert "param d_safe = 1.7" in behavior.to_source()

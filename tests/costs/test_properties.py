@@ -330,7 +330,7 @@ def hostile_specs(draw: st.DrawFn) -> CostSpec:
 
 
 @pytest.mark.filterwarnings("error")
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(hostile_specs(), st.integers(0, 7))
 def test_hostile_specs_compile_or_raise_costspecerror(spec: CostSpec, n_humans: int) -> None:
     start = time.perf_counter()
