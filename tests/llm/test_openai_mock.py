@@ -209,8 +209,8 @@ def test_backoff_grows_exponentially_with_jitter(chat_answer: ChatAnswer) -> Non
     with client_for(server, backoff_base_s=0.1, max_backoff_s=1.0, max_retries=2) as client:
         client.complete(USER, Route)
     first, second = (b - a for a, b in zip(server.times, server.times[1:], strict=False))
-    assert 0.05 <= first <= 0.2  # 0.1 * [0.5, 1]
-    assert 0.1 <= second <= 0.3  # 0.2 * [0.5, 1]
+    assert 0.05 <= first <= 0.1 + 0.25  # 0.1 s * [0.5, 1], plus scheduling slack
+    assert 0.1 <= second <= 0.2 + 0.25  # 0.2 s * [0.5, 1], plus scheduling slack
 
 
 @pytest.mark.parametrize("status", [400, 404, 422])

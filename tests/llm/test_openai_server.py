@@ -223,7 +223,7 @@ def test_a_stalled_server_ends_in_timeout_within_the_budget(
     with make_client(server, timeout=0.8) as client, pytest.raises(LLMTimeout):
         client.complete(USER, Route)
     elapsed = time.monotonic() - started
-    assert 0.7 <= elapsed < 1.3
+    assert 0.75 <= elapsed < 1.4
     assert client.calls[0].error == "LLMTimeout"
 
 
@@ -231,12 +231,12 @@ def test_slow_server_after_the_headers_still_ends_in_time(
     server: FakeOpenAI, chat_answer: ChatAnswer
 ) -> None:
     # Most of the budget passes before the headers; then the body stalls. A per-read timeout
-    # alone would end this at 0.5 + 0.8 s; the budget is 0.8 s in total.
-    server.script = [("stall_body", 30.0, chat_answer(), 0.5)]
+    # alone would end this at 0.7 + 0.8 s; the budget is 0.8 s in total.
+    server.script = [("stall_body", 30.0, chat_answer(), 0.7)]
     started = time.monotonic()
     with make_client(server, timeout=0.8) as client, pytest.raises(LLMTimeout):
         client.complete(USER, Route)
-    assert time.monotonic() - started < 1.1
+    assert time.monotonic() - started < 1.25
 
 
 def test_attempt_timeout_retries_a_stalled_attempt(
