@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import email.utils
 import json
+import random
 import socket
 import threading
 import time
@@ -16,6 +17,7 @@ from pydantic import BaseModel
 
 from heyrobot.errors import (
     LLMConnectionError,
+    LLMError,
     LLMInvalidResponse,
     LLMRateLimited,
     LLMRefusal,
@@ -329,3 +331,38 @@ def test_the_client_recovers_after_a_cut_connection(
             client.complete(USER, Route)
         assert client.complete(USER, Route).action == "perceive"
     assert [stats.error for stats in client.calls] == ["LLMTimeout", None]
+
+
+def test_random_fault_sequences_end_within_the_budget(
+    server: FakeOpenAI, chat_answer: ChatAnswer
+) -> None:
+    ok = chat_answer(json.dumps({"action": "retune", "reason": "r"}))
+    faults: list[Fault] = [
+        ("answer", ok),
+        ("error", 429, {"Retry-After": "0.1"}, b'{"error": {"message": "slow down"}}'),
+        ("error", 500, {}, b"<html>oops</html>"),
+        ("error", 503, {"retry-after-ms": "30"}, b""),
+        ("answer", chat_answer("{not json")),
+        ("answer", chat_answer(None, refusal="no")),
+        ("answer", chat_answer('{"action": "re', finish_reason="length")),
+        ("sleep", 30.0, ok),
+        ("stall_body", 30.0, ok, 0.2),
+        ("drop", ok),
+        ("hangup",),
+        ("close_delimited", ok),
+    ]
+    rng = random.Random(5)
+    budget = 0.5
+    outcomes: set[str] = set()
+    with make_client(server, timeout=budget, backoff_base_s=0.02, max_backoff_s=0.1) as client:
+        for _ in range(24):
+            server.script = [rng.choice(faults) for _ in range(3)]
+            started = time.monotonic()
+            try:
+                client.complete(USER, Route)
+                outcomes.add("ok")
+            except LLMError as exc:
+                outcomes.add(type(exc).__name__)
+            assert time.monotonic() - started < budget + 0.3
+    assert {"ok", "LLMTimeout"} <= outcomes and len(outcomes) >= 4
+    assert len(client.calls) == 24
