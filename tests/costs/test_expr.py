@@ -53,6 +53,8 @@ ACCEPTED = [
     ("1_000 * x", {"x": 1.0}, 1000.0),
     ("(x\n + y)  # a comment", {"x": 1.0, "y": 1.0}, 2.0),
     ("x\r\n", {"x": 4.0}, 4.0),
+    ("   x + 1", {"x": 1.0}, 2.0),  # leading indentation
+    ("x\n  + y\n  * 2", {"x": 1.0, "y": 2.0}, 5.0),  # line breaks outside brackets
 ]
 
 
@@ -136,6 +138,9 @@ REJECTED = [
     ("sqrt()", "sqrt takes exactly 1"),
     ("atan2(x)", "atan2 takes exactly 2"),
     ("(x := 1)", "assignment expression"),
+    ("x) + (y", "the bracket ')' at line 1, column 2 closes nothing"),
+    ("  x +\n  y.imag", "the attribute access 'y.imag' at line 2, column 3"),
+    ("   lambda: 1", "the lambda 'lambda: 1' at line 1, column 4"),
     ("x; y", "syntax error near '; y' at line 1, column 2"),
     ("import os", "syntax error"),
     ("x = 1", "syntax error"),

@@ -199,6 +199,11 @@ def _prescan(source: str) -> str:
                 )
         elif char in ")]}":
             depth -= 1
+            if depth < 0:
+                raise CostSpecError(
+                    f"the bracket {char!r} at line {line}, column {col} closes nothing: "
+                    "balance the brackets"
+                )
     _scan_tokens(source)
     return source
 
@@ -273,7 +278,7 @@ def _parse(source: object) -> tuple[str, ast.Expression]:
 def _parse_text(text: str) -> ast.Expression:
     _prescan(text)
     try:
-        tree = ast.parse(text, mode="eval")
+        tree = _parse_lenient(text)
     except SyntaxError as exc:
         where = "in the expression"
         if exc.lineno:
@@ -311,6 +316,29 @@ def _parse_text(text: str) -> ast.Expression:
                                   ast.boolop)):
                 continue
             stack.append((child, depth + 1))
+    return tree
+
+
+def _parse_lenient(text: str) -> ast.Expression:
+    """``ast.parse`` in eval mode that also accepts leading indentation and line breaks.
+
+    Language models often indent an expression or break it over lines. When the plain parse
+    fails, the text is parsed again inside one pair of parentheses (brackets are known to
+    be balanced), and the columns of line 1 are shifted back, so positions still refer to the
+    original text. If that fails too, the original error is raised.
+    """
+    try:
+        return ast.parse(text, mode="eval")
+    except SyntaxError as first:
+        try:
+            tree = ast.parse("(" + text + "\n)", mode="eval")
+        except SyntaxError:
+            raise first from None
+    for node in ast.walk(tree):
+        if getattr(node, "lineno", None) == 1:
+            node.col_offset -= 1  # type: ignore[attr-defined]
+        if getattr(node, "end_lineno", None) == 1:
+            node.end_col_offset -= 1  # type: ignore[attr-defined]
     return tree
 
 
