@@ -25,14 +25,14 @@ IntArray = NDArray[np.intp]
 class ConstraintRows:
     """Row offsets of the constraint blocks, in the order the problem stacks them.
 
-    Stage 0: gap-closing (NX), initial state (NX), input bounds (NU). Stage k = 1..N-1:
-    gap-closing (NX), own constraints (n_path), input bounds (NU). Stage N: own constraints.
+    Interval 0: gap-closing (NX), initial state (NX). Interval k = 1..N-1: gap-closing (NX),
+    stage k's own constraints (n_path). Stage N: its own constraints.
     """
 
     def __init__(self, horizon: int, nx: int, nu: int, n_path: int) -> None:
         self.horizon, self.nx, self.nu, self.n_path = horizon, nx, nu, n_path
-        self.block = nx + n_path + nu
-        self.first = 2 * nx + nu
+        self.block = nx + n_path
+        self.first = 2 * nx
         self.size = self.first + (horizon - 1) * self.block + n_path
 
     def gap(self, k: int) -> int:
@@ -44,10 +44,6 @@ class ConstraintRows:
         if k == self.horizon:
             return self.first + (self.horizon - 1) * self.block
         return self.gap(k) + self.nx
-
-    def inputs(self, k: int) -> int:
-        """First row of the bounds of u[k] (0 <= k < N)."""
-        return 2 * self.nx if k == 0 else self.gap(k) + self.nx + self.n_path
 
 
 def _triplets(sp: ca.Sparsity) -> tuple[IntArray, IntArray]:
@@ -128,14 +124,13 @@ def structured_derivatives(
     f_val, jf = dyn_jac.map(n)(x_mat[:, :n], u_mat)
     own, jc = con_jac.map(n)(x_mat[:, 1:], stages[:, 1:])
     gaps = x_mat[:, 1:] - f_val
-    middle = ca.vertcat(gaps[:, 1:], own[:, : n - 1], u_mat[:, 1:])
-    g = ca.vertcat(gaps[:, 0], x_mat[:, 0] - x_init, u_mat[:, 0], ca.vec(middle), own[:, n - 1])
+    middle = ca.vertcat(gaps[:, 1:], own[:, : n - 1])
+    g = ca.vertcat(gaps[:, 0], x_mat[:, 0] - x_init, ca.vec(middle), own[:, n - 1])
     grad_f = ca.vec(grad)[:n_z]
 
     # Jacobian of g: scatter the stage blocks.
     ks = np.arange(n)
     eye_x = np.arange(nx)
-    eye_u = np.arange(nu)
     gap_rows = np.array([rows.gap(int(k)) for k in ks])
     parts: list[tuple[Any, IntArray, IntArray]] = []
     # d gap_k / d x_{k+1} = I
@@ -157,15 +152,6 @@ def structured_derivatives(
     )
     # initial state rows: d (x_0 - x_init) / d x_0 = I
     parts.append((ca.MX(ca.DM.ones(nx)), rows.gap(0) + nx + eye_x, eye_x))
-    # input bounds: d u_k / d u_k = I
-    input_rows = np.array([rows.inputs(int(k)) for k in ks])
-    parts.append(
-        (
-            ca.MX(ca.DM.ones(n * nu)),
-            (input_rows[:, None] + eye_u).reshape(-1),
-            (ks[:, None] * nz_stage + nx + eye_u).reshape(-1),
-        )
-    )
     # own constraints of stages 1..N: d c_k / d x_k
     cr, cc = _triplets(con_jac.sparsity_out(1))
     own_rows = np.array([rows.own(int(k)) for k in ks + 1])

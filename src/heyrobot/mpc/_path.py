@@ -10,7 +10,9 @@ is only new parameter values and never a rebuild.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import bisect
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,6 +39,10 @@ class Polyline:
     """Unit tangent of each segment, shape ``(P - 1, 2)``."""
     headings: FloatArray
     """Heading of each segment [rad], shape ``(P - 1,)``."""
+    table: FloatArray
+    """Per segment ``(q_x, q_y, t_x, t_y, heading)`` with ``point(s) = q + t s``."""
+    _rows: list[tuple[float, ...]] = field(init=False, repr=False)
+    _arc_list: list[float] = field(init=False, repr=False)
 
     @classmethod
     def from_points(cls, points: FloatArray) -> Polyline:
@@ -57,7 +63,12 @@ class Polyline:
         tangents = delta / length[:, None]
         arc = np.concatenate(([0.0], np.cumsum(length)))
         headings = np.arctan2(tangents[:, 1], tangents[:, 0])
-        return cls(points=pts, arc=arc, tangents=tangents, headings=headings)
+        table = np.column_stack([pts[:-1] - tangents * arc[:-1, None], tangents, headings])
+        return cls(points=pts, arc=arc, tangents=tangents, headings=headings, table=table)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_rows", [tuple(map(float, row)) for row in self.table])
+        object.__setattr__(self, "_arc_list", [float(a) for a in self.arc])
 
     @classmethod
     def ray(cls, origin: FloatArray, heading: float, length: float = 100.0) -> Polyline:
@@ -80,24 +91,43 @@ class Polyline:
                 stretch from 2 m behind to 10 m ahead of it is searched, so a path that
                 passes near itself does not make the progress jump.
         """
-        p = np.asarray(point, dtype=float).reshape(2)
-        start = self.points[:-1]
-        seg_len = np.diff(self.arc)
-        low = np.zeros_like(seg_len)
-        high = seg_len
+        px, py = float(point[0]), float(point[1])
+        arc = self.arc
+        first, last = 0, arc.shape[0] - 1
+        lo, hi = -math.inf, math.inf
         if s_hint is not None:
             # Only the stretch from 2 m behind to 10 m ahead of the hint is searched.
-            low = np.maximum(low, s_hint - 2.0 - self.arc[:-1])
-            high = np.minimum(high, s_hint + 10.0 - self.arc[:-1])
-            if not np.any(low <= high):
-                low, high = np.zeros_like(seg_len), seg_len
-        valid = low <= high
-        rel = p - start
-        along = np.clip(np.einsum("ij,ij->i", rel, self.tangents), low, np.maximum(low, high))
-        closest = start + along[:, None] * self.tangents
-        dist = np.where(valid, np.sum((closest - p) ** 2, axis=1), np.inf)
-        i = int(np.argmin(dist))
-        return float(self.arc[i] + along[i])
+            lo, hi = s_hint - 2.0, s_hint + 10.0
+            first = min(max(bisect.bisect_right(self._arc_list, lo) - 1, 0), last - 1)
+            last = min(max(bisect.bisect_left(self._arc_list, hi), first + 1), last)
+        if last - first <= 8:
+            # Few segments: plain Python is faster than numpy's per-call overhead.
+            best_d2, best_s = math.inf, 0.0
+            for i in range(first, last):
+                qx, qy, tx, ty, _ = self._rows[i]
+                a0, a1 = self._arc_list[i], self._arc_list[i + 1]
+                s_on = qx * tx + qy * ty  # arc length of q projected (q + t s form)
+                s_i = (px * tx + py * ty) - s_on
+                s_i = min(max(s_i, a0, lo), a1, hi) if lo <= a1 and hi >= a0 else a0
+                ex, ey = qx + tx * s_i - px, qy + ty * s_i - py
+                d2 = ex * ex + ey * ey
+                if d2 < best_d2:
+                    best_d2, best_s = d2, s_i
+            return best_s
+        start = self.points[first:last]
+        tangent = self.tangents[first:last]
+        base = arc[first:last]
+        rel_x = px - start[:, 0]
+        rel_y = py - start[:, 1]
+        along = rel_x * tangent[:, 0] + rel_y * tangent[:, 1]
+        along = np.minimum(
+            np.maximum(along, np.maximum(lo - base, 0.0)),
+            np.minimum(hi - base, arc[first + 1 : last + 1] - base),
+        )
+        dx = rel_x - along * tangent[:, 0]
+        dy = rel_y - along * tangent[:, 1]
+        i = int(np.argmin(dx * dx + dy * dy))
+        return float(base[i] + along[i])
 
     def stage_segments(self, s: FloatArray, out: FloatArray | None = None) -> FloatArray:
         """Segment parameters ``(q_x, q_y, t_x, t_y, heading)`` for progress values ``s``.
@@ -109,15 +139,12 @@ class Polyline:
             s: Progress per stage, shape ``(S,)``.
             out: Optional array ``(S, 5)`` to write into.
         """
-        sv = np.asarray(s, dtype=float).reshape(-1)
-        idx = np.clip(np.searchsorted(self.arc, sv, side="right") - 1, 0, len(self.tangents) - 1)
-        t = self.tangents[idx]
-        q = self.points[idx] - t * self.arc[idx][:, None]
-        result = np.empty((sv.shape[0], SEGMENT_WIDTH)) if out is None else out
-        result[:, 0:2] = q
-        result[:, 2:4] = t
-        result[:, 4] = self.headings[idx]
-        return result
+        idx = np.searchsorted(self.arc[1:-1], s, side="right")
+        result: FloatArray = self.table[idx]
+        if out is None:
+            return result
+        out[:] = result
+        return out
 
     def point_at(self, s: FloatArray) -> FloatArray:
         """Positions ``(S, 2)`` at progress values ``s`` (extended linearly at the ends)."""

@@ -23,7 +23,7 @@ from heyrobot.costs import CompiledCost
 from heyrobot.dynamics import UnicycleModel
 from heyrobot.errors import SolverError
 from heyrobot.mpc._config import MPCConfig, SolverName
-from heyrobot.mpc._derivatives import structured_derivatives
+from heyrobot.mpc._derivatives import ConstraintRows, structured_derivatives
 from heyrobot.mpc._path import SEGMENT_WIDTH
 
 __all__ = ["NU", "NX", "CompiledProblem", "ParameterLayout", "build_problem"]
@@ -125,8 +125,8 @@ def _extended_dynamics(model: UnicycleModel, dt: float) -> ca.Function:
 def _stage_constraints(config: MPCConfig, layout: ParameterLayout) -> ca.Function:
     """A stage's own constraints ``(x, stage_column) -> c``.
 
-    Rows: the speed ``v`` (bounded), ``1 - |p - o_i|^2 / r_i^2`` per human slot and
-    ``a_j . p - b_j`` per halfspace (both ``<= 0`` when clear).
+    Rows: ``1 - |p - o_i|^2 / r_i^2`` per human slot and ``a_j . p - b_j`` per halfspace
+    (both ``<= 0`` when clear).
     """
     k_h, n_hs = config.n_humans, config.n_halfspaces
     x = ca.SX.sym("x", NX)
@@ -134,14 +134,15 @@ def _stage_constraints(config: MPCConfig, layout: ParameterLayout) -> ca.Functio
     hxy = col[layout.human_xy]
     inv_r2 = col[layout.human_inv_r2]
     hs = col[layout.halfspaces]
-    rows = [x[3]]
+    rows: list[Any] = []
     for i in range(k_h):
         dx = x[0] - hxy[2 * i]
         dy = x[1] - hxy[2 * i + 1]
         rows.append(1 - (dx * dx + dy * dy) * inv_r2[i])
     for j in range(n_hs):
         rows.append(hs[3 * j] * x[0] + hs[3 * j + 1] * x[1] - hs[3 * j + 2])
-    return ca.Function("stage_constraints", [x, col], [ca.vertcat(*rows)], ["x", "stage"], ["c"])
+    c = ca.vertcat(*rows) if rows else ca.SX(0, 1)
+    return ca.Function("stage_constraints", [x, col], [c], ["x", "stage"], ["c"])
 
 
 def _stage_objective(cost: CompiledCost, layout: ParameterLayout) -> ca.Function:
@@ -238,7 +239,7 @@ def _solver_options(config: MPCConfig, name: SolverName) -> tuple[str, dict[str,
             "inf": 1e6,
             "print_time": False,
             "error_on_fail": False,
-            "hpipm": {"mode": "speed", "iter_max": config.qp_max_iter},
+            "hpipm": {"mode": "speed_abs", "iter_max": config.qp_max_iter},
         },
     }
 
@@ -264,6 +265,30 @@ class CompiledProblem:
     """Rows of ``g`` holding collision constraints (``g <= 0`` when clear)."""
     gap_rows: NDArray[np.intp]
     """Rows of ``g`` holding dynamics defects (``g == 0`` when consistent)."""
+    lbx: NDArray[np.float64]
+    """Lower bounds of the decision variables (speed and inputs; others unbounded)."""
+    ubx: NDArray[np.float64]
+    """Upper bounds of the decision variables."""
+
+
+def variable_bounds(config: MPCConfig) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Bounds of the stage-ordered decision vector: inputs at every interval, the speed
+    from stage 1 on (the initial state is fixed by its equality constraint)."""
+    n = config.horizon
+    lim = config.limits
+    stage = NX + NU
+    lbx = np.full((n + 1) * stage, -math.inf)
+    ubx = np.full((n + 1) * stage, math.inf)
+    speed = np.arange(1, n + 1) * stage + 3
+    lbx[speed] = lim.v_min
+    ubx[speed] = lim.v_max
+    first_input = np.arange(n) * stage + NX
+    lbx[first_input] = lim.a_min
+    ubx[first_input] = lim.a_max
+    lbx[first_input + 1] = -lim.omega_max
+    ubx[first_input + 1] = lim.omega_max
+    n_z = (n + 1) * NX + n * NU
+    return lbx[:n_z], ubx[:n_z]
 
 
 def build_problem(
@@ -294,7 +319,7 @@ def build_problem(
     dyn = _extended_dynamics(model, config.dt)
     stage_constraints = _stage_constraints(config, layout)
     stage_objective = _stage_objective(cost, layout)
-    n_path = 1 + k_h + n_hs  # speed bound, humans, halfspaces
+    n_own = k_h + n_hs  # own constraints of a stage: humans, halfspaces
 
     opti = ca.Opti()
     xs: list[Any] = []
@@ -317,41 +342,31 @@ def build_problem(
     opti.minimize(ca.sum2(stage_costs))
 
     # ---- constraints in stage order, as one vector with bounds --------------------------
-    # Stage k (0 <= k < N): gap-closing x[k+1] - F(x[k], u[k]) = 0, then the stage's own
-    # constraints (k = 0: x[0] = x_init; k >= 1: speed bound, humans, halfspaces), then the
-    # bounds of u[k]. The terminal stage's own constraints come last.
+    # Interval k (0 <= k < N): gap-closing x[k+1] - F(x[k], u[k]) = 0, then stage k's own
+    # constraints (k = 0: x[0] = x_init; k >= 1: humans and halfspaces). The terminal
+    # stage's own constraints come last. Speed and input bounds are simple bounds on the
+    # variables (lbx/ubx, see :func:`variable_bounds`), which the QP solvers treat natively.
+    rows_of = ConstraintRows(n, NX, NU, n_own)
     gaps = x_mat[:, 1:] - dyn.map(n)(x_mat[:, :n], u_mat)  # (NX, N)
-    own = stage_constraints.map(n)(x_mat[:, 1:], stages[:, 1:])
-    middle = ca.vertcat(gaps[:, 1:], own[:, : n - 1], u_mat[:, 1:])
-    g = ca.vertcat(gaps[:, 0], xs[0] - x_init, u_mat[:, 0], ca.vec(middle), own[:, n - 1])
-
-    lim = config.limits
-    inf = math.inf
-    path_lb = [lim.v_min] + [-inf] * (k_h + n_hs)
-    path_ub = [lim.v_max] + [0.0] * (k_h + n_hs)
-    u_lb = [lim.a_min, -lim.omega_max]
-    u_ub = [lim.a_max, lim.omega_max]
-    lb = [0.0] * NX + [0.0] * NX + u_lb + ([0.0] * NX + path_lb + u_lb) * (n - 1) + path_lb
-    ub = [0.0] * NX + [0.0] * NX + u_ub + ([0.0] * NX + path_ub + u_ub) * (n - 1) + path_ub
-    opti.subject_to(opti.bounded(ca.DM(lb), g, ca.DM(ub)))
-
-    # Row indices of the collision constraints and of the dynamics defects.
-    block = NX + n_path + NU
-    first = 2 * NX + NU
-    collision_rows: list[int] = []
-    gap_rows: list[int] = list(range(NX))
-    for k in range(1, n):
-        base = first + (k - 1) * block
-        gap_rows.extend(range(base, base + NX))
-        collision_rows.extend(range(base + NX + 1, base + NX + n_path))
-    last = first + (n - 1) * block
-    collision_rows.extend(range(last + 1, last + n_path))
-    rows = last + n_path
-
-    if opti.ng != rows or g.shape[0] != rows:  # pragma: no cover - internal invariant
-        raise SolverError(f"internal error: expected {rows} constraint rows, Opti has {opti.ng}")
-    lbg = np.array(lb, dtype=float)
-    ubg = np.array(ub, dtype=float)
+    if n_own:
+        own = stage_constraints.map(n)(x_mat[:, 1:], stages[:, 1:])
+        middle = ca.vertcat(gaps[:, 1:], own[:, : n - 1])
+        g = ca.vertcat(gaps[:, 0], xs[0] - x_init, ca.vec(middle), own[:, n - 1])
+    else:
+        g = ca.vertcat(gaps[:, 0], xs[0] - x_init, ca.vec(gaps[:, 1:]))
+    lbg = np.full(rows_of.size, -math.inf)
+    ubg = np.zeros(rows_of.size)
+    gap_rows = np.concatenate([rows_of.gap(k) + np.arange(NX) for k in range(n)])
+    collision_rows = np.concatenate(
+        [rows_of.own(k) + np.arange(n_own) for k in range(1, n + 1)]
+    ).astype(np.intp)
+    lbg[gap_rows] = 0.0
+    lbg[NX : 2 * NX] = 0.0
+    opti.subject_to(opti.bounded(ca.DM(lbg), g, ca.DM(ubg)))
+    if opti.ng != rows_of.size:  # pragma: no cover - internal invariant
+        raise SolverError(
+            f"internal error: expected {rows_of.size} constraint rows, Opti has {opti.ng}"
+        )
     # The NLP as Opti built it: MX, made of mapped stage functions. Solvers that derive
     # their own derivatives (fatrop, ipopt) differentiate this graph, which differentiates
     # each stage function once, instead of an expanded graph N times its size.
@@ -406,11 +421,14 @@ def build_problem(
             built[name] = ca.nlpsol(f"mpc_{name}", plugin, nlp, options)
         except RuntimeError as exc:
             raise SolverError(f"could not build the {name} solver: {exc}") from exc
+    lbx, ubx = variable_bounds(config)
     return CompiledProblem(
         layout=layout,
         solvers=built,
         lbg=lbg,
         ubg=ubg,
-        collision_rows=np.array(collision_rows, dtype=np.intp),
-        gap_rows=np.array(gap_rows, dtype=np.intp),
+        collision_rows=collision_rows,
+        gap_rows=gap_rows.astype(np.intp),
+        lbx=lbx,
+        ubx=ubx,
     )

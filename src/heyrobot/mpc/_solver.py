@@ -87,8 +87,8 @@ class _SolverIO:
         n_z = problem.layout.n_z
         n_g = problem.lbg.shape[0]
         self.p = np.zeros(problem.layout.size)
-        self.lbx = np.full(n_z, -np.inf)
-        self.ubx = np.full(n_z, np.inf)
+        self.lbx = problem.lbx.copy()
+        self.ubx = problem.ubx.copy()
         self.lbg = problem.lbg.copy()
         self.ubg = problem.ubg.copy()
         self.lam_x0 = np.zeros(n_z)
@@ -208,9 +208,24 @@ class MPCSolver:
         self._io = _SolverIO(self._problem, self._z_in_pad, self._z_out_pad)
         self._p = self._io.p
         self._stages = self._p[layout.stages_start :].reshape(n + 1, layout.stride)
-        self._hum_pos = np.zeros((n + 1, config.n_humans, 2))
-        self._inv_r2 = np.zeros((n + 1, config.n_humans))
-        self._hs = np.zeros((n + 1, config.n_halfspaces, 3))
+        # Views into the per-stage parameter blocks, written in place each tick.
+        k_h, n_hs = config.n_humans, config.n_halfspaces
+        self._v_hxy = self._stages[:, layout.human_xy].reshape(n + 1, k_h, 2)
+        self._v_inv_r2 = self._stages[:, layout.human_inv_r2]
+        self._v_active = self._stages[:, layout.human_active]
+        self._v_hs = self._stages[:, layout.halfspaces].reshape(n + 1, n_hs, 3)
+        self._v_seg = self._stages[:, layout.segment]
+        for view in (self._v_hxy, self._v_hs):
+            if not np.shares_memory(view, self._p):  # pragma: no cover - numpy invariant
+                raise SolverError("internal error: parameter views must not copy")
+        self._half = np.zeros((n + 1, k_h))
+        self._guess = np.zeros((n + 1, NX + NU))
+        self._guess_flat = self._guess.reshape(-1)
+        self._parked_inv_r2 = 1.0 / config.min_distance**2
+        self._active_count = -1
+        self._hs_trivial = False
+        self._v_hs[:, :, 2] = _TRIVIAL_B
+        self._hs_trivial = True
         self._behavior: Behavior | None = None
         self._polyline: Polyline | None = None
         self._path_points: FloatArray | None = None
@@ -346,73 +361,85 @@ class MPCSolver:
                 f"{n + 1}; predict the people over the solver's horizon"
             )
         count = humans.shape[1]
-        base = cfg.robot_radius + cfg.safety_margin
-        radii = (
-            np.full(count, cfg.human_radius) if context.human_radii is None else context.human_radii
-        )
+        radii = context.human_radii
         if count > k_slots:
-            d = np.sum((humans[0] - x0[:2]) ** 2, axis=1)
-            keep = np.argsort(d, kind="stable")[:k_slots]
+            d = humans[0] - x0[:2]
+            keep = np.argsort(d[:, 0] ** 2 + d[:, 1] ** 2, kind="stable")[:k_slots]
             humans = humans[:, keep]
-            radii = radii[keep]
+            radii = None if radii is None else radii[keep]
             count = k_slots
-        pos = self._hum_pos
+        pos = self._v_hxy
         pos[:, :count] = humans
-        back = np.array([math.cos(x0[2]), math.sin(x0[2])])
-        pos[:, count:] = x0[:2] - cfg.park_distance * back
+        if count < k_slots:
+            pos[:, count:] = (
+                x0[0] - cfg.park_distance * math.cos(x0[2]),
+                x0[1] - cfg.park_distance * math.sin(x0[2]),
+            )
+        if count != self._active_count:
+            self._v_active[:, :count] = 1.0
+            self._v_active[:, count:] = 0.0
+            self._v_inv_r2[:, count:] = self._parked_inv_r2
+            self._active_count = count
+        if count == 0:
+            return
         # Constraints hold at the nodes only. Between two nodes the robot and a person move
         # (relative to each other) along a chord of length at most L = |robot step| +
         # |person step|; if both ends are at least sqrt(r^2 + (L/2)^2) apart, the whole
         # chord stays at least r apart. So the radius of each node is inflated by the
         # longer of its two adjacent chords, estimated from the warm start.
         xy = guess.reshape(n + 1, NX + NU)[:, :2]
-        robot_step = np.hypot(*np.diff(xy, axis=0).T)
+        step = np.diff(xy, axis=0)
+        robot_step = np.hypot(step[:, 0], step[:, 1])
         if self._prev_z is None:
-            robot_step = np.maximum(robot_step, cfg.limits.v_max * cfg.dt)
-        person_step = np.hypot(*np.diff(humans, axis=0).transpose(2, 0, 1))
-        chord = robot_step[:, None] + person_step  # (N, count)
-        half = np.zeros((n + 1, count))
+            np.maximum(robot_step, cfg.limits.v_max * cfg.dt, out=robot_step)
+        moves = np.diff(humans, axis=0)
+        chord = np.hypot(moves[:, :, 0], moves[:, :, 1])
+        chord += robot_step[:, None]  # (N, count)
+        half = self._half[:, :count]
         half[1:] = chord
-        half[1:-1] = np.maximum(half[1:-1], chord[1:])
-        half *= 0.5
-        inv = self._inv_r2
-        inv[:, :count] = 1.0 / ((base + radii) ** 2 + half * half)
-        inv[:, count:] = 1.0 / (base + cfg.human_radius) ** 2
-        layout = self._layout
-        st = self._stages
-        st[:, layout.human_xy] = pos.reshape(n + 1, 2 * k_slots)
-        st[:, layout.human_inv_r2] = inv
-        active = st[:, layout.human_active]
-        active[:, :count] = 1.0
-        active[:, count:] = 0.0
+        np.maximum(half[1:-1], chord[1:], out=half[1:-1])
+        base = cfg.robot_radius + cfg.safety_margin
+        r: float | FloatArray = base + (cfg.human_radius if radii is None else radii)
+        self._v_inv_r2[:, :count] = 1.0 / (r * r + 0.25 * half * half)
 
     def _fill_halfspaces(self, context: MPCContext) -> None:
         cfg = self._config
         n = cfg.horizon
-        out = self._hs
-        out[:, :, 0:2] = 0.0
-        out[:, :, 2] = _TRIVIAL_B
+        out = self._v_hs
         hs = context.halfspaces
-        if hs is not None and hs.shape[1] > 0:
-            if hs.shape[0] != n + 1:
-                raise SolverError(
-                    f"context.halfspaces has {hs.shape[0]} stages but the solver plans "
-                    f"N + 1 = {n + 1}"
-                )
-            rows = hs.shape[1]
-            if rows > cfg.n_halfspaces:
-                raise SolverError(
-                    f"context.halfspaces has {rows} rows per stage but the solver has "
-                    f"n_halfspaces={cfg.n_halfspaces}; build the corridor with at most that many"
-                )
-            norm = np.hypot(hs[:, :, 0], hs[:, :, 1])
-            zero = norm < 1e-12
+        if hs is None or hs.shape[1] == 0:
+            if not self._hs_trivial:
+                out[:, :, 0:2] = 0.0
+                out[:, :, 2] = _TRIVIAL_B
+                self._hs_trivial = True
+            return
+        if hs.shape[0] != n + 1:
+            raise SolverError(
+                f"context.halfspaces has {hs.shape[0]} stages but the solver plans N + 1 = {n + 1}"
+            )
+        rows = hs.shape[1]
+        if rows > cfg.n_halfspaces:
+            raise SolverError(
+                f"context.halfspaces has {rows} rows per stage but the solver has "
+                f"n_halfspaces={cfg.n_halfspaces}; build the corridor with at most that many"
+            )
+        norm = np.hypot(hs[:, :, 0], hs[:, :, 1])
+        if abs(norm.max() - 1.0) < 1e-9 and abs(norm.min() - 1.0) < 1e-9:
+            out[:, :rows] = hs
+        elif (zero := norm < 1e-12).any():
             if np.any(zero & (hs[:, :, 2] < 0.0)):
                 raise SolverError("a halfspace row with a = 0 and b < 0 can never be satisfied")
-            safe = np.where(zero, 1.0, norm)
-            out[:, :rows, 0:2] = np.where(zero[..., None], 0.0, hs[:, :, 0:2] / safe[..., None])
-            out[:, :rows, 2] = np.where(zero, _TRIVIAL_B, hs[:, :, 2] / safe - cfg.robot_radius)
-        self._stages[:, self._layout.halfspaces] = out.reshape(n + 1, 3 * cfg.n_halfspaces)
+            norm[zero] = 1.0
+            scaled = hs / norm[:, :, None]
+            scaled[zero] = (0.0, 0.0, _TRIVIAL_B + cfg.robot_radius)
+            out[:, :rows] = scaled
+        else:
+            out[:, :rows] = hs / norm[:, :, None]
+        out[:, :rows, 2] -= cfg.robot_radius
+        if rows < cfg.n_halfspaces:
+            out[:, rows:, 0:2] = 0.0
+            out[:, rows:, 2] = _TRIVIAL_B
+        self._hs_trivial = False
 
     def _path_for(self, x0: FloatArray, context: MPCContext) -> tuple[Polyline, bool]:
         """The reference polyline and whether it is the same as at the previous tick."""
@@ -443,43 +470,44 @@ class MPCSolver:
         if prev is not None and same:
             hint = float(prev[1, 4])  # s at stage 1 of the previous plan
         s0 = polyline.project(x0[:2], hint)
-        z = np.empty((n + 1, NX + NU))
-        xs = z[:, :NX]
-        us = z[:, NX:]
+        z = self._guess
         if prev is not None:
-            xs[:-1] = prev[1:, :NX]
-            last = prev[-1]
-            a, om = prev[-2, NX:]
-            v = last[3]
-            xs[-1] = last[:NX]
-            xs[-1, 0] += dt * v * math.cos(last[2])
-            xs[-1, 1] += dt * v * math.sin(last[2])
-            xs[-1, 2] += dt * om
-            xs[-1, 3] += dt * a
-            xs[-1, 4] += dt * v
-            us[:-2] = prev[1:-1, NX:]
-            us[-2:] = prev[-2, NX:]
-            xs[:, 4] += s0 - xs[0, 4]
-            xs[:, 2] += 2.0 * math.pi * round((x0[2] - xs[0, 2]) / (2.0 * math.pi))
+            z[:-1] = prev[1:]
+            x, y, th, v, s = prev[-1, :NX].tolist()
+            a, om = prev[-2, NX:].tolist()
+            z[-1] = (
+                x + dt * v * math.cos(th),
+                y + dt * v * math.sin(th),
+                th + dt * om,
+                v + dt * a,
+                s + dt * v,
+                a,
+                om,
+            )
+            z[-2, NX:] = (a, om)
+            z[:, 4] += s0 - z[0, 4]
+            turns = round((x0[2] - z[0, 2]) / (2.0 * math.pi))
+            if turns:
+                z[:, 2] += 2.0 * math.pi * turns
         else:
             t = dt * np.arange(n + 1)
             v = max(float(x0[3]), 0.0)
-            xs[:, 0] = x0[0] + v * t * math.cos(x0[2])
-            xs[:, 1] = x0[1] + v * t * math.sin(x0[2])
-            xs[:, 2] = x0[2]
-            xs[:, 3] = x0[3]
-            xs[:, 4] = s0 + v * t
-            us[:] = 0.0
-        xs[0, :4] = x0
-        xs[0, 4] = s0
+            z[:, 0] = x0[0] + v * t * math.cos(x0[2])
+            z[:, 1] = x0[1] + v * t * math.sin(x0[2])
+            z[:, 2] = x0[2]
+            z[:, 3] = x0[3]
+            z[:, 4] = s0 + v * t
+            z[:, NX:] = 0.0
+        z[0, :NX] = (x0[0], x0[1], x0[2], x0[3], s0)
+        xs = z[:, :NX]
         layout = self._layout
-        self._stages[:, layout.segment] = polyline.stage_segments(xs[:, 4])
+        polyline.stage_segments(xs[:, 4], out=self._v_seg)
         self._p[layout.x0] = (x0[0], x0[1], x0[2], x0[3], s0)
         if context.goal is not None:
             self._p[layout.goal] = context.goal
         else:
             self._p[layout.goal] = polyline.points[-1]
-        return z.reshape(-1)
+        return self._guess_flat
 
     # ---- solving --------------------------------------------------------------------
     def _attempt_order(self) -> list[SolverName]:
@@ -560,11 +588,10 @@ class MPCSolver:
     def _fallback_plan(self, x0: FloatArray, iterations: int, start: float, reason: str) -> Plan:
         cfg = self._config
         n = cfg.horizon
-        hs = self._hs
         if self._prev_inputs is not None:
             inputs = np.vstack([self._prev_inputs[1:], self._prev_inputs[-1:]])
             states = rollout(self._model, x0, inputs, cfg.dt)
-            violation = collision_violation(states[:, :2], self._hum_pos, self._inv_r2, hs)
+            violation = collision_violation(states[:, :2], self._v_hxy, self._v_inv_r2, self._v_hs)
             if violation <= cfg.constraint_tol:
                 return self._stored_plan(
                     states,
