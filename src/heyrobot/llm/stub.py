@@ -556,7 +556,15 @@ _add(("not no never without stop avoid dont neither nor nothing none refrain qui
       "prevent").split(), ("neg", 0.0))
 _add(["do not", "does not", "must not", "should not", "will not", "can not", "cannot",
       "no more", "no longer", "free of", "devoid of"], ("neg", 0.0))
-_add(["too", "overly", "excessively", "so much"], ("too", 0.0))
+_add(["too", "overly", "excessively", "so much", "keeps", "keeps on"], ("too", 0.0))
+_add(["enough", "sufficiently"], ("enough", 0.0))
+_add(["efficiency", "productivity", "throughput", "as soon as possible", "in no time",
+      "no time to waste", "time matters", "time is money"], ("speed", 1.0))
+_add(["comfort", "smoothness", "gentleness", "passenger comfort", "fragile"], ("smooth", 1.0))
+_add(["safety", "safe", "safer", "safest", "wheelchair", "wheelchairs", "blind", "disabled",
+      "wet floor", "slippery"], ("speed", -1.0), ("smooth", 0.8))
+_add(["leaving the path", "leaves the path", "leaving the route", "leaves the route",
+      "leaving the track"], ("path_keep", -1.0))
 _add(["forget", "forget about", "abandon", "ignore", "instead of", "rather than", "no longer",
       "give up", "leave behind", "quit", "cancel"], ("drop", 0.0))
 _add(("bit little slightly somewhat tad marginally mildly moderately touch lightly").split(),
@@ -585,7 +593,7 @@ _place(
     "hospital",
     [
         "hospital", "hospitals", "clinic", "clinics", "icu", "ward", "wards", "infirmary",
-        "emergency room", "medical center", "medical centre", "health center",
+        "emergency room", "medical center", "medical centre", "health center", "patients",
         "health centre", "surgery", "pharmacy",
     ],
     (-1.5, 1.5, 0.5, 0.3),
@@ -651,6 +659,11 @@ _place("open", ["open", "wide", "spacious", "open space", "open area", "large ha
                 "outdoors", "outside", "park", "roomy"],
        (0.3, 0.0, 0.0, 0.0, -0.3, -1.0))
 
+_STOP = re.compile(
+    r"\s*(?:please\s*,?\s*)?(?:stop|halt|freeze|stand still|stay still|stay put|"
+    r"wait here|wait)(?:\s+(?:now|here|right now|immediately|moving|driving))*"
+    r"\s*,?\s*(?:please)?[\s.!]*\Z"
+)
 _AVOID_HUMANS = re.compile(
     r"\b(?:avoid|evade|dodge|steer clear of|stay clear of|keep clear of)\s+(?:the\s+|any\s+|"
     r"all\s+|other\s+)?(?:closest\s+|nearest\s+)?(?:humans?|people|persons?|pedestrians?|"
@@ -735,6 +748,8 @@ def _modifiers(tokens: Sequence[_Token], i: int) -> tuple[float, float]:
         sign = -sign
     if _has(left, "fear"):
         sign = -sign  # "don't be afraid to speed up"
+    if _has(right[:2], "enough") and _has(left, "neg"):
+        sign = 1.0  # "not fast enough" asks for more
     strength = 1.0
     around = left + right
     if _has(left, "mild") or _has(right[:2], "mild"):
@@ -849,7 +864,9 @@ def interpret_query(query: str) -> Features:
                 _distance(feats, tokens, i)
             elif name == "near" and has_human_ref:
                 sign, strength = _modifiers(tokens, i)
-                if _has(_clause_window(tokens, i, 3, 4), "human"):
+                if _has(_clause_window(tokens, i, 3, 4), "human") or _has(
+                    _clause_window(tokens, i, 2, 0), "too"
+                ):
                     if _has(_clause_window(tokens, i, 3, 0), "too") or sign < 0:
                         feats.distance += strength
                     else:
@@ -885,6 +902,8 @@ def interpret_query(query: str) -> Features:
             feats.speed = -pct * 3.3
     if "walking pace" in text or "walking speed" in text:
         feats.speed_value = 1.3
+    if _STOP.match(text):
+        feats.speed_value = 0.0
     if feats.distance_value is not None and has_human_ref:
         if not feats.tasks & {"follow", "minimize", "maximize"}:
             feats.tasks.add("safe")
@@ -976,6 +995,11 @@ def _rotation(feats: Features, tokens: Sequence[_Token], i: int, polarity: float
     too = _has(left, "too")
     if _has(left, "fear"):
         more, neg = neg or more, not neg  # "don't be afraid to turn" = turn more
+    right = _clause_window(tokens, i, 0, 3)
+    if _has(right, "enough") and neg:
+        more, neg = True, False  # "doesn't turn enough"
+    if _has(right, "too") or any(t.text in {"too much", "a lot", "so much"} for t in right):
+        too = True  # "it turns too much"
     if _has(window, "smooth") or _has(window, "mild") and not more:
         return
     if too:
