@@ -232,6 +232,14 @@ def test_auth_errors_are_typed_and_redact_the_key(status: int) -> None:
     assert len(server.requests) == 1
 
 
+def test_a_key_at_the_truncation_boundary_is_still_redacted() -> None:
+    text = "x" * 490 + KEY + "y" * 100
+    server = Server(httpx.Response(401, text=text))
+    with client_for(server) as client, pytest.raises(LLMAuthError) as info:
+        client.complete(USER, Route)
+    assert KEY[:8] not in str(info.value)
+
+
 def test_openai_endpoint_without_key_fails_before_any_request() -> None:
     server = Server()
     client = OpenAIClient(transport=httpx.MockTransport(server))

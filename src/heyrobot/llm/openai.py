@@ -148,7 +148,9 @@ class OpenAIClient:
     without ``json_schema`` support get ``json_object`` mode with the schema written into the
     system message: either set ``response_format="json_object"``, or let the client switch
     by itself the first time the server answers 400/422 with an error that mentions
-    ``response_format`` or ``json_schema`` (the switch sticks for the client's lifetime).
+    ``response_format`` or ``json_schema`` (the switch sticks for the client's lifetime,
+    unless the error says that this particular schema was invalid: then only the call is
+    downgraded).
 
     ``timeout`` is the total budget of one :meth:`complete` call, retries and back-off sleeps
     included: a call ends, successfully or with a typed error, within about ``timeout``
@@ -588,10 +590,10 @@ class OpenAIClient:
             if isinstance(error, dict):
                 error = error.get("message", error)
             text = error if isinstance(error, str) else json.dumps(error)
-        text = " ".join(text.split())
+        text = self._redact(" ".join(text.split()))
         if len(text) > _MAX_ERROR_TEXT:
             text = text[:_MAX_ERROR_TEXT] + "..."
-        return self._redact(text)
+        return text
 
     def _should_downgrade(self, answer: _Answer, mode: ResponseFormat) -> bool:
         if mode != "json_schema" or not self._auto_downgrade:
