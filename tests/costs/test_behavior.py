@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import pytest
 
 from heyrobot.costs import (
@@ -83,3 +85,12 @@ def test_behavior_source_reads_back_as_its_spec() -> None:
     behavior = Behavior.from_spec(reference_spec("sd"), params={"d_safe": 1.7})
     assert parse_source(behavior.to_source()) == behavior.spec
     assert "param d_safe = 1.7" in behavior.to_source()
+
+
+def test_behavior_can_be_copied_for_worker_processes() -> None:
+    behavior = Behavior.from_spec(reference_spec("sd"), ratings={"goal": 9})
+    clone = copy.deepcopy(behavior)
+    assert clone == behavior
+    assert clone.ratings["goal"] == 9
+    with pytest.raises(TypeError):
+        clone.ratings["goal"] = 1  # type: ignore[index]

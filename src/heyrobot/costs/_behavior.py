@@ -7,7 +7,7 @@ import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Literal
+from typing import Any, Literal
 
 from heyrobot.costs._compile import normalize_spec
 from heyrobot.costs._limits import DEFAULT_LIMITS, CostLimits
@@ -123,6 +123,10 @@ class Behavior:
         object.__setattr__(self, "ratings", MappingProxyType(ratings))
         object.__setattr__(self, "params", MappingProxyType(params))
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        # The read-only mappings cannot be copied or pickled as they are.
+        return (_rebuild, (self.spec, dict(self.ratings), dict(self.params), self.limits))
+
     @property
     def weights(self) -> dict[str, float]:
         """The weights ``w_i = z_i / mean(z)``, keyed by term name."""
@@ -214,3 +218,9 @@ class Behavior:
         for name, rating in self.ratings.items():
             lines.append(f"#   {name}: rating {rating}, w_{name} = {weights[name]:.3g}")
         return "\n".join(lines) + "\n"
+
+
+def _rebuild(
+    spec: CostSpec, ratings: dict[str, int], params: dict[str, float], limits: CostLimits
+) -> Behavior:
+    return Behavior(spec=spec, ratings=ratings, params=params, limits=limits)
