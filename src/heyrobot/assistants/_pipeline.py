@@ -28,7 +28,7 @@ from heyrobot.assistants._weight_retrieval import RetrievedWeights, WeightRetrie
 from heyrobot.costs import DEFAULT_LIMITS, Behavior, CostLimits
 from heyrobot.errors import AssistantError, ConfigError, HeyRobotError, ReconfigurationError
 from heyrobot.llm import LLMClient
-from heyrobot.llm.stub import guess_route
+from heyrobot.llm.stub import guess_route, interpret_query
 
 __all__ = ["MAX_QUERY_CHARS", "Pipeline", "Reconfiguration", "summarize_change"]
 
@@ -102,7 +102,7 @@ class Pipeline:
     Args:
         llm: The language model every assistant uses.
         image_source: Returns the current camera image (PNG or JPEG bytes); needed by the
-            ``"perceive"`` route.
+            ``"perceive"`` route. It is called from a worker thread.
         speculative: Run likely next assistants concurrently with the capability decision.
         max_retries: Retries of each assistant after an invalid answer.
         limits: Bounds of built-in parameters and the validation region of new costs.
@@ -233,7 +233,8 @@ class Pipeline:
                 )
                 speculated.append("cost_generation")
             if self.image_source is not None and (
-                guess == "perceive" or _PERCEPTION_HINT.search(query)
+                guess == "perceive"
+                or (_PERCEPTION_HINT.search(query) and not interpret_query(query).concrete)
             ):
                 spec_camera = pool.submit(self._camera_ask, query, behavior, history)
                 speculated.append("camera")
