@@ -207,7 +207,8 @@ class Pipeline:
 
     def _executor(self) -> ThreadPoolExecutor:
         if self._pool is None:
-            self._pool = ThreadPoolExecutor(max_workers=3, thread_name_prefix="heyrobot-llm")
+            # room for discarded speculative calls still running from earlier queries
+            self._pool = ThreadPoolExecutor(max_workers=6, thread_name_prefix="heyrobot-llm")
         return self._pool
 
     def _run(
