@@ -11,7 +11,7 @@ from heyrobot.errors import ConfigError
 
 __all__ = ["MPCConfig", "SolverName"]
 
-SolverName = Literal["rti", "sqp", "fatrop", "ipopt"]
+SolverName = Literal["rti", "fatrop", "ipopt"]
 """Names of the NLP solvers the MPC can use."""
 
 
@@ -40,16 +40,16 @@ class MPCConfig:
     n_halfspaces: int = 8
     """Number of static-obstacle halfspaces per stage (safe flight corridor rows)."""
     solver: SolverName = "rti"
-    """Primary solver: ``"rti"`` (real-time iteration: one SQP step with hpipm per tick, the
-    fastest), ``"sqp"`` (SQP with hpipm to convergence), ``"fatrop"`` (structure-exploiting
-    interior point, to convergence) or ``"ipopt"``."""
-    fallback_solver: Literal["sqp", "fatrop", "ipopt"] | None = "fatrop"
+    """Primary solver: ``"rti"`` (real-time iteration: one Gauss-Newton SQP step with hpipm
+    per tick, the fastest), ``"fatrop"`` (structure-exploiting interior point, solved to
+    convergence every tick) or ``"ipopt"`` (interior point, slowest)."""
+    fallback_solver: Literal["fatrop", "ipopt"] | None = "fatrop"
     """Solver used to converge when the primary one fails or has no warm start (the first
     tick, after :meth:`~heyrobot.mpc.MPCSolver.reset_warm_start`). ``None`` disables it."""
     tol: float = 1e-4
-    """Convergence tolerance of the converging solvers (sqp, fatrop, ipopt)."""
+    """Convergence tolerance of fatrop and ipopt."""
     max_iter: int = 50
-    """Iteration cap of the converging solvers."""
+    """Iteration cap of fatrop and ipopt."""
     rti_iterations: int = 1
     """SQP iterations per tick in ``"rti"`` mode."""
     qp_max_iter: int = 50
@@ -78,14 +78,11 @@ class MPCConfig:
             raise ConfigError(f"n_humans must be an integer >= 0, got {self.n_humans!r}")
         if not isinstance(self.n_halfspaces, int) or self.n_halfspaces < 0:
             raise ConfigError(f"n_halfspaces must be an integer >= 0, got {self.n_halfspaces!r}")
-        if self.solver not in ("rti", "sqp", "fatrop", "ipopt"):
+        if self.solver not in ("rti", "fatrop", "ipopt"):
+            raise ConfigError(f"solver must be 'rti', 'fatrop' or 'ipopt', got {self.solver!r}")
+        if self.fallback_solver not in ("fatrop", "ipopt", None):
             raise ConfigError(
-                f"solver must be 'rti', 'sqp', 'fatrop' or 'ipopt', got {self.solver!r}"
-            )
-        if self.fallback_solver not in ("sqp", "fatrop", "ipopt", None):
-            raise ConfigError(
-                "fallback_solver must be 'sqp', 'fatrop', 'ipopt' or None, got "
-                f"{self.fallback_solver!r}"
+                f"fallback_solver must be 'fatrop', 'ipopt' or None, got {self.fallback_solver!r}"
             )
         if not (math.isfinite(self.tol) and self.tol > 0.0):
             raise ConfigError(f"tol must be positive, got {self.tol!r}")

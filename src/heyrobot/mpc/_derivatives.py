@@ -101,13 +101,10 @@ def structured_derivatives(
     dyn_jac = ca.Function("dyn_jac", [xs, us], [f_next, ca.jacobian(f_next, zs)])
     c = stage_constraints(xs, col)
     con_jac = ca.Function("con_jac", [xs, col], [c, ca.jacobian(c, xs)])
-    # Stage Lagrangian: lam_f l - lam_gap . F(x, u) + lam_own . c(x) (the gap rows are
-    # x[k+1] - F(x[k], u[k]); their x[k+1] part is linear).
-    lam_gap = ca.SX.sym("lam_gap", nx)
-    lam_own = ca.SX.sym("lam_own", n_path)
-    lagrangian = lam_f * ell - ca.dot(lam_gap, f_next) + ca.dot(lam_own, c)
-    hess = ca.hessian(lagrangian, zs)[0]
-    cost_hess = ca.Function("stage_hess", [xs, us, col, glob, lam_f, lam_gap, lam_own], [hess])
+    # Gauss-Newton-like Hessian: the cost's only (the curvature of the dynamics and of the
+    # collision constraints is left out, so the multipliers are not needed).
+    hess = ca.hessian(ell, zs)[0]
+    cost_hess = ca.Function("stage_hess", [xs, us, col, glob, lam_f], [lam_f * hess])
 
     # Symbolic problem inputs.
     z = ca.MX.sym("x", n_z)
@@ -171,25 +168,10 @@ def structured_derivatives(
         ["f", "grad_f_x", "g", "jac_g_x"],
     )
 
-    # Hessian of the Lagrangian: block diagonal; the terminal block keeps only its states.
+    # Hessian: block diagonal; the terminal block keeps only its states.
     lf = ca.MX.sym("lam_f")
     lg = ca.MX.sym("lam_g", rows.size)
-    # Multipliers per stage: gap rows of interval k (none at N), own rows of stage k (none
-    # at 0).
-    gap_index = (np.array([rows.gap(int(k)) for k in range(n)])[:, None] + eye_x).T
-    own_index = (
-        np.array([rows.own(int(k)) for k in range(1, n + 1)])[:, None] + np.arange(n_path)
-    ).T
-    lam_gap_mat = ca.horzcat(
-        ca.reshape(lg[gap_index.reshape(-1, order="F").tolist()], nx, n), ca.MX.zeros(nx, 1)
-    )
-    lam_own_mat = ca.horzcat(
-        ca.MX.zeros(n_path, 1),
-        ca.reshape(lg[own_index.reshape(-1, order="F").tolist()], n_path, n),
-    )
-    blocks = cost_hess.map(n + 1)(
-        x_mat, u_all, stages, globals_, ca.repmat(lf, 1, n + 1), lam_gap_mat, lam_own_mat
-    )
+    blocks = cost_hess.map(n + 1)(x_mat, u_all, stages, globals_, ca.repmat(lf, 1, n + 1))
     hr, hc = _triplets(cost_hess.sparsity_out(0))
     k_all = np.arange(n + 1)
     h_rows = (k_all[:, None] * nz_stage + hr[None, :]).reshape(-1)

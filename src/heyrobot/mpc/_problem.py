@@ -191,8 +191,9 @@ _STRUCTURED_DERIVATIVES = True
 """Give sqpmethod derivatives assembled from per-stage functions (fast to build)."""
 _EXPAND_DERIVATIVES = True
 """Expand the structured derivative Functions to SX (faster evaluation)."""
-_EXPAND_CONVERGING = False
-"""Expand the NLP for fatrop and ipopt (faster evaluation, but a build N times longer)."""
+_EXPAND_FALLBACK = False
+"""Expand the NLP for a fallback fatrop or ipopt (faster evaluation, but a build that takes
+several times longer)."""
 
 
 def _solver_options(config: MPCConfig, name: SolverName) -> tuple[str, dict[str, Any]]:
@@ -221,17 +222,16 @@ def _solver_options(config: MPCConfig, name: SolverName) -> tuple[str, dict[str,
                 "mu_init": 1e-2,
             },
         }
-    sqp = name == "sqp"
     return "sqpmethod", {
         **common,
         "qpsol": "hpipm",
-        "max_iter": config.max_iter if sqp else config.rti_iterations,
-        "max_iter_ls": 3 if sqp else 0,
+        "max_iter": config.rti_iterations,
+        "max_iter_ls": 0,
         "hessian_approximation": "exact",
         "convexify_strategy": "regularize",
         "convexify_margin": 1e-6,
-        "tol_pr": config.tol if sqp else 1e-6,
-        "tol_du": config.tol if sqp else 1e-6,
+        "tol_pr": 1e-6,
+        "tol_du": 1e-6,
         "print_header": False,
         "print_iteration": False,
         "print_status": False,
@@ -410,13 +410,17 @@ def build_problem(
     for name in dict.fromkeys(solvers):
         plugin, options = _solver_options(config, name)
         options["equality"] = equality
-        if name in ("rti", "sqp"):
+        if name == "rti":
             if _STRUCTURED_DERIVATIVES:
                 options["jac_fg"], options["hess_lag"] = derivatives()
             nlp = expanded_nlp()
+        elif name == config.solver:
+            # The primary solver runs every tick: evaluate it as fast as possible.
+            nlp = expanded_nlp()
+            options["expand"] = False
         else:
             nlp = nlp_mx
-            options["expand"] = _EXPAND_CONVERGING
+            options["expand"] = _EXPAND_FALLBACK
         try:
             built[name] = ca.nlpsol(f"mpc_{name}", plugin, nlp, options)
         except RuntimeError as exc:

@@ -216,7 +216,9 @@ class MPCSolver:
         self._v_hs = self._stages[:, layout.halfspaces].reshape(n + 1, n_hs, 3)
         self._v_seg = self._stages[:, layout.segment]
         for view in (self._v_hxy, self._v_hs):
-            if not np.shares_memory(view, self._p):  # pragma: no cover - numpy invariant
+            if view.size and not np.shares_memory(
+                view, self._p
+            ):  # pragma: no cover - numpy invariant
                 raise SolverError("internal error: parameter views must not copy")
         self._half = np.zeros((n + 1, k_h))
         self._guess = np.zeros((n + 1, NX + NU))
