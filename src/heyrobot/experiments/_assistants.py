@@ -33,6 +33,7 @@ import numpy as np
 from heyrobot.costs import Behavior, CompiledCost, CostSpec, compile_cost, reference_spec
 from heyrobot.errors import ConfigError, HeyRobotError
 from heyrobot.experiments._fanout import Progress
+from heyrobot.llm import LLMClient
 
 __all__ = [
     "PAPER_ASSISTANT_TIMES",
@@ -599,7 +600,7 @@ def run_assistants(
     *,
     cases: Sequence[Case] | None = None,
     trials: int = 10,
-    llm: str = "stub",
+    llm: str | LLMClient = "stub",
     progress: Progress | None = None,
 ) -> AssistantsResult:
     """Ask every case ``trials`` times and check the answers.
@@ -607,7 +608,7 @@ def run_assistants(
     Args:
         cases: The cases (default: the whole :func:`battery`).
         trials: Trials per case.
-        llm: Language-model spec for :func:`heyrobot.llm.from_spec`.
+        llm: Language-model spec for :func:`heyrobot.llm.from_spec`, or a client.
         progress: Updated after every trial.
 
     Raises:
@@ -618,7 +619,7 @@ def run_assistants(
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise ConfigError(f"trials must be a positive integer, got {trials!r}")
     chosen = list(cases) if cases is not None else battery()
-    client = from_spec(llm)
+    client = from_spec(llm) if isinstance(llm, str) else llm
     images = camera_images() if any(c.assistant == "camera" for c in chosen) else {}
     started = time.perf_counter()
     results = []
@@ -629,5 +630,6 @@ def run_assistants(
             if progress is not None:
                 progress.update()
         results.append(CaseResult(case=case, trials=tuple(runs)))
-    return AssistantsResult(llm=llm, trials=trials, cases=tuple(results),
+    name = llm if isinstance(llm, str) else type(llm).__name__
+    return AssistantsResult(llm=name, trials=trials, cases=tuple(results),
                             wall_s=time.perf_counter() - started)

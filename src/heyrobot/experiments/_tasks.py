@@ -339,7 +339,9 @@ def _draw_runs(ax: Any, results: list[EpisodeResult]) -> None:
         j = int(np.argmin(gap)) if np.isfinite(gap).any() else -1
         first = index == 0
         if j >= 0:
-            track = humans[:, j]
+            track = humans[:, j].copy()
+            jumps = np.flatnonzero(np.hypot(*np.diff(track, axis=0).T) > 1.0)
+            track[jumps + 1] = np.nan  # a person leaving the scene re-enters elsewhere
             ax.plot(track[:, 0], track[:, 1], color="tab:green", lw=1.2, alpha=0.8,
                     label="closest person" if first else None)
             ax.plot(track[-1, 0], track[-1, 1], "o", color="tab:green", ms=4)
