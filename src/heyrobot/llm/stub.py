@@ -1614,13 +1614,11 @@ def analyse_image(rgb: np.ndarray) -> SceneStats:
     side = max(1, w // 5)
     wall_sides = float(np.concatenate([wall[:, :side], wall[:, -side:]], axis=1).mean())
 
-    angle = 2.0 * math.pi * _hue(r, g, b, mx, mn)
-    weight = colourful.astype(np.float64)
-    counts = weight.sum(axis=0)
-    column_hue = (
-        np.arctan2((np.sin(angle) * weight).sum(axis=0), (np.cos(angle) * weight).sum(axis=0))
-        / (2.0 * math.pi)
-    ) % 1.0
+    hue = _hue(r, g, b, mx, mn)
+    counts = colourful.sum(axis=0)
+    # The lowest saturated pixel of a column is clothing (heads are above it and narrower).
+    lowest = (h - 1) - np.argmax(colourful[::-1, :], axis=0)
+    column_hue = hue[lowest, np.arange(w)]
     runs: list[tuple[int, int]] = []  # (first column, last column) of one-hue runs
     run_hue: float | None = None
     run_start = -1
@@ -1644,7 +1642,7 @@ def analyse_image(rgb: np.ndarray) -> SceneStats:
         width = last - first + 1
         height = float(counts[first : last + 1].max())
         # people are upright and narrow; furniture and crates are wide and low
-        if height >= 1.2 * width:
+        if height >= 0.8 * width:
             blobs += 1
             area += float(counts[first : last + 1].sum())
     return SceneStats(
@@ -1683,7 +1681,7 @@ def describe_scene(stats: SceneStats) -> tuple[str, list[str]]:
         bullets.append("Open, wide area.")
     if crowded:
         bullets.append(
-            f"Crowded: {stats.pedestrians} or more people close by."
+            f"Crowded: about {stats.pedestrians} people in view."
         )
     elif some:
         noun = "person" if stats.pedestrians == 1 else "people"
