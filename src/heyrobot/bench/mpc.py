@@ -10,7 +10,8 @@ previous plan, calls :meth:`~heyrobot.mpc.MPCSolver.solve` and applies the first
 with the saturating RK4 unicycle of :mod:`heyrobot.dynamics`.
 
 ``step_ms`` is the wall time of ``MPCSolver.solve`` (packing, solver, checks, fallbacks);
-the corridor computation is reported separately (``corridor_ms_median``).
+``step_cpu_ms`` the CPU time of the calling thread for the same call (a steadier figure on
+a busy machine). The corridor computation is reported separately (``corridor_ms_median``).
 """
 
 from __future__ import annotations
@@ -104,6 +105,8 @@ class BenchResult:
     step_ms_median: float
     step_ms_p95: float
     step_ms_max: float
+    step_cpu_ms_median: float
+    step_cpu_ms_p95: float
     corridor_ms_median: float
     failures: int
     fallbacks: int
@@ -182,6 +185,7 @@ def run_benchmark(
     seeds = np.tile(x[:2], (horizon + 1, 1))
     contact = config.robot_radius + config.human_radius
     step_times: list[float] = []
+    cpu_times: list[float] = []
     corridor_times: list[float] = []
     fallbacks = brakes = collisions = 0
     min_distance = math.inf
@@ -193,7 +197,9 @@ def run_benchmark(
         halfspaces = safe_flight_corridor(seeds, segments=walls, n_halfspaces=config.n_halfspaces)
         corridor_times.append(time.perf_counter() - tic)
         context = MPCContext(humans=predicted, halfspaces=halfspaces, path=path)
+        cpu = time.thread_time()
         plan = mpc.solve(x, context, behavior)
+        cpu_times.append(time.thread_time() - cpu)
         step_times.append(plan.solve_time_s)
         if plan.status == "fallback":
             fallbacks += 1
@@ -219,6 +225,7 @@ def run_benchmark(
             finished = True
             break
     times = 1e3 * np.asarray(step_times)
+    cpu_ms = 1e3 * np.asarray(cpu_times)
     return BenchResult(
         horizon=horizon,
         dt=dt,
@@ -230,6 +237,8 @@ def run_benchmark(
         step_ms_median=float(np.median(times)),
         step_ms_p95=float(np.percentile(times, 95)),
         step_ms_max=float(np.max(times)),
+        step_cpu_ms_median=float(np.median(cpu_ms)),
+        step_cpu_ms_p95=float(np.percentile(cpu_ms, 95)),
         corridor_ms_median=float(1e3 * np.median(corridor_times)),
         failures=fallbacks + brakes,
         fallbacks=fallbacks,
@@ -252,6 +261,8 @@ def format_report(result: BenchResult) -> str:
         f"  step median      {r.step_ms_median:8.3f} ms",
         f"  step p95         {r.step_ms_p95:8.3f} ms",
         f"  step max         {r.step_ms_max:8.3f} ms",
+        f"  step CPU median  {r.step_cpu_ms_median:8.3f} ms   (p95 {r.step_cpu_ms_p95:.3f} ms; "
+        "CPU time of this thread, less sensitive to other load)",
         f"  corridor median  {r.corridor_ms_median:8.3f} ms   (not included in step)",
         f"  failures         {r.failures:8d}      (fallback {r.fallbacks}, brake {r.brakes})",
         f"  collisions       {r.collisions:8d}",
