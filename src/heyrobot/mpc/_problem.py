@@ -265,6 +265,10 @@ class CompiledProblem:
     """Rows of ``g`` holding collision constraints (``g <= 0`` when clear)."""
     gap_rows: NDArray[np.intp]
     """Rows of ``g`` holding dynamics defects (``g == 0`` when consistent)."""
+    nlp: dict[str, Any]
+    """The problem as Opti built it: MX ``x``, ``p``, ``f``, ``g`` (for diagnostics)."""
+    derivatives: tuple[ca.Function, ca.Function] | None
+    """The structured ``jac_fg`` and ``hess_lag`` given to the RTI solver, if built."""
     lbx: NDArray[np.float64]
     """Lower bounds of the decision variables (speed and inputs; others unbounded)."""
     ubx: NDArray[np.float64]
@@ -433,6 +437,8 @@ def build_problem(
         ubg=ubg,
         collision_rows=collision_rows,
         gap_rows=gap_rows.astype(np.intp),
+        nlp=nlp_mx,
+        derivatives=cache[0] if cache else None,
         lbx=lbx,
         ubx=ubx,
     )
