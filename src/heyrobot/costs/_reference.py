@@ -49,4 +49,8 @@ def language_reference(n_humans: int = 6) -> str:
         "Always include the templates " + ", ".join(MANDATORY_TEMPLATES) + " (they are added "
         "when missing)."
     )
+    lines.append(
+        "Built-in parameters: v_ref [m/s] (used by velocity) and d_safe [m] (used by "
+        "safe_distance); their bounds are fixed by the robot, declare them only to set a value."
+    )
     return "\n".join(lines) + "\n"

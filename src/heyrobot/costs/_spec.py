@@ -291,7 +291,8 @@ class CostSpec(_Frozen):
 
         The key covers the term names and their templates or (normalised) expressions, in
         order, and the parameter names in order; it ignores descriptions, values and bounds,
-        which change without a rebuild.
+        which change without a rebuild. Compare keys of normalised specs
+        (``CompiledCost.spec``, ``Behavior.spec``): normalising may add terms and parameters.
         """
         parts: list[object] = []
         for term in self.terms:
