@@ -856,7 +856,13 @@ def interpret_query(query: str) -> Features:
                     else:
                         feats.tasks.add("follow")
             elif name == "max_cue" and has_human_ref:
-                feats.tasks.add("maximize")
+                # "maximise the distance to people" or "as far as possible"; not "maximum comfort"
+                if (
+                    " " in tok.text
+                    or _has(window, "distance_noun")
+                    or (tok.text in {"flee", "escape"} and _has(window, "human"))
+                ):
+                    feats.tasks.add("maximize")
             elif name == "min_cue" and has_human_ref:
                 if _has(window, "human") or _has(window, "distance_noun"):
                     feats.tasks.add("minimize")
@@ -874,8 +880,6 @@ def interpret_query(query: str) -> Features:
                         feats.attract += strength
             elif name in {"perceive_word", "adapt_word"}:
                 feats.mentions.add(name)
-            elif name == "speed" and polarity == 0.0:
-                feats.mentions.add("speed")
         if tok.text in {"speed", "velocity", "pace", "tempo"}:
             _speed_word(feats, tokens, i)
 
