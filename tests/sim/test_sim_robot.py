@@ -192,6 +192,18 @@ def test_pedestrians_reach_their_goals_and_re_enter() -> None:
     assert len(seen) >= 15
 
 
+def test_wandering_pedestrians_reach_their_goals() -> None:
+    robot = make("open_crowd", seed=3)
+    robot.reset()
+    goals = robot.human_goals
+    for _ in range(300):
+        robot.step(Command.zero())
+    changed = np.any(robot.human_goals != goals, axis=1)
+    # In 30 s most of the 20 people reached at least one goal 3-25 m away at about 1.1 m/s.
+    assert changed.mean() > 0.7
+    assert robot.arrivals >= int(changed.sum())
+
+
 def test_the_person_to_follow_walks_its_route_and_stops() -> None:
     robot = make("follow", seed=1, humans=0)
     obs = robot.reset()

@@ -167,6 +167,7 @@ class SimRobot:
         self._steps = 0
         self._collision = False
         self._collisions = 0
+        self._arrivals = 0
         self._next_id = 0
         self._terminated = False
         self._ready = False
@@ -210,6 +211,17 @@ class SimRobot:
     def humans(self) -> tuple[HumanState, ...]:
         """The true state of every pedestrian."""
         return self._human_states(self._crowd.pos, self._crowd.vel, None)
+
+    @property
+    def human_goals(self) -> FloatArray:
+        """Where each pedestrian is walking to, ``(n, 2)``, in the order of :attr:`humans`."""
+        goals: FloatArray = self._crowd.goal.copy()
+        return goals
+
+    @property
+    def arrivals(self) -> int:
+        """How many times a pedestrian reached its goal in this episode."""
+        return self._arrivals
 
     @property
     def collisions(self) -> int:
@@ -262,6 +274,7 @@ class SimRobot:
         self._steps = 0
         self._collision = False
         self._collisions = 0
+        self._arrivals = 0
         self._terminated = False
         self._spawn_crowd()
         self._wall_dist = self._walls.point_distances(sx, sy)
@@ -295,6 +308,7 @@ class SimRobot:
         arrived = self._crowd.step(
             dt, self._walls, old_xy, self._config.robot_radius, self._world_rng
         )
+        self._arrivals += len(arrived)
         entered = [i for i in arrived.tolist() if self._arrive(i)]
         if entered:  # a re-entered person did not sweep across the world
             old_humans = old_humans.copy()
