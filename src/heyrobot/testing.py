@@ -5,7 +5,9 @@
 :class:`RobotContractError` naming the first check that failed and why. Each check is also
 available on its own::
 
+    from heyrobot.scenarios import make
     from heyrobot.testing import check_robot
+
     check_robot(make("corridor", seed=0))
 """
 
