@@ -672,6 +672,9 @@ _AVOID_HUMANS = re.compile(
 _AS_FAR_AS_POSSIBLE = re.compile(
     r"\bas (?:much|far|far away|distant) as (?:possible|you can)\b|\bat all costs\b"
 )
+_BARE_DISTANCE_NOUNS = frozenset(
+    "distance distances space clearance margin gap buffer room separation".split()
+)
 _PATH_WORDS = frozenset(
     "path route track trajectory lane reference centerline centreline line course".split()
 )
@@ -866,8 +869,12 @@ def interpret_query(query: str) -> Features:
             elif name == "min_cue" and has_human_ref:
                 if _has(window, "human") or _has(window, "distance_noun"):
                     feats.tasks.add("minimize")
-            elif name == "distance_noun" and (has_human_ref or _has([tok], "safe_cue")):
-                _distance(feats, tokens, i)
+            elif name == "distance_noun" and (
+                has_human_ref
+                or _has([tok], "safe_cue")
+                or (not has_human and tok.text in _BARE_DISTANCE_NOUNS)
+            ):
+                _distance(feats, tokens, i, anywhere=not has_human or _mentions(tokens, "between"))
             elif name == "near" and has_human_ref:
                 sign, strength = _modifiers(tokens, i)
                 if _has(_clause_window(tokens, i, 3, 4), "human") or _has(
@@ -1026,12 +1033,28 @@ def _rotation(feats: Features, tokens: Sequence[_Token], i: int, polarity: float
         feats.mentions.add("rotation")
 
 
-def _distance(feats: Features, tokens: Sequence[_Token], i: int) -> None:
+def _mentions(tokens: Sequence[_Token], word: str) -> bool:
+    return any(t.text == word for t in tokens)
+
+
+def _distance(
+    feats: Features, tokens: Sequence[_Token], i: int, *, anywhere: bool = False
+) -> None:
     window = _clause_window(tokens, i, 5, 5)
     left = _clause_window(tokens, i, 5, 0)
     sign, strength = _modifiers(tokens, i)
     text = tokens[i].text
-    if not _has(window, "human") and not _has([tokens[i]], "safe_cue") and text not in {
+    if anywhere:
+        # "more distance." / "more space between you and people": the object is implied or
+        # lies across a conjunction
+        if not (
+            _has(window, "more")
+            or _has(window, "less")
+            or _has(tokens, "human")
+            or _has([tokens[i]], "safe_cue")
+        ):
+            return
+    elif not _has(window, "human") and not _has([tokens[i]], "safe_cue") and text not in {
         "personal space", "safe distance", "safety distance", "wide berth"
     }:
         return
