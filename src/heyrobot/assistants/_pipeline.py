@@ -98,6 +98,8 @@ class Pipeline:
     two (three when the guess missed).
 
     The history of successful queries is kept (newest last) and shown to the assistants.
+    Speculative calls run on worker threads in no fixed order: script a
+    :class:`~heyrobot.llm.ScriptedClient` per response model (a mapping), not as one sequence.
 
     Args:
         llm: The language model every assistant uses.
