@@ -52,7 +52,7 @@ def _triplets(sp: ca.Sparsity) -> tuple[IntArray, IntArray]:
 
 
 def _assemble(n_rows: int, n_cols: int, parts: list[tuple[Any, IntArray, IntArray]]) -> Any:
-    """A sparse MX matrix from groups of (values, rows, cols) (values: MX column vectors)."""
+    """A sparse SX matrix from groups of (values, rows, cols) (values: SX column vectors)."""
     values = ca.vertcat(*[part[0] for part in parts])
     rows = np.concatenate([part[1] for part in parts])
     cols = np.concatenate([part[2] for part in parts])
@@ -60,7 +60,7 @@ def _assemble(n_rows: int, n_cols: int, parts: list[tuple[Any, IntArray, IntArra
     sp = ca.Sparsity.triplet(n_rows, n_cols, rows[order].tolist(), cols[order].tolist())
     if sp.nnz() != rows.shape[0]:  # pragma: no cover - internal invariant
         raise RuntimeError("duplicate entries in a structured derivative")
-    return ca.MX(sp, values[order.tolist()])
+    return ca.SX(sp, values[order.tolist()])
 
 
 def structured_derivatives(
@@ -76,11 +76,14 @@ def structured_derivatives(
     stage_objective: ca.Function,
     stage_constraints: ca.Function,
     dynamics: ca.Function,
-) -> tuple[ca.Function, ca.Function]:
-    """``jac_fg(x, p) -> (f, grad_f, g, jac_g)`` and ``hess_lag(x, p, lam_f, lam_g) -> H``.
+) -> tuple[dict[str, Any], ca.Function, ca.Function]:
+    """The problem in SX and its derivatives.
 
-    Both follow CasADi's nlpsol conventions for the options ``jac_fg`` and ``hess_lag`` of
-    ``sqpmethod``; ``g`` is stacked as described by :class:`ConstraintRows`.
+    Returns:
+        ``nlp`` (``x``, ``p``, ``f``, ``g`` as SX), ``jac_fg(x, p) -> (f, grad_f, g, jac_g)``
+        and ``hess_lag(x, p, lam_f, lam_g) -> H``, following CasADi's nlpsol conventions
+        for the ``sqpmethod`` options ``jac_fg`` and ``hess_lag``; ``g`` is stacked as
+        described by :class:`ConstraintRows`.
     """
     n = horizon
     nz_stage = nx + nu
@@ -106,10 +109,11 @@ def structured_derivatives(
     hess = ca.hessian(ell, zs)[0]
     cost_hess = ca.Function("stage_hess", [xs, us, col, glob, lam_f], [lam_f * hess])
 
-    # Symbolic problem inputs.
-    z = ca.MX.sym("x", n_z)
-    p = ca.MX.sym("p", n_p)
-    zm = ca.reshape(ca.vertcat(z, ca.MX.zeros(nu)), nz_stage, n + 1)
+    # Symbolic problem inputs, in SX: calling the mapped stage functions with SX arguments
+    # inlines them, so the result needs no expansion.
+    z = ca.SX.sym("x", n_z)
+    p = ca.SX.sym("p", n_p)
+    zm = ca.reshape(ca.vertcat(z, ca.SX.zeros(nu)), nz_stage, n + 1)
     x_mat = zm[:nx, :]
     u_all = zm[nx:, :]  # u = 0 at the terminal stage
     u_mat = u_all[:, :n]
@@ -133,7 +137,7 @@ def structured_derivatives(
     # d gap_k / d x_{k+1} = I
     parts.append(
         (
-            ca.MX(ca.DM.ones(n * nx)),
+            ca.SX(ca.DM.ones(n * nx)),
             (gap_rows[:, None] + eye_x).reshape(-1),
             ((ks[:, None] + 1) * nz_stage + eye_x).reshape(-1),
         )
@@ -148,7 +152,7 @@ def structured_derivatives(
         )
     )
     # initial state rows: d (x_0 - x_init) / d x_0 = I
-    parts.append((ca.MX(ca.DM.ones(nx)), rows.gap(0) + nx + eye_x, eye_x))
+    parts.append((ca.SX(ca.DM.ones(nx)), rows.gap(0) + nx + eye_x, eye_x))
     # own constraints of stages 1..N: d c_k / d x_k
     cr, cc = _triplets(con_jac.sparsity_out(1))
     own_rows = np.array([rows.own(int(k)) for k in ks + 1])
@@ -160,17 +164,18 @@ def structured_derivatives(
         )
     )
     jac_g = _assemble(rows.size, n_z, parts)
+    f = ca.sum2(ell_row)
     jac_fg = ca.Function(
         "jac_fg",
         [z, p],
-        [ca.sum2(ell_row), grad_f, g, jac_g],
+        [f, grad_f, g, jac_g],
         ["x", "p"],
         ["f", "grad_f_x", "g", "jac_g_x"],
     )
 
     # Hessian: block diagonal; the terminal block keeps only its states.
-    lf = ca.MX.sym("lam_f")
-    lg = ca.MX.sym("lam_g", rows.size)
+    lf = ca.SX.sym("lam_f")
+    lg = ca.SX.sym("lam_g", rows.size)
     blocks = cost_hess.map(n + 1)(x_mat, u_all, stages, globals_, ca.repmat(lf, 1, n + 1))
     hr, hc = _triplets(cost_hess.sparsity_out(0))
     k_all = np.arange(n + 1)
@@ -184,4 +189,4 @@ def structured_derivatives(
     hess_fn = ca.Function(
         "hess_lag", [z, p, lf, lg], [hess_lag], ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"]
     )
-    return jac_fg, hess_fn
+    return {"x": z, "p": p, "f": f, "g": g}, jac_fg, hess_fn

@@ -187,10 +187,6 @@ def _stage_objective(cost: CompiledCost, layout: ParameterLayout) -> ca.Function
     )
 
 
-_STRUCTURED_DERIVATIVES = True
-"""Give sqpmethod derivatives assembled from per-stage functions (fast to build)."""
-_EXPAND_DERIVATIVES = True
-"""Expand the structured derivative Functions to SX (faster evaluation)."""
 _EXPAND_FALLBACK = False
 """Expand the NLP for a fallback fatrop or ipopt (faster evaluation, but a build that takes
 several times longer)."""
@@ -328,10 +324,13 @@ def build_problem(
     opti = ca.Opti()
     xs: list[Any] = []
     us: list[Any] = []
-    for k in range(n + 1):
-        xs.append(opti.variable(NX))
+    for k in range(n + 1):  # stage by stage: (x_k, u_k) for k < N, then x_N
         if k < n:
-            us.append(opti.variable(NU))
+            stage_vars = opti.variable(NX + NU)
+            xs.append(stage_vars[:NX])
+            us.append(stage_vars[NX:])
+        else:
+            xs.append(opti.variable(NX))
     x_mat = ca.horzcat(*xs)  # (NX, N + 1)
     u_mat = ca.horzcat(*us)  # (NU, N)
     p = opti.parameter(layout.size)
@@ -375,53 +374,39 @@ def build_problem(
     # their own derivatives (fatrop, ipopt) differentiate this graph, which differentiates
     # each stage function once, instead of an expanded graph N times its size.
     nlp_mx = {"x": opti.x, "p": opti.p, "f": opti.f, "g": opti.g}
-    nlp_sx: list[dict[str, Any]] = []
+    structured: list[tuple[dict[str, Any], ca.Function, ca.Function]] = []
 
-    def expanded_nlp() -> dict[str, Any]:
-        """The NLP expanded to SX (for the solvers given structured derivatives)."""
-        if not nlp_sx:
-            fn = ca.Function("nlp", [opti.x, opti.p], [opti.f, opti.g]).expand()
-            z_sym = ca.SX.sym("z", opti.nx)
-            p_sym = ca.SX.sym("p", opti.np)
-            f_sx, g_sx = fn(z_sym, p_sym)
-            nlp_sx.append({"x": z_sym, "p": p_sym, "f": f_sx, "g": g_sx})
-        return nlp_sx[0]
+    def structured_problem() -> tuple[dict[str, Any], ca.Function, ca.Function]:
+        """The same problem assembled in SX from the stage functions, with derivatives."""
+        if not structured:
+            structured.append(
+                structured_derivatives(
+                    horizon=n,
+                    nx=NX,
+                    nu=NU,
+                    n_p=layout.size,
+                    x0_slice=layout.x0,
+                    glob_slice=slice(layout.x0.stop, layout.stages_start),
+                    stages_start=layout.stages_start,
+                    stride=layout.stride,
+                    stage_objective=stage_objective,
+                    stage_constraints=stage_constraints,
+                    dynamics=dyn,
+                )
+            )
+        return structured[0]
 
     equality = [bool(lo == hi) for lo, hi in zip(lbg, ubg, strict=True)]
-    cache: list[tuple[ca.Function, ca.Function]] = []
-
-    def derivatives() -> tuple[ca.Function, ca.Function]:
-        if not cache:
-            jac_fg, hess_lag = structured_derivatives(
-                horizon=n,
-                nx=NX,
-                nu=NU,
-                n_p=layout.size,
-                x0_slice=layout.x0,
-                glob_slice=slice(layout.x0.stop, layout.stages_start),
-                stages_start=layout.stages_start,
-                stride=layout.stride,
-                stage_objective=stage_objective,
-                stage_constraints=stage_constraints,
-                dynamics=dyn,
-            )
-            if _EXPAND_DERIVATIVES:
-                jac_fg, hess_lag = jac_fg.expand(), hess_lag.expand()
-            cache.append((jac_fg, hess_lag))
-        return cache[0]
-
     built: dict[str, ca.Function] = {}
     for name in dict.fromkeys(solvers):
         plugin, options = _solver_options(config, name)
         options["equality"] = equality
         if name == "rti":
-            if _STRUCTURED_DERIVATIVES:
-                options["jac_fg"], options["hess_lag"] = derivatives()
-            nlp = expanded_nlp()
+            nlp, options["jac_fg"], options["hess_lag"] = structured_problem()
         elif name == config.solver:
-            # The primary solver runs every tick: evaluate it as fast as possible.
-            nlp = expanded_nlp()
-            options["expand"] = False
+            # The primary solver runs every tick: give it the problem in SX (fast to
+            # evaluate); it builds its own derivatives.
+            nlp = structured_problem()[0]
         else:
             nlp = nlp_mx
             options["expand"] = _EXPAND_FALLBACK
@@ -438,7 +423,7 @@ def build_problem(
         collision_rows=collision_rows,
         gap_rows=gap_rows.astype(np.intp),
         nlp=nlp_mx,
-        derivatives=cache[0] if cache else None,
+        derivatives=structured[0][1:] if structured else None,
         lbx=lbx,
         ubx=ubx,
     )
