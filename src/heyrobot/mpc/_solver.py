@@ -513,12 +513,13 @@ class MPCSolver:
 
     # ---- solving --------------------------------------------------------------------
     def _attempt_order(self) -> list[SolverName]:
-        if self._converge_next and self._fallback is not None:
-            return [self._fallback]
-        order: list[SolverName] = [self._primary]
-        if self._fallback is not None:
-            order.append(self._fallback)
-        return order
+        """Warm: the primary solver, then the fallback. Cold (first tick, after a reset or a
+        failed tick): the converging fallback first, then the primary."""
+        if self._fallback is None:
+            return [self._primary]
+        if self._converge_next:
+            return [self._fallback, self._primary]
+        return [self._primary, self._fallback]
 
     def _call(self, name: SolverName, guess: FloatArray) -> tuple[float, float, float]:
         """Run one solver from ``guess``; the solution lands in ``self._z_out_pad``."""
