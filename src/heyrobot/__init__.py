@@ -27,8 +27,7 @@ from heyrobot.errors import CostSpecError, HeyRobotError
 if TYPE_CHECKING:
     from heyrobot import scenarios
     from heyrobot.costs import Behavior, CostSpec, ParamSpec, TermSpec
-    from heyrobot.llm import OpenAIClient
-    from heyrobot.llm.stub import StubClient
+    from heyrobot.llm import OpenAIClient, StubClient
     from heyrobot.mpc import MPCConfig, MPCSolver
     from heyrobot.navigator import Episode, Navigator, NavigatorConfig
     from heyrobot.robots.sim import SimRobot
@@ -60,7 +59,7 @@ _LAZY = {
     "ParamSpec": "heyrobot.costs",
     "TermSpec": "heyrobot.costs",
     "OpenAIClient": "heyrobot.llm",
-    "StubClient": "heyrobot.llm.stub",
+    "StubClient": "heyrobot.llm",
     "MPCConfig": "heyrobot.mpc",
     "MPCSolver": "heyrobot.mpc",
     "Episode": "heyrobot.navigator",

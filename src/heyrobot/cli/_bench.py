@@ -8,7 +8,7 @@ from typing import Any
 
 def register(commands: Any) -> None:
     """Add the ``bench`` subcommand and its benchmarks."""
-    from heyrobot.bench import mpc
+    from heyrobot.bench import assistants, mpc, sim
 
     parser: argparse.ArgumentParser = commands.add_parser(
         "bench", help="run a benchmark on this machine and print the figures"
@@ -16,6 +16,8 @@ def register(commands: Any) -> None:
     benches = parser.add_subparsers(dest="bench", metavar="BENCH", required=True)
     for name, module, text in (
         ("mpc", mpc, "closed-loop MPC in a 40 m corridor with pedestrians"),
+        ("sim", sim, "simulator step time with a crowd"),
+        ("assistants", assistants, "assistant pipeline: wall time and round trips per route"),
     ):
         sub = benches.add_parser(name, help=text, description=text)
         module.add_arguments(sub)

@@ -15,6 +15,7 @@ from heyrobot.llm._spec import SPEC_FORMS, from_spec
 from heyrobot.llm._types import CallStats, LLMClient, Message, image_mime_type
 from heyrobot.llm.openai import DEFAULT_BASE_URL, OpenAIClient, ResponseFormat, parse_retry_after
 from heyrobot.llm.scripted import ScriptedClient, ScriptedRequest, ScriptedResponse
+from heyrobot.llm.stub import StubClient
 
 __all__ = [
     "CallStats",
@@ -29,6 +30,7 @@ __all__ = [
     "ScriptedClient",
     "ScriptedRequest",
     "ScriptedResponse",
+    "StubClient",
     "from_spec",
     "image_mime_type",
     "list_prompts",
