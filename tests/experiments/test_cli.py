@@ -43,3 +43,14 @@ def test_workers_and_scheduler_are_exclusive(capsys: pytest.CaptureFixture[str])
     with pytest.raises(SystemExit):
         parse(["reproduce", "navigation", "--workers", "2", "--scheduler", "tcp://x:1"])
     assert "not allowed with" in capsys.readouterr().err
+
+
+def test_tasks_one_seed_writes_the_figure(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = parse(["reproduce", "tasks", "--seed", "1", "--max-time", "3", "--out",
+                  str(tmp_path)])
+    assert args.run(args) == 0
+    out = capsys.readouterr().out
+    assert "| Follow the reference path. | 1 | update |" in out
+    assert (tmp_path / "tasks.png").read_bytes()[:4] == b"\x89PNG"
