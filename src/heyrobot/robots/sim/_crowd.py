@@ -22,7 +22,7 @@ pedestrian its first leg and, on arrival, the next one, possibly re-entering it 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -126,6 +126,16 @@ class PedestrianFlow(Protocol):
         ...
 
 
+@dataclass(frozen=True, kw_only=True)
+class _PairConstants:
+    strength: FloatArray = field(default_factory=lambda: np.zeros(0))
+    inv_range: FloatArray = field(default_factory=lambda: np.zeros(0))
+    rsum: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
+    w0: FloatArray = field(default_factory=lambda: np.zeros(0))
+    w1: FloatArray = field(default_factory=lambda: np.zeros(0))
+    buffer: ComplexArray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.complex128))
+
+
 class Crowd:
     """The state of all pedestrians and one social-force step over them, vectorised."""
 
@@ -144,15 +154,14 @@ class Crowd:
         self.ids: NDArray[np.int64] = np.zeros(0, dtype=np.int64)
         self.group: NDArray[np.int64] = np.zeros(0, dtype=np.int64)
         self._wall_cache: tuple[ComplexArray, FloatArray] | None = None
-        self._pair_key: tuple[int, float] | None = None
-        self._bodies: ComplexArray = np.zeros(1, dtype=np.complex128)
+        self._pair_key: tuple[int, float, int] | None = None
+        self._pair = _PairConstants()
         self._vmax: FloatArray = np.zeros(0)
         self._vmax_max = 0.0
         self.robot_gap = np.inf
         """Smallest surface distance between a person and the robot at the last step's start."""
         self.max_move = 0.0
         """Upper bound on how far anyone moved in the last step [m]."""
-        self._pair: tuple[FloatArray, FloatArray, FloatArray] = (np.zeros(0),) * 3
 
     def __len__(self) -> int:
         return int(self.z.shape[0])
@@ -201,20 +210,45 @@ class Crowd:
         self.stop[i] = leg.stop
         self.parked[i] = False
 
-    def _pair_constants(self, robot_radius: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Per-column strength, inverse range and radius sums for people plus the robot."""
+    def _pair_constants(self, robot_radius: float, walls: int) -> _PairConstants:
+        """Per-column constants of the interaction matrix: people, the robot, then walls."""
         n = len(self)
-        key = (n, robot_radius)
+        key = (n, robot_radius, walls)
         if self._pair_key != key:
             prm = self.params
-            strength = np.full(n + 1, prm.pedestrian_strength)
-            strength[n] = prm.robot_strength
-            inv_range = np.full(n + 1, 1.0 / prm.pedestrian_range)
-            inv_range[n] = 1.0 / prm.robot_range
-            rsum = self.radius[:, None] + np.append(self.radius, robot_radius)
-            self._pair = (strength, inv_range, rsum)
+            c1 = 0.5 * (1.0 - prm.anisotropy)  # w(phi) = c0 + c1 cos(phi)
+            strength = np.concatenate(
+                [
+                    np.full(n, prm.pedestrian_strength),
+                    [prm.robot_strength],
+                    np.full(walls, prm.wall_strength),
+                ]
+            )
+            inv_range = 1.0 / np.concatenate(
+                [
+                    np.full(n, prm.pedestrian_range),
+                    [prm.robot_range],
+                    np.full(walls, prm.wall_range),
+                ]
+            )
+            # Radius sums: person-person, person-robot; for walls only the person's radius.
+            others = np.concatenate([self.radius, [robot_radius]])
+            rsum = np.concatenate(
+                [self.radius[:, None] + others, np.repeat(self.radius[:, None], walls, axis=1)],
+                axis=1,
+            )
+            # Walls repel whatever the person's heading (no anisotropy).
+            w0 = np.concatenate([np.full(n + 1, prm.anisotropy + c1), np.ones(walls)])
+            w1 = np.concatenate([np.full(n + 1, c1), np.zeros(walls)])
+            self._pair = _PairConstants(
+                strength=strength,
+                inv_range=inv_range,
+                rsum=rsum,
+                w0=w0,
+                w1=w1,
+                buffer=np.zeros((n, n + 1 + walls), dtype=np.complex128),
+            )
             self._pair_key = key
-            self._bodies = np.zeros(n + 1, dtype=np.complex128)
         return self._pair
 
     def invalidate(self) -> None:
@@ -242,8 +276,6 @@ class Crowd:
         r = self.radius
         z = self.z
         vz = self.vz.copy()
-        c1 = 0.5 * (1.0 - prm.anisotropy)  # w(phi) = c0 + c1 cos(phi)
-        c0 = prm.anisotropy + c1
 
         to_goal = self.gz - z
         dist_goal = np.abs(to_goal)
@@ -255,33 +287,32 @@ class Crowd:
             speed = np.where(self.stop, np.minimum(speed, dist_goal), speed)
         fz = (speed * ez - vz) * (1.0 / prm.tau)
 
-        # Other pedestrians and the robot (the last column) in one pass over all pairs.
-        strength, inv_range, rsum = self._pair_constants(robot_radius)
-        bodies = self._bodies
-        bodies[:n] = z
-        bodies[n] = complex(float(robot_xy[0]), float(robot_xy[1]))
-        dz = z[:, None] - bodies  # dz[i, j] = p_i - p_j
+        # One interaction matrix: column j < n is person j, column n the robot, then one
+        # column per wall (its closest point to each person).
+        nwalls = len(walls)
+        pc = self._pair_constants(robot_radius, nwalls)
+        dz = pc.buffer  # dz[i, j] = p_i - p_j
+        robot = complex(float(robot_xy[0]), float(robot_xy[1]))
+        np.subtract(z[:, None], z, out=dz[:, :n])
+        np.subtract(z, robot, out=dz[:, n])
+        if nwalls:
+            cz, wd = self._wall_cache if self._wall_cache is not None else walls.closest(z)
+            dz[:, n + 1 :] = cz
+            wall_min = wd.min(axis=1)
         d = np.abs(dz)
-        d.ravel()[:: n + 2] = np.inf  # nobody repels itself
+        d.ravel()[:: n + 2 + nwalls] = np.inf  # nobody repels itself
         np.maximum(d, 1e-9, out=d)
         inv_d = 1.0 / d
-        gap = d - rsum  # surface-to-surface distances
+        gap = d - pc.rsum  # surface-to-surface distances
         gap_min = float(gap[:, :n].min()) if n > 1 else np.inf
         self.robot_gap = float(gap[:, n].min())
-        gap *= -inv_range
+        gap *= -pc.inv_range
         mag = np.exp(gap, out=gap)
         # cos(phi_ij) = e_i . (p_j - p_i) / d_ij = -Re(dz_ij conj(e_i)) / d_ij
         proj = (dz * ez_conj[:, None]).real
-        mag *= (c0 - c1 * proj * inv_d) * (strength * inv_d)
+        proj *= inv_d
+        mag *= (pc.w0 - pc.w1 * proj) * (pc.strength * inv_d)
         fz += (mag * dz).sum(axis=1)
-
-        nwalls = len(walls)
-        if nwalls:
-            cz, wd = self._wall_cache if self._wall_cache is not None else walls.closest(z)
-            wd = np.maximum(wd, 1e-9)
-            wmag = np.exp((r[:, None] - wd) * (1.0 / prm.wall_range)) / wd
-            fz += (wmag * cz).sum(axis=1) * prm.wall_strength
-            wall_min = wd.min(axis=1)
 
         if prm.fluctuation_std > 0.0:
             fz += rng.normal(0.0, prm.fluctuation_std, size=2 * n).view(np.complex128)
@@ -306,7 +337,7 @@ class Crowd:
             dz = new[:, None] - new
             d = np.abs(dz)
             d.ravel()[:: n + 1] = np.inf
-            overlap = rsum[:, :n] - d
+            overlap = pc.rsum[:, :n] - d
             if overlap.max() > 0.0:
                 np.maximum(overlap, 0.0, out=overlap)
                 new += (overlap / d * dz).sum(axis=1) * 0.5
