@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import subprocess
+import sys
 
 import pytest
 
@@ -98,3 +100,12 @@ def test_public_surface_is_sorted_and_complete(module: object) -> None:
         obj = getattr(module, name)
         if inspect.isclass(obj) or inspect.isfunction(obj):
             assert obj.__doc__, name
+
+
+def test_importing_the_simulator_does_not_import_matplotlib() -> None:
+    code = (
+        "import sys, heyrobot.scenarios, heyrobot.metrics, heyrobot.testing, heyrobot.bench.sim;"
+        "print('matplotlib' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
