@@ -116,85 +116,90 @@ def safe_flight_corridor(
     n_seeds = c.shape[0]
     n_planes = n_halfspaces - BOX_ROWS
     out = np.zeros((n_seeds, n_halfspaces, 3))
-    out[:, :, 2] = 1.0
-
-    start = obstacles[:, 0, :]  # (M, 2)
-    direction = obstacles[:, 1, :] - start  # (M, 2)
-    length2 = np.einsum("mj,mj->m", direction, direction)
-    safe_length2 = np.where(length2 > _EPS * _EPS, length2, 1.0)
-    # Unit normal of each segment (for a seed lying exactly on it); (1, 0) for points.
-    seg_normal = np.stack([-direction[:, 1], direction[:, 0]], axis=1)
-    seg_normal_len = np.hypot(seg_normal[:, 0], seg_normal[:, 1])
-    seg_normal = np.where(
-        seg_normal_len[:, None] > _EPS,
-        seg_normal / np.maximum(seg_normal_len, _EPS)[:, None],
-        np.array([1.0, 0.0]),
-    )
-
-    # Remaining piece of obstacle m for seed s: parameters [t0, t1] on the segment.
-    t0 = np.zeros((n_seeds, obstacles.shape[0]))
-    t1 = np.ones((n_seeds, obstacles.shape[0]))
-    # Pieces outside the initial box are excluded by it already.
-    lo = c - box_half_width
-    hi = c + box_half_width
-    seg_lo = np.minimum(obstacles[:, 0, :], obstacles[:, 1, :])
-    seg_hi = np.maximum(obstacles[:, 0, :], obstacles[:, 1, :])
-    alive = np.all(
-        (seg_hi[None, :, :] >= lo[:, None, :]) & (seg_lo[None, :, :] <= hi[:, None, :]), axis=2
-    )
-    rel = c[:, None, :] - start[None, :, :]  # (S, M, 2)
-    proj = np.einsum("smj,mj->sm", rel, direction) / safe_length2
-    rows = np.arange(n_seeds)
-
-    def closest() -> tuple[FloatArray, FloatArray, NDArray[np.intp]]:
-        t = np.clip(proj, t0, t1)
-        q = start[None, :, :] + t[:, :, None] * direction[None, :, :]
-        d2 = np.sum((q - c[:, None, :]) ** 2, axis=2)
-        d2 = np.where(alive, d2, np.inf)
-        best = np.argmin(d2, axis=1) if d2.shape[1] else np.zeros(n_seeds, dtype=np.intp)
-        if d2.shape[1] == 0:
-            return np.full(n_seeds, np.inf), np.zeros((n_seeds, 2)), best
-        return d2[rows, best], q[rows, best], best
-
-    for j in range(n_planes):
-        if obstacles.shape[0] == 0 or not np.any(alive):
-            break
-        d2, q, best = closest()
-        active = np.isfinite(d2)
-        diff = q - c
-        dist = np.sqrt(np.where(active, d2, 0.0))
-        normal = np.where(
-            (dist > _EPS)[:, None], diff / np.maximum(dist, _EPS)[:, None], seg_normal[best]
-        )
-        b = np.einsum("sj,sj->s", normal, q)
-        out[active, j, 0:2] = normal[active]
-        out[active, j, 2] = b[active]
-        # Clip every remaining piece to the open side a . p < b of the new halfspace.
-        fa = np.einsum("sj,mj->sm", normal, start) - b[:, None]  # value at t = 0
-        fd = np.einsum("sj,mj->sm", normal, direction)  # slope in t
-        f0 = fa + fd * t0
-        f1 = fa + fd * t1
-        inside0 = f0 < -_EPS
-        inside1 = f1 < -_EPS
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_cut = np.where(np.abs(fd) > 0.0, -fa / fd, 0.0)
-        new_t0 = np.where(inside0, t0, np.where(inside1, t_cut, t0))
-        new_t1 = np.where(inside1, t1, np.where(inside0, t_cut, t1))
-        keep = (inside0 | inside1) & active[:, None]
-        keep[rows[active], best[active]] = False
-        alive &= keep | ~active[:, None]
-        t0 = np.where(alive, new_t0, t0)
-        t1 = np.where(alive, new_t1, t1)
-
+    out[:, :n_planes, 2] = 1.0
+    cx = c[:, 0:1]  # (S, 1)
+    cy = c[:, 1:2]
     half = np.full(n_seeds, float(box_half_width))
-    if obstacles.shape[0] and np.any(alive):
-        d2, _, _ = closest()
-        remaining = np.isfinite(d2)
-        shrunk = np.sqrt(np.where(remaining, d2, 0.0)) / math.sqrt(2.0) * (1.0 - 1e-6)
-        half = np.where(remaining, np.minimum(half, shrunk), half)
+
+    if obstacles.shape[0]:
+        ax = obstacles[:, 0, 0]
+        ay = obstacles[:, 0, 1]
+        dx = obstacles[:, 1, 0] - ax
+        dy = obstacles[:, 1, 1] - ay
+        length2 = dx * dx + dy * dy
+        point_like = length2 <= _EPS * _EPS
+        # Normal of each segment, for a seed lying exactly on it; (1, 0) for points.
+        seg_len = np.sqrt(length2)
+        nlen = np.where(point_like, 1.0, seg_len)
+        seg_nx = np.where(point_like, 1.0, -dy / nlen)
+        seg_ny = np.where(point_like, 0.0, dx / nlen)
+        # Pieces wholly outside the initial box are excluded by it already.
+        w = float(box_half_width)
+        alive = (
+            (np.maximum(ax, ax + dx) >= cx - w)
+            & (np.minimum(ax, ax + dx) <= cx + w)
+            & (np.maximum(ay, ay + dy) >= cy - w)
+            & (np.minimum(ay, ay + dy) <= cy + w)
+        )  # (S, M)
+        # The remaining piece of obstacle m for seed s is [t0, t1] on the segment.
+        t0 = np.zeros(alive.shape)
+        t1 = np.ones(alive.shape)
+        proj = ((cx - ax) * dx + (cy - ay) * dy) / np.where(point_like, 1.0, length2)
+        rows = np.arange(n_seeds)
+
+        def closest() -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.intp]]:
+            t = np.minimum(np.maximum(proj, t0), t1)
+            ex = ax + t * dx - cx
+            ey = ay + t * dy - cy
+            d2 = np.where(alive, ex * ex + ey * ey, np.inf)
+            best = np.argmin(d2, axis=1)
+            return d2[rows, best], ex[rows, best], ey[rows, best], best
+
+        for j in range(n_planes):
+            if not alive.any():
+                break
+            d2, ex, ey, best = closest()
+            active = d2 < np.inf
+            dist = np.sqrt(np.where(active, d2, 1.0))
+            on_it = dist <= _EPS
+            dist = np.where(on_it, 1.0, dist)
+            nx = np.where(on_it, seg_nx[best], ex / dist)
+            ny = np.where(on_it, seg_ny[best], ey / dist)
+            b = nx * (ex + c[:, 0]) + ny * (ey + c[:, 1])
+            out[active, j, 0] = nx[active]
+            out[active, j, 1] = ny[active]
+            out[active, j, 2] = b[active]
+            # Keep of every piece only its part on the open side a . p < b.
+            fa = nx[:, None] * ax + ny[:, None] * ay - b[:, None]  # value at t = 0
+            fd = nx[:, None] * dx + ny[:, None] * dy  # slope in t
+            f0 = fa + fd * t0
+            f1 = fa + fd * t1
+            in0 = f0 < -_EPS
+            in1 = f1 < -_EPS
+            # Cut where exactly one end is inside (then the slope is not zero).
+            cut0 = in1 & ~in0
+            cut1 = in0 & ~in1
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t_cut = -fa / np.where(cut0 | cut1, fd, 1.0)
+            t0 = np.where(cut0, t_cut, t0)
+            t1 = np.where(cut1, t_cut, t1)
+            keep = in0 | in1
+            keep[rows, best] = False  # the piece that defined the plane is excluded
+            alive &= keep | ~active[:, None]
+
+        if alive.any():
+            d2, _, _, _ = closest()
+            remaining = d2 < np.inf
+            shrunk = np.sqrt(np.where(remaining, d2, 0.0)) / math.sqrt(2.0) * (1.0 - 1e-6)
+            half = np.where(remaining, np.minimum(half, shrunk), half)
+
     box = out[:, n_planes:, :]
-    box[:, 0] = np.column_stack([np.ones(n_seeds), np.zeros(n_seeds), c[:, 0] + half])
-    box[:, 1] = np.column_stack([-np.ones(n_seeds), np.zeros(n_seeds), -(c[:, 0] - half)])
-    box[:, 2] = np.column_stack([np.zeros(n_seeds), np.ones(n_seeds), c[:, 1] + half])
-    box[:, 3] = np.column_stack([np.zeros(n_seeds), -np.ones(n_seeds), -(c[:, 1] - half)])
+    box[:, 0, 0] = 1.0
+    box[:, 1, 0] = -1.0
+    box[:, 2, 1] = 1.0
+    box[:, 3, 1] = -1.0
+    box[:, 0, 2] = c[:, 0] + half
+    box[:, 1, 2] = half - c[:, 0]
+    box[:, 2, 2] = c[:, 1] + half
+    box[:, 3, 2] = half - c[:, 1]
     return out
