@@ -7,7 +7,7 @@ also derives from it (a bad cost specification *is* a ``ValueError``)::
     HeyRobotError
     ├── ConfigError(ValueError)          invalid configuration value or option
     ├── CostSpecError(ValueError)        a cost specification or expression was rejected
-    ├── SolverError                      the MPC was misused (shapes, unknown names) or failed to build
+    ├── SolverError                      the MPC was misused (shapes, names) or failed to build
     ├── RobotError                       a robot backend failed
     │   └── RobotLinkError               the link to a real robot was lost
     ├── ScenarioError(ValueError)        unknown scenario or bad scenario option

@@ -23,6 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     from heyrobot.cli._bench import register as register_bench
     from heyrobot.cli._cost import register as register_cost
     from heyrobot.cli._demo import register as register_demo
+    from heyrobot.cli._reproduce import register as register_reproduce
 
     parser = argparse.ArgumentParser(
         prog="heyrobot",
@@ -35,6 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
     register_cost(commands)
     register_demo(commands)
     register_bench(commands)
+    register_reproduce(commands)
     return parser
 
 
