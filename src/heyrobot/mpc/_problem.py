@@ -203,7 +203,7 @@ def _solver_options(config: MPCConfig, name: SolverName) -> tuple[str, dict[str,
                 "print_level": 0,
                 "tol": config.tol,
                 "max_iter": config.max_iter,
-                "mu_init": 1e-2,
+                "mu_init": 1e-1,
             },
         }
     if name == "ipopt":
@@ -215,7 +215,7 @@ def _solver_options(config: MPCConfig, name: SolverName) -> tuple[str, dict[str,
                 "tol": config.tol,
                 "max_iter": config.max_iter,
                 "warm_start_init_point": "yes",
-                "mu_init": 1e-2,
+                "mu_init": 1e-1,
             },
         }
     return "sqpmethod", {

@@ -513,11 +513,13 @@ class MPCSolver:
 
     # ---- solving --------------------------------------------------------------------
     def _attempt_order(self) -> list[SolverName]:
-        """Warm: the primary solver, then the fallback. Cold (first tick, after a reset or a
-        failed tick): the converging fallback first, then the primary."""
+        """Warm: the primary solver, then the fallback. After a failed tick: the converging
+        fallback first, then the primary. With no warm start at all (first tick, after a
+        reset) RTI is iterated first (cheap from the constant-velocity guess), then the
+        fallback."""
         if self._fallback is None:
             return [self._primary]
-        if self._converge_next:
+        if self._converge_next and self._prev_z is not None:
             return [self._fallback, self._primary]
         return [self._primary, self._fallback]
 
