@@ -39,7 +39,9 @@ _RTI_GAP_TOL = 0.05
 _CONVERGED_GAP_TOL = 1e-3
 """Largest dynamics defect of a plan from a converging solver."""
 _COLD_RTI_ITERATIONS = 10
-"""RTI iterations at a cold start when no converging fallback solver is configured."""
+"""RTI iterations at a cold start (or after a failed tick) before the plan is checked."""
+_FALLBACK_EVERY = 3
+"""While ticks keep failing, the converging fallback runs on every third failed tick."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -234,6 +236,7 @@ class MPCSolver:
         self._prev_z: FloatArray | None = None
         self._prev_inputs: FloatArray | None = None
         self._converge_next = True
+        self._failed_ticks = 0
         self.build_time_s = time.perf_counter() - start
         """Time it took to compile the cost and build the solver(s) [s]."""
         logger.debug("built MPC (%s) in %.1f ms", ", ".join(names), 1e3 * self.build_time_s)
@@ -280,6 +283,7 @@ class MPCSolver:
         self._polyline = other._polyline
         self._path_points = other._path_points
         self._converge_next = other._converge_next
+        self._failed_ticks = other._failed_ticks
 
     def reset_warm_start(self) -> None:
         """Forget the previous plan; the next tick starts cold (and uses the fallback)."""
@@ -288,6 +292,7 @@ class MPCSolver:
         self._polyline = None
         self._path_points = None
         self._converge_next = True
+        self._failed_ticks = 0
 
     def solve(
         self, state: FloatArray | RobotState, context: MPCContext, behavior: Behavior
@@ -324,9 +329,11 @@ class MPCSolver:
             iterations += attempt.iterations
             if attempt.ok:
                 self._converge_next = False
+                self._failed_ticks = 0
                 return self._plan_from_z(attempt, name, iterations, start)
             attempts.append(f"{name}: {attempt.message}")
         self._converge_next = True
+        self._failed_ticks += 1
         reason = "; ".join(attempts) or "no solver attempted"
         logger.debug("MPC solvers failed (%s)", reason)
         return self._fallback_plan(x0, iterations, start, reason)
@@ -516,8 +523,12 @@ class MPCSolver:
         """Warm: the primary solver, then the fallback. After a failed tick: the converging
         fallback first, then the primary. With no warm start at all (first tick, after a
         reset) RTI is iterated first (cheap from the constant-velocity guess), then the
-        fallback."""
+        fallback. While ticks keep failing (typically an infeasible problem, where an
+        interior-point fallback spends tens of milliseconds before giving up), the fallback
+        runs only on every ``_FALLBACK_EVERY``-th failed tick."""
         if self._fallback is None:
+            return [self._primary]
+        if self._failed_ticks and self._failed_ticks % _FALLBACK_EVERY:
             return [self._primary]
         if self._converge_next and self._prev_z is not None:
             return [self._fallback, self._primary]
@@ -541,11 +552,18 @@ class MPCSolver:
         iterations = 0
         z = guess
         try:
+            previous = math.inf
             for _ in range(repeats):
                 cost, violation, gap = self._call(name, z)
                 z = self._z_out_pad.copy()
-                if name == "rti":
-                    iterations += self._config.rti_iterations
+                if name != "rti":
+                    break
+                iterations += self._config.rti_iterations
+                # Iterated RTI stops once the iterate is usable, or when the collision
+                # violation stops shrinking (an infeasible QP will not recover).
+                if (violation <= tol and gap <= _RTI_GAP_TOL) or violation > 0.9 * previous:
+                    break
+                previous = max(violation, tol)
         except RuntimeError as exc:
             return _Attempt(guess, math.nan, iterations, False, f"raised {exc}")
         if name == "rti":
