@@ -195,3 +195,18 @@ def test_rebuild_keeps_warm_start_and_reports_build_time(
     plan = new.solve(np.zeros(4), context, behavior)
     assert plan.status == "optimal"
     assert plan.solver == new.config.solver  # warm: the primary solver ran directly
+
+
+def test_repeated_infeasible_ticks_run_the_fallback_every_third_tick(
+    path_solver: MPCSolver, path_behavior: Behavior
+) -> None:
+    humans = np.tile(np.array([0.1, 0.0]), (N + 1, 1, 1))
+    context = MPCContext(humans=humans, path=np.array([[0.0, 0.0], [10.0, 0.0]]))
+    path_solver.reset_warm_start()
+    messages = []
+    for _ in range(4):
+        plan = path_solver.solve(np.array([0.0, 0.0, 0.0, 0.0]), context, path_behavior)
+        assert plan.status == "brake"
+        messages.append(plan.message)
+    uses_fallback = ["fatrop" in message for message in messages]
+    assert uses_fallback == [True, False, False, True]
