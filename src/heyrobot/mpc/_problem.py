@@ -1,12 +1,17 @@
 """Transcription of the MPC problem with CasADi Opti (direct multiple shooting).
 
 The decision variables are declared stage by stage (``x0, u0, x1, u1, ..., xN``) and the
-constraints are added in stage order (gap-closing constraint, then the stage's own
-constraints), the layout fatrop's and hpipm's structure detection need. Every quantity that
-changes per tick or per query lives in one parameter vector whose layout is
-:class:`ParameterLayout`; the problem is turned into plain CasADi Functions with
-``nlpsol`` directly from Opti's variables, parameters, objective and constraints, so a tick
-calls the solver through a zero-copy buffer with no Opti (or wrapper) overhead.
+constraints are one vector in stage order (gap-closing rows, then the stage's own rows), the
+layout fatrop's and hpipm's structure detection need; speed and input bounds are bounds on
+the variables. The stage cost, the dynamics and the stage constraints are CasADi Functions
+mapped over the horizon. Every quantity that changes per tick or per query lives in one
+parameter vector whose layout is :class:`ParameterLayout`.
+
+The solvers are ``nlpsol`` instances built directly from the problem (no ``Opti.solve`` or
+``Opti.to_function`` wrapper), so a tick calls them through a zero-copy buffer: the RTI
+solver from the same problem assembled in SX with structured derivatives
+(:mod:`heyrobot.mpc._derivatives`), fatrop or ipopt from Opti's MX problem (as a fallback:
+cheap to build) or from the SX problem (as the primary solver: fast to evaluate).
 """
 
 from __future__ import annotations

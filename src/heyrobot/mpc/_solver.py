@@ -217,17 +217,11 @@ class MPCSolver:
         self._v_active = self._stages[:, layout.human_active]
         self._v_hs = self._stages[:, layout.halfspaces].reshape(n + 1, n_hs, 3)
         self._v_seg = self._stages[:, layout.segment]
-        for view in (self._v_hxy, self._v_hs):
-            if view.size and not np.shares_memory(
-                view, self._p
-            ):  # pragma: no cover - numpy invariant
-                raise SolverError("internal error: parameter views must not copy")
         self._half = np.zeros((n + 1, k_h))
         self._guess = np.zeros((n + 1, NX + NU))
         self._guess_flat = self._guess.reshape(-1)
         self._parked_inv_r2 = 1.0 / config.min_distance**2
         self._active_count = -1
-        self._hs_trivial = False
         self._v_hs[:, :, 2] = _TRIVIAL_B
         self._hs_trivial = True
         self._behavior: Behavior | None = None
@@ -286,7 +280,8 @@ class MPCSolver:
         self._failed_ticks = other._failed_ticks
 
     def reset_warm_start(self) -> None:
-        """Forget the previous plan; the next tick starts cold (and uses the fallback)."""
+        """Forget the previous plan; the next tick starts cold (iterated RTI from a
+        constant-velocity guess, then the fallback)."""
         self._prev_z = None
         self._prev_inputs = None
         self._polyline = None
