@@ -266,3 +266,20 @@ def test_invalid_configuration_raises_config_error() -> None:
         Scene(success="path_end", task=TaskContext())
     with pytest.raises(ConfigError, match=">= 0"):
         ObservationNoise(human_position_std=-1.0)
+
+
+def test_obstacles_follow_the_robot() -> None:
+    robot = make("corridor", seed=0, obstacle_radius=5.0)
+    obs = robot.reset()
+    for _ in range(60):
+        obs = robot.step(Command(a=1.0, omega=0.0))
+    x = obs.robot.x
+    # The two long walls are always near; the end walls at x = 0 and x = 40 only within 5 m.
+    expected = 2 + (x < 5.0) + (x > 35.0)
+    assert len(obs.obstacles) == expected
+    segments = robot.scene.all_segments
+    a, b = segments[:, 0], segments[:, 1]
+    p = np.array([obs.robot.x, obs.robot.y])
+    t = np.clip(np.einsum("mi,mi->m", p - a, b - a) / np.einsum("mi,mi->m", b - a, b - a), 0, 1)
+    near = np.hypot(*(p - (a + t[:, None] * (b - a))).T) < 5.0
+    np.testing.assert_array_equal(obs.obstacles, segments[near])

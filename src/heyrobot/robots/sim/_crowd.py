@@ -134,6 +134,7 @@ class _PairConstants:
     w0: FloatArray = field(default_factory=lambda: np.zeros(0))
     w1: FloatArray = field(default_factory=lambda: np.zeros(0))
     buffer: ComplexArray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.complex128))
+    probe: ComplexArray = field(default_factory=lambda: np.zeros(0, dtype=np.complex128))
 
 
 class Crowd:
@@ -162,6 +163,8 @@ class Crowd:
         """Smallest surface distance between a person and the robot at the last step's start."""
         self.max_move = 0.0
         """Upper bound on how far anyone moved in the last step [m]."""
+        self.robot_wall_dist: FloatArray | None = None
+        """The robot's distance to each wall at the end of the last step (see ``step``)."""
 
     def __len__(self) -> int:
         return int(self.z.shape[0])
@@ -247,6 +250,7 @@ class Crowd:
                 w0=w0,
                 w1=w1,
                 buffer=np.zeros((n, n + 1 + walls), dtype=np.complex128),
+                probe=np.zeros(n + 1, dtype=np.complex128),
             )
             self._pair_key = key
         return self._pair
@@ -263,13 +267,20 @@ class Crowd:
         robot_xy: FloatArray,
         robot_radius: float,
         rng: np.random.Generator,
+        robot_next: complex | None = None,
     ) -> NDArray[np.intp]:
         """Advance every pedestrian by ``dt``; return the indices that reached their goal.
+
+        People react to the robot at ``robot_xy`` (its position at the start of the step).
+        If ``robot_next`` (its position at the end of the step, ``x + iy``) is given, the
+        robot's distances to the walls are computed along with the people's and left in
+        :attr:`robot_wall_dist`.
 
         Positions and vectors are handled as complex numbers ``x + iy``, which halves the
         number of array operations (the step is dominated by per-call overhead).
         """
         n = len(self)
+        self.robot_wall_dist = None
         if n == 0:
             return np.zeros(0, dtype=np.intp)
         prm = self.params
@@ -357,7 +368,15 @@ class Crowd:
                     back = idx[crossed]
                     new[back] = z[back]
                     vz[back] = 0.0
-            cz, wd = walls.closest(new)
+            if robot_next is not None:
+                probe = pc.probe
+                probe[:n] = new
+                probe[n] = robot_next
+                cz, wd = walls.closest(probe)
+                self.robot_wall_dist = wd[n]
+                cz, wd = cz[:n], wd[:n]
+            else:
+                cz, wd = walls.closest(new)
             penetration = r[:, None] - wd
             if penetration.max() > 0.0:
                 np.maximum(penetration, 0.0, out=penetration)

@@ -305,8 +305,14 @@ class SimRobot:
         self._state = self._model.step(self._state, np.array([command.a, command.omega]), dt)
         self._omega = max(-omega_max, min(omega_max, command.omega))
 
-        arrived = self._crowd.step(
-            dt, self._walls, old_xy, self._config.robot_radius, self._world_rng
+        crowd = self._crowd
+        arrived = crowd.step(
+            dt,
+            self._walls,
+            old_xy,
+            self._config.robot_radius,
+            self._world_rng,
+            robot_next=complex(self._state[0], self._state[1]),
         )
         self._arrivals += len(arrived)
         entered = [i for i in arrived.tolist() if self._arrive(i)]
@@ -316,7 +322,13 @@ class SimRobot:
         self._steps += 1
         self._time = self._steps * dt
 
-        self._wall_dist = self._walls.point_distances(float(self._state[0]), float(self._state[1]))
+        measured = crowd.robot_wall_dist
+        if measured is not None:  # measured along with the people's
+            self._wall_dist = measured
+        else:
+            self._wall_dist = self._walls.point_distances(
+                float(self._state[0]), float(self._state[1])
+            )
         contact = self._contact(old_xy, old_humans, self._wall_dist)
         if contact and not self._collision:
             self._collisions += 1
