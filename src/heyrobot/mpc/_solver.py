@@ -133,7 +133,7 @@ def _state_vector(state: FloatArray | RobotState) -> FloatArray:
         x = np.asarray(state, dtype=float).reshape(-1)
     except (TypeError, ValueError) as exc:
         raise SolverError(f"state must be (x, y, theta, v) or a RobotState: {exc}") from exc
-    if x.shape != (4,) or not np.all(np.isfinite(x)):
+    if x.shape != (4,) or not math.isfinite(x[0] + x[1] + x[2] + x[3]):
         raise SolverError(
             f"state must be 4 finite numbers (x, y, theta, v) or a RobotState, got {state!r}"
         )
@@ -428,17 +428,16 @@ class MPCSolver:
                 f"n_halfspaces={cfg.n_halfspaces}; build the corridor with at most that many"
             )
         norm = np.hypot(hs[:, :, 0], hs[:, :, 1])
-        if abs(norm.max() - 1.0) < 1e-9 and abs(norm.min() - 1.0) < 1e-9:
-            out[:, :rows] = hs
-        elif (zero := norm < 1e-12).any():
+        if norm.min() >= 1e-12:
+            np.divide(hs, norm[:, :, None], out=out[:, :rows])
+        else:
+            zero = norm < 1e-12
             if np.any(zero & (hs[:, :, 2] < 0.0)):
                 raise SolverError("a halfspace row with a = 0 and b < 0 can never be satisfied")
             norm[zero] = 1.0
             scaled = hs / norm[:, :, None]
             scaled[zero] = (0.0, 0.0, _TRIVIAL_B + cfg.robot_radius)
             out[:, :rows] = scaled
-        else:
-            out[:, :rows] = hs / norm[:, :, None]
         out[:, :rows, 2] -= cfg.robot_radius
         if rows < cfg.n_halfspaces:
             out[:, rows:, 0:2] = 0.0
