@@ -125,6 +125,7 @@ class SimRobot:
     Given a seed, every episode is deterministic.
 
     Example:
+        >>> from heyrobot.robots import Command
         >>> from heyrobot.scenarios import make
         >>> with make("corridor", seed=1) as robot:
         ...     obs = robot.reset()
