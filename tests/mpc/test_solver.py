@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from heyrobot.costs import Behavior, reference_spec
+from heyrobot.dynamics import UnicycleModel
 from heyrobot.errors import ConfigError, SolverError
 from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver
 from heyrobot.robots import Command, RobotState
@@ -210,3 +211,29 @@ def test_repeated_infeasible_ticks_run_the_fallback_every_third_tick(
         messages.append(plan.message)
     uses_fallback = ["fatrop" in message for message in messages]
     assert uses_fallback == [True, False, False, True]
+
+
+def test_robot_already_too_close_to_a_wall_backs_off_instead_of_braking(
+    path_solver: MPCSolver, path_behavior: Behavior
+) -> None:
+    # Wall along y = -1 (free space y >= -1); the robot stands 0.2 m from it, facing it,
+    # closer than its clearance of robot_radius + safety_margin.
+    cfg = path_solver.config
+    x0 = np.array([0.0, -0.8, -1.2, 0.0])
+    wall = np.tile(np.array([0.0, -1.0, 1.0]), (N + 1, 1, 1))  # -y <= 1
+    context = MPCContext(
+        humans=NO_HUMANS, halfspaces=wall, path=np.array([[0.0, 0.0], [20.0, 0.0]])
+    )
+    path_solver.reset_warm_start()
+    plan = path_solver.solve(x0, context, path_behavior)
+    assert plan.status == "optimal" and "relaxed" in plan.message
+    # Never closer to the wall than now; driving on, it gets its full clearance back.
+    assert np.all(plan.states[:, 1] >= -0.8 - 2e-3)
+    model = UnicycleModel(limits=cfg.limits)
+    x = x0
+    for _ in range(40):
+        plan = path_solver.solve(x, context, path_behavior)
+        assert plan.status == "optimal"
+        x = model.step(x, np.array([plan.command.a, plan.command.omega]), cfg.dt)
+        assert x[1] >= -0.8 - 2e-3
+    assert x[1] >= -1.0 + cfg.wall_clearance - 1e-3 and "relaxed" not in plan.message

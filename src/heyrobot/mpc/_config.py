@@ -34,7 +34,9 @@ class MPCConfig:
     human_radius: float = 0.3
     """Radius of a person [m], used when a context gives no per-person radii."""
     safety_margin: float = 0.05
-    """Extra clearance added to ``robot_radius + human_radius`` in the human constraint [m]."""
+    """Extra clearance [m] kept from people (added to ``robot_radius + human_radius``) and
+    from static obstacles (added to ``robot_radius``): it absorbs the difference between a
+    planned node and where the robot really gets to."""
     n_humans: int = 6
     """Number of human slots K. Unused slots are parked far away and marked inactive."""
     n_halfspaces: int = 8
@@ -108,6 +110,11 @@ class MPCConfig:
             )
         if self.planner != "single":
             raise ConfigError(f"planner must be 'single', got {self.planner!r}")
+
+    @property
+    def wall_clearance(self) -> float:
+        """Distance the robot's centre keeps from static-obstacle planes [m]."""
+        return self.robot_radius + self.safety_margin
 
     @property
     def min_distance(self) -> float:

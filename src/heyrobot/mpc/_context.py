@@ -41,7 +41,8 @@ class MPCContext:
     halfspaces: FloatArray | None = None
     """Free space per stage as rows ``[a_x, a_y, b]`` meaning ``a . p <= b``, shape
     ``(N + 1, H, 3)`` with ``H <= n_halfspaces``; ``None`` means no static obstacles. The
-    solver keeps the robot's disc inside (it subtracts the robot radius from ``b``)."""
+    solver keeps the robot's disc inside with a margin (it subtracts
+    ``MPCConfig.wall_clearance`` = robot radius + safety margin from ``b``)."""
     path: FloatArray | None = None
     """Reference path as a polyline of way-points, shape ``(P, 2)`` with ``P >= 2``."""
     goal: tuple[float, float] | None = None

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Literal, cast
 
 import numpy as np
@@ -319,14 +319,34 @@ class MPCSolver:
 
         attempts: list[str] = []
         iterations = 0
-        for name in self._attempt_order():
-            attempt = self._attempt(name, guess)
+        relaxed = self._relax_halfspaces(x0)
+        if relaxed:
+            # The robot is already closer to an obstacle plane than its clearance (after a
+            # contact, or pushed there): no plan can restore the clearance at once, so the
+            # clearance of those planes is lowered to the current one (the plan never gets
+            # closer than now). Standing still facing the obstacle is a stationary point,
+            # so the converging solver starts from a guess that turns away first.
+            escape = self._escape_guess(x0)
+            order = [(self._primary, escape)]
+            if self._fallback is not None:
+                order.append((self._fallback, escape))
+        else:
+            order = [(name, guess) for name in self._attempt_order()]
+        for name, start_from in order:
+            attempt = self._attempt(name, start_from)
             iterations += attempt.iterations
             if attempt.ok:
                 self._converge_next = False
                 self._failed_ticks = 0
-                return self._plan_from_z(attempt, name, iterations, start)
-            attempts.append(f"{name}: {attempt.message}")
+                plan = self._plan_from_z(attempt, name, iterations, start)
+                if relaxed:
+                    plan = replace(
+                        plan,
+                        message=f"{name} with the corridor clearance relaxed to the current "
+                        "one (the robot is closer to an obstacle than its clearance)",
+                    )
+                return plan
+            attempts.append(f"{name}{' (relaxed)' if relaxed else ''}: {attempt.message}")
         self._converge_next = True
         self._failed_ticks += 1
         reason = "; ".join(attempts) or "no solver attempted"
@@ -436,13 +456,69 @@ class MPCSolver:
                 raise SolverError("a halfspace row with a = 0 and b < 0 can never be satisfied")
             norm[zero] = 1.0
             scaled = hs / norm[:, :, None]
-            scaled[zero] = (0.0, 0.0, _TRIVIAL_B + cfg.robot_radius)
+            scaled[zero] = (0.0, 0.0, _TRIVIAL_B + cfg.wall_clearance)
             out[:, :rows] = scaled
-        out[:, :rows, 2] -= cfg.robot_radius
+        out[:, :rows, 2] -= cfg.wall_clearance
         if rows < cfg.n_halfspaces:
             out[:, rows:, 0:2] = 0.0
             out[:, rows:, 2] = _TRIVIAL_B
         self._hs_trivial = False
+
+    def _relax_halfspaces(self, x0: FloatArray) -> bool:
+        """Relax the clearance of planes the robot is already too close to; True if any."""
+        cfg = self._config
+        hs = self._v_hs
+        if hs.shape[1] == 0 or self._hs_trivial:
+            return False
+        full = cfg.wall_clearance
+        b = hs[:, :, 2] + full  # the free-space bound a . p <= b
+        d0 = b - (hs[:, :, 0] * x0[0] + hs[:, :, 1] * x0[1])  # clearance now, per row
+        close = (d0 >= 0.0) & (d0 < full - 1e-6)
+        if not close.any():
+            return False
+        # Never closer to those planes than now (1 mm of slack); later ticks tighten the
+        # bound again as the robot moves away, until the full clearance is back.
+        hs[:, :, 2] = np.where(close, b - (d0 - 1e-3), hs[:, :, 2])
+        return True
+
+    def _escape_guess(self, x0: FloatArray) -> FloatArray:
+        """A guess that turns in place to the free-space side, then drives off.
+
+        Standing still facing an obstacle is a stationary point of the problem (at v = 0
+        the position does not depend on the heading to first order), so solvers started
+        from "stay" stay. The guess turns at full rate towards the reference direction
+        (or straight away from the closest violated plane if that points into it) and then
+        accelerates gently.
+        """
+        cfg = self._config
+        n, dt = cfg.horizon, cfg.dt
+        lim = cfg.limits
+        hs = self._v_hs[1]
+        values = hs[:, 0] * x0[0] + hs[:, 1] * x0[1] - hs[:, 2]
+        worst = int(np.argmax(values))
+        away = math.atan2(-hs[worst, 1], -hs[worst, 0])
+        ref = float(self._v_seg[0, 4])
+        if hs[worst, 0] * math.cos(ref) + hs[worst, 1] * math.sin(ref) < 0.0:
+            away = ref
+        z = self._guess.copy()
+        x, y, th, v = (float(value) for value in x0)
+        s = float(z[0, 4])
+        for k in range(n + 1):
+            z[k, :NX] = (x, y, th, v, s)
+            if k == n:
+                break
+            err = math.remainder(away - th, 2.0 * math.pi)
+            om = max(-lim.omega_max, min(lim.omega_max, err / dt))
+            a = 0.5 * lim.a_max if abs(err) < 0.3 else (max(lim.a_min, -v / dt) if v > 0 else 0.0)
+            z[k, NX:] = (a, om)
+            x += dt * v * math.cos(th)
+            y += dt * v * math.sin(th)
+            s += dt * v
+            th += dt * om
+            v = min(max(v + dt * a, lim.v_min), lim.v_max)
+        z[n, NX:] = z[n - 1, NX:]
+        flat: FloatArray = z.reshape(-1)
+        return flat
 
     def _path_for(self, x0: FloatArray, context: MPCContext) -> tuple[Polyline, bool]:
         """The reference polyline and whether it is the same as at the previous tick."""
