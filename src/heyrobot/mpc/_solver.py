@@ -474,7 +474,9 @@ class MPCSolver:
         b = hs[:, :, 2] + full  # the free-space bound a . p <= b
         d0 = b - (hs[:, :, 0] * x0[0] + hs[:, :, 1] * x0[1])  # clearance now, per row
         close = (d0 >= 0.0) & (d0 < full - 1e-6)
-        if not close.any():
+        # Only when the robot is too close to a plane of the next stage (else planes of far
+        # stages, e.g. the back of a box around a seed ahead, would trigger it all the time).
+        if not close[1].any():
             return False
         # Never closer to those planes than now (1 mm of slack); later ticks tighten the
         # bound again as the robot moves away, until the full clearance is back.
