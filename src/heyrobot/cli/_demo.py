@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from heyrobot.navigator import Navigator, TickRecord
 
-DEFAULT_QUERIES = ("Drive carefully, there are many people around.", "Now drive quickly.")
+DEFAULT_QUERIES = ("Drive carefully.", "Now drive quickly.")
 DEFAULT_TIMES = (2.0, 9.0)
 
 

@@ -1432,8 +1432,14 @@ def _answer_weights(context: Mapping[str, Any]) -> dict[str, Any]:
             elif speed > 0:
                 grown = value * (1.0 + 0.25 * speed)
                 value = max(grown, value + 0.3 * speed) if math.isfinite(hi) else grown
+                if speed >= 1.0 and math.isfinite(hi) and math.isfinite(lo):
+                    # "Drive quickly" means a fast speed, not just a bit faster than now.
+                    value = max(value, lo + (hi - lo) * min(0.9, 0.6 + 0.1 * speed))
             elif speed < 0:
                 value = value * max(0.2, 1.0 - 0.3 * abs(speed))
+                if speed <= -1.0 and math.isfinite(hi) and math.isfinite(lo):
+                    # ... and "drive slowly" a slow one, whatever the speed was.
+                    value = min(value, lo + (hi - lo) * max(0.25, 0.75 - 0.15 * abs(speed)))
         elif role == "safe":
             if feats.distance_value is not None and "follow" not in feats.tasks:
                 value = feats.distance_value

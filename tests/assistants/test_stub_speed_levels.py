@@ -1,0 +1,35 @@
+"""Speed words set a speed level, not only a nudge: "drive quickly" after "drive carefully"
+is fast again, and "drive slowly" after "drive quickly" is slow."""
+
+from __future__ import annotations
+
+from heyrobot.assistants import Pipeline
+from heyrobot.costs import Behavior
+from heyrobot.llm import StubClient
+
+
+def _v(behavior: Behavior) -> float:
+    return float(behavior.params["v_ref"])
+
+
+def test_quickly_after_carefully_is_fast_again() -> None:
+    pipeline = Pipeline(StubClient())
+    careful = pipeline.process("Drive carefully.", Behavior.default()).behavior
+    assert _v(careful) < 1.6
+    quick = pipeline.process("Now drive quickly.", careful).behavior
+    assert _v(quick) >= 2.0
+
+
+def test_slowly_after_quickly_is_slow_again() -> None:
+    pipeline = Pipeline(StubClient())
+    quick = pipeline.process("Drive quickly.", Behavior.default()).behavior
+    assert _v(quick) > 2.5
+    slow = pipeline.process("Drive slowly.", quick).behavior
+    assert _v(slow) <= 1.8
+
+
+def test_a_bit_faster_stays_a_nudge() -> None:
+    pipeline = Pipeline(StubClient())
+    careful = pipeline.process("Drive carefully.", Behavior.default()).behavior
+    nudged = pipeline.process("A bit faster.", careful).behavior
+    assert _v(careful) < _v(nudged) < _v(careful) + 0.6
