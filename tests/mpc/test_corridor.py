@@ -21,6 +21,17 @@ def _sample_segments(segments: FloatArray, per_segment: int = 25) -> FloatArray:
     return points.reshape(-1, 2)
 
 
+def _segment_distances(points: FloatArray, segments: FloatArray) -> FloatArray:
+    """Exact distances (P, M) from points to segments."""
+    a = segments[None, :, 0, :]
+    d = segments[None, :, 1, :] - a
+    rel = points[:, None, :] - a
+    length2 = np.maximum(np.sum(d * d, axis=2), 1e-18)
+    t = np.clip(np.sum(rel * d, axis=2) / length2, 0.0, 1.0)
+    out: FloatArray = np.linalg.norm(rel - t[:, :, None] * d, axis=2)
+    return out
+
+
 def _outside_or_on_boundary(polygon: FloatArray, points: FloatArray) -> NDArray[np.bool_]:
     values = points @ polygon[:, :2].T - polygon[:, 2]
     return np.max(values, axis=1) >= -1e-7
@@ -119,3 +130,34 @@ def test_polygon_contains_seed_and_excludes_every_obstacle_point(
         assert _inside(polygon, seed)
         if obstacles.size:
             assert np.all(_outside_or_on_boundary(polygon, obstacles))
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    segments=st.lists(
+        st.tuples(coordinate, coordinate, coordinate, coordinate), min_size=1, max_size=8
+    ),
+    n_halfspaces=st.integers(4, 8),
+    clearance=st.floats(0.05, 0.6),
+)
+def test_with_clearance_every_centre_of_the_shrunk_polygon_keeps_it(
+    segments: list[tuple[float, float, float, float]], n_halfspaces: int, clearance: float
+) -> None:
+    seg = np.array(segments, dtype=float).reshape(-1, 2, 2)
+    rng = np.random.default_rng(0)
+    candidates = rng.uniform(-7.0, 7.0, size=(200, 2))
+    gap = np.min(_segment_distances(candidates, seg), axis=1)
+    seeds = candidates[gap > clearance + 0.05][:3]
+    if seeds.shape[0] == 0:
+        return
+    hs = safe_flight_corridor(
+        seeds, segments=seg, n_halfspaces=n_halfspaces, box_half_width=3.0, clearance=clearance
+    )
+    for polygon, seed in zip(hs, seeds, strict=True):
+        shrunk = polygon.copy()
+        shrunk[:, 2] -= clearance  # what the MPC keeps the robot's centre in
+        assert _inside(shrunk, seed)
+        samples = seed + rng.uniform(-3.0, 3.0, size=(400, 2))
+        inside = np.all(samples @ shrunk[:, :2].T <= shrunk[:, 2], axis=1)
+        if inside.any():
+            assert np.min(_segment_distances(samples[inside], seg)) >= clearance - 1e-6

@@ -194,7 +194,12 @@ def run_benchmark(
         t = k * dt
         predicted = scenario.at(t + stage_t)  # (N + 1, K, 2)
         tic = time.perf_counter()
-        halfspaces = safe_flight_corridor(seeds, segments=walls, n_halfspaces=config.n_halfspaces)
+        halfspaces = safe_flight_corridor(
+            seeds,
+            segments=walls,
+            n_halfspaces=config.n_halfspaces,
+            clearance=config.wall_clearance,
+        )
         corridor_times.append(time.perf_counter() - tic)
         context = MPCContext(humans=predicted, halfspaces=halfspaces, path=path)
         cpu = time.thread_time()

@@ -84,6 +84,7 @@ def safe_flight_corridor(
     points: ArrayLike | None = None,
     n_halfspaces: int = 8,
     box_half_width: float = 5.0,
+    clearance: float = 0.0,
 ) -> FloatArray:
     """One convex polygon per seed that contains the seed and excludes every obstacle.
 
@@ -96,6 +97,13 @@ def safe_flight_corridor(
             halfspaces, then the four rows of the bounding box. Unused obstacle rows are the
             trivially satisfied ``[0, 0, 1]``.
         box_half_width: Half width [m] of the square box around each seed (before shrinking).
+        clearance: The clearance the consumer subtracts from every row's ``b`` (the MPC
+            subtracts ``MPCConfig.wall_clearance``). The box is not an obstacle, so its rows
+            are pushed out by it; a shrinking box then keeps the centre within
+            ``d - clearance`` of the seed (``d`` the distance to the closest remaining piece),
+            so a disc of radius ``clearance`` around any point of the shrunk polygon is clear
+            of every obstacle. With 0 (the default), the polygon itself excludes every
+            obstacle point.
 
     Returns:
         Halfspaces ``(S, n_halfspaces, 3)`` with rows ``[a_x, a_y, b]``: a point ``p`` is in
@@ -112,6 +120,8 @@ def safe_flight_corridor(
         raise ConfigError(f"n_halfspaces must be an integer >= {BOX_ROWS}, got {n_halfspaces!r}")
     if not (math.isfinite(box_half_width) and box_half_width > 0.0):
         raise ConfigError(f"box_half_width must be positive, got {box_half_width!r}")
+    if not (math.isfinite(clearance) and clearance >= 0.0):
+        raise ConfigError(f"clearance must be >= 0, got {clearance!r}")
     obstacles = obstacle_segments(segments=segments, polygons=polygons, points=points)
     n_seeds = c.shape[0]
     n_planes = n_halfspaces - BOX_ROWS
@@ -133,8 +143,8 @@ def safe_flight_corridor(
         nlen = np.where(point_like, 1.0, seg_len)
         seg_nx = np.where(point_like, 1.0, -dy / nlen)
         seg_ny = np.where(point_like, 0.0, dx / nlen)
-        # Pieces wholly outside the initial box are excluded by it already.
-        w = float(box_half_width)
+        # Pieces wholly outside the initial box (grown by the clearance) are excluded by it.
+        w = float(box_half_width) + clearance  # centres stay within box_half_width
         alive = (
             (np.maximum(ax, ax + dx) >= cx - w)
             & (np.minimum(ax, ax + dx) <= cx + w)
@@ -190,8 +200,10 @@ def safe_flight_corridor(
         if alive.any():
             d2, _, _, _ = closest()
             remaining = d2 < np.inf
-            shrunk = np.sqrt(np.where(remaining, d2, 0.0)) / math.sqrt(2.0) * (1.0 - 1e-6)
+            reach = np.maximum(np.sqrt(np.where(remaining, d2, 0.0)) - clearance, 0.0)
+            shrunk = reach / math.sqrt(2.0) * (1.0 - 1e-6)
             half = np.where(remaining, np.minimum(half, shrunk), half)
+    half = half + clearance
 
     box = out[:, n_planes:, :]
     box[:, 0, 0] = 1.0
