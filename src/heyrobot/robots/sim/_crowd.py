@@ -339,7 +339,8 @@ class Crowd:
         if (vabs > vmax).any():
             vz *= np.minimum(1.0, vmax / np.maximum(vabs, 1e-18))
         new = z + vz * dt
-        max_move = self._vmax_max * dt
+        # The fastest person moves at most this far (speeds were just capped at vmax).
+        max_move = min(float(vabs.max()), self._vmax_max) * dt
         pushed = False
 
         # Hard safety net: separate people who would overlap (each moves half the overlap).
