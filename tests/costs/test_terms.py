@@ -54,18 +54,21 @@ def test_every_template_matches_hand_computed_values(point) -> None:  # type: ig
     assert values["angular_velocity"] == pytest.approx(0.04)
     assert values["closest_human_distance"] == pytest.approx(1.0)  # human (2, 2)
     assert values["inverse_human_distance"] == pytest.approx(1.0 / (1.0 + INVERSE_DISTANCE_EPS))
-    # safe distance 1.5 m, closest human at 1 m: (1.5 - 1)^2 (distance smoothed by 1e-6 m^2)
-    assert values["safe_distance"] == pytest.approx(0.25, abs=1e-6)
-    far = compiled.term_breakdown(point.x, point.u, ctx, {"d_safe": 0.5})
+    # safe distance 1.5 m of free space; closest human 1 m centre to centre, so the gap is
+    # 1 - 0.6 = 0.4 m: ((1.5 - 0.4) / 0.3)^2 (distance smoothed by 1e-6 m^2)
+    assert values["safe_distance"] == pytest.approx((1.1 / 0.3) ** 2, abs=1e-4)
+    far = compiled.term_breakdown(point.x, point.u, ctx, {"d_safe": 0.4})
     assert far["safe_distance"] == 0.0
 
 
 def test_safe_distance_penalises_only_when_closer_than_d_safe() -> None:
     compiled = compile_cost(reference_spec("sd"))
-    for distance, expected in [(0.5, 0.25), (0.9, 0.01), (1.0, 0.0), (1.2, 0.0), (5.0, 0.0)]:
+    # d_safe is free space: centre distance minus robot and human radii (0.6 m).
+    for distance, gap_short in [(1.1, 0.5), (1.5, 0.1), (1.6, 0.0), (1.8, 0.0), (5.0, 0.0)]:
         ctx = compiled.layout.pack(goal=(0.0, 0.0), humans=[[distance, 0.0]])
         value = compiled.term_breakdown([0, 0, 0, 0], [0, 0], ctx, {"d_safe": 1.0})
-        assert value["safe_distance"] == pytest.approx(expected, abs=1e-5), distance
+        expected = (gap_short / 0.3) ** 2
+        assert value["safe_distance"] == pytest.approx(expected, abs=1e-4), distance
 
 
 def test_closest_human_picks_the_nearest_active_slot(point) -> None:  # type: ignore[no-untyped-def]
@@ -187,10 +190,11 @@ def test_gradients_match_the_analytic_derivatives(point) -> None:  # type: ignor
         grads["inverse_human_distance"], [2 * (hx - x) * factor, 2 * (hy - y) * factor, 0, 0,
                                           0, 0]
     )
-    # safe distance: d/dx (d_safe - d)^2 = -2 (d_safe - d) * dd/dx, dd/dx = (x - hx) / d
+    # safe distance: gap g = d - 0.6; d/dx ((d_safe - g) / s)^2 = -2 (d_safe - g) / s^2 dd/dx
     d = np.sqrt(d2)
-    expected = -2 * (1.5 - d) * np.array([(x - hx) / d, (y - hy) / d, 0, 0, 0, 0])
-    np.testing.assert_allclose(grads["safe_distance"], expected, atol=1e-5)
+    gap, s2 = d - 0.6, 0.3**2
+    expected = -2 * (1.5 - gap) / s2 * np.array([(x - hx) / d, (y - hy) / d, 0, 0, 0, 0])
+    np.testing.assert_allclose(grads["safe_distance"], expected, rtol=1e-5, atol=1e-5)
 
 
 @settings(max_examples=40, deadline=None)

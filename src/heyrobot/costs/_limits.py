@@ -35,6 +35,10 @@ class CostLimits:
     """Value of ``d_safe`` when a specification uses it without declaring it [m]."""
     absent_human_distance: float = 20.0
     """Distance [m] the closest-human helpers report when no human slot is active."""
+    clearance: float = 0.6
+    """Robot radius plus human radius [m]: subtracted from the centre distance to give
+    ``closest_human_gap``, the free space between the robot's and the person's discs (what
+    people mean by "keep 1.5 m from people", and what the navigation metrics measure)."""
     parked_human_position: float = 1000.0
     """Coordinate [m] written into the context for inactive human slots."""
     speed: tuple[float, float] = (0.0, 3.0)
@@ -63,6 +67,7 @@ class CostLimits:
             _check_range(name, getattr(self, name))
         positive = {
             "absent_human_distance": self.absent_human_distance,
+            "clearance": self.clearance,
             "parked_human_position": self.parked_human_position,
             "workspace": self.workspace,
             "max_term_value": self.max_term_value,

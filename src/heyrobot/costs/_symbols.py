@@ -192,6 +192,13 @@ def symbol_reference(n_humans: int = 6) -> tuple[SymbolInfo, ...]:
         ("closest_human_dy", "helper", "m", "y of the closest active human minus y"),
         ("closest_human_dist_sq", "helper", "m^2", "squared distance to the closest human"),
         ("closest_human_dist", "helper", "m", "distance to the closest human (smooth at 0)"),
+        (
+            "closest_human_gap",
+            "helper",
+            "m",
+            "free space between the robot and the closest human: closest_human_dist minus "
+            "both radii (negative when the discs overlap)",
+        ),
     ]
     return tuple(SymbolInfo(name=n, group=g, unit=u, description=d) for n, g, u, d in rows)
 
@@ -208,12 +215,13 @@ HELPER_NAMES: tuple[str, ...] = (
     "closest_human_dy",
     "closest_human_dist_sq",
     "closest_human_dist",
+    "closest_human_gap",
 )
 """Derived helper symbols, computed inside the cost from the state and the context."""
 
 
 @functools.lru_cache(maxsize=64)
-def _helpers(n_humans: int, absent: float) -> Any:
+def _helpers(n_humans: int, absent: float, clearance: float) -> Any:
     """A CasADi function ``(x[4], ctx) -> helpers`` (built once per configuration)."""
     layout = ContextLayout(n_humans=n_humans)
     x = ca.SX.sym("x", 4)
@@ -249,6 +257,7 @@ def _helpers(n_humans: int, absent: float) -> Any:
         best_dy,
         best_d2,
         ca.sqrt(best_d2 + DIST_SMOOTHING),
+        ca.sqrt(best_d2 + DIST_SMOOTHING) - clearance,
     ]
     return ca.Function("cost_helpers", [x, ctx], [ca.vertcat(*outputs)])
 
@@ -266,6 +275,8 @@ def build_symbols(
     table.update(zip(STATE_NAMES, ca.vertsplit(x), strict=True))
     table.update(zip(INPUT_NAMES, ca.vertsplit(u), strict=True))
     table.update(zip(layout.names, ca.vertsplit(ctx), strict=True))
-    helpers = _helpers(layout.n_humans, float(limits.absent_human_distance))(x, ctx)
+    helpers = _helpers(
+        layout.n_humans, float(limits.absent_human_distance), float(limits.clearance)
+    )(x, ctx)
     table.update(zip(HELPER_NAMES, ca.vertsplit(helpers), strict=True))
     return table

@@ -19,8 +19,9 @@ from heyrobot.errors import CostSpecError
 
 __all__ = [
     "BUILTIN_PARAMS",
-    "MANDATORY_TEMPLATES",
     "INVERSE_DISTANCE_EPS",
+    "MANDATORY_TEMPLATES",
+    "SAFE_DISTANCE_SCALE",
     "LibraryTerm",
     "ReferenceCost",
     "builtin_param",
@@ -34,6 +35,11 @@ __all__ = [
 
 INVERSE_DISTANCE_EPS = 0.1
 """``eps`` [m^2] of the ``inverse_human_distance`` term ``1 / (dist^2 + eps)``."""
+
+SAFE_DISTANCE_SCALE = 0.3
+"""Length [m] in which the ``safe_distance`` shortfall is measured: a 0.3 m intrusion into the
+safe distance costs as much as a 1 m/s speed error, so the term can hold its own against the
+path and speed terms at ordinary ratings."""
 
 BuiltinParam = Literal["v_ref", "d_safe"]
 BUILTIN_PARAMS: tuple[str, ...] = get_args(BuiltinParam)
@@ -114,9 +120,10 @@ _LIBRARY: Mapping[str, LibraryTerm] = {
         ),
         _term(
             "safe_distance",
-            "if_else(closest_human_dist < d_safe, (d_safe - closest_human_dist)**2, 0)",
-            "Squared shortfall when the closest human is nearer than d_safe (keep a safe "
-            "distance).",
+            "if_else(closest_human_gap < d_safe, ((d_safe - closest_human_gap) / "
+            f"{SAFE_DISTANCE_SCALE!r})**2, 0)",
+            "Squared shortfall, in units of 0.3 m, when the free space to the closest human is "
+            "less than d_safe (keep a safe distance).",
         ),
     )
 }
@@ -208,7 +215,7 @@ def builtin_param(
     elif name == "d_safe":
         low, high = limits.d_safe
         default, unit = limits.d_safe_default, "m"
-        description = "Distance to the closest human below which safe_distance penalises."
+        description = "Free space to the closest human below which safe_distance penalises."
     else:
         raise CostSpecError(
             f"{name!r} is not a built-in parameter; built-ins are {', '.join(BUILTIN_PARAMS)}"

@@ -151,7 +151,9 @@ class Navigator:
         self._simulated = self._resolve_clock(robot)
         # Real robots whose step() already waits for the period must not be paced twice.
         self._self_paced = bool(getattr(robot, "self_paced", False))
-        self._cost_limits = CostLimits.from_unicycle(mpc.limits)
+        self._cost_limits = CostLimits.from_unicycle(
+            mpc.limits, clearance=mpc.robot_radius + mpc.human_radius
+        )
         self._robot_lock = threading.Lock()
         self._lock = threading.Lock()
         self._closed = False
