@@ -1,0 +1,678 @@
+"""Topology-guided MPC (T-MPC++): several local MPCs in distinct homotopy classes, in parallel.
+
+In the spirit of de Groot et al. (2024), "Topology-Driven Parallel Trajectory Optimization in
+Dynamic Environments": a single local MPC follows its warm start and can get trapped behind
+(or steered into) a group of oncoming people. Each tick, :class:`TopologyPlanner`
+
+1. enumerates the homotopy classes with respect to the nearest predicted people (pass each
+   on the left or the right) and computes a geometric guidance trajectory per feasible class
+   in space-time (:func:`~heyrobot.mpc._guidance.guidance_candidates`);
+2. solves up to ``n_guided`` guided MPCs, each initialised from its class's guidance (or its
+   own previous solution when it stayed in the same class) and kept in the class by one
+   separating halfspace per person and stage (a tangent of the person's disc, facing the
+   guidance), plus one unguided MPC that is exactly the single solver;
+3. runs them in parallel threads (CasADi releases the GIL while a solver runs);
+4. executes the cheapest collision-free plan (status ``"optimal"``), with a bonus for the
+   class executed at the previous tick so the robot does not dither between classes.
+
+If no candidate is optimal, the unguided solver's plan is returned; it implements the single
+solver's failure contract (shifted previous plan, then braking), so :meth:`solve` never raises
+for numerical trouble. The unguided solver always continues from the executed plan.
+
+Classes are keyed by the index of the person in :attr:`MPCContext.humans`, which therefore
+should list the same people in the same order from tick to tick (tracker order).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import threading
+import time
+import weakref
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heyrobot.errors import ConfigError, SolverError
+from heyrobot.mpc._config import MPCConfig
+from heyrobot.mpc._context import MPCContext
+from heyrobot.mpc._guidance import (
+    GuidanceCandidate,
+    class_label,
+    guidance_candidates,
+    guidance_states,
+    winding_angles,
+)
+from heyrobot.mpc._path import Polyline
+from heyrobot.mpc._solver import MPCSolver, Plan
+from heyrobot.robots import RobotState
+
+if TYPE_CHECKING:
+    from heyrobot.costs import Behavior, CompiledCost, CostLimits, CostSpec
+
+__all__ = ["CandidateResult", "TopologyChoice", "TopologyPlanner", "make_planner"]
+
+logger = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+
+_NX = 5
+"""States of the MPC's decision vector per stage (x, y, theta, v, s)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class CandidateResult:
+    """One optimisation of a tick."""
+
+    label: str
+    """The class name (see :func:`class_label`); ``"unguided"`` for the unguided MPC."""
+    guided: bool
+    """Whether the candidate was guided (else the unguided MPC)."""
+    status: str
+    """The plan's status (``"optimal"``, ``"fallback"`` or ``"brake"``)."""
+    cost: float
+    """The plan's objective (``nan`` unless optimal)."""
+    score: float
+    """The selection score: the cost, lowered by the consistency bonus for the class
+    executed last tick (``inf`` unless optimal)."""
+    plan: Plan
+    """The candidate's plan."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class TopologyChoice:
+    """What :meth:`TopologyPlanner.solve` compared and chose at the last tick."""
+
+    label: str
+    """The executed class (``"unguided"`` when the unguided MPC won or nothing was
+    optimal)."""
+    sides: tuple[tuple[int, int], ...]
+    """``(person index, side)`` pairs of the executed plan (``+1`` left, ``-1`` right) for
+    the people the classes were built from."""
+    chosen: int
+    """Index into :attr:`candidates` of the executed plan."""
+    n_feasible: int
+    """Number of optimal candidates."""
+    candidates: tuple[CandidateResult, ...]
+    """Every optimisation of the tick; index 0 is the unguided MPC."""
+
+
+class _GuidedSolver(MPCSolver):
+    """An :class:`MPCSolver` whose warm start can be replaced by a guidance trajectory.
+
+    The hook is :meth:`MPCSolver._fill_path_and_guess`, the private method that builds the
+    warm start of each tick (the shifted previous plan, or a constant-velocity guess): after
+    it ran (it also sets the path segments and the initial state), the guess is overwritten
+    with the guidance and the per-stage path segments are recomputed for the guidance's
+    progress. A public ``MPCSolver.set_initial_guess(z)`` would make this subclass
+    unnecessary.
+    """
+
+    _pending_guess: FloatArray | None = None
+
+    def set_guidance(self, z: FloatArray) -> None:
+        """Start the next tick from ``z`` ``(N + 1, NX + NU)`` instead of the warm start.
+
+        The solver is treated as cold (iterated RTI from the guess): the guess lies in
+        another class than the previous solution.
+        """
+        self.reset_warm_start()
+        self._pending_guess = z
+
+    def _fill_path_and_guess(self, x0: FloatArray, context: MPCContext) -> FloatArray:
+        guess = super()._fill_path_and_guess(x0, context)
+        z = self._pending_guess
+        if z is None:
+            return guess
+        self._pending_guess = None
+        s0 = float(self._guess[0, 4])
+        self._guess[:] = z
+        self._guess[:, 4] += s0
+        self._guess[0, :_NX] = (x0[0], x0[1], x0[2], x0[3], s0)
+        polyline, _ = self._path_for(x0, context)
+        polyline.stage_segments(self._guess[:, 4], out=self._v_seg)
+        return guess
+
+
+@dataclass
+class _Slot:
+    solver: _GuidedSolver
+    sides: dict[int, int] | None = None
+    """The class the slot's warm start is in (``None``: no usable warm start)."""
+
+
+def _state_vector(state: FloatArray | RobotState) -> FloatArray:
+    if isinstance(state, RobotState):
+        return state.as_array()
+    try:
+        x = np.asarray(state, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise SolverError(f"state must be (x, y, theta, v) or a RobotState: {exc}") from exc
+    if x.shape != (4,) or not np.all(np.isfinite(x)):
+        raise SolverError(
+            f"state must be 4 finite numbers (x, y, theta, v) or a RobotState, got {state!r}"
+        )
+    return x
+
+
+def _shutdown(pool: ThreadPoolExecutor) -> None:
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
+class TopologyPlanner:
+    """Topology-guided parallel MPC, a drop-in for :class:`~heyrobot.mpc.MPCSolver`.
+
+    Args:
+        config: Problem size, robot geometry and solvers, as for the single solver. The
+            unguided MPC uses it as it is; the guided ones get ``class_rows`` extra halfspace
+            rows per stage for their class constraints and no converging fallback (a guided
+            candidate that fails is simply not chosen).
+        cost_spec: The cost to minimise.
+        n_guided: Number of guided MPCs G (0 makes this the single solver plus overhead).
+        cost_limits: Bounds of the built-in cost parameters (as for ``MPCSolver``).
+        class_rows: Number of people (nearest first) whose class is enforced with
+            halfspaces; the guided solvers get this many extra rows.
+        max_humans: At most this many people define the classes (``2^M`` examined).
+        consistency_bonus: Fraction of its cost that the class executed at the previous
+            tick is credited when comparing candidates.
+        workers: Threads that solve candidates (the calling thread is one of them); by
+            default the number of CPUs, at most ``n_guided + 1``.
+        guidance_margin: Extra clearance the guidance keeps from people [m].
+
+    Raises:
+        ConfigError: For invalid options.
+        CostSpecError: If the cost does not compile.
+        SolverError: If a problem cannot be built.
+    """
+
+    def __init__(
+        self,
+        config: MPCConfig,
+        cost_spec: CostSpec,
+        *,
+        n_guided: int = 4,
+        cost_limits: CostLimits | None = None,
+        class_rows: int = 2,
+        max_humans: int = 5,
+        consistency_bonus: float = 0.1,
+        workers: int | None = None,
+        guidance_margin: float = 0.2,
+    ) -> None:
+        from heyrobot.costs import CostLimits, compile_cost
+
+        start = time.perf_counter()
+        if not isinstance(config, MPCConfig):
+            raise SolverError(f"config must be an MPCConfig, got {type(config).__name__}")
+        for name, value, low in (("n_guided", n_guided, 0), ("class_rows", class_rows, 0),
+                                 ("max_humans", max_humans, 1)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
+        if max_humans > 8:
+            raise ConfigError(f"max_humans above 8 examines too many classes, got {max_humans}")
+        if not (math.isfinite(consistency_bonus) and 0.0 <= consistency_bonus < 1.0):
+            raise ConfigError(f"consistency_bonus must be in [0, 1), got {consistency_bonus!r}")
+        if not (math.isfinite(guidance_margin) and guidance_margin >= 0.0):
+            raise ConfigError(f"guidance_margin must be >= 0, got {guidance_margin!r}")
+        if workers is not None and (not isinstance(workers, int) or workers < 1):
+            raise ConfigError(f"workers must be a positive integer or None, got {workers!r}")
+        self._options = {
+            "n_guided": n_guided,
+            "class_rows": class_rows,
+            "max_humans": max_humans,
+            "consistency_bonus": consistency_bonus,
+            "workers": workers,
+            "guidance_margin": guidance_margin,
+        }
+        self._config = config
+        self._n_guided = n_guided
+        self._class_rows = class_rows
+        self._max_humans = max_humans
+        self._bonus = consistency_bonus
+        self._margin = guidance_margin
+        limits = cost_limits if cost_limits is not None else CostLimits.from_unicycle(config.limits)
+        self._cost_limits = limits
+        compiled = compile_cost(cost_spec, n_humans=config.n_humans, limits=limits)
+        self._unguided = MPCSolver.from_compiled(config, compiled)
+        guided_config = replace(
+            config, n_halfspaces=config.n_halfspaces + class_rows, fallback_solver=None
+        )
+        self._guided_config = guided_config
+        self._slots: list[_Slot] = []
+        for _ in range(n_guided):
+            solver = _GuidedSolver.from_compiled(guided_config, compiled)
+            if not isinstance(solver, _GuidedSolver):  # pragma: no cover - invariant
+                raise SolverError("internal error: guided solver of the wrong type")
+            self._slots.append(_Slot(solver=solver))
+        n_workers = workers if workers is not None else (os.cpu_count() or 1)
+        self._n_workers = max(1, min(n_workers, n_guided + 1))
+        self._pool: ThreadPoolExecutor | None = None
+        if self._n_workers > 1:
+            self._pool = ThreadPoolExecutor(
+                max_workers=self._n_workers - 1, thread_name_prefix="heyrobot-tmpc"
+            )
+            weakref.finalize(self, _shutdown, self._pool)
+        self._last_sides: dict[int, int] | None = None
+        self._last_choice: TopologyChoice | None = None
+        self._polyline: Polyline | None = None
+        self._path_points: FloatArray | None = None
+        self._s_hint: float | None = None
+        self.build_time_s = time.perf_counter() - start
+        """Time it took to compile the cost and build all solvers [s]."""
+        logger.debug(
+            "built T-MPC with %d guided solvers in %.1f ms", n_guided, 1e3 * self.build_time_s
+        )
+
+    # ---- the MPCSolver surface ------------------------------------------------------------
+    @property
+    def config(self) -> MPCConfig:
+        """The configuration the planner was built with (that of the unguided MPC)."""
+        return self._config
+
+    @property
+    def cost(self) -> CompiledCost:
+        """The compiled cost all candidates minimise."""
+        return self._unguided.cost
+
+    @property
+    def n_guided(self) -> int:
+        """Number of guided MPCs."""
+        return self._n_guided
+
+    @property
+    def workers(self) -> int:
+        """Threads solving candidates in parallel (the calling thread included)."""
+        return self._n_workers
+
+    @property
+    def last_choice(self) -> TopologyChoice | None:
+        """The candidates of the last tick and which one was executed."""
+        return self._last_choice
+
+    def rebuild(self, cost_spec: CostSpec) -> TopologyPlanner:
+        """A new planner with the same configuration and options for another cost; it takes
+        over this planner's warm starts (see :meth:`copy_warm_start_from`)."""
+        planner = TopologyPlanner(
+            self._config,
+            cost_spec,
+            cost_limits=self._cost_limits,
+            **self._options,  # type: ignore[arg-type]
+        )
+        planner.copy_warm_start_from(self)
+        return planner
+
+    def copy_warm_start_from(self, other: MPCSolver | TopologyPlanner) -> None:
+        """Take over another planner's (or single solver's) warm start."""
+        if isinstance(other, TopologyPlanner):
+            self._unguided.copy_warm_start_from(other._unguided)
+            for mine, theirs in zip(self._slots, other._slots, strict=False):
+                mine.solver.copy_warm_start_from(theirs.solver)
+                mine.sides = None if theirs.sides is None else dict(theirs.sides)
+            self._last_sides = None if other._last_sides is None else dict(other._last_sides)
+        else:
+            self._unguided.copy_warm_start_from(other)
+            for slot in self._slots:
+                slot.sides = None
+            self._last_sides = None
+
+    def reset_warm_start(self) -> None:
+        """Forget every previous plan and class; the next tick starts cold."""
+        self._unguided.reset_warm_start()
+        for slot in self._slots:
+            slot.solver.reset_warm_start()
+            slot.sides = None
+        self._last_sides = None
+        self._last_choice = None
+        self._s_hint = None
+
+    def close(self) -> None:
+        """Stop the worker threads (also done when the planner is garbage collected)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+            self._n_workers = 1
+
+    # ---- one tick -------------------------------------------------------------------------
+    def solve(
+        self, state: FloatArray | RobotState, context: MPCContext, behavior: Behavior
+    ) -> Plan:
+        """Plan from ``state``: every candidate in parallel, the best optimal one executed.
+
+        Args:
+            state: The robot state ``(x, y, theta, v)`` or a :class:`RobotState`.
+            context: Human predictions, corridor halfspaces, path and goal.
+            behavior: Weights and parameter values (the built cost structure).
+
+        Returns:
+            The executed plan; its ``message`` starts with ``"tmpc <class>
+            (<optimal>/<candidates> optimal)"`` and :attr:`last_choice` has the details.
+            Numerical failures are reported in the status, never raised.
+
+        Raises:
+            SolverError: For wrong shapes, or a behaviour with another cost structure.
+        """
+        start = time.perf_counter()
+        x0 = _state_vector(state)
+        if not isinstance(context, MPCContext):
+            raise SolverError(f"context must be an MPCContext, got {type(context).__name__}")
+        n = self._config.horizon
+        if context.humans.shape[0] != n + 1:
+            raise SolverError(
+                f"context.humans has {context.humans.shape[0]} stages but the solver plans "
+                f"N + 1 = {n + 1}; predict the people over the solver's horizon"
+            )
+        candidates = self._candidates(x0, context, behavior) if self._slots else []
+        jobs: list[tuple[MPCSolver, MPCContext]] = [(self._unguided, context)]
+        job_sides: list[dict[int, int] | None] = [None]
+        used = self._assign(candidates, x0)
+        for slot, candidate in used:
+            jobs.append((slot.solver, self._guided_context(context, candidate, x0)))
+            job_sides.append(dict(zip(candidate.humans, candidate.sides, strict=True)))
+        plans = self._run(jobs, x0, behavior)
+        considered = candidates[0].humans if candidates else ()
+        chosen, results = self._select(plans, job_sides, used, considered, context)
+        for (slot, _), plan in zip(used, plans[1:], strict=True):
+            if plan.status != "optimal":
+                slot.sides = None  # its warm start is not in the class any more
+        best = plans[chosen]
+        if chosen > 0:
+            # The unguided MPC continues from the executed plan (and its fallback, should
+            # every candidate fail next tick, shifts the executed plan).
+            self._unguided.copy_warm_start_from(used[chosen - 1][0].solver)
+        sides = job_sides[chosen] if chosen > 0 else self._sides_of(best, considered, context)
+        self._last_sides = sides if best.status == "optimal" else None
+        self._s_hint = float(best.progress[1]) if best.progress.shape[0] > 1 else None
+        label = results[chosen].label
+        if chosen == 0 and considered and sides:
+            label = f"unguided ({class_label(tuple(sides), tuple(sides.values()))})"
+        n_feasible = sum(r.status == "optimal" for r in results)
+        self._last_choice = TopologyChoice(
+            label=label,
+            sides=tuple(sorted((sides or {}).items())),
+            chosen=chosen,
+            n_feasible=n_feasible,
+            candidates=tuple(results),
+        )
+        message = f"tmpc {label} ({n_feasible}/{len(results)} optimal): {best.message}"
+        iterations = sum(p.iterations for p in plans)
+        return replace(
+            best,
+            message=message,
+            iterations=iterations,
+            solve_time_s=time.perf_counter() - start,
+        )
+
+    # ---- guidance -------------------------------------------------------------------------
+    def _reference(self, x0: FloatArray, context: MPCContext) -> tuple[Polyline, float]:
+        path = context.path
+        if path is not None:
+            last = self._path_points
+            same = last is not None and (
+                last is path or (last.shape == path.shape and np.array_equal(last, path))
+            )
+            if not same or self._polyline is None:
+                self._polyline = Polyline.from_points(path)
+                self._path_points = path
+                self._s_hint = None
+            polyline = self._polyline
+            return polyline, polyline.project(x0[:2], self._s_hint)
+        self._polyline = self._path_points = None
+        if context.goal is not None:
+            goal = np.asarray(context.goal)
+            if float(np.hypot(*(goal - x0[:2]))) > 1e-3:
+                polyline = Polyline.from_points(np.stack([x0[:2], goal]))
+                return polyline, 0.0
+        return Polyline.ray(x0[:2], float(x0[2])), 0.0
+
+    def _clearances(self, context: MPCContext) -> FloatArray:
+        cfg = self._config
+        count = context.humans.shape[1]
+        radii = (
+            np.full(count, cfg.human_radius) if context.human_radii is None
+            else context.human_radii
+        )
+        clear: FloatArray = cfg.robot_radius + cfg.safety_margin + self._margin + radii
+        return clear
+
+    def _candidates(
+        self, x0: FloatArray, context: MPCContext, behavior: Behavior
+    ) -> list[GuidanceCandidate]:
+        cfg = self._config
+        lim = cfg.limits
+        polyline, s0 = self._reference(x0, context)
+        v_ref = behavior.params.get("v_ref") if hasattr(behavior, "params") else None
+        v_nom = float(v_ref) if v_ref is not None else 0.6 * lim.v_max
+        v_nom = min(max(v_nom, 0.3), lim.v_max)
+        if context.goal is not None and context.path is None:
+            dist = float(np.hypot(context.goal[0] - x0[0], context.goal[1] - x0[1]))
+            v_nom = min(v_nom, max(0.3, math.sqrt(2.0 * 0.5 * lim.a_max * dist)))
+        return guidance_candidates(
+            x0,
+            polyline,
+            s0,
+            context.humans,
+            self._clearances(context),
+            dt=cfg.dt,
+            v_nominal=v_nom,
+            a_max=0.5 * lim.a_max,
+            halfspaces=context.halfspaces,
+            wall_clearance=cfg.wall_clearance,
+            max_humans=self._max_humans,
+        )
+
+    def _assign(
+        self, candidates: list[GuidanceCandidate], x0: FloatArray
+    ) -> list[tuple[_Slot, GuidanceCandidate]]:
+        """Give the G best classes a solver each: the class executed last tick first, slots
+        that stayed in their class keep their warm start, the others start from guidance."""
+        if not candidates:
+            return []
+        last = self._last_sides
+        order = list(candidates)
+        if last is not None:
+            order.sort(key=lambda c: not _consistent(c, last))
+        chosen = order[: len(self._slots)]
+        free = list(self._slots)
+        pairs: list[tuple[_Slot, GuidanceCandidate]] = []
+        fresh: list[GuidanceCandidate] = []
+        for candidate in chosen:
+            sides = dict(zip(candidate.humans, candidate.sides, strict=True))
+            keep = next((s for s in free if s.sides is not None and s.sides == sides), None)
+            if keep is None:
+                fresh.append(candidate)
+            else:
+                free.remove(keep)
+                pairs.append((keep, candidate))
+        cfg = self._guided_config
+        lim = cfg.limits
+        for candidate, slot in zip(fresh, free, strict=False):
+            z = guidance_states(
+                candidate,
+                x0,
+                dt=cfg.dt,
+                a_bounds=(lim.a_min, lim.a_max),
+                omega_max=lim.omega_max,
+                v_bounds=(lim.v_min, lim.v_max),
+            )
+            slot.solver.set_guidance(z)
+            slot.sides = dict(zip(candidate.humans, candidate.sides, strict=True))
+            pairs.append((slot, candidate))
+        return pairs
+
+    def _guided_context(
+        self, context: MPCContext, candidate: GuidanceCandidate, x0: FloatArray
+    ) -> MPCContext:
+        """The context with the class's halfspaces appended to the corridor rows."""
+        cfg = self._config
+        n1 = cfg.horizon + 1
+        k_rows = self._class_rows
+        corridor = context.halfspaces
+        base = np.zeros((n1, 0, 3)) if corridor is None else corridor
+        rows = np.zeros((n1, k_rows, 3))
+        rows[:, :, 2] = 1e3  # trivially satisfied padding
+        radii = self._clearances(context) - cfg.robot_radius - cfg.safety_margin - self._margin
+        g = candidate.positions
+        full = cfg.wall_clearance
+        for r, j in enumerate(candidate.humans[:k_rows]):
+            h = context.humans[:, j]
+            d = h - g
+            dist = np.hypot(d[:, 0], d[:, 1])
+            # Only where the guidance is near the person: far away the tangent is irrelevant.
+            use = (dist > 1e-6) & (dist < radii[j] + full + 2.0)
+            use[0] = False
+            a = d / np.maximum(dist, 1e-6)[:, None]
+            b = np.einsum("sj,sj->s", a, h) - radii[j]
+            # A plane the robot is already within its clearance of (on the free side) would
+            # make the solver relax the corridor and try an escape manoeuvre: such a row is
+            # moved out to exactly the clearance (the disc constraint still holds).
+            slack = b - a @ x0[:2]
+            b = np.where((slack >= 0.0) & (slack < full + 1e-3), a @ x0[:2] + full + 2e-3, b)
+            rows[use, r, 0:2] = a[use]
+            rows[use, r, 2] = b[use]
+        merged = np.concatenate([base, rows], axis=1)
+        return MPCContext(
+            humans=context.humans,
+            human_radii=context.human_radii,
+            halfspaces=merged,
+            path=context.path,
+            goal=context.goal,
+        )
+
+    # ---- solving and choosing -------------------------------------------------------------
+    def _run(
+        self, jobs: list[tuple[MPCSolver, MPCContext]], x0: FloatArray, behavior: Behavior
+    ) -> list[Plan]:
+        """Solve every job; the calling thread and the pool's threads share the work."""
+        results: list[Plan | BaseException | None] = [None] * len(jobs)
+        lock = threading.Lock()
+        cursor = [0]
+
+        def drain() -> None:
+            while True:
+                with lock:
+                    i = cursor[0]
+                    cursor[0] += 1
+                if i >= len(jobs):
+                    return
+                solver, ctx = jobs[i]
+                try:
+                    results[i] = solver.solve(x0, ctx, behavior)
+                except BaseException as exc:  # re-raised on the calling thread
+                    results[i] = exc
+
+        futures: list[Future[None]] = []
+        if self._pool is not None and len(jobs) > 1:
+            for _ in range(min(self._n_workers - 1, len(jobs) - 1)):
+                futures.append(self._pool.submit(drain))
+        drain()
+        for future in futures:
+            future.result()
+        first = results[0]
+        if isinstance(first, BaseException):
+            raise first  # misuse (shapes, structure): the single solver's errors
+        if not isinstance(first, Plan):  # pragma: no cover - invariant
+            raise SolverError("internal error: the unguided MPC produced no plan")
+        plans: list[Plan] = []
+        for i, result in enumerate(results):
+            if isinstance(result, Plan):
+                plans.append(result)
+                continue
+            if i == 0 or result is None:  # pragma: no cover - invariant
+                raise SolverError("internal error: a candidate produced no plan")
+            if isinstance(result, SolverError):
+                raise result
+            logger.warning("guided candidate %d failed: %s", i, result)
+            plans.append(replace(first, status="brake", cost=math.nan))
+        return plans
+
+    def _select(
+        self,
+        plans: list[Plan],
+        job_sides: list[dict[int, int] | None],
+        used: list[tuple[_Slot, GuidanceCandidate]],
+        considered: tuple[int, ...],
+        context: MPCContext,
+    ) -> tuple[int, list[CandidateResult]]:
+        last = self._last_sides
+        results: list[CandidateResult] = []
+        best, best_score = 0, math.inf
+        for i, plan in enumerate(plans):
+            sides = job_sides[i]
+            if i == 0:
+                label = "unguided"
+                if plan.status == "optimal" and last is not None:
+                    sides = self._sides_of(plan, considered, context)
+            else:
+                label = used[i - 1][1].label
+            score = math.inf
+            if plan.status == "optimal" and math.isfinite(plan.cost):
+                score = plan.cost
+                if last is not None and sides is not None and _same_class(sides, last):
+                    score -= self._bonus * abs(plan.cost)
+            results.append(
+                CandidateResult(
+                    label=label,
+                    guided=i > 0,
+                    status=plan.status,
+                    cost=plan.cost if plan.status == "optimal" else math.nan,
+                    score=score,
+                    plan=plan,
+                )
+            )
+            if score < best_score:
+                best, best_score = i, score
+        return best, results
+
+    def _sides_of(
+        self, plan: Plan, considered: tuple[int, ...], context: MPCContext
+    ) -> dict[int, int]:
+        """Passing sides of a plan w.r.t. the considered people (undecided ones left out)."""
+        if not considered:
+            return {}
+        idx = list(considered)
+        w = winding_angles(plan.states[:, :2], context.humans[:, idx])
+        return {j: (1 if a < 0 else -1) for j, a in zip(idx, w, strict=True) if abs(a) > 0.3}
+
+
+def _same_class(a: dict[int, int], b: dict[int, int]) -> bool:
+    """Whether two classes agree on every person both decide."""
+    common = a.keys() & b.keys()
+    return bool(common) and all(a[j] == b[j] for j in common)
+
+
+def _consistent(candidate: GuidanceCandidate, last: dict[int, int]) -> bool:
+    return _same_class(dict(zip(candidate.humans, candidate.sides, strict=True)), last)
+
+
+def make_planner(
+    config: MPCConfig,
+    cost_spec: CostSpec,
+    *,
+    planner: str | None = None,
+    cost_limits: CostLimits | None = None,
+    **options: object,
+) -> MPCSolver | TopologyPlanner:
+    """The planner ``config.planner`` names: the single MPC or the topology-guided one.
+
+    Args:
+        config: The MPC configuration.
+        cost_spec: The cost to minimise.
+        planner: Overrides ``config.planner`` (``"single"`` or ``"tmpc"``).
+        cost_limits: Bounds of the built-in cost parameters.
+        **options: Keyword options of :class:`TopologyPlanner` (ignored for ``"single"``).
+
+    Raises:
+        ConfigError: For an unknown planner name.
+    """
+    name = planner if planner is not None else getattr(config, "planner", "single")
+    if name == "single":
+        return MPCSolver(config, cost_spec, cost_limits=cost_limits)
+    if name == "tmpc":
+        return TopologyPlanner(
+            config, cost_spec, cost_limits=cost_limits, **options  # type: ignore[arg-type]
+        )
+    raise ConfigError(f"planner must be 'single' or 'tmpc', got {name!r}")
