@@ -33,3 +33,11 @@ def test_a_bit_faster_stays_a_nudge() -> None:
     careful = pipeline.process("Drive carefully.", Behavior.default()).behavior
     nudged = pipeline.process("A bit faster.", careful).behavior
     assert _v(careful) < _v(nudged) < _v(careful) + 0.6
+
+
+def test_following_a_person_caps_the_speed_at_walking_pace() -> None:
+    followed = Pipeline(StubClient()).process("Follow the closest human.", Behavior.default())
+    assert followed.route == "new_cost"
+    assert _v(followed.behavior) <= 1.3
+    fast = Pipeline(StubClient()).process("Follow the closest human quickly.", Behavior.default())
+    assert _v(fast.behavior) > 1.3

@@ -1259,6 +1259,7 @@ def guess_route(query: str, cost: Mapping[str, Any]) -> str:
 
 _DEFAULT_D_SAFE = 1.0
 _DEFAULT_D_FOLLOW = 1.0
+_WALKING_SPEED = 1.3
 
 
 def _answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
@@ -1342,8 +1343,8 @@ def _answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
             d = float(current_d) if isinstance(current_d, (int, float)) else _DEFAULT_D_SAFE
         template_or_expr(
             "safe_distance", "safe_distance",
-            "if_else(closest_human_dist < d_safe, (d_safe - closest_human_dist) ** 2, 0)",
-            "Penalty when the closest human is nearer than d_safe.")
+            "if_else(closest_human_gap < d_safe, ((d_safe - closest_human_gap) / 0.3) ** 2, 0)",
+            "Penalty when the free space to the closest human is less than d_safe.")
         bounds = builtin.get("d_safe", {})
         params.append({"name": "d_safe", "value": float(d or _DEFAULT_D_SAFE),
                        "min": float(bounds.get("min", 0.0)), "max": float(bounds.get("max", 3.0)),
@@ -1440,6 +1441,12 @@ def _answer_weights(context: Mapping[str, Any]) -> dict[str, Any]:
                 if speed <= -1.0 and math.isfinite(hi) and math.isfinite(lo):
                     # ... and "drive slowly" a slow one, whatever the speed was.
                     value = min(value, lo + (hi - lo) * max(0.25, 0.75 - 0.15 * abs(speed)))
+            if feats.speed_value is None and speed <= 0 and set(feats.tasks) & {
+                "follow",
+                "minimize",
+            }:
+                # A person walks at about 1.3 m/s: following faster only makes the robot circle.
+                value = min(value, _WALKING_SPEED)
         elif role == "safe":
             if feats.distance_value is not None and "follow" not in feats.tasks:
                 value = feats.distance_value
