@@ -6,7 +6,8 @@ functions (cost, dynamics, own constraints) are differentiated once, mapped over
 stages and their blocks scattered into the sparse Jacobian and Hessian, so building a new
 cost stays cheap. The Hessian is the cost's only (Gauss-Newton-like: the curvature of the
 dynamics and of the collision constraints is left out), which is what real-time iterations
-use; the solver keeps it positive definite with a regularisation.
+use; the solver keeps it positive definite by clipping the eigenvalues of each stage block
+(a nonconvex cost term, e.g. a safe-distance hinge, makes it indefinite).
 """
 
 from __future__ import annotations

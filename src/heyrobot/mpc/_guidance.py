@@ -79,9 +79,7 @@ def passing_sides(
         threshold: Smallest winding [rad] that decides a side.
     """
     w = winding_angles(positions, humans)
-    sides: IntArray = np.where(w <= -threshold, 1, np.where(w >= threshold, -1, 0)).astype(
-        np.int64
-    )
+    sides: IntArray = np.where(w <= -threshold, 1, np.where(w >= threshold, -1, 0)).astype(np.int64)
     return sides
 
 

@@ -198,7 +198,13 @@ several times longer)."""
 
 
 def _solver_options(config: MPCConfig, name: SolverName) -> tuple[str, dict[str, Any]]:
-    common: dict[str, Any] = {"print_time": False, "error_on_fail": False}
+    # Failures are detected from the results (non-finite values, violated constraints) and
+    # handled by the fallbacks, so CasADi's evaluation warnings would only be noise.
+    common: dict[str, Any] = {
+        "print_time": False,
+        "error_on_fail": False,
+        "show_eval_warnings": False,
+    }
     if name == "fatrop":
         return "fatrop", {
             **common,
@@ -229,7 +235,7 @@ def _solver_options(config: MPCConfig, name: SolverName) -> tuple[str, dict[str,
         "max_iter": config.rti_iterations,
         "max_iter_ls": 0,
         "hessian_approximation": "exact",
-        "convexify_strategy": "regularize",
+        "convexify_strategy": "eigen-clip",
         "convexify_margin": 1e-6,
         "tol_pr": 1e-6,
         "tol_du": 1e-6,

@@ -628,7 +628,7 @@ class MPCSolver:
             for _ in range(repeats):
                 cost, violation, gap = self._call(name, z)
                 z = self._z_out_pad.copy()
-                if name != "rti":
+                if name != "rti" or not math.isfinite(cost):
                     break
                 iterations += self._config.rti_iterations
                 # Iterated RTI stops once the iterate is usable, or when the collision

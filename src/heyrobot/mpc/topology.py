@@ -208,8 +208,11 @@ class TopologyPlanner:
         start = time.perf_counter()
         if not isinstance(config, MPCConfig):
             raise SolverError(f"config must be an MPCConfig, got {type(config).__name__}")
-        for name, value, low in (("n_guided", n_guided, 0), ("class_rows", class_rows, 0),
-                                 ("max_humans", max_humans, 1)):
+        for name, value, low in (
+            ("n_guided", n_guided, 0),
+            ("class_rows", class_rows, 0),
+            ("max_humans", max_humans, 1),
+        ):
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
         if max_humans > 8:
@@ -432,8 +435,7 @@ class TopologyPlanner:
         cfg = self._config
         count = context.humans.shape[1]
         radii = (
-            np.full(count, cfg.human_radius) if context.human_radii is None
-            else context.human_radii
+            np.full(count, cfg.human_radius) if context.human_radii is None else context.human_radii
         )
         clear: FloatArray = cfg.robot_radius + cfg.safety_margin + self._margin + radii
         return clear
@@ -673,6 +675,9 @@ def make_planner(
         return MPCSolver(config, cost_spec, cost_limits=cost_limits)
     if name == "tmpc":
         return TopologyPlanner(
-            config, cost_spec, cost_limits=cost_limits, **options  # type: ignore[arg-type]
+            config,
+            cost_spec,
+            cost_limits=cost_limits,
+            **options,  # type: ignore[arg-type]
         )
     raise ConfigError(f"planner must be 'single' or 'tmpc', got {name!r}")
