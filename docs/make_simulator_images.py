@@ -49,7 +49,7 @@ def main(out: Path) -> None:
         ax = plot_top_view(robot, robot_trail=robot_trail, human_trails=trails)
         ax.figure.savefig(out / f"scenario_{name}.png")
         save_camera(robot, out / f"camera_{name}.png")
-        print("wrote", out / f"scenario_{name}.png", "and", out / f"camera_{name}.png")
+        print("wrote", out / f"scenario_{name}.png", "and", out / f"camera_{name}.png")  # noqa: T201
 
     # The three situations of the paper's camera experiment, seen from the robot.
     empty = make("corridor", seed=0, humans=0)
@@ -65,7 +65,7 @@ def main(out: Path) -> None:
     for _ in range(25):
         obs = open_space.step(pursuit_command(obs, speed=1.0))
     save_camera(open_space, out / "camera_open_crowd_dense.png")
-    print("wrote the camera views of the empty corridor, the crowded corridor and the open crowd")
+    print("wrote the camera views: empty corridor, crowded corridor, open crowd")  # noqa: T201
 
 
 if __name__ == "__main__":
