@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import struct
+import subprocess
+import sys
 import zlib
 from pathlib import Path
 
@@ -145,3 +147,11 @@ def test_pursuit_command_drives_along_the_path() -> None:
         assert abs(obs.robot.y) < 0.1
     # About 34 m at 1.5 m/s plus the start-up: 23 s.
     assert robot.success and 22.5 < robot.time < 24.5
+
+
+def test_the_docs_picture_script_runs(tmp_path: Path) -> None:
+    script = Path(__file__).resolve().parents[2] / "docs" / "make_simulator_images.py"
+    subprocess.run([sys.executable, str(script), str(tmp_path)], check=True, capture_output=True)
+    written = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert "scenario_corridor.png" in written and "camera_corridor_empty.png" in written
+    assert len(written) == 2 * 5 + 3
