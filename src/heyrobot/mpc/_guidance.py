@@ -228,10 +228,13 @@ def guidance_candidates(
         half = np.sqrt(np.maximum(clearances[None, :] ** 2 - along**2, 0.0))
         active = np.abs(along) < clearances[None, :]
         active[0] = False  # the current stage cannot be changed
-        near = active & (np.abs(lateral - target[:, None]) < half + reach)
-        relevant = np.flatnonzero(near.any(axis=0))
+        # How far each person's disc stays from the undisturbed guidance (negative: in the
+        # way); people in the way first, then by that distance.
+        gap = np.where(active, np.abs(lateral - target[:, None]) - half, np.inf).min(axis=0)
+        relevant = np.flatnonzero(gap < reach)
         d0 = np.hypot(*(humans[0, relevant] - x0[None, :2]).T)
-        for j in relevant[np.argsort(d0, kind="stable")][:max_humans]:
+        order = np.lexsort((d0, np.maximum(gap[relevant], 0.0)))
+        for j in relevant[order][:max_humans]:
             considered.append(int(j))
             bounds_lo.append(np.where(active[:, j], lateral[:, j] + half[:, j], -_INF))
             bounds_hi.append(np.where(active[:, j], lateral[:, j] - half[:, j], _INF))

@@ -28,6 +28,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import sys
 import threading
 import time
 import weakref
@@ -183,6 +184,10 @@ class TopologyPlanner:
         workers: Threads that solve candidates (the calling thread is one of them); by
             default the number of CPUs, at most ``n_guided + 1``.
         guidance_margin: Extra clearance the guidance keeps from people [m].
+        switch_interval: While candidates are solved in parallel, the interpreter's thread
+            switch interval (``sys.setswitchinterval``, process-wide) is lowered to this
+            [s] and restored afterwards, so a thread whose solver finished gets the GIL
+            back at once instead of after up to 5 ms; ``None`` leaves it alone.
 
     Raises:
         ConfigError: For invalid options.
@@ -202,6 +207,7 @@ class TopologyPlanner:
         consistency_bonus: float = 0.1,
         workers: int | None = None,
         guidance_margin: float = 0.2,
+        switch_interval: float | None = 2e-4,
     ) -> None:
         from heyrobot.costs import CostLimits, compile_cost
 
@@ -230,6 +236,7 @@ class TopologyPlanner:
             "consistency_bonus": consistency_bonus,
             "workers": workers,
             "guidance_margin": guidance_margin,
+            "switch_interval": switch_interval,
         }
         self._config = config
         self._n_guided = n_guided
@@ -237,6 +244,12 @@ class TopologyPlanner:
         self._max_humans = max_humans
         self._bonus = consistency_bonus
         self._margin = guidance_margin
+        if switch_interval is not None and not (
+            math.isfinite(switch_interval) and switch_interval > 0.0
+        ):
+            raise ConfigError(f"switch_interval must be positive or None, got {switch_interval!r}")
+        self._switch_interval = switch_interval
+        self._last_states: FloatArray | None = None
         limits = cost_limits if cost_limits is not None else CostLimits.from_unicycle(config.limits)
         self._cost_limits = limits
         compiled = compile_cost(cost_spec, n_humans=config.n_humans, limits=limits)
@@ -316,11 +329,13 @@ class TopologyPlanner:
                 mine.solver.copy_warm_start_from(theirs.solver)
                 mine.sides = None if theirs.sides is None else dict(theirs.sides)
             self._last_sides = None if other._last_sides is None else dict(other._last_sides)
+            self._last_states = other._last_states
         else:
             self._unguided.copy_warm_start_from(other)
             for slot in self._slots:
                 slot.sides = None
             self._last_sides = None
+            self._last_states = None
 
     def reset_warm_start(self) -> None:
         """Forget every previous plan and class; the next tick starts cold."""
@@ -330,6 +345,7 @@ class TopologyPlanner:
             slot.sides = None
         self._last_sides = None
         self._last_choice = None
+        self._last_states = None
         self._s_hint = None
 
     def close(self) -> None:
@@ -371,7 +387,7 @@ class TopologyPlanner:
         candidates = self._candidates(x0, context, behavior) if self._slots else []
         jobs: list[tuple[MPCSolver, MPCContext]] = [(self._unguided, context)]
         job_sides: list[dict[int, int] | None] = [None]
-        used = self._assign(candidates, x0)
+        used = self._assign(candidates, x0, context.humans)
         for slot, candidate in used:
             jobs.append((slot.solver, self._guided_context(context, candidate, x0)))
             job_sides.append(dict(zip(candidate.humans, candidate.sides, strict=True)))
@@ -381,6 +397,10 @@ class TopologyPlanner:
         for (slot, _), plan in zip(used, plans[1:], strict=True):
             if plan.status != "optimal":
                 slot.sides = None  # its warm start is not in the class any more
+        busy = {id(slot) for slot, _ in used}
+        for slot in self._slots:
+            if id(slot) not in busy:
+                slot.sides = None  # not solved this tick: its warm start is stale
         best = plans[chosen]
         if chosen > 0:
             # The unguided MPC continues from the executed plan (and its fallback, should
@@ -388,6 +408,7 @@ class TopologyPlanner:
             self._unguided.copy_warm_start_from(used[chosen - 1][0].solver)
         sides = job_sides[chosen] if chosen > 0 else self._sides_of(best, considered, context)
         self._last_sides = sides if best.status == "optimal" else None
+        self._last_states = np.asarray(best.states)
         self._s_hint = float(best.progress[1]) if best.progress.shape[0] > 1 else None
         label = results[chosen].label
         if chosen == 0 and considered and sides:
@@ -466,8 +487,21 @@ class TopologyPlanner:
             max_humans=self._max_humans,
         )
 
+    def _warm_sides(self, considered: tuple[int, ...], humans: FloatArray) -> dict[int, int] | None:
+        """Passing sides of the executed plan shifted by one stage (the unguided MPC's warm
+        start) w.r.t. this tick's predictions; ``None`` without a previous plan."""
+        states = self._last_states
+        if states is None or states.shape[0] != humans.shape[0]:
+            return None
+        if not considered:
+            return {}
+        warm = np.vstack([states[1:, :2], states[-1:, :2]])
+        idx = list(considered)
+        w = winding_angles(warm, humans[:, idx])
+        return {j: (1 if a < 0 else -1) for j, a in zip(idx, w, strict=True) if abs(a) > 0.3}
+
     def _assign(
-        self, candidates: list[GuidanceCandidate], x0: FloatArray
+        self, candidates: list[GuidanceCandidate], x0: FloatArray, humans: FloatArray
     ) -> list[tuple[_Slot, GuidanceCandidate]]:
         """Give the G best classes a solver each: the class executed last tick first, slots
         that stayed in their class keep their warm start, the others start from guidance."""
@@ -475,6 +509,12 @@ class TopologyPlanner:
             return []
         last = self._last_sides
         order = list(candidates)
+        warm = self._warm_sides(candidates[0].humans, humans)
+        if warm is not None:
+            # The unguided MPC continues from the executed plan: a class that plan is
+            # already in needs no guided solver of its own.
+            order = [c for c in order if not all(warm.get(j) == s for j, s in
+                                                 zip(c.humans, c.sides, strict=True))]
         if last is not None:
             order.sort(key=lambda c: not _consistent(c, last))
         chosen = order[: len(self._slots)]
@@ -567,12 +607,22 @@ class TopologyPlanner:
                     results[i] = exc
 
         futures: list[Future[None]] = []
-        if self._pool is not None and len(jobs) > 1:
-            for _ in range(min(self._n_workers - 1, len(jobs) - 1)):
-                futures.append(self._pool.submit(drain))
-        drain()
-        for future in futures:
-            future.result()
+        interval = sys.getswitchinterval()
+        parallel = self._pool is not None and len(jobs) > 1
+        if parallel and self._switch_interval is not None:
+            # A thread whose solver returned waits for the GIL until the thread running
+            # Python code hands it over, by default every 5 ms (longer than a solve).
+            sys.setswitchinterval(min(interval, self._switch_interval))
+        try:
+            if self._pool is not None and parallel:
+                for _ in range(min(self._n_workers - 1, len(jobs) - 1)):
+                    futures.append(self._pool.submit(drain))
+            drain()
+            for future in futures:
+                future.result()
+        finally:
+            if parallel and self._switch_interval is not None:
+                sys.setswitchinterval(interval)
         first = results[0]
         if isinstance(first, BaseException):
             raise first  # misuse (shapes, structure): the single solver's errors

@@ -1,0 +1,412 @@
+"""``heyrobot bench tmpc``: the single MPC and the topology-guided MPC on the same scenarios.
+
+Every scenario runs twice in closed loop, once with :class:`~heyrobot.mpc.MPCSolver` and
+once with :class:`~heyrobot.mpc.topology.TopologyPlanner` (``n_guided`` guided solvers plus
+the unguided one), from the same seed:
+
+- ``headon_group``: a 6 m wide corridor (walls at ``y = +-3`` m) and a group of four people
+  walking abreast towards the robot at 1.3 m/s, shoulder to shoulder (0.6 m apart), followed
+  by a second group; they move at constant velocity and do not make way. The robot must
+  leave the centre line early to get past; a local MPC whose warm start runs straight into
+  the group brakes in front of it.
+- the standard simulated scenarios of :mod:`heyrobot.scenarios` (social-force pedestrians),
+  each with a few seeds.
+
+Per tick the loop predicts the people at constant velocity
+(:class:`~heyrobot.perception.ConstantVelocityPredictor`), builds the safe flight corridor
+around the previous plan, calls ``solve`` and applies the first command. Reported per
+planner and scenario: success rate (task reached within the time limit), collisions (contact
+events), mean duration [s], minimum disc-to-disc distance to a person [m], and the per-step
+solve time (wall time of ``solve``, median and 95th percentile [ms]).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heyrobot.errors import ConfigError
+
+__all__ = [
+    "EpisodeFigures",
+    "HeadOnGroupWorld",
+    "add_arguments",
+    "format_report",
+    "run",
+    "run_benchmark",
+]
+
+FloatArray = NDArray[np.float64]
+
+STANDARD = (("corridor", 10), ("crossing", 12), ("open_crowd", 20))
+"""Standard scenarios (name, people) of the benchmark."""
+
+
+class _Planner(Protocol):
+    def solve(self, state: Any, context: Any, behavior: Any) -> Any: ...
+
+
+@dataclass(frozen=True, kw_only=True)
+class EpisodeFigures:
+    """Figures of one closed-loop episode."""
+
+    scenario: str
+    seed: int
+    planner: str
+    success: bool
+    collisions: int
+    duration_s: float
+    min_distance: float
+    steps: int
+    step_ms: tuple[float, ...]
+    non_optimal: int
+    """Ticks whose plan was a fallback or a brake."""
+
+
+class HeadOnGroupWorld:
+    """People at constant velocity in a straight corridor; contact is checked, not prevented.
+
+    Args:
+        groups: Each group is ``(x, lateral offsets)``: people abreast at ``x`` [m].
+        speed: Walking speed towards ``-x`` [m/s].
+        half_width: Distance of the walls from the centre line [m].
+        length: Length of the path the robot follows from ``x = 0`` [m].
+    """
+
+    def __init__(
+        self,
+        groups: Sequence[tuple[float, Sequence[float]]] = (
+            (9.0, (-0.9, -0.3, 0.3, 0.9)),
+            (17.0, (-0.6, 0.0, 0.6)),
+        ),
+        *,
+        speed: float = 1.3,
+        half_width: float = 3.0,
+        length: float = 30.0,
+    ) -> None:
+        pos = [(x, y) for x, ys in groups for y in ys]
+        self.start = np.array(pos, dtype=float).reshape(-1, 2)
+        self.velocity = np.tile((-float(speed), 0.0), (self.start.shape[0], 1))
+        self.half_width = float(half_width)
+        self.length = float(length)
+        self.path = np.array([[0.0, 0.0], [length, 0.0]])
+        self.walls = np.array(
+            [
+                [[-10.0, -half_width], [length + 10.0, -half_width]],
+                [[-10.0, half_width], [length + 10.0, half_width]],
+            ]
+        )
+
+    def humans_at(self, t: float | FloatArray) -> FloatArray:
+        """Positions at time(s) ``t``: ``(n, 2)`` or ``(T, n, 2)``."""
+        tt = np.asarray(t, dtype=float)
+        out: FloatArray = self.start + self.velocity * tt[..., None, None]
+        return out
+
+
+def _episode_headon(
+    planner: _Planner, name: str, config: Any, behavior: Any, max_time: float
+) -> EpisodeFigures:
+    from heyrobot.dynamics import UnicycleModel
+    from heyrobot.mpc import MPCContext, safe_flight_corridor
+
+    world = HeadOnGroupWorld()
+    n = config.horizon
+    dt = config.dt
+    model = UnicycleModel(limits=config.limits)
+    x = np.zeros(4)
+    seeds = np.tile(x[:2], (n + 1, 1))
+    stage_t = dt * np.arange(n + 1)
+    contact = config.robot_radius + config.human_radius
+    times: list[float] = []
+    collisions = non_optimal = 0
+    in_contact = False
+    min_distance = math.inf
+    success = False
+    steps = int(round(max_time / dt))
+    k = 0
+    for k in range(steps):
+        t = k * dt
+        predicted = world.humans_at(t + stage_t)
+        halfspaces = safe_flight_corridor(
+            seeds, segments=world.walls, n_halfspaces=config.n_halfspaces
+        )
+        context = MPCContext(humans=predicted, halfspaces=halfspaces, path=world.path)
+        plan = planner.solve(x, context, behavior)
+        times.append(plan.solve_time_s)
+        non_optimal += int(plan.status != "optimal")
+        x_next = model.step(x, np.array([plan.command.a, plan.command.omega]), dt)
+        hit = False
+        for frac in (0.25, 0.5, 0.75, 1.0):
+            p = x[:2] + frac * (x_next[:2] - x[:2])
+            gap = float(np.min(np.hypot(*(world.humans_at(t + frac * dt) - p).T))) - contact
+            min_distance = min(min_distance, gap)
+            hit = hit or gap < 0.0 or abs(p[1]) > world.half_width - config.robot_radius
+        collisions += int(hit and not in_contact)
+        in_contact = hit
+        x = x_next
+        seeds = np.vstack([plan.states[1:, :2], plan.states[-1:, :2]])
+        if x[0] >= world.length - 1.0:
+            success = True
+            break
+    return EpisodeFigures(
+        scenario="headon_group",
+        seed=0,
+        planner=name,
+        success=success,
+        collisions=collisions,
+        duration_s=(k + 1) * dt,
+        min_distance=min_distance,
+        steps=len(times),
+        step_ms=tuple(1e3 * v for v in times),
+        non_optimal=non_optimal,
+    )
+
+
+def _episode_sim(
+    planner: _Planner,
+    name: str,
+    config: Any,
+    behavior: Any,
+    scenario: str,
+    humans: int,
+    seed: int,
+    max_time: float,
+) -> EpisodeFigures:
+    from heyrobot.mpc import MPCContext, safe_flight_corridor
+    from heyrobot.perception import ConstantVelocityPredictor
+    from heyrobot.scenarios import make
+
+    robot = make(scenario, seed=seed, humans=humans, max_time=max_time)
+    predictor = ConstantVelocityPredictor()
+    obs = robot.reset()
+    n = config.horizon
+    times: list[float] = []
+    non_optimal = 0
+    min_distance = math.inf
+    last_states: FloatArray | None = None
+    try:
+        while not robot.done:
+            here = np.array([obs.robot.x, obs.robot.y])
+            people = obs.humans
+            predicted = predictor.predict(people, n, config.dt)
+            radii = np.array([h.radius for h in people]) if people else None
+            halfspaces = None
+            if len(obs.obstacles):
+                if last_states is None:
+                    seeds = np.tile(here, (n + 1, 1))
+                else:
+                    seeds = np.vstack([last_states[1:], last_states[-1:]])
+                    seeds[0] = here
+                halfspaces = safe_flight_corridor(
+                    seeds, segments=obs.obstacles, n_halfspaces=config.n_halfspaces
+                )
+            path = obs.task.path if len(obs.task.path) >= 2 else None
+            context = MPCContext(
+                humans=predicted,
+                human_radii=radii,
+                halfspaces=halfspaces,
+                path=path,
+                goal=obs.task.goal,
+            )
+            plan = planner.solve(obs.robot, context, behavior)
+            times.append(plan.solve_time_s)
+            non_optimal += int(plan.status != "optimal")
+            last_states = np.asarray(plan.states[:, :2])
+            obs = robot.step(plan.command)
+            state = robot.state
+            for h in robot.humans:
+                gap = math.hypot(h.x - state.x, h.y - state.y) - h.radius - config.robot_radius
+                min_distance = min(min_distance, gap)
+        return EpisodeFigures(
+            scenario=scenario,
+            seed=seed,
+            planner=name,
+            success=bool(robot.success),
+            collisions=int(robot.collisions),
+            duration_s=float(robot.time),
+            min_distance=min_distance,
+            steps=len(times),
+            step_ms=tuple(1e3 * v for v in times),
+            non_optimal=non_optimal,
+        )
+    finally:
+        robot.close()
+
+
+def run_benchmark(
+    *,
+    seeds: Sequence[int] = (0, 1, 2),
+    n_guided: int = 4,
+    scenarios: Sequence[str] | None = None,
+    max_time: float = 40.0,
+    progress: Callable[[str], Any] | None = None,
+) -> dict[str, Any]:
+    """Run every scenario with both planners; the figures as a JSON-ready dictionary.
+
+    Args:
+        seeds: Seeds of the standard scenarios (``headon_group`` is deterministic).
+        n_guided: Guided solvers of the T-MPC.
+        scenarios: Scenario names to run (default ``headon_group`` and :data:`STANDARD`).
+        max_time: Episode time limit [s].
+        progress: Called with a line of text after each episode.
+
+    Raises:
+        ConfigError: For an unknown scenario.
+    """
+    from heyrobot.costs import Behavior
+    from heyrobot.mpc import MPCConfig, MPCSolver
+    from heyrobot.mpc.topology import TopologyPlanner
+
+    known = ["headon_group"] + [name for name, _ in STANDARD]
+    names = list(scenarios) if scenarios is not None else known
+    unknown = sorted(set(names) - set(known))
+    if unknown:
+        raise ConfigError(f"unknown scenario(s) {unknown}; choose from {known}")
+    config = MPCConfig(n_humans=6)
+    behavior = Behavior.default("path")
+    start = time.perf_counter()
+    single = MPCSolver(config, behavior.spec)
+    single_build = time.perf_counter() - start
+    tmpc = TopologyPlanner(config, behavior.spec, n_guided=n_guided)
+    planners: list[tuple[str, Any]] = [("single", single), (f"tmpc G={n_guided}", tmpc)]
+    episodes: list[EpisodeFigures] = []
+    for scenario in names:
+        runs = [0] if scenario == "headon_group" else list(seeds)
+        for seed in runs:
+            for label, planner in planners:
+                planner.reset_warm_start()
+                if scenario == "headon_group":
+                    figures = _episode_headon(planner, label, config, behavior, max_time)
+                else:
+                    people = dict(STANDARD)[scenario]
+                    figures = _episode_sim(
+                        planner, label, config, behavior, scenario, people, seed, max_time
+                    )
+                episodes.append(figures)
+                if progress is not None:
+                    progress(
+                        f"{scenario} seed {seed} {label}: "
+                        f"{'ok' if figures.success else 'FAIL'}, {figures.collisions} "
+                        f"collisions, {figures.duration_s:.1f} s, "
+                        f"{np.median(figures.step_ms):.2f} ms median\n"
+                    )
+    workers = tmpc.workers
+    tmpc.close()
+    rows = []
+    for scenario in names:
+        for label, _ in planners:
+            mine = [e for e in episodes if e.scenario == scenario and e.planner == label]
+            steps = np.concatenate([np.asarray(e.step_ms) for e in mine])
+            rows.append(
+                {
+                    "scenario": scenario,
+                    "planner": label,
+                    "episodes": len(mine),
+                    "success_rate": float(np.mean([e.success for e in mine])),
+                    "collisions": int(sum(e.collisions for e in mine)),
+                    "mean_duration_s": float(np.mean([e.duration_s for e in mine])),
+                    "min_distance_m": float(min(e.min_distance for e in mine)),
+                    "non_optimal_ticks": int(sum(e.non_optimal for e in mine)),
+                    "step_ms_median": float(np.median(steps)),
+                    "step_ms_p95": float(np.percentile(steps, 95)),
+                }
+            )
+    all_steps = {
+        label: np.concatenate([np.asarray(e.step_ms) for e in episodes if e.planner == label])
+        for label, _ in planners
+    }
+    medians = {label: float(np.median(v)) for label, v in all_steps.items()}
+    p95 = {label: float(np.percentile(v, 95)) for label, v in all_steps.items()}
+    return {
+        "n_guided": n_guided,
+        "workers": workers,
+        "cpus": os.cpu_count(),
+        "horizon": config.horizon,
+        "dt": config.dt,
+        "max_time_s": max_time,
+        "build_ms": {"single": 1e3 * single_build, "tmpc": 1e3 * tmpc.build_time_s},
+        "step_ms_median": medians,
+        "step_ms_p95": p95,
+        "step_ratio_median": medians[planners[1][0]] / medians["single"],
+        "rows": rows,
+        "episodes": [
+            {k: v for k, v in asdict(e).items() if k != "step_ms"} for e in episodes
+        ],
+    }
+
+
+def format_report(result: dict[str, Any]) -> str:
+    """The figures as a Markdown table."""
+    lines = [
+        f"T-MPC benchmark: N={result['horizon']}, dt={result['dt']} s, G={result['n_guided']} "
+        f"guided + 1 unguided, {result['workers']} threads on {result['cpus']} CPUs",
+        "",
+        "| scenario | planner | episodes | success | collisions | mean duration [s] "
+        "| min distance [m] | non-optimal ticks | step median [ms] | step p95 [ms] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in result["rows"]:
+        lines.append(
+            f"| {r['scenario']} | {r['planner']} | {r['episodes']} | "
+            f"{100 * r['success_rate']:.0f}% | {r['collisions']} | {r['mean_duration_s']:.1f} | "
+            f"{r['min_distance_m']:.3f} | {r['non_optimal_ticks']} | "
+            f"{r['step_ms_median']:.2f} | {r['step_ms_p95']:.2f} |"
+        )
+    med = result["step_ms_median"]
+    p95 = result["step_ms_p95"]
+    lines.append("")
+    lines.append(
+        "all steps: "
+        + ", ".join(f"{k} median {med[k]:.2f} ms (p95 {p95[k]:.2f})" for k in med)
+        + f"; T-MPC / single median = {result['step_ratio_median']:.2f}x"
+    )
+    build = result["build_ms"]
+    lines.append(f"build: single {build['single']:.0f} ms, T-MPC {build['tmpc']:.0f} ms")
+    return "\n".join(lines) + "\n"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the options of ``heyrobot bench tmpc`` to ``parser``."""
+    parser.add_argument("--guided", type=int, default=4, help="guided solvers G (default 4)")
+    parser.add_argument(
+        "--seeds", type=int, default=3, help="seeds per standard scenario (default 3)"
+    )
+    parser.add_argument(
+        "--scenario",
+        action="append",
+        default=None,
+        choices=["headon_group"] + [name for name, _ in STANDARD],
+        help="run only this scenario (repeatable; default all)",
+    )
+    parser.add_argument("--max-time", type=float, default=40.0, help="episode limit [s]")
+    parser.add_argument("--json", type=Path, default=None, metavar="PATH", help="write JSON here")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the benchmark from parsed arguments; the table goes to stdout. Exit code 0."""
+    if args.seeds < 1 or args.guided < 0:
+        raise ConfigError("--seeds must be >= 1 and --guided >= 0")
+    result = run_benchmark(
+        seeds=tuple(range(args.seeds)),
+        n_guided=args.guided,
+        scenarios=args.scenario,
+        max_time=args.max_time,
+        progress=sys.stderr.write,
+    )
+    sys.stdout.write(format_report(result))
+    if args.json is not None:
+        args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+        sys.stdout.write(f"wrote {args.json}\n")
+    return 0
