@@ -108,6 +108,8 @@ class UnicycleModel:
         to ``[v_min, v_max]``, the way a real base saturates.
         """
         xs = np.asarray(x, dtype=float)
+        if xs.shape == (4,) and np.shape(u) == (2,):
+            return self._step_one(xs, np.asarray(u, dtype=float), dt)
         us = self.clip_input(np.asarray(u, dtype=float))
         lim = self.limits
         # Saturating the speed inside the step keeps the base from integrating beyond its
@@ -136,4 +138,29 @@ class UnicycleModel:
         k4 = f(xs + dt * k3)
         out: FloatArray = xs + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         out[..., 3] = np.clip(out[..., 3], lim.v_min, lim.v_max)
+        return out
+
+    def _step_one(self, x: FloatArray, u: FloatArray, dt: float) -> FloatArray:
+        """:meth:`step` for one state, with scalar arithmetic (the simulator's hot path)."""
+        lim = self.limits
+        a = min(max(float(u[0]), lim.a_min), lim.a_max)
+        omega = min(max(float(u[1]), -lim.omega_max), lim.omega_max)
+        px, py, th, v0 = float(x[0]), float(x[1]), float(x[2]), float(x[3])
+        if v0 + a * dt > lim.v_max:
+            a = (lim.v_max - v0) / dt
+        if v0 + a * dt < lim.v_min:
+            a = (lim.v_min - v0) / dt
+        h = dt / 2
+        # RK4 of (v cos th, v sin th, omega, a); th and v are linear in time within the step.
+        c1, s1 = math.cos(th), math.sin(th)
+        v2, th2 = v0 + h * a, th + h * omega
+        c2, s2 = math.cos(th2), math.sin(th2)
+        v4, th4 = v0 + dt * a, th + dt * omega
+        c4, s4 = math.cos(th4), math.sin(th4)
+        k_x = v0 * c1 + 4 * v2 * c2 + v4 * c4
+        k_y = v0 * s1 + 4 * v2 * s2 + v4 * s4
+        out = np.array(
+            [px + dt / 6 * k_x, py + dt / 6 * k_y, th + dt * omega, v4], dtype=float
+        )
+        out[3] = min(max(out[3], lim.v_min), lim.v_max)
         return out
