@@ -11,7 +11,7 @@ Quick start (offline, simulated)::
     with Navigator(scenarios.make("corridor", seed=1)) as nav:
         nav.schedule("Drive carefully.", at=2.0)
         episode = nav.run()
-        print(episode.metrics())
+        metrics = episode.metrics()
 
 Importing :mod:`heyrobot` is cheap: the controller, the assistants and the simulator load on
 first use of their names.
