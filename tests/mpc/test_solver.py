@@ -237,3 +237,24 @@ def test_robot_already_too_close_to_a_wall_backs_off_instead_of_braking(
         x = model.step(x, np.array([plan.command.a, plan.command.omega]), cfg.dt)
         assert x[1] >= -0.8 - 2e-3
     assert x[1] >= -1.0 + cfg.wall_clearance - 1e-3 and "relaxed" not in plan.message
+
+
+def test_initial_guess_replaces_the_warm_start_for_one_tick(
+    path_solver: MPCSolver, path_behavior: Behavior
+) -> None:
+    # A person right ahead: a guess passing on the left leads to a plan on the left.
+    humans = np.tile(np.array([2.0, 0.0]), (N + 1, 1, 1))
+    context = MPCContext(humans=humans, path=np.array([[0.0, 0.0], [20.0, 0.0]]))
+    for side in (1.0, -1.0):
+        path_solver.reset_warm_start()
+        t = np.linspace(0.0, 1.0, N + 1)
+        states = np.column_stack(
+            [3.0 * t, side * 1.0 * np.sin(np.pi * t), np.zeros(N + 1), np.full(N + 1, 2.0)]
+        )
+        path_solver.set_initial_guess(states)
+        plan = path_solver.solve(np.array([0.0, 0.0, 0.0, 2.0]), context, path_behavior)
+        assert plan.status == "optimal"
+        passing = plan.states[np.argmin(np.abs(plan.states[:, 0] - 2.0)), 1]
+        assert np.sign(passing) == side
+    with pytest.raises(SolverError, match="initial guess"):
+        path_solver.set_initial_guess(np.zeros((3, 4)))

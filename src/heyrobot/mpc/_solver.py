@@ -231,6 +231,7 @@ class MPCSolver:
         self._prev_inputs: FloatArray | None = None
         self._converge_next = True
         self._failed_ticks = 0
+        self._initial_guess: tuple[FloatArray, FloatArray] | None = None
         self.build_time_s = time.perf_counter() - start
         """Time it took to compile the cost and build the solver(s) [s]."""
         logger.debug("built MPC (%s) in %.1f ms", ", ".join(names), 1e3 * self.build_time_s)
@@ -278,6 +279,33 @@ class MPCSolver:
         self._path_points = other._path_points
         self._converge_next = other._converge_next
         self._failed_ticks = other._failed_ticks
+
+    def set_initial_guess(self, states: FloatArray, inputs: FloatArray | None = None) -> None:
+        """Start the next tick from this trajectory instead of the shifted previous plan.
+
+        For guidance trajectories (e.g. one per homotopy class). The next tick treats the
+        solver as cold: RTI is iterated from the guess (then the fallback solver).
+
+        Args:
+            states: States ``(x, y, theta, v)`` per stage, shape ``(N + 1, 4)``; stage 0 is
+                replaced by the measured state, the progress follows the guess's arc length.
+            inputs: Inputs ``(a, omega)`` per interval, shape ``(N, 2)``; zeros if omitted.
+
+        Raises:
+            SolverError: For wrong shapes or non-finite values.
+        """
+        n = self._config.horizon
+        xs = np.array(states, dtype=float)
+        us = np.zeros((n, NU)) if inputs is None else np.array(inputs, dtype=float)
+        if xs.shape != (n + 1, 4) or us.shape != (n, NU):
+            raise SolverError(
+                f"an initial guess needs states ({n + 1}, 4) and inputs ({n}, {NU}), got "
+                f"{xs.shape} and {us.shape}"
+            )
+        if not (np.all(np.isfinite(xs)) and np.all(np.isfinite(us))):
+            raise SolverError("an initial guess must be finite")
+        self._initial_guess = (xs, us)
+        self._converge_next = True
 
     def reset_warm_start(self) -> None:
         """Forget the previous plan; the next tick starts cold (iterated RTI from a
@@ -580,6 +608,16 @@ class MPCSolver:
             z[:, 4] = s0 + v * t
             z[:, NX:] = 0.0
         z[0, :NX] = (x0[0], x0[1], x0[2], x0[3], s0)
+        if self._initial_guess is not None:
+            states, inputs = self._initial_guess
+            self._initial_guess = None
+            z[:, :4] = states
+            z[0, :4] = x0
+            step = np.hypot(np.diff(z[:, 0]), np.diff(z[:, 1]))
+            z[0, 4] = s0
+            z[1:, 4] = s0 + np.cumsum(step)
+            z[:n, NX:] = inputs
+            z[n, NX:] = inputs[-1]
         xs = z[:, :NX]
         layout = self._layout
         polyline.stage_segments(xs[:, 4], out=self._v_seg)
