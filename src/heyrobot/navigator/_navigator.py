@@ -505,7 +505,10 @@ class Navigator:
         if len(obstacles):
             seeds = self._corridor_seeds(obs)
             halfspaces = safe_flight_corridor(
-                seeds, segments=obstacles, n_halfspaces=cfg.n_halfspaces
+                seeds,
+                segments=obstacles,
+                n_halfspaces=cfg.n_halfspaces,
+                clearance=cfg.wall_clearance,
             )
         path = obs.task.path if len(obs.task.path) >= 2 else None
         return MPCContext(
