@@ -427,6 +427,7 @@ def dask_client(address: str) -> Any:
             'running on a Dask cluster needs dask.distributed: pip install "heyrobot[cluster]"'
         ) from exc
     try:
-        return Client(address, timeout=30)  # type: ignore[no-untyped-call]
+        connect: Any = Client  # untyped in some versions of distributed
+        return connect(address, timeout=30)
     except (OSError, TimeoutError) as exc:
         raise ConfigError(f"cannot reach the Dask scheduler at {address!r}: {exc}") from exc
