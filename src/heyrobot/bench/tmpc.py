@@ -4,11 +4,12 @@ Every scenario runs twice in closed loop, once with :class:`~heyrobot.mpc.MPCSol
 once with :class:`~heyrobot.mpc.topology.TopologyPlanner` (``n_guided`` guided solvers plus
 the unguided one), from the same seed:
 
-- ``headon_group``: a 6 m wide corridor (walls at ``y = +-3`` m) and a group of four people
-  walking abreast towards the robot at 1.3 m/s, shoulder to shoulder (0.6 m apart), followed
-  by a second group; they move at constant velocity and do not make way. The robot must
+- ``headon_group``: a 6 m wide corridor (walls at ``y = +-3`` m) and a group of five people
+  walking abreast towards the robot at 1 m/s, shoulder to shoulder (0.6 m apart), followed
+  by a group of three; they move at constant velocity and do not make way. The robot must
   leave the centre line early to get past; a local MPC whose warm start runs straight into
   the group brakes in front of it.
+- ``headon_fast``: the same corridor, four abreast then three, at 1.6 m/s.
 - the standard simulated scenarios of :mod:`heyrobot.scenarios` (social-force pedestrians),
   each with a few seeds.
 
@@ -39,6 +40,8 @@ from numpy.typing import NDArray
 from heyrobot.errors import ConfigError
 
 __all__ = [
+    "HEADON",
+    "STANDARD",
     "EpisodeFigures",
     "HeadOnGroupWorld",
     "add_arguments",
@@ -87,11 +90,11 @@ class HeadOnGroupWorld:
     def __init__(
         self,
         groups: Sequence[tuple[float, Sequence[float]]] = (
-            (9.0, (-0.9, -0.3, 0.3, 0.9)),
-            (17.0, (-0.6, 0.0, 0.6)),
+            (9.0, (-1.2, -0.6, 0.0, 0.6, 1.2)),
+            (16.0, (-0.6, 0.0, 0.6)),
         ),
         *,
-        speed: float = 1.3,
+        speed: float = 1.0,
         half_width: float = 3.0,
         length: float = 30.0,
     ) -> None:
@@ -115,13 +118,21 @@ class HeadOnGroupWorld:
         return out
 
 
+HEADON = {
+    "headon_group": {},
+    "headon_fast": {"groups": ((9.0, (-0.9, -0.3, 0.3, 0.9)), (15.0, (-0.6, 0.0, 0.6))),
+                    "speed": 1.6},
+}
+"""The constant-velocity head-on scenarios (options of :class:`HeadOnGroupWorld`)."""
+
+
 def _episode_headon(
-    planner: _Planner, name: str, config: Any, behavior: Any, max_time: float
+    planner: _Planner, name: str, config: Any, behavior: Any, max_time: float, scenario: str
 ) -> EpisodeFigures:
     from heyrobot.dynamics import UnicycleModel
     from heyrobot.mpc import MPCContext, safe_flight_corridor
 
-    world = HeadOnGroupWorld()
+    world = HeadOnGroupWorld(**HEADON[scenario])  # type: ignore[arg-type]
     n = config.horizon
     dt = config.dt
     model = UnicycleModel(limits=config.limits)
@@ -161,7 +172,7 @@ def _episode_headon(
             success = True
             break
     return EpisodeFigures(
-        scenario="headon_group",
+        scenario=scenario,
         seed=0,
         planner=name,
         success=success,
@@ -256,9 +267,9 @@ def run_benchmark(
     """Run every scenario with both planners; the figures as a JSON-ready dictionary.
 
     Args:
-        seeds: Seeds of the standard scenarios (``headon_group`` is deterministic).
+        seeds: Seeds of the standard scenarios (the head-on ones are deterministic).
         n_guided: Guided solvers of the T-MPC.
-        scenarios: Scenario names to run (default ``headon_group`` and :data:`STANDARD`).
+        scenarios: Scenario names to run (default :data:`HEADON` and :data:`STANDARD`).
         max_time: Episode time limit [s].
         progress: Called with a line of text after each episode.
 
@@ -269,7 +280,7 @@ def run_benchmark(
     from heyrobot.mpc import MPCConfig, MPCSolver
     from heyrobot.mpc.topology import TopologyPlanner
 
-    known = ["headon_group"] + [name for name, _ in STANDARD]
+    known = list(HEADON) + [name for name, _ in STANDARD]
     names = list(scenarios) if scenarios is not None else known
     unknown = sorted(set(names) - set(known))
     if unknown:
@@ -283,12 +294,14 @@ def run_benchmark(
     planners: list[tuple[str, Any]] = [("single", single), (f"tmpc G={n_guided}", tmpc)]
     episodes: list[EpisodeFigures] = []
     for scenario in names:
-        runs = [0] if scenario == "headon_group" else list(seeds)
+        runs = [0] if scenario in HEADON else list(seeds)
         for seed in runs:
             for label, planner in planners:
                 planner.reset_warm_start()
-                if scenario == "headon_group":
-                    figures = _episode_headon(planner, label, config, behavior, max_time)
+                if scenario in HEADON:
+                    figures = _episode_headon(
+                        planner, label, config, behavior, max_time, scenario
+                    )
                 else:
                     people = dict(STANDARD)[scenario]
                     figures = _episode_sim(
@@ -387,7 +400,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--scenario",
         action="append",
         default=None,
-        choices=["headon_group"] + [name for name, _ in STANDARD],
+        choices=list(HEADON) + [name for name, _ in STANDARD],
         help="run only this scenario (repeatable; default all)",
     )
     parser.add_argument("--max-time", type=float, default=40.0, help="episode limit [s]")

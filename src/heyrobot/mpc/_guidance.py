@@ -168,8 +168,14 @@ def guidance_candidates(
     max_humans: int = 5,
     lateral_rate: float = 0.6,
     reach: float = 2.5,
+    slow_profiles: tuple[float, ...] = (0.5, 0.25),
 ) -> list[GuidanceCandidate]:
     """The feasible homotopy classes among the nearest people, each with a guidance path.
+
+    The guidance first travels at ``v_nominal``. When that leaves fewer than two classes
+    (someone is in the way and at most one way around was found), slower speed profiles
+    (``slow_profiles``, fractions of ``v_nominal``, with a proportionally steeper lateral
+    rate, up to 1.5) are tried too and their new classes appended.
 
     Args:
         x0: Robot state ``(x, y, theta, v)``.
@@ -187,11 +193,49 @@ def guidance_candidates(
         lateral_rate: Largest lateral offset change per metre travelled.
         reach: People whose lateral offset is farther than this from every stage's
             undisturbed guidance (plus their clearance) are ignored [m].
+        slow_profiles: Fractions of ``v_nominal`` tried when the nominal speed leaves fewer
+            than two classes.
 
     Returns:
-        The feasible candidates, smallest detour first (at least one when nobody is in the
+        The feasible candidates: those at the nominal speed by detour, smallest first, then
+        new classes of the slower profiles (at least one candidate when nobody is in the
         way: the class with no person to pass).
     """
+    out = _profile_candidates(
+        x0, polyline, s0, humans, clearances, dt=dt, v_nominal=v_nominal, a_max=a_max,
+        halfspaces=halfspaces, wall_clearance=wall_clearance, max_humans=max_humans,
+        lateral_rate=lateral_rate, reach=reach,
+    )
+    for scale in slow_profiles:
+        if len(out) >= 2 or (out and not out[0].humans):
+            break
+        seen = {(c.humans, c.sides) for c in out}
+        slower = _profile_candidates(
+            x0, polyline, s0, humans, clearances, dt=dt, v_nominal=scale * v_nominal,
+            a_max=a_max, halfspaces=halfspaces, wall_clearance=wall_clearance,
+            max_humans=max_humans, lateral_rate=min(1.5, lateral_rate / scale), reach=reach,
+        )
+        out.extend(c for c in slower if (c.humans, c.sides) not in seen)
+    return out
+
+
+def _profile_candidates(
+    x0: FloatArray,
+    polyline: Polyline,
+    s0: float,
+    humans: FloatArray,
+    clearances: FloatArray,
+    *,
+    dt: float,
+    v_nominal: float,
+    a_max: float,
+    halfspaces: FloatArray | None = None,
+    wall_clearance: float = 0.0,
+    max_humans: int = 5,
+    lateral_rate: float = 0.6,
+    reach: float = 2.5,
+) -> list[GuidanceCandidate]:
+    """The feasible classes for one speed profile (see :func:`guidance_candidates`)."""
     n1 = humans.shape[0]
     t = dt * np.arange(n1)
     v0 = max(float(x0[3]), 0.0)

@@ -184,6 +184,10 @@ class TopologyPlanner:
         workers: Threads that solve candidates (the calling thread is one of them); by
             default the number of CPUs, at most ``n_guided + 1``.
         guidance_margin: Extra clearance the guidance keeps from people [m].
+        avoid_dead_ends: Rank the unguided plan after every other optimal candidate when
+            it passes the people in a combination for which the guidance found no feasible
+            way (it heads into a squeeze the horizon does not reach yet, e.g. between people
+            walking abreast).
         switch_interval: While candidates are solved in parallel, the interpreter's thread
             switch interval (``sys.setswitchinterval``, process-wide) is lowered to this
             [s] and restored afterwards, so a thread whose solver finished gets the GIL
@@ -208,6 +212,7 @@ class TopologyPlanner:
         workers: int | None = None,
         guidance_margin: float = 0.2,
         switch_interval: float | None = 2e-4,
+        avoid_dead_ends: bool = True,
     ) -> None:
         from heyrobot.costs import CostLimits, compile_cost
 
@@ -237,6 +242,7 @@ class TopologyPlanner:
             "workers": workers,
             "guidance_margin": guidance_margin,
             "switch_interval": switch_interval,
+            "avoid_dead_ends": avoid_dead_ends,
         }
         self._config = config
         self._n_guided = n_guided
@@ -249,6 +255,7 @@ class TopologyPlanner:
         ):
             raise ConfigError(f"switch_interval must be positive or None, got {switch_interval!r}")
         self._switch_interval = switch_interval
+        self._avoid_dead_ends = bool(avoid_dead_ends)
         self._last_states: FloatArray | None = None
         limits = cost_limits if cost_limits is not None else CostLimits.from_unicycle(config.limits)
         self._cost_limits = limits
@@ -393,7 +400,7 @@ class TopologyPlanner:
             job_sides.append(dict(zip(candidate.humans, candidate.sides, strict=True)))
         plans = self._run(jobs, x0, behavior)
         considered = candidates[0].humans if candidates else ()
-        chosen, results = self._select(plans, job_sides, used, considered, context)
+        chosen, results = self._select(plans, job_sides, used, candidates, context)
         for (slot, _), plan in zip(used, plans[1:], strict=True):
             if plan.status != "optimal":
                 slot.sides = None  # its warm start is not in the class any more
@@ -568,11 +575,12 @@ class TopologyPlanner:
             use[0] = False
             a = d / np.maximum(dist, 1e-6)[:, None]
             b = np.einsum("sj,sj->s", a, h) - radii[j]
-            # A plane the robot is already within its clearance of (on the free side) would
-            # make the solver relax the corridor and try an escape manoeuvre: such a row is
-            # moved out to exactly the clearance (the disc constraint still holds).
+            # A plane the robot is already within its clearance of (or beyond) would make
+            # the problem infeasible at the first stages, or the solver relax the corridor
+            # and try an escape manoeuvre: such a row is moved out to just the clearance
+            # from the robot (the disc constraint still keeps the person clear).
             slack = b - a @ x0[:2]
-            b = np.where((slack >= 0.0) & (slack < full + 1e-3), a @ x0[:2] + full + 2e-3, b)
+            b = np.where(slack < full + 1e-3, a @ x0[:2] + full + 2e-3, b)
             rows[use, r, 0:2] = a[use]
             rows[use, r, 2] = b[use]
         merged = np.concatenate([base, rows], axis=1)
@@ -646,18 +654,29 @@ class TopologyPlanner:
         plans: list[Plan],
         job_sides: list[dict[int, int] | None],
         used: list[tuple[_Slot, GuidanceCandidate]],
-        considered: tuple[int, ...],
+        candidates: list[GuidanceCandidate],
         context: MPCContext,
     ) -> tuple[int, list[CandidateResult]]:
         last = self._last_sides
+        considered = candidates[0].humans if candidates else ()
         results: list[CandidateResult] = []
-        best, best_score = 0, math.inf
+        best, best_key = 0, (1, math.inf)
         for i, plan in enumerate(plans):
             sides = job_sides[i]
+            dead_end = False
             if i == 0:
                 label = "unguided"
-                if plan.status == "optimal" and last is not None:
+                if plan.status == "optimal" and considered:
                     sides = self._sides_of(plan, considered, context)
+                    # A plan heading for a class the guidance found no way through (between
+                    # people walking abreast, say) only looks cheap because the horizon ends
+                    # before the squeeze.
+                    dead_end = self._avoid_dead_ends and bool(sides) and not any(
+                        all(c.side_of(j) in (0, side) for j, side in sides.items())
+                        for c in candidates
+                    )
+                    if dead_end:
+                        label = "unguided (no way through)"
             else:
                 label = used[i - 1][1].label
             score = math.inf
@@ -675,8 +694,9 @@ class TopologyPlanner:
                     plan=plan,
                 )
             )
-            if score < best_score:
-                best, best_score = i, score
+            key = (int(dead_end), score)
+            if key < best_key:
+                best, best_key = i, key
         return best, results
 
     def _sides_of(
