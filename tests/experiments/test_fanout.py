@@ -36,9 +36,18 @@ def test_the_same_job_gives_identical_results() -> None:
     first, second = run_episode(job), run_episode(job)
     assert first.same_as(second)
     assert first.metrics == second.metrics
-    assert first.route == "update" and first.applied_at == pytest.approx(1.5)
+    # Given before the robot sets off, the instruction is in effect from the first tick.
+    assert first.route == "update" and first.applied_at == pytest.approx(0.0)
     assert first.states is not None and first.states.shape == (first.ticks, 4)
     assert first.humans is not None and first.humans.shape[:2] == (first.ticks, 3)
+
+
+def test_a_modelled_latency_delays_the_instruction() -> None:
+    job = EpisodeJob(label="b", seed=3, query="Drive quickly.", query_at=0.5, latency_s=1.5,
+                     options=SHORT, max_time=3.0)
+    result = run_episode(job)
+    assert result.applied_at == pytest.approx(2.0)
+    assert result.row()["latency_s"] == 1.5
 
 
 def test_different_seeds_give_different_runs() -> None:

@@ -59,6 +59,10 @@ class EpisodeJob:
     """The user's request, or ``None`` to keep the task's default behaviour."""
     query_at: float = 0.0
     """Robot time at which the query is asked [s]."""
+    latency_s: float = 0.0
+    """Modelled time from asking the query to its taking effect [s]. With the default 0 an
+    instruction asked at t = 0 is in effect from the first tick, as in the paper's runs, where
+    the instruction was given before the robot set off."""
     options: tuple[tuple[str, OptionValue], ...] = ()
     """Scenario options as ``(name, value)`` pairs, e.g. ``(("humans", 10),)``."""
     max_time: float = 60.0
@@ -77,6 +81,8 @@ class EpisodeJob:
             raise ConfigError(f"max_time must be a positive number of seconds, got {self.max_time}")
         if not (isinstance(self.query_at, (int, float)) and 0 <= self.query_at < math.inf):
             raise ConfigError(f"query_at must be a time >= 0, got {self.query_at!r}")
+        if not (isinstance(self.latency_s, (int, float)) and 0 <= self.latency_s < math.inf):
+            raise ConfigError(f"latency_s must be a time >= 0, got {self.latency_s!r}")
         if self.query is not None and not self.query.strip():
             raise ConfigError("query must be None or a non-empty request")
 
@@ -154,6 +160,7 @@ class EpisodeResult:
             "seed": self.job.seed,
             "query": self.job.query,
             "query_at": self.job.query_at,
+            "latency_s": self.job.latency_s,
             "max_time": self.job.max_time,
             "llm": self.job.llm,
             "options": dict(self.job.options),
@@ -178,11 +185,17 @@ def run_episode(job: EpisodeJob) -> EpisodeResult:
     """
     from heyrobot import scenarios
     from heyrobot.llm import from_spec
-    from heyrobot.navigator import Navigator, NavigatorConfig
+    from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
 
     started = time.perf_counter()
     robot = scenarios.make(job.scenario, seed=job.seed, **dict(job.options))
-    config = NavigatorConfig(clock="simulated")
+    before_start = job.query_at == 0.0 and job.latency_s == 0.0
+    config = NavigatorConfig(
+        clock="simulated",
+        latency=FixedLatency(seconds=job.latency_s),
+        # An instruction given before the robot sets off is not blended in.
+        blend_time_s=0.0 if before_start else NavigatorConfig().blend_time_s,
+    )
     with Navigator(robot, llm=from_spec(job.llm), config=config, seed=job.seed) as nav:
         if job.query is not None:
             nav.schedule(job.query, at=job.query_at)
