@@ -46,6 +46,7 @@ __all__ = [
     "HeadOnGroupWorld",
     "add_arguments",
     "format_report",
+    "headon_episode",
     "run",
     "run_benchmark",
 ]
@@ -126,9 +127,29 @@ HEADON = {
 """The constant-velocity head-on scenarios (options of :class:`HeadOnGroupWorld`)."""
 
 
-def _episode_headon(
-    planner: _Planner, name: str, config: Any, behavior: Any, max_time: float, scenario: str
+def headon_episode(
+    planner: _Planner,
+    config: Any,
+    behavior: Any,
+    *,
+    scenario: str = "headon_group",
+    max_time: float = 30.0,
+    name: str = "",
 ) -> EpisodeFigures:
+    """One closed-loop episode of a head-on scenario (see :data:`HEADON`).
+
+    Args:
+        planner: An :class:`~heyrobot.mpc.MPCSolver` or a
+            :class:`~heyrobot.mpc.topology.TopologyPlanner` built for ``config``.
+        config: The planner's :class:`~heyrobot.mpc.MPCConfig`.
+        behavior: The behaviour to drive with (J_path).
+        scenario: A key of :data:`HEADON`.
+        max_time: Episode time limit [s].
+        name: The planner's name in the figures.
+
+    Returns:
+        The figures; ``success`` means the robot got to 1 m before the path's end.
+    """
     from heyrobot.dynamics import UnicycleModel
     from heyrobot.mpc import MPCContext, safe_flight_corridor
 
@@ -299,8 +320,9 @@ def run_benchmark(
             for label, planner in planners:
                 planner.reset_warm_start()
                 if scenario in HEADON:
-                    figures = _episode_headon(
-                        planner, label, config, behavior, max_time, scenario
+                    figures = headon_episode(
+                        planner, config, behavior, scenario=scenario, max_time=max_time,
+                        name=label,
                     )
                 else:
                     people = dict(STANDARD)[scenario]

@@ -172,10 +172,10 @@ def guidance_candidates(
 ) -> list[GuidanceCandidate]:
     """The feasible homotopy classes among the nearest people, each with a guidance path.
 
-    The guidance first travels at ``v_nominal``. When that leaves fewer than two classes
-    (someone is in the way and at most one way around was found), slower speed profiles
-    (``slow_profiles``, fractions of ``v_nominal``, with a proportionally steeper lateral
-    rate, up to 1.5) are tried too and their new classes appended.
+    The guidance first travels at ``v_nominal``. When that leaves no feasible class (the
+    robot is too fast to get around in time), slower speed profiles (``slow_profiles``,
+    fractions of ``v_nominal``, with a proportionally steeper lateral rate, up to 1.5) are
+    tried in turn until one leaves a class.
 
     Args:
         x0: Robot state ``(x, y, theta, v)``.
@@ -193,13 +193,12 @@ def guidance_candidates(
         lateral_rate: Largest lateral offset change per metre travelled.
         reach: People whose lateral offset is farther than this from every stage's
             undisturbed guidance (plus their clearance) are ignored [m].
-        slow_profiles: Fractions of ``v_nominal`` tried when the nominal speed leaves fewer
-            than two classes.
+        slow_profiles: Fractions of ``v_nominal`` tried when the nominal speed leaves no
+            class.
 
     Returns:
-        The feasible candidates: those at the nominal speed by detour, smallest first, then
-        new classes of the slower profiles (at least one candidate when nobody is in the
-        way: the class with no person to pass).
+        The feasible candidates of the first profile that has any, smallest detour first
+        (one candidate when nobody is in the way: the class with no person to pass).
     """
     out = _profile_candidates(
         x0, polyline, s0, humans, clearances, dt=dt, v_nominal=v_nominal, a_max=a_max,
@@ -207,15 +206,13 @@ def guidance_candidates(
         lateral_rate=lateral_rate, reach=reach,
     )
     for scale in slow_profiles:
-        if len(out) >= 2 or (out and not out[0].humans):
+        if out:
             break
-        seen = {(c.humans, c.sides) for c in out}
-        slower = _profile_candidates(
+        out = _profile_candidates(
             x0, polyline, s0, humans, clearances, dt=dt, v_nominal=scale * v_nominal,
             a_max=a_max, halfspaces=halfspaces, wall_clearance=wall_clearance,
             max_humans=max_humans, lateral_rate=min(1.5, lateral_rate / scale), reach=reach,
         )
-        out.extend(c for c in slower if (c.humans, c.sides) not in seen)
     return out
 
 

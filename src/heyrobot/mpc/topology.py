@@ -28,11 +28,12 @@ from __future__ import annotations
 import logging
 import math
 import os
+import queue
 import sys
-import threading
 import time
 import weakref
-from concurrent.futures import Future, ThreadPoolExecutor
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
@@ -391,14 +392,22 @@ class TopologyPlanner:
                 f"context.humans has {context.humans.shape[0]} stages but the solver plans "
                 f"N + 1 = {n + 1}; predict the people over the solver's horizon"
             )
-        candidates = self._candidates(x0, context, behavior) if self._slots else []
-        jobs: list[tuple[MPCSolver, MPCContext]] = [(self._unguided, context)]
         job_sides: list[dict[int, int] | None] = [None]
-        used = self._assign(candidates, x0, context.humans)
-        for slot, candidate in used:
-            jobs.append((slot.solver, self._guided_context(context, candidate, x0)))
-            job_sides.append(dict(zip(candidate.humans, candidate.sides, strict=True)))
-        plans = self._run(jobs, x0, behavior)
+        prepared: list[tuple[list[GuidanceCandidate], list[tuple[_Slot, GuidanceCandidate]]]] = []
+
+        def prepare() -> list[tuple[MPCSolver, MPCContext]]:
+            # Runs on this thread while a worker already solves the unguided MPC.
+            found = self._candidates(x0, context, behavior) if self._slots else []
+            pairs = self._assign(found, x0, context.humans)
+            prepared.append((found, pairs))
+            extra: list[tuple[MPCSolver, MPCContext]] = []
+            for slot, candidate in pairs:
+                extra.append((slot.solver, self._guided_context(context, candidate, x0)))
+                job_sides.append(dict(zip(candidate.humans, candidate.sides, strict=True)))
+            return extra
+
+        plans = self._run(x0, context, behavior, prepare)
+        candidates, used = prepared[0]
         considered = candidates[0].humans if candidates else ()
         chosen, results = self._select(plans, job_sides, used, candidates, context)
         for (slot, _), plan in zip(used, plans[1:], strict=True):
@@ -594,50 +603,78 @@ class TopologyPlanner:
 
     # ---- solving and choosing -------------------------------------------------------------
     def _run(
-        self, jobs: list[tuple[MPCSolver, MPCContext]], x0: FloatArray, behavior: Behavior
+        self,
+        x0: FloatArray,
+        context: MPCContext,
+        behavior: Behavior,
+        prepare: Callable[[], list[tuple[MPCSolver, MPCContext]]],
     ) -> list[Plan]:
-        """Solve every job; the calling thread and the pool's threads share the work."""
-        results: list[Plan | BaseException | None] = [None] * len(jobs)
-        lock = threading.Lock()
-        cursor = [0]
+        """Solve the unguided MPC and the guided ones ``prepare`` returns, in parallel.
 
-        def drain() -> None:
+        A worker starts on the unguided MPC at once; this thread meanwhile computes the
+        guidance (``prepare``), then this thread and the workers take the guided solves
+        from a shared queue.
+        """
+        jobs: list[tuple[MPCSolver, MPCContext]] = [(self._unguided, context)]
+        results: dict[int, Plan | BaseException] = {}
+        pending: queue.SimpleQueue[int | None] = queue.SimpleQueue()
+
+        def work(i: int) -> None:
+            solver, ctx = jobs[i]
+            try:
+                results[i] = solver.solve(x0, ctx, behavior)
+            except BaseException as exc:  # re-raised on the calling thread
+                results[i] = exc
+
+        def worker() -> None:
             while True:
-                with lock:
-                    i = cursor[0]
-                    cursor[0] += 1
-                if i >= len(jobs):
+                i = pending.get()
+                if i is None:
                     return
-                solver, ctx = jobs[i]
-                try:
-                    results[i] = solver.solve(x0, ctx, behavior)
-                except BaseException as exc:  # re-raised on the calling thread
-                    results[i] = exc
+                work(i)
 
-        futures: list[Future[None]] = []
+        pool = self._pool
         interval = sys.getswitchinterval()
-        parallel = self._pool is not None and len(jobs) > 1
-        if parallel and self._switch_interval is not None:
+        lowered = pool is not None and self._switch_interval is not None
+        if lowered and self._switch_interval is not None:
             # A thread whose solver returned waits for the GIL until the thread running
             # Python code hands it over, by default every 5 ms (longer than a solve).
             sys.setswitchinterval(min(interval, self._switch_interval))
         try:
-            if self._pool is not None and parallel:
-                for _ in range(min(self._n_workers - 1, len(jobs) - 1)):
-                    futures.append(self._pool.submit(drain))
-            drain()
-            for future in futures:
-                future.result()
+            if pool is None:
+                jobs.extend(prepare())
+                for i in range(len(jobs)):
+                    work(i)
+            else:
+                pending.put(0)
+                futures = [pool.submit(worker) for _ in range(self._n_workers - 1)]
+                try:
+                    jobs.extend(prepare())
+                    for k in range(1, len(jobs)):
+                        pending.put(k)
+                    while True:
+                        try:
+                            mine = pending.get_nowait()
+                        except queue.Empty:
+                            break
+                        if mine is not None:
+                            work(mine)
+                finally:
+                    for _ in futures:
+                        pending.put(None)
+                    for future in futures:
+                        future.result()
         finally:
-            if parallel and self._switch_interval is not None:
+            if lowered:
                 sys.setswitchinterval(interval)
-        first = results[0]
+        results_list = [results.get(i) for i in range(len(jobs))]
+        first = results_list[0]
         if isinstance(first, BaseException):
             raise first  # misuse (shapes, structure): the single solver's errors
         if not isinstance(first, Plan):  # pragma: no cover - invariant
             raise SolverError("internal error: the unguided MPC produced no plan")
         plans: list[Plan] = []
-        for i, result in enumerate(results):
+        for i, result in enumerate(results_list):
             if isinstance(result, Plan):
                 plans.append(result)
                 continue
