@@ -1,0 +1,177 @@
+"""TopologyPlanner: selection, the head-on group, the failure contract and the API."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from heyrobot.bench.tmpc import headon_episode
+from heyrobot.costs import Behavior, reference_spec
+from heyrobot.errors import ConfigError, SolverError
+from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver
+from heyrobot.mpc._guidance import passing_sides
+from heyrobot.mpc.topology import TopologyPlanner, make_planner
+
+CONFIG = MPCConfig(n_humans=6)
+N = CONFIG.horizon
+DT = CONFIG.dt
+PATH = np.array([[0.0, 0.0], [40.0, 0.0]])
+
+
+@pytest.fixture(scope="module")
+def behavior() -> Behavior:
+    return Behavior.default("path")
+
+
+@pytest.fixture(scope="module")
+def planner(behavior: Behavior) -> Iterator[TopologyPlanner]:
+    tmpc = TopologyPlanner(CONFIG, behavior.spec, n_guided=4, consistency_bonus=0.0)
+    yield tmpc
+    tmpc.close()
+
+
+@pytest.fixture(scope="module")
+def single(behavior: Behavior) -> MPCSolver:
+    return MPCSolver(CONFIG, behavior.spec)
+
+
+def _two_people() -> MPCContext:
+    t = DT * np.arange(N + 1)
+    start = np.array([[4.0, -0.8], [4.5, 0.9]])
+    humans = start[None] + np.array([-1.0, 0.0])[None, None] * t[:, None, None]
+    return MPCContext(humans=humans, path=PATH)
+
+
+def test_the_chosen_plan_is_the_cheapest_optimal_candidate(
+    planner: TopologyPlanner, behavior: Behavior
+) -> None:
+    planner.reset_warm_start()
+    context = _two_people()
+    x = np.array([0.0, 0.0, 0.0, 1.5])
+    plan = planner.solve(x, context, behavior)
+    choice = planner.last_choice
+    assert choice is not None
+    assert len(choice.candidates) >= 3  # the unguided MPC and at least two classes
+    optimal = [c for c in choice.candidates if c.status == "optimal"]
+    assert choice.n_feasible == len(optimal) >= 2
+    chosen = choice.candidates[choice.chosen]
+    assert chosen.status == "optimal" and plan.status == "optimal"
+    assert chosen.cost == pytest.approx(min(c.cost for c in optimal))
+    assert plan.cost == chosen.cost
+    np.testing.assert_allclose(plan.states, chosen.plan.states)
+    assert plan.message.startswith(f"tmpc {choice.label} ({choice.n_feasible}/")
+    # The guided plans stay in their classes: a side they decide is the prescribed one.
+    for cand in choice.candidates[1:]:
+        if cand.status != "optimal":
+            continue
+        labels = cand.label.split(".")
+        idx = [int(part[:-1]) for part in labels]
+        want = [1 if part[-1] == "L" else -1 for part in labels]
+        got = passing_sides(cand.plan.states[:, :2], context.humans[:, idx], threshold=0.3)
+        for g, w in zip(got.tolist(), want, strict=True):
+            assert g in (0, w), cand.label
+
+
+def test_the_class_of_the_last_tick_gets_the_bonus(behavior: Behavior) -> None:
+    planner = TopologyPlanner(CONFIG, behavior.spec, n_guided=2, consistency_bonus=0.5)
+    try:
+        context = _two_people()
+        x = np.array([0.0, 0.0, 0.0, 1.5])
+        planner.solve(x, context, behavior)
+        planner.solve(x, context, behavior)
+        choice = planner.last_choice
+        assert choice is not None
+        for cand in choice.candidates:
+            if cand.status == "optimal":
+                assert cand.score <= cand.cost
+        discounted = [c for c in choice.candidates if c.score < c.cost]
+        assert discounted, "the previous class must be credited"
+        assert all(c.score == pytest.approx(0.5 * c.cost) for c in discounted)
+    finally:
+        planner.close()
+
+
+def test_tmpc_passes_the_group_that_traps_the_single_mpc(
+    planner: TopologyPlanner, single: MPCSolver, behavior: Behavior
+) -> None:
+    # Five people abreast, shoulder to shoulder, walk head-on at 1 m/s in a 6 m corridor,
+    # followed by three more; they do not make way.
+    single.reset_warm_start()
+    planner.reset_warm_start()
+    stuck = headon_episode(single, CONFIG, behavior, max_time=25.0)
+    passed = headon_episode(planner, CONFIG, behavior, max_time=25.0)
+    assert not stuck.success
+    assert passed.success and passed.collisions == 0
+    assert passed.min_distance > 0.0
+    assert passed.duration_s < 20.0
+
+
+def test_an_infeasible_start_brakes_without_raising(
+    planner: TopologyPlanner, behavior: Behavior
+) -> None:
+    planner.reset_warm_start()
+    x = np.array([0.0, 0.0, 0.0, 2.0])
+    # A person right on top of the robot, walking into it: nothing is collision-free.
+    t = DT * np.arange(N + 1)
+    humans = np.array([[0.3, 0.0]])[None] + np.array([-1.0, 0.0])[None, None] * t[:, None, None]
+    context = MPCContext(humans=humans, path=PATH)
+    for _ in range(3):
+        plan = planner.solve(x, context, behavior)
+        assert plan.status in ("brake", "fallback")
+        assert math.isfinite(plan.command.a) and math.isfinite(plan.command.omega)
+        assert plan.message.startswith("tmpc ")
+    assert plan.status == "brake"
+    assert plan.command.a < 0.0 and plan.command.omega == 0.0
+    choice = planner.last_choice
+    assert choice is not None and choice.n_feasible == 0 and choice.chosen == 0
+
+
+def test_misuse_raises_solver_errors(planner: TopologyPlanner, behavior: Behavior) -> None:
+    with pytest.raises(SolverError, match="stages"):
+        planner.solve(np.zeros(4), MPCContext.empty(N - 1), behavior)
+    with pytest.raises(SolverError, match="state"):
+        planner.solve(np.zeros(3), MPCContext.empty(N), behavior)
+    with pytest.raises(SolverError, match="cost structure"):
+        planner.solve(np.zeros(4), MPCContext.empty(N), Behavior.default("goal"))
+
+
+def test_drop_in_surface_and_factory(planner: TopologyPlanner, behavior: Behavior) -> None:
+    assert planner.config is CONFIG
+    assert planner.build_time_s > 0.0
+    assert planner.cost.spec.structure_key() == behavior.spec.structure_key()
+    assert planner.n_guided == 4 and planner.workers >= 1
+    sd = Behavior.from_spec(reference_spec("sd"))
+    other = planner.rebuild(sd.spec)
+    try:
+        assert isinstance(other, TopologyPlanner) and other.n_guided == 4
+        plan = other.solve(np.zeros(4), MPCContext.empty(N, goal=(5.0, 0.0)), sd)
+        assert plan.status == "optimal"
+        other.copy_warm_start_from(planner)
+        other.reset_warm_start()
+        assert other.last_choice is None
+    finally:
+        other.close()
+    single = make_planner(CONFIG, behavior.spec)
+    assert type(single) is MPCSolver
+    tmpc = make_planner(CONFIG, behavior.spec, planner="tmpc", n_guided=1, workers=1)
+    try:
+        assert isinstance(tmpc, TopologyPlanner) and tmpc.workers == 1
+        tmpc.copy_warm_start_from(single)
+    finally:
+        assert isinstance(tmpc, TopologyPlanner)
+        tmpc.close()
+    with pytest.raises(ConfigError, match="planner"):
+        make_planner(CONFIG, behavior.spec, planner="global")
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [("n_guided", -1), ("class_rows", 1.5), ("max_humans", 9), ("consistency_bonus", 1.0),
+     ("workers", 0), ("guidance_margin", -0.1), ("switch_interval", 0.0)],
+)
+def test_bad_options_raise_config_errors(behavior: Behavior, option: str, value: object) -> None:
+    with pytest.raises(ConfigError, match=option):
+        TopologyPlanner(CONFIG, behavior.spec, **{option: value})  # type: ignore[arg-type]
