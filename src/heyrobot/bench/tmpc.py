@@ -30,6 +30,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -49,6 +50,7 @@ __all__ = [
     "headon_episode",
     "run",
     "run_benchmark",
+    "thread_speedup",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -283,6 +285,7 @@ def run_benchmark(
     n_guided: int = 4,
     scenarios: Sequence[str] | None = None,
     max_time: float = 40.0,
+    serial_too: bool = True,
     progress: Callable[[str], Any] | None = None,
 ) -> dict[str, Any]:
     """Run every scenario with both planners; the figures as a JSON-ready dictionary.
@@ -292,6 +295,7 @@ def run_benchmark(
         n_guided: Guided solvers of the T-MPC.
         scenarios: Scenario names to run (default :data:`HEADON` and :data:`STANDARD`).
         max_time: Episode time limit [s].
+        serial_too: Also run the T-MPC with one thread (the parallel speed-up).
         progress: Called with a line of text after each episode.
 
     Raises:
@@ -311,8 +315,13 @@ def run_benchmark(
     start = time.perf_counter()
     single = MPCSolver(config, behavior.spec)
     single_build = time.perf_counter() - start
+    load_before = os.getloadavg()[0]
     tmpc = TopologyPlanner(config, behavior.spec, n_guided=n_guided)
     planners: list[tuple[str, Any]] = [("single", single), (f"tmpc G={n_guided}", tmpc)]
+    serial_planner = None
+    if serial_too and tmpc.workers > 1:
+        serial_planner = TopologyPlanner(config, behavior.spec, n_guided=n_guided, workers=1)
+        planners.append((f"tmpc G={n_guided}, 1 thread", serial_planner))
     episodes: list[EpisodeFigures] = []
     for scenario in names:
         runs = [0] if scenario in HEADON else list(seeds)
@@ -339,6 +348,9 @@ def run_benchmark(
                     )
     workers = tmpc.workers
     tmpc.close()
+    if serial_planner is not None:
+        serial_planner.close()
+    threads = thread_speedup(config, behavior, solves=n_guided + 1)
     rows = []
     for scenario in names:
         for label, _ in planners:
@@ -375,10 +387,71 @@ def run_benchmark(
         "step_ms_median": medians,
         "step_ms_p95": p95,
         "step_ratio_median": medians[planners[1][0]] / medians["single"],
+        "thread_speedup": threads,
+        "load_average": [load_before, os.getloadavg()[0]],
         "rows": rows,
         "episodes": [
             {k: v for k, v in asdict(e).items() if k != "step_ms"} for e in episodes
         ],
+    }
+
+
+def thread_speedup(
+    config: Any, behavior: Any, *, solves: int = 5, repeats: int = 200
+) -> dict[str, float]:
+    """Wall time of ``solves`` MPC solves of one tick, one after the other and in two threads.
+
+    Each solve is its own :class:`~heyrobot.mpc.MPCSolver` (as in the T-MPC), on the same
+    context (two people ahead), warm. Medians over ``repeats`` [ms]; the threaded figure is
+    taken with the switch interval the T-MPC uses (0.2 ms) and with Python's default (5 ms).
+    """
+    from heyrobot.mpc import MPCContext, MPCSolver
+
+    n = config.horizon
+    t = config.dt * np.arange(n + 1)
+    humans = np.array([[5.0, 0.4], [7.0, -1.0]])[None] + np.array([-1.0, 0.0]) * t[:, None, None]
+    context = MPCContext(humans=humans, path=np.array([[0.0, 0.0], [40.0, 0.0]]))
+    x = np.array([0.0, 0.0, 0.0, 1.5])
+    solvers = [MPCSolver(config, behavior.spec) for _ in range(solves)]
+    for solver in solvers:
+        for _ in range(5):
+            solver.solve(x, context, behavior)
+    half = (solves + 1) // 2
+
+    def serial() -> None:
+        for solver in solvers:
+            solver.solve(x, context, behavior)
+
+    with ThreadPoolExecutor(max_workers=1) as pool:
+
+        def threaded() -> None:
+            future = pool.submit(lambda: [s.solve(x, context, behavior) for s in solvers[half:]])
+            for solver in solvers[:half]:
+                solver.solve(x, context, behavior)
+            future.result()
+
+        def median_ms(fn: Callable[[], None]) -> float:
+            samples = []
+            for _ in range(repeats):
+                start = time.perf_counter()
+                fn()
+                samples.append(time.perf_counter() - start)
+            return float(1e3 * np.median(samples))
+
+        interval = sys.getswitchinterval()
+        serial_ms = median_ms(serial)
+        default_ms = median_ms(threaded)
+        sys.setswitchinterval(2e-4)
+        try:
+            threads_ms = median_ms(threaded)
+        finally:
+            sys.setswitchinterval(interval)
+    return {
+        "solves": float(solves),
+        "serial_ms": serial_ms,
+        "threads_ms": threads_ms,
+        "threads_default_interval_ms": default_ms,
+        "speedup": serial_ms / threads_ms,
     }
 
 
@@ -387,6 +460,7 @@ def format_report(result: dict[str, Any]) -> str:
     lines = [
         f"T-MPC benchmark: N={result['horizon']}, dt={result['dt']} s, G={result['n_guided']} "
         f"guided + 1 unguided, {result['workers']} threads on {result['cpus']} CPUs",
+        "(step: wall time of solve(); the 1-thread rows are the same planner without the pool)",
         "",
         "| scenario | planner | episodes | success | collisions | mean duration [s] "
         "| min distance [m] | non-optimal ticks | step median [ms] | step p95 [ms] |",
@@ -409,6 +483,14 @@ def format_report(result: dict[str, Any]) -> str:
     )
     build = result["build_ms"]
     lines.append(f"build: single {build['single']:.0f} ms, T-MPC {build['tmpc']:.0f} ms")
+    th = result["thread_speedup"]
+    lines.append(
+        f"{th['solves']} MPC solves of one tick: serial {th['serial_ms']:.2f} ms, 2 threads "
+        f"{th['threads_ms']:.2f} ms ({th['speedup']:.2f}x); with the default 5 ms switch "
+        f"interval {th['threads_default_interval_ms']:.2f} ms"
+    )
+    load = result["load_average"]
+    lines.append(f"load average (1 min) {load[0]:.2f} before, {load[1]:.2f} after")
     return "\n".join(lines) + "\n"
 
 
@@ -426,6 +508,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="run only this scenario (repeatable; default all)",
     )
     parser.add_argument("--max-time", type=float, default=40.0, help="episode limit [s]")
+    parser.add_argument(
+        "--no-serial", action="store_true", help="skip the one-thread T-MPC runs"
+    )
     parser.add_argument("--json", type=Path, default=None, metavar="PATH", help="write JSON here")
 
 
@@ -438,6 +523,7 @@ def run(args: argparse.Namespace) -> int:
         n_guided=args.guided,
         scenarios=args.scenario,
         max_time=args.max_time,
+        serial_too=not args.no_serial,
         progress=sys.stderr.write,
     )
     sys.stdout.write(format_report(result))

@@ -65,6 +65,8 @@ FloatArray = NDArray[np.float64]
 
 _NX = 5
 """States of the MPC's decision vector per stage (x, y, theta, v, s)."""
+_PARALLEL_FROM = 3
+"""Solves per tick from which they are spread over the worker threads."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -396,7 +398,6 @@ class TopologyPlanner:
         prepared: list[tuple[list[GuidanceCandidate], list[tuple[_Slot, GuidanceCandidate]]]] = []
 
         def prepare() -> list[tuple[MPCSolver, MPCContext]]:
-            # Runs on this thread while a worker already solves the unguided MPC.
             found = self._candidates(x0, context, behavior) if self._slots else []
             pairs = self._assign(found, x0, context.humans)
             prepared.append((found, pairs))
@@ -609,13 +610,15 @@ class TopologyPlanner:
         behavior: Behavior,
         prepare: Callable[[], list[tuple[MPCSolver, MPCContext]]],
     ) -> list[Plan]:
-        """Solve the unguided MPC and the guided ones ``prepare`` returns, in parallel.
+        """Solve the unguided MPC and the guided ones ``prepare`` returns.
 
-        A worker starts on the unguided MPC at once; this thread meanwhile computes the
-        guidance (``prepare``), then this thread and the workers take the guided solves
-        from a shared queue.
+        ``prepare`` (the guidance) runs first on this thread. With at least
+        ``_PARALLEL_FROM`` solves and a pool, this thread and the workers take the solves
+        from a shared queue; fewer solves run here one after the other (handing one or two
+        solves to a thread costs more than it saves).
         """
         jobs: list[tuple[MPCSolver, MPCContext]] = [(self._unguided, context)]
+        jobs.extend(prepare())
         results: dict[int, Plan | BaseException] = {}
         pending: queue.SimpleQueue[int | None] = queue.SimpleQueue()
 
@@ -634,24 +637,22 @@ class TopologyPlanner:
                 work(i)
 
         pool = self._pool
-        interval = sys.getswitchinterval()
-        lowered = pool is not None and self._switch_interval is not None
-        if lowered and self._switch_interval is not None:
-            # A thread whose solver returned waits for the GIL until the thread running
-            # Python code hands it over, by default every 5 ms (longer than a solve).
-            sys.setswitchinterval(min(interval, self._switch_interval))
-        try:
-            if pool is None:
-                jobs.extend(prepare())
-                for i in range(len(jobs)):
-                    work(i)
-            else:
-                pending.put(0)
-                futures = [pool.submit(worker) for _ in range(self._n_workers - 1)]
+        if pool is None or len(jobs) < _PARALLEL_FROM:
+            for i in range(len(jobs)):
+                work(i)
+        else:
+            interval = sys.getswitchinterval()
+            if self._switch_interval is not None:
+                # A thread whose solver returned waits for the GIL until the thread running
+                # Python code hands it over, by default every 5 ms (longer than a solve).
+                sys.setswitchinterval(min(interval, self._switch_interval))
+            try:
+                for k in range(len(jobs)):
+                    pending.put(k)
+                futures = [
+                    pool.submit(worker) for _ in range(min(self._n_workers, len(jobs)) - 1)
+                ]
                 try:
-                    jobs.extend(prepare())
-                    for k in range(1, len(jobs)):
-                        pending.put(k)
                     while True:
                         try:
                             mine = pending.get_nowait()
@@ -664,8 +665,7 @@ class TopologyPlanner:
                         pending.put(None)
                     for future in futures:
                         future.result()
-        finally:
-            if lowered:
+            finally:
                 sys.setswitchinterval(interval)
         results_list = [results.get(i) for i in range(len(jobs))]
         first = results_list[0]
