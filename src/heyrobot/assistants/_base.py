@@ -149,3 +149,31 @@ def ask_validated(
         f"the {assistant} assistant gave no valid answer in {max_retries + 1} attempt(s); "
         f"last problem: {problem}"
     ) from last
+
+
+class AssistantBase:
+    """What every assistant holds: the language model, the retry budget and the prompt.
+
+    Args:
+        llm: The language model.
+        max_retries: Retries after an invalid answer.
+        prompt_dir: A directory whose prompt file (``<prompt_name>.md``) overrides the
+            packaged one.
+
+    Raises:
+        ConfigError: For an invalid ``max_retries``.
+    """
+
+    prompt_name: str = ""
+    """Name of the assistant's prompt file in ``prompts/`` (without ``.md``)."""
+
+    def __init__(
+        self,
+        llm: LLMClient,
+        *,
+        max_retries: int = DEFAULT_MAX_RETRIES,
+        prompt_dir: str | os.PathLike[str] | None = None,
+    ) -> None:
+        self._llm = llm
+        self._max_retries = check_retries(max_retries)
+        self._prompt_dir = prompt_dir

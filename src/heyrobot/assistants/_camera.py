@@ -2,22 +2,20 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 
 from heyrobot.assistants._base import (
-    DEFAULT_MAX_RETRIES,
     AnswerRejected,
     Asked,
+    AssistantBase,
     ask_validated,
     behavior_context,
-    check_retries,
     render_prompt,
 )
 from heyrobot.assistants._models import CameraAnswer
 from heyrobot.costs import Behavior
 from heyrobot.errors import AssistantError, ConfigError
-from heyrobot.llm import LLMClient, Message, image_mime_type
+from heyrobot.llm import Message, image_mime_type
 
 __all__ = ["CameraAssistant"]
 
@@ -25,7 +23,7 @@ _MAX_BULLETS = 10
 _MAX_BULLET_CHARS = 300
 
 
-class CameraAssistant:
+class CameraAssistant(AssistantBase):
     """Describes the camera image as short bullets about how to drive there.
 
     Args:
@@ -38,17 +36,6 @@ class CameraAssistant:
     """
 
     prompt_name = "camera"
-
-    def __init__(
-        self,
-        llm: LLMClient,
-        *,
-        max_retries: int = DEFAULT_MAX_RETRIES,
-        prompt_dir: str | os.PathLike[str] | None = None,
-    ) -> None:
-        self._llm = llm
-        self._max_retries = check_retries(max_retries)
-        self._prompt_dir = prompt_dir
 
     def messages(
         self, image: bytes, query: str, behavior: Behavior, *, history: Sequence[str] = ()

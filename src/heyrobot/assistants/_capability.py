@@ -2,25 +2,23 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 
 from heyrobot.assistants._base import (
-    DEFAULT_MAX_RETRIES,
     Asked,
+    AssistantBase,
     ask_validated,
     behavior_context,
-    check_retries,
     render_prompt,
 )
 from heyrobot.assistants._models import CapabilityAnswer
 from heyrobot.costs import Behavior
-from heyrobot.llm import LLMClient, Message
+from heyrobot.llm import Message
 
 __all__ = ["CapabilityAssistant"]
 
 
-class CapabilityAssistant:
+class CapabilityAssistant(AssistantBase):
     """Routes a query: a new cost, perception of the surroundings, or an update.
 
     Args:
@@ -33,17 +31,6 @@ class CapabilityAssistant:
     """
 
     prompt_name = "capability"
-
-    def __init__(
-        self,
-        llm: LLMClient,
-        *,
-        max_retries: int = DEFAULT_MAX_RETRIES,
-        prompt_dir: str | os.PathLike[str] | None = None,
-    ) -> None:
-        self._llm = llm
-        self._max_retries = check_retries(max_retries)
-        self._prompt_dir = prompt_dir
 
     def messages(
         self, query: str, behavior: Behavior, *, history: Sequence[str] = ()

@@ -13,9 +13,9 @@ from heyrobot.assistants._base import (
     DEFAULT_MAX_RETRIES,
     AnswerRejected,
     Asked,
+    AssistantBase,
     ask_validated,
     behavior_context,
-    check_retries,
     render_prompt,
 )
 from heyrobot.assistants._models import CostGenerationAnswer
@@ -80,7 +80,7 @@ class GeneratedCost:
     """The answer as a normalised spec (mandatory terms added, parameters clamped)."""
 
 
-class CostGenerationAssistant:
+class CostGenerationAssistant(AssistantBase):
     """Writes a new :class:`~heyrobot.costs.CostSpec` for a query.
 
     Answers are compiled with the allowlisted cost compiler; a rejected cost (unknown
@@ -111,11 +111,9 @@ class CostGenerationAssistant:
     ) -> None:
         if isinstance(n_humans, bool) or not isinstance(n_humans, int) or n_humans < 1:
             raise ConfigError(f"n_humans must be a positive integer, got {n_humans!r}")
-        self._llm = llm
-        self._max_retries = check_retries(max_retries)
+        super().__init__(llm, max_retries=max_retries, prompt_dir=prompt_dir)
         self._limits = limits
         self._n_humans = n_humans
-        self._prompt_dir = prompt_dir
 
     def messages(
         self, query: str, behavior: Behavior, *, history: Sequence[str] = ()

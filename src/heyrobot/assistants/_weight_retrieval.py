@@ -3,23 +3,21 @@
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
 from heyrobot.assistants._base import (
-    DEFAULT_MAX_RETRIES,
     AnswerRejected,
     Asked,
+    AssistantBase,
     ask_validated,
-    check_retries,
     cost_context,
     render_prompt,
 )
 from heyrobot.assistants._models import WeightAnswer
 from heyrobot.costs import MAX_RATING, Behavior
-from heyrobot.llm import LLMClient, Message
+from heyrobot.llm import Message
 
 __all__ = ["RetrievedWeights", "WeightRetrievalAssistant"]
 
@@ -39,7 +37,7 @@ class RetrievedWeights:
     """Parameters whose answered value was outside their bounds and was clamped."""
 
 
-class WeightRetrievalAssistant:
+class WeightRetrievalAssistant(AssistantBase):
     """Rates every term 0-10 (``w = z / mean(z)``) and sets the tunable parameters.
 
     Args:
@@ -52,17 +50,6 @@ class WeightRetrievalAssistant:
     """
 
     prompt_name = "weight_retrieval"
-
-    def __init__(
-        self,
-        llm: LLMClient,
-        *,
-        max_retries: int = DEFAULT_MAX_RETRIES,
-        prompt_dir: str | os.PathLike[str] | None = None,
-    ) -> None:
-        self._llm = llm
-        self._max_retries = check_retries(max_retries)
-        self._prompt_dir = prompt_dir
 
     def messages(
         self,
