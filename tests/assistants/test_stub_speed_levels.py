@@ -41,3 +41,15 @@ def test_following_a_person_caps_the_speed_at_walking_pace() -> None:
     assert _v(followed.behavior) <= 1.3
     fast = Pipeline(StubClient()).process("Follow the closest human quickly.", Behavior.default())
     assert _v(fast.behavior) > 1.3
+
+
+def test_centimetres_per_second_is_a_speed_not_a_distance() -> None:
+    result = Pipeline(StubClient()).process("Go at 50 cm per second.", Behavior.default())
+    assert result.route == "update"
+    assert _v(result.behavior) == 0.5
+
+
+def test_accelerate_harder_lowers_the_acceleration_weight() -> None:
+    before = Behavior.default()
+    after = Pipeline(StubClient()).process("Accelerate harder.", before).behavior
+    assert after.weights["acceleration"] < before.weights["acceleration"]

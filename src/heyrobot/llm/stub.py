@@ -271,6 +271,7 @@ _UNIT_FACTORS: tuple[tuple[str, str, float], ...] = (
     (r"m\s*/\s*s|mps|meters?\s+per\s+second|metres?\s+per\s+second", "speed", 1.0),
     (r"km\s*/\s*h|kmh|kph|kilomet(?:er|re)s?\s+(?:per|an|a)\s+hour", "speed", 1.0 / 3.6),
     (r"mph|miles?\s+(?:per|an|a)\s+hour", "speed", 0.44704),
+    (r"cm\s*/\s*s|(?:cm|centimet(?:er|re)s?)\s+(?:per|a)\s+second", "speed", 0.01),
     (r"cm|centimet(?:er|re)s?", "distance", 0.01),
     (r"mm|millimet(?:er|re)s?", "distance", 0.001),
     (r"m|met(?:er|re)s?", "distance", 1.0),
@@ -415,6 +416,17 @@ _add(
         "fewer jerks",
     ],
     ("smooth", 1.0),
+)
+_add(
+    [
+        "accelerate harder",
+        "accelerate faster",
+        "accelerate quicker",
+        "brake harder",
+        "stronger acceleration",
+        "harder acceleration",
+    ],
+    ("smooth", -1.0),
 )
 _add(
     (
