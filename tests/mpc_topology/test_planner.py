@@ -175,3 +175,37 @@ def test_drop_in_surface_and_factory(planner: TopologyPlanner, behavior: Behavio
 def test_bad_options_raise_config_errors(behavior: Behavior, option: str, value: object) -> None:
     with pytest.raises(ConfigError, match=option):
         TopologyPlanner(CONFIG, behavior.spec, **{option: value})  # type: ignore[arg-type]
+
+
+def _abreast_group() -> MPCContext:
+    t = DT * np.arange(N + 1)
+    start = np.array([[8.0, y] for y in (-1.2, -0.6, 0.0, 0.6, 1.2)])
+    humans = start[None] + np.array([-1.0, 0.0])[None, None] * t[:, None, None]
+    return MPCContext(humans=humans, path=PATH)
+
+
+def test_a_plan_into_a_squeeze_is_ranked_last_only_when_asked(
+    planner: TopologyPlanner, behavior: Behavior
+) -> None:
+    x = np.array([0.87, 0.0, 0.0, 1.53])
+    context = _abreast_group()
+    # By default the cheapest plan wins, although it heads between the people.
+    planner.reset_warm_start()
+    planner.solve(x, context, behavior)
+    choice = planner.last_choice
+    assert choice is not None and choice.chosen == 0
+    assert len(choice.candidates) == 3  # unguided, around on the left, around on the right
+    cautious = TopologyPlanner(CONFIG, behavior.spec, n_guided=2, avoid_dead_ends=True)
+    try:
+        cautious.solve(x, context, behavior)
+        choice = cautious.last_choice
+        assert choice is not None
+        unguided = choice.candidates[0]
+        assert unguided.label == "unguided (no way through)" and unguided.status == "optimal"
+        assert choice.chosen > 0
+        chosen = choice.candidates[choice.chosen]
+        assert chosen.cost > unguided.cost  # more expensive within the horizon, yet chosen
+        sides = {part[-1] for part in chosen.label.split(".")}
+        assert len(sides) == 1  # around the whole group, on one side
+    finally:
+        cautious.close()

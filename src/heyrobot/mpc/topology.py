@@ -11,7 +11,8 @@ Dynamic Environments": a single local MPC follows its warm start and can get tra
    own previous solution when it stayed in the same class) and kept in the class by one
    separating halfspace per person and stage (a tangent of the person's disc, facing the
    guidance), plus one unguided MPC that is exactly the single solver;
-3. runs them in parallel threads (CasADi releases the GIL while a solver runs);
+3. runs them in parallel threads when there are at least three (CasADi releases the GIL
+   while a solver runs; shorter ticks run on the calling thread);
 4. executes the cheapest collision-free plan (status ``"optimal"``), with a bonus for the
    class executed at the previous tick so the robot does not dither between classes.
 
@@ -190,7 +191,8 @@ class TopologyPlanner:
         avoid_dead_ends: Rank the unguided plan after every other optimal candidate when
             it passes the people in a combination for which the guidance found no feasible
             way (it heads into a squeeze the horizon does not reach yet, e.g. between people
-            walking abreast).
+            walking abreast). This trusts the predictions beyond the horizon: it helps
+            against groups that keep walking, and costs time among people who make way.
         switch_interval: While candidates are solved in parallel, the interpreter's thread
             switch interval (``sys.setswitchinterval``, process-wide) is lowered to this
             [s] and restored afterwards, so a thread whose solver finished gets the GIL
@@ -213,9 +215,9 @@ class TopologyPlanner:
         max_humans: int = 5,
         consistency_bonus: float = 0.1,
         workers: int | None = None,
-        guidance_margin: float = 0.2,
+        guidance_margin: float = 0.1,
         switch_interval: float | None = 2e-4,
-        avoid_dead_ends: bool = True,
+        avoid_dead_ends: bool = False,
     ) -> None:
         from heyrobot.costs import CostLimits, compile_cost
 
