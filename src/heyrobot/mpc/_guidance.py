@@ -20,6 +20,7 @@ is infeasible and dropped.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -124,27 +125,36 @@ class GuidanceCandidate:
 def _wall_bounds(
     centre: FloatArray, normal: FloatArray, halfspaces: FloatArray | None, clearance: float
 ) -> tuple[FloatArray, FloatArray]:
-    """Lateral offset interval per stage allowed by the corridor rows ``a . p <= b``."""
-    s = centre.shape[0]
-    lo = np.full(s, -_INF)
-    hi = np.full(s, _INF)
+    """Lateral offset interval per stage allowed by the corridor rows ``a . p <= b``.
+
+    Row by row, ``a . (c + e n) <= b - clearance |a|`` bounds ``e`` from above where
+    ``a . n > 0`` and from below where ``a . n < 0`` (rows are not assumed normalised).
+    """
     if halfspaces is None or halfspaces.shape[1] == 0:
-        return lo, hi
-    a = halfspaces[:, :, :2]
-    norm = np.hypot(a[..., 0], a[..., 1])
-    valid = norm > 1e-9
-    safe = np.where(valid, norm, 1.0)
-    a_n = a / safe[..., None]
-    b = halfspaces[:, :, 2] / safe - clearance
-    an = np.einsum("shj,sj->sh", a_n, normal)
-    slack = b - np.einsum("shj,sj->sh", a_n, centre)
+        s = centre.shape[0]
+        return np.full(s, -_INF), np.full(s, _INF)
+    ax = halfspaces[:, :, 0]
+    ay = halfspaces[:, :, 1]
+    norm = np.sqrt(ax * ax + ay * ay)
+    an = ax * normal[:, 0:1] + ay * normal[:, 1:2]
+    slack = halfspaces[:, :, 2] - clearance * norm - (ax * centre[:, 0:1] + ay * centre[:, 1:2])
+    tiny = 1e-6 * norm
     with np.errstate(divide="ignore", invalid="ignore"):
         bound = slack / an
-    upper = np.where(valid & (an > 1e-6), bound, _INF)
-    lower = np.where(valid & (an < -1e-6), bound, -_INF)
-    hi = np.minimum(hi, upper.min(axis=1))
-    lo = np.maximum(lo, lower.max(axis=1))
+    hi: FloatArray = np.where(an > tiny, bound, _INF).min(axis=1)
+    lo: FloatArray = np.where(an < -tiny, bound, -_INF).max(axis=1)
     return lo, hi
+
+
+@functools.lru_cache(maxsize=16)
+def _combinations(m: int) -> tuple[IntArray, NDArray[np.bool_]]:
+    """All ``2^m`` side combinations ``(C, m)`` and the mask of "left" ``(C, m, 1)``."""
+    combos = np.array(list(itertools.product((1, -1), repeat=m)), dtype=np.int64)
+    combos = combos.reshape(2**m, m)
+    combos.setflags(write=False)
+    left = combos[:, :, None] > 0
+    left.setflags(write=False)
+    return combos, left
 
 
 def _dilate_max(values: FloatArray, rate: FloatArray) -> FloatArray:
@@ -169,6 +179,7 @@ def guidance_candidates(
     lateral_rate: float = 0.6,
     reach: float = 2.5,
     slow_profiles: tuple[float, ...] = (0.5, 0.25),
+    limit: int = 64,
 ) -> list[GuidanceCandidate]:
     """The feasible homotopy classes among the nearest people, each with a guidance path.
 
@@ -195,6 +206,7 @@ def guidance_candidates(
             undisturbed guidance (plus their clearance) are ignored [m].
         slow_profiles: Fractions of ``v_nominal`` tried when the nominal speed leaves no
             class.
+        limit: At most this many candidates are returned.
 
     Returns:
         The feasible candidates of the first profile that has any, smallest detour first
@@ -203,7 +215,7 @@ def guidance_candidates(
     out = _profile_candidates(
         x0, polyline, s0, humans, clearances, dt=dt, v_nominal=v_nominal, a_max=a_max,
         halfspaces=halfspaces, wall_clearance=wall_clearance, max_humans=max_humans,
-        lateral_rate=lateral_rate, reach=reach,
+        lateral_rate=lateral_rate, reach=reach, limit=limit,
     )
     for scale in slow_profiles:
         if out:
@@ -212,6 +224,7 @@ def guidance_candidates(
             x0, polyline, s0, humans, clearances, dt=dt, v_nominal=scale * v_nominal,
             a_max=a_max, halfspaces=halfspaces, wall_clearance=wall_clearance,
             max_humans=max_humans, lateral_rate=min(1.5, lateral_rate / scale), reach=reach,
+            limit=limit,
         )
     return out
 
@@ -231,6 +244,7 @@ def _profile_candidates(
     max_humans: int = 5,
     lateral_rate: float = 0.6,
     reach: float = 2.5,
+    limit: int = 64,
 ) -> list[GuidanceCandidate]:
     """The feasible classes for one speed profile (see :func:`guidance_candidates`)."""
     n1 = humans.shape[0]
@@ -241,19 +255,19 @@ def _profile_candidates(
         speeds = np.minimum(v_nominal, v0 + a_max * t)
     else:
         speeds = np.maximum(v_nominal, v0 - a_max * t)
-    travel = np.concatenate(([0.0], np.cumsum(0.5 * (speeds[1:] + speeds[:-1]) * dt)))
+    advance = np.empty(n1)
+    advance[0] = 0.0
+    advance[1:] = 0.5 * dt * (speeds[1:] + speeds[:-1])
+    travel = np.cumsum(advance)
     s = s0 + travel
     seg = polyline.stage_segments(s)
     tangent = seg[:, 2:4]
     centre = seg[:, 0:2] + tangent * s[:, None]
     normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
     e_robot = float(np.dot(x0[:2] - centre[0], normal[0]))
-    step = lateral_rate * np.maximum(np.diff(travel, prepend=0.0), 0.0)
     # Largest offset change between stages i and k: rate times the distance travelled.
-    cum = np.cumsum(step)
-    rate = np.abs(cum[:, None] - cum[None, :]) + 1e-9 * np.abs(
-        np.arange(n1)[:, None] - np.arange(n1)[None, :]
-    )
+    cum = lateral_rate * travel
+    rate = np.abs(cum[:, None] - cum[None, :])
     # The undisturbed guidance returns to the path at the lateral rate.
     target = np.sign(e_robot) * np.maximum(abs(e_robot) - cum, 0.0)
     wall_lo, wall_hi = _wall_bounds(centre, normal, halfspaces, wall_clearance)
@@ -280,15 +294,15 @@ def _profile_candidates(
             bounds_lo.append(np.where(active[:, j], lateral[:, j] + half[:, j], -_INF))
             bounds_hi.append(np.where(active[:, j], lateral[:, j] - half[:, j], _INF))
     m = len(considered)
-    combos = np.array(list(itertools.product((1, -1), repeat=m)), dtype=np.int64).reshape(2**m, m)
-    lo = np.tile(wall_lo, (combos.shape[0], 1))
-    hi = np.tile(wall_hi, (combos.shape[0], 1))
+    combos, left = _combinations(m)
     if m:
         blo = np.stack(bounds_lo)  # (M, S)
         bhi = np.stack(bounds_hi)
-        left = combos[:, :, None] > 0
-        lo = np.maximum(lo, np.where(left, blo[None], -_INF).max(axis=1))
-        hi = np.minimum(hi, np.where(~left, bhi[None], _INF).min(axis=1))
+        lo = np.maximum(wall_lo, np.where(left, blo[None], -_INF).max(axis=1))
+        hi = np.minimum(wall_hi, np.where(left, _INF, bhi[None]).min(axis=1))
+    else:
+        lo = wall_lo[None].copy()
+        hi = wall_hi[None].copy()
     lo[:, 0] = hi[:, 0] = e_robot  # the guidance starts at the robot
     lo_d = _dilate_max(lo, rate)
     hi_d = -_dilate_max(-hi, rate)
@@ -296,7 +310,8 @@ def _profile_candidates(
     offset = np.clip(target[None, :], lo_d, hi_d)
     deviation = np.abs(offset - target[None, :]).sum(axis=1)
     out: list[GuidanceCandidate] = []
-    for c in np.flatnonzero(feasible)[np.argsort(deviation[feasible], kind="stable")]:
+    ranked = np.flatnonzero(feasible)[np.argsort(deviation[feasible], kind="stable")]
+    for c in ranked[:limit]:
         positions = centre + offset[c][:, None] * normal
         positions[0] = x0[:2]
         out.append(

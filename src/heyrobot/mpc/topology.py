@@ -572,30 +572,34 @@ class TopologyPlanner:
         n1 = cfg.horizon + 1
         k_rows = self._class_rows
         corridor = context.halfspaces
-        base = np.zeros((n1, 0, 3)) if corridor is None else corridor
-        rows = np.zeros((n1, k_rows, 3))
-        rows[:, :, 2] = 1e3  # trivially satisfied padding
-        radii = self._clearances(context) - cfg.robot_radius - cfg.safety_margin - self._margin
-        g = candidate.positions
-        full = cfg.wall_clearance
-        for r, j in enumerate(candidate.humans[:k_rows]):
-            h = context.humans[:, j]
-            d = h - g
-            dist = np.hypot(d[:, 0], d[:, 1])
+        h_rows = 0 if corridor is None else corridor.shape[1]
+        merged = np.empty((n1, h_rows + k_rows, 3))
+        if corridor is not None:
+            merged[:, :h_rows] = corridor
+        merged[:, h_rows:] = (0.0, 0.0, 1e3)  # trivially satisfied padding
+        idx = list(candidate.humans[:k_rows])
+        if idx:
+            radii = self._clearances(context)[idx] - (
+                cfg.robot_radius + cfg.safety_margin + self._margin
+            )
+            full = cfg.wall_clearance
+            h = context.humans[:, idx]  # (S, r, 2)
+            d = h - candidate.positions[:, None, :]
+            dist = np.sqrt(np.einsum("srj,srj->sr", d, d))
             # Only where the guidance is near the person: far away the tangent is irrelevant.
-            use = (dist > 1e-6) & (dist < radii[j] + full + 2.0)
+            use = (dist > 1e-6) & (dist < radii + full + 2.0)
             use[0] = False
-            a = d / np.maximum(dist, 1e-6)[:, None]
-            b = np.einsum("sj,sj->s", a, h) - radii[j]
+            a = d / np.maximum(dist, 1e-6)[..., None]
+            b = np.einsum("srj,srj->sr", a, h) - radii
             # A plane the robot is already within its clearance of (or beyond) would make
             # the problem infeasible at the first stages, or the solver relax the corridor
             # and try an escape manoeuvre: such a row is moved out to just the clearance
             # from the robot (the disc constraint still keeps the person clear).
-            slack = b - a @ x0[:2]
-            b = np.where(slack < full + 1e-3, a @ x0[:2] + full + 2e-3, b)
-            rows[use, r, 0:2] = a[use]
-            rows[use, r, 2] = b[use]
-        merged = np.concatenate([base, rows], axis=1)
+            a_x0 = a @ x0[:2]
+            b = np.where(b - a_x0 < full + 1e-3, a_x0 + full + 2e-3, b)
+            rows = merged[:, h_rows : h_rows + len(idx)]
+            rows[..., 0:2] = np.where(use[..., None], a, 0.0)
+            rows[..., 2] = np.where(use, b, 1e3)
         return MPCContext(
             humans=context.humans,
             human_radii=context.human_radii,
