@@ -193,6 +193,10 @@ class TopologyPlanner:
             way (it heads into a squeeze the horizon does not reach yet, e.g. between people
             walking abreast). This trusts the predictions beyond the horizon: it helps
             against groups that keep walking, and costs time among people who make way.
+        overlap_guidance: With worker threads, compute the guidance while a worker already
+            solves the unguided MPC. Off by default: the hand-over costs more than it saves
+            (closed-loop median step 2.25 ms against 1.86 ms here); the guidance then runs
+            first and the threads are only used from three solves per tick.
         switch_interval: While candidates are solved in parallel, the interpreter's thread
             switch interval (``sys.setswitchinterval``, process-wide) is lowered to this
             [s] and restored afterwards, so a thread whose solver finished gets the GIL
@@ -218,6 +222,7 @@ class TopologyPlanner:
         guidance_margin: float = 0.1,
         switch_interval: float | None = 2e-4,
         avoid_dead_ends: bool = False,
+        overlap_guidance: bool = False,
     ) -> None:
         from heyrobot.costs import CostLimits, compile_cost
 
@@ -248,6 +253,7 @@ class TopologyPlanner:
             "guidance_margin": guidance_margin,
             "switch_interval": switch_interval,
             "avoid_dead_ends": avoid_dead_ends,
+            "overlap_guidance": overlap_guidance,
         }
         self._config = config
         self._n_guided = n_guided
@@ -261,6 +267,7 @@ class TopologyPlanner:
             raise ConfigError(f"switch_interval must be positive or None, got {switch_interval!r}")
         self._switch_interval = switch_interval
         self._avoid_dead_ends = bool(avoid_dead_ends)
+        self._overlap = bool(overlap_guidance)
         self._last_states: FloatArray | None = None
         limits = cost_limits if cost_limits is not None else CostLimits.from_unicycle(config.limits)
         self._cost_limits = limits
@@ -618,13 +625,13 @@ class TopologyPlanner:
     ) -> list[Plan]:
         """Solve the unguided MPC and the guided ones ``prepare`` returns.
 
-        ``prepare`` (the guidance) runs first on this thread. With at least
-        ``_PARALLEL_FROM`` solves and a pool, this thread and the workers take the solves
-        from a shared queue; fewer solves run here one after the other (handing one or two
-        solves to a thread costs more than it saves).
+        Without a pool everything runs here, one after the other. With one (and
+        ``overlap_guidance``), a worker starts on the unguided MPC at once while this
+        thread computes the guidance (``prepare``); then this thread and the workers take
+        the guided solves from a shared queue. Without ``overlap_guidance`` the guidance
+        runs first and the pool is only used from ``_PARALLEL_FROM`` solves.
         """
         jobs: list[tuple[MPCSolver, MPCContext]] = [(self._unguided, context)]
-        jobs.extend(prepare())
         results: dict[int, Plan | BaseException] = {}
         pending: queue.SimpleQueue[int | None] = queue.SimpleQueue()
 
@@ -643,7 +650,10 @@ class TopologyPlanner:
                 work(i)
 
         pool = self._pool
-        if pool is None or len(jobs) < _PARALLEL_FROM:
+        early = pool is not None and self._overlap
+        if not early:
+            jobs.extend(prepare())
+        if pool is None or (not early and len(jobs) < _PARALLEL_FROM):
             for i in range(len(jobs)):
                 work(i)
         else:
@@ -653,12 +663,14 @@ class TopologyPlanner:
                 # Python code hands it over, by default every 5 ms (longer than a solve).
                 sys.setswitchinterval(min(interval, self._switch_interval))
             try:
-                for k in range(len(jobs)):
-                    pending.put(k)
-                futures = [
-                    pool.submit(worker) for _ in range(min(self._n_workers, len(jobs)) - 1)
-                ]
+                pending.put(0)
+                n_threads = self._n_workers - 1 if early else min(self._n_workers, len(jobs)) - 1
+                futures = [pool.submit(worker) for _ in range(n_threads)]
                 try:
+                    if early:
+                        jobs.extend(prepare())  # while a worker solves the unguided MPC
+                    for k in range(1, len(jobs)):
+                        pending.put(k)
                     while True:
                         try:
                             mine = pending.get_nowait()
