@@ -209,3 +209,21 @@ def test_a_plan_into_a_squeeze_is_ranked_last_only_when_asked(
         assert len(sides) == 1  # around the whole group, on one side
     finally:
         cautious.close()
+
+
+def test_threads_and_serial_solve_the_same_candidates(behavior: Behavior) -> None:
+    context = _two_people()
+    x = np.array([0.0, 0.0, 0.0, 1.5])
+    costs = []
+    for options in ({"workers": 1}, {"workers": 2}, {"workers": 2, "overlap_guidance": True}):
+        tmpc = TopologyPlanner(CONFIG, behavior.spec, n_guided=3, **options)  # type: ignore[arg-type]
+        try:
+            plan = tmpc.solve(x, context, behavior)
+            choice = tmpc.last_choice
+            assert choice is not None and plan.status == "optimal"
+            costs.append([c.cost for c in choice.candidates])
+        finally:
+            tmpc.close()
+    assert len(costs[0]) >= 3
+    for other in costs[1:]:
+        np.testing.assert_allclose(other, costs[0], rtol=1e-9)
