@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from heyrobot.mpc._guidance import (
     class_label,
@@ -129,3 +131,43 @@ def test_guidance_states_are_a_consistent_warm_start() -> None:
     assert np.all(np.abs(z[:, 6]) <= 1.5) and np.all(z[:, 5] <= 2.0)
     # Progress integrates the speed (s' = v).
     assert np.allclose(np.diff(z[:, 4]), z[:-1, 3] * DT)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    people=st.lists(
+        st.tuples(
+            st.floats(3.0, 9.0),  # x at t = 0
+            st.floats(-2.0, 2.0),  # lateral offset
+            st.floats(-1.6, 0.5),  # velocity along x (mostly head-on)
+        ),
+        min_size=1,
+        max_size=4,
+    ),
+    y0=st.floats(-0.5, 0.5),
+    v0=st.floats(0.0, 2.5),
+)
+def test_every_guidance_keeps_clear_and_in_its_class(
+    people: list[tuple[float, float, float]], y0: float, v0: float
+) -> None:
+    t = DT * np.arange(N + 1)
+    start = np.array([(x, y) for x, y, _ in people])
+    vel = np.array([(vx, 0.0) for _, _, vx in people])
+    humans = start[None] + vel[None] * t[:, None, None]
+    x0 = np.array([0.0, y0, 0.0, v0])
+    clear = np.full(len(people), 0.75)
+    cands = guidance_candidates(
+        x0, PATH, 0.0, humans, clear, dt=DT, v_nominal=2.0, a_max=1.0
+    )
+    labels = [c.label for c in cands]
+    assert len(labels) == len(set(labels))
+    for c in cands:
+        assert np.allclose(c.positions[0], x0[:2])
+        if not c.humans:
+            continue
+        idx = list(c.humans)
+        d = c.positions[1:, None, :] - humans[1:, idx]
+        assert np.hypot(d[..., 0], d[..., 1]).min() >= 0.75 - 1e-6, c.label
+        decided = passing_sides(c.positions, humans[:, idx])
+        for got, want in zip(decided.tolist(), c.sides, strict=True):
+            assert got in (0, want), c.label
