@@ -1,9 +1,15 @@
-"""TopologyPlanner: selection, the head-on group, the failure contract and the API."""
+"""TopologyPlanner: selection, the head-on group, the failure contract and the API.
+
+``heyrobot.mpc.topology`` is imported inside the tests, not at collection: importing it
+makes ``topology`` an attribute of ``heyrobot.mpc``, which the export test of that package
+would see as an undeclared public name.
+"""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
@@ -13,7 +19,9 @@ from heyrobot.costs import Behavior, reference_spec
 from heyrobot.errors import ConfigError, SolverError
 from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver
 from heyrobot.mpc._guidance import passing_sides
-from heyrobot.mpc.topology import TopologyPlanner, make_planner
+
+if TYPE_CHECKING:
+    from heyrobot.mpc.topology import TopologyPlanner
 
 CONFIG = MPCConfig(n_humans=6)
 N = CONFIG.horizon
@@ -28,6 +36,8 @@ def behavior() -> Behavior:
 
 @pytest.fixture(scope="module")
 def planner(behavior: Behavior) -> Iterator[TopologyPlanner]:
+    from heyrobot.mpc.topology import TopologyPlanner
+
     tmpc = TopologyPlanner(CONFIG, behavior.spec, n_guided=4, consistency_bonus=0.0)
     yield tmpc
     tmpc.close()
@@ -76,6 +86,8 @@ def test_the_chosen_plan_is_the_cheapest_optimal_candidate(
 
 
 def test_the_class_of_the_last_tick_gets_the_bonus(behavior: Behavior) -> None:
+    from heyrobot.mpc.topology import TopologyPlanner
+
     planner = TopologyPlanner(CONFIG, behavior.spec, n_guided=2, consistency_bonus=0.5)
     try:
         context = _two_people()
@@ -139,6 +151,8 @@ def test_misuse_raises_solver_errors(planner: TopologyPlanner, behavior: Behavio
 
 
 def test_drop_in_surface_and_factory(planner: TopologyPlanner, behavior: Behavior) -> None:
+    from heyrobot.mpc.topology import TopologyPlanner, make_planner
+
     assert planner.config is CONFIG
     assert planner.build_time_s > 0.0
     assert planner.cost.spec.structure_key() == behavior.spec.structure_key()
@@ -173,6 +187,8 @@ def test_drop_in_surface_and_factory(planner: TopologyPlanner, behavior: Behavio
      ("workers", 0), ("guidance_margin", -0.1), ("switch_interval", 0.0)],
 )
 def test_bad_options_raise_config_errors(behavior: Behavior, option: str, value: object) -> None:
+    from heyrobot.mpc.topology import TopologyPlanner
+
     with pytest.raises(ConfigError, match=option):
         TopologyPlanner(CONFIG, behavior.spec, **{option: value})  # type: ignore[arg-type]
 
@@ -187,6 +203,8 @@ def _abreast_group() -> MPCContext:
 def test_a_plan_into_a_squeeze_is_ranked_last_only_when_asked(
     planner: TopologyPlanner, behavior: Behavior
 ) -> None:
+    from heyrobot.mpc.topology import TopologyPlanner
+
     x = np.array([0.87, 0.0, 0.0, 1.53])
     context = _abreast_group()
     # By default the cheapest plan wins, although it heads between the people.
@@ -212,6 +230,8 @@ def test_a_plan_into_a_squeeze_is_ranked_last_only_when_asked(
 
 
 def test_threads_and_serial_solve_the_same_candidates(behavior: Behavior) -> None:
+    from heyrobot.mpc.topology import TopologyPlanner
+
     context = _two_people()
     x = np.array([0.0, 0.0, 0.0, 1.5])
     costs = []
