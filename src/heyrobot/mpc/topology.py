@@ -75,7 +75,9 @@ class CandidateResult:
     """One optimisation of a tick."""
 
     label: str
-    """The class name (see :func:`class_label`); ``"unguided"`` for the unguided MPC."""
+    """The class name (see :func:`~heyrobot.mpc._guidance.class_label`, e.g. ``"0L.3R"``);
+    ``"unguided"`` for the unguided MPC (``"unguided (no way through)"`` when it heads for
+    a combination of sides the guidance found infeasible)."""
     guided: bool
     """Whether the candidate was guided (else the unguided MPC)."""
     status: str
@@ -94,8 +96,9 @@ class TopologyChoice:
     """What :meth:`TopologyPlanner.solve` compared and chose at the last tick."""
 
     label: str
-    """The executed class (``"unguided"`` when the unguided MPC won or nothing was
-    optimal)."""
+    """The executed class: a guided candidate's label, or ``"unguided"`` followed by the
+    sides the unguided plan passes the people on (e.g. ``"unguided (2L.1L)"``) when the
+    unguided MPC won or nothing was optimal."""
     sides: tuple[tuple[int, int], ...]
     """``(person index, side)`` pairs of the executed plan (``+1`` left, ``-1`` right) for
     the people the classes were built from."""
