@@ -176,8 +176,9 @@ def test_misuse_raises_solver_errors(path_solver: MPCSolver, path_behavior: Beha
 
 
 def test_config_validation() -> None:
+    assert MPCConfig(planner="tmpc").planner == "tmpc"
     with pytest.raises(ConfigError, match="tmpc"):
-        MPCConfig(planner="tmpc")
+        MPCConfig(planner="hybrid")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="horizon"):
         MPCConfig(horizon=1)
     with pytest.raises(ConfigError, match="solver"):

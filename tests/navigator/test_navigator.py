@@ -99,14 +99,13 @@ def test_failing_llm_leaves_behaviour_unchanged_and_fails_future(failing_client:
 
 def test_new_cost_is_built_off_the_control_thread(monkeypatch: pytest.MonkeyPatch) -> None:
     builders: list[str] = []
-    original = mpc_module.MPCSolver
+    original = mpc_module.make_planner
 
-    class RecordingSolver(original):  # type: ignore[misc, valid-type]
-        def __init__(self, *args: object, **kwargs: object) -> None:
-            builders.append(threading.current_thread().name)
-            super().__init__(*args, **kwargs)
+    def recording_make_planner(*args: object, **kwargs: object) -> object:
+        builders.append(threading.current_thread().name)
+        return original(*args, **kwargs)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(mpc_module, "MPCSolver", RecordingSolver)
+    monkeypatch.setattr(mpc_module, "make_planner", recording_make_planner)
     config = NavigatorConfig(latency=FixedLatency(seconds=0.2))
     with corridor_navigator(config=config) as nav:
         control = threading.current_thread().name
@@ -182,3 +181,17 @@ def test_episode_metrics_and_json_dump() -> None:
         assert metrics.path_length > 1.0
         dump = episode.to_dict()
         assert len(dump["ticks"]) == 30 and dump["dt"] == pytest.approx(0.1)
+
+
+def test_topology_guided_planner_drives_the_same_loop() -> None:
+    from heyrobot.mpc import MPCConfig
+
+    config = NavigatorConfig(latency=FixedLatency(seconds=0.2))
+    with corridor_navigator(mpc=MPCConfig(planner="tmpc"), config=config) as nav:
+        future = nav.schedule("Follow the closest human.", at=0.5)
+        episode = nav.run(max_time=3.0)
+        assert future.result(timeout=10).structure_changed
+        assert len(episode.ticks) == 30 and episode.collisions == 0
+        assert all(t.status in ("optimal", "fallback") for t in episode.ticks)
+        # The plan after the swap comes from the rebuilt planner, T-MPC again.
+        assert nav.last_plan is not None and nav.last_plan.message.startswith("tmpc")

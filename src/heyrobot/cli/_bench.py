@@ -8,7 +8,7 @@ from typing import Any
 
 def register(commands: Any) -> None:
     """Add the ``bench`` subcommand and its benchmarks."""
-    from heyrobot.bench import assistants, mpc, sim
+    from heyrobot.bench import assistants, mpc, sim, tmpc
 
     parser: argparse.ArgumentParser = commands.add_parser(
         "bench", help="run a benchmark on this machine and print the figures"
@@ -16,6 +16,7 @@ def register(commands: Any) -> None:
     benches = parser.add_subparsers(dest="bench", metavar="BENCH", required=True)
     for name, module, text in (
         ("mpc", mpc, "closed-loop MPC in a 40 m corridor with pedestrians"),
+        ("tmpc", tmpc, "single MPC against topology-guided MPC on the same seeded scenarios"),
         ("sim", sim, "simulator step time with a crowd"),
         ("assistants", assistants, "assistant pipeline: wall time and round trips per route"),
     ):

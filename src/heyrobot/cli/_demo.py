@@ -64,16 +64,22 @@ def _common(parser: argparse.ArgumentParser) -> None:
         "--llm", default="stub",
         help="language model: stub (offline), openai:MODEL or openai:MODEL@BASE_URL",
     )
+    parser.add_argument(
+        "--planner", choices=("single", "tmpc"), default="single",
+        help="one MPC, or the topology-guided MPC (several homotopy classes in parallel)",
+    )
 
 
 def _make_navigator(args: argparse.Namespace, *, clock: str) -> Navigator:
     from heyrobot import scenarios
     from heyrobot.llm import from_spec
+    from heyrobot.mpc import MPCConfig
     from heyrobot.navigator import Navigator, NavigatorConfig
 
     robot = scenarios.make(args.scenario, seed=args.seed)
     config = NavigatorConfig(clock="wall" if clock == "wall" else "simulated")
-    return Navigator(robot, llm=from_spec(args.llm), config=config, seed=args.seed)
+    mpc = MPCConfig(limits=robot.model.limits, planner=args.planner)
+    return Navigator(robot, llm=from_spec(args.llm), mpc=mpc, config=config, seed=args.seed)
 
 
 def _status(nav: Navigator) -> str:
@@ -165,6 +171,7 @@ def _median(values: Any) -> float:
 def _demo_kobuki(args: argparse.Namespace, queries: list[str], times: list[float]) -> int:
     """Drive the Turtlebot driver against an emulated Kobuki base, in real time."""
     from heyrobot.llm import from_spec
+    from heyrobot.mpc import MPCConfig
     from heyrobot.navigator import Navigator, NavigatorConfig
     from heyrobot.robots import HumanState, TaskContext
     from heyrobot.robots.turtlebot import KobukiEmulator, emulated_turtlebot
@@ -177,7 +184,10 @@ def _demo_kobuki(args: argparse.Namespace, queries: list[str], times: list[float
     task = TaskContext(goal=(6.0, 0.0))
     emulator = KobukiEmulator()
     with emulated_turtlebot(humans=people, task=task, emulator=emulator) as robot:
-        nav = Navigator(robot, llm=from_spec(args.llm), config=NavigatorConfig(clock="wall"))
+        mpc = MPCConfig(limits=robot.limits, planner=args.planner)
+        nav = Navigator(
+            robot, llm=from_spec(args.llm), mpc=mpc, config=NavigatorConfig(clock="wall")
+        )
         with nav:
             print(
                 "heyrobot demo: Turtlebot driver on an emulated Kobuki base over a "

@@ -11,8 +11,10 @@ from heyrobot.mpc._context import MPCContext
 from heyrobot.mpc._path import Polyline
 from heyrobot.mpc._solver import MPCSolver, Plan, PlanStatus
 from heyrobot.mpc.corridor import safe_flight_corridor
+from heyrobot.mpc.topology import CandidateResult, TopologyChoice, TopologyPlanner, make_planner
 
 __all__ = [
+    "CandidateResult",
     "MPCConfig",
     "MPCContext",
     "MPCSolver",
@@ -20,5 +22,8 @@ __all__ = [
     "PlanStatus",
     "Polyline",
     "SolverName",
+    "TopologyChoice",
+    "TopologyPlanner",
+    "make_planner",
     "safe_flight_corridor",
 ]

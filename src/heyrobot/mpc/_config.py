@@ -62,8 +62,10 @@ class MPCConfig:
     park_distance: float = 50.0
     """Distance from the robot at which unused human slots are parked [m]."""
     planner: Literal["single", "tmpc"] = "single"
-    """``"single"``: one trajectory optimisation per tick. ``"tmpc"`` (topology-guided,
-    several optimisations in parallel) is not available yet."""
+    """``"single"``: one trajectory optimisation per tick (:class:`MPCSolver`). ``"tmpc"``:
+    topology-guided MPC, several optimisations from guidance trajectories of different
+    homotopy classes in parallel, the best feasible plan wins
+    (:class:`~heyrobot.mpc.TopologyPlanner`; build either with :func:`make_planner`)."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.horizon, int) or self.horizon < 2:
@@ -104,12 +106,8 @@ class MPCConfig:
                 "park_distance above 200 m makes parked constraints numerically huge; "
                 f"use 10-200 m, got {self.park_distance!r}"
             )
-        if self.planner == "tmpc":
-            raise ConfigError(
-                "planner='tmpc' (topology-guided MPC) is not available yet; use 'single'"
-            )
-        if self.planner != "single":
-            raise ConfigError(f"planner must be 'single', got {self.planner!r}")
+        if self.planner not in ("single", "tmpc"):
+            raise ConfigError(f"planner must be 'single' or 'tmpc', got {self.planner!r}")
 
     @property
     def wall_clearance(self) -> float:

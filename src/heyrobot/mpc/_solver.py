@@ -22,6 +22,7 @@ from heyrobot.robots import Command, RobotState
 
 if TYPE_CHECKING:
     from heyrobot.costs import Behavior, CompiledCost, CostLimits, CostSpec
+    from heyrobot.mpc.topology import TopologyPlanner
 
 __all__ = ["MPCSolver", "Plan", "PlanStatus"]
 
@@ -269,8 +270,14 @@ class MPCSolver:
         solver.copy_warm_start_from(self)
         return solver
 
-    def copy_warm_start_from(self, other: MPCSolver) -> None:
-        """Take over another solver's warm start (same horizon needed, else ignored)."""
+    def copy_warm_start_from(self, other: MPCSolver | TopologyPlanner) -> None:
+        """Take over another solver's warm start (same horizon needed, else ignored).
+
+        From a topology-guided planner, the warm start of its unguided solver is taken: it
+        continues from the plan that was executed.
+        """
+        if not isinstance(other, MPCSolver):
+            other = other.unguided
         if other._config.horizon != self._config.horizon:
             return
         self._prev_z = None if other._prev_z is None else other._prev_z.copy()

@@ -343,6 +343,11 @@ class TopologyPlanner:
         planner.copy_warm_start_from(self)
         return planner
 
+    @property
+    def unguided(self) -> MPCSolver:
+        """The unguided solver (T-MPC++'s extra candidate); it carries the failure contract."""
+        return self._unguided
+
     def copy_warm_start_from(self, other: MPCSolver | TopologyPlanner) -> None:
         """Take over another planner's (or single solver's) warm start."""
         if isinstance(other, TopologyPlanner):

@@ -25,7 +25,9 @@ from heyrobot.robots import Observation, RobotInterface
 if TYPE_CHECKING:
     from heyrobot.assistants import Reconfiguration
     from heyrobot.llm import LLMClient
-    from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver, Plan
+    from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver, Plan, TopologyPlanner
+
+    Planner = MPCSolver | TopologyPlanner
 
 __all__ = ["Navigator"]
 
@@ -57,7 +59,7 @@ class _Pending:
     future: Future[Reconfiguration]
     done: threading.Event = field(default_factory=threading.Event)
     result: Reconfiguration | None = None
-    solver: MPCSolver | None = None
+    solver: Planner | None = None
     failed: bool = False
 
 
@@ -128,7 +130,7 @@ class Navigator:
     ) -> None:
         from heyrobot.assistants import Pipeline
         from heyrobot.llm.stub import StubClient
-        from heyrobot.mpc import MPCConfig, MPCSolver
+        from heyrobot.mpc import MPCConfig, make_planner
 
         if not isinstance(robot, RobotInterface):
             raise ConfigError(
@@ -165,7 +167,9 @@ class Navigator:
         )
         if not isinstance(start_behavior, Behavior):
             raise ConfigError(f"behavior must be a Behavior, got {start_behavior!r}")
-        self._solver: MPCSolver = MPCSolver(mpc, start_behavior.spec, cost_limits=self._cost_limits)
+        self._solver: Planner = make_planner(
+            mpc, start_behavior.spec, cost_limits=self._cost_limits
+        )
         self._behavior = start_behavior
         self._version = 0
         self._blend: _Blend | None = None
@@ -288,7 +292,7 @@ class Navigator:
 
     def _process(self, pending: _Pending) -> None:
         """Worker thread: assistants, then the solver build when the structure changed."""
-        from heyrobot.mpc import MPCSolver
+        from heyrobot.mpc import make_planner
 
         record = pending.record
         started = time.monotonic()
@@ -297,7 +301,7 @@ class Navigator:
             key = result.behavior.spec.structure_key()
             solver = None
             if key != self._worker_key:
-                solver = MPCSolver(
+                solver = make_planner(
                     self._mpc_config, result.behavior.spec, cost_limits=self._cost_limits
                 )
             measured = time.monotonic() - started
@@ -384,7 +388,8 @@ class Navigator:
         target = result.behavior
         if pending.solver is not None:
             pending.solver.copy_warm_start_from(self._solver)
-            self._solver = pending.solver
+            old, self._solver = self._solver, pending.solver
+            _close_planner(old)
             self._blend = None
         elif self._config.blend_time_s > 0.0:
             current = self._effective(now)
@@ -663,6 +668,10 @@ class Navigator:
                 item.future.cancel()
         for _, _, future in scheduled:
             future.cancel()
+        for item in pending:
+            if item.solver is not None:
+                _close_planner(item.solver)
+        _close_planner(self._solver)
         self._pipeline.close()
         self._robot.close()
 
@@ -682,6 +691,13 @@ class Navigator:
             f"Navigator(robot={type(self._robot).__name__}, version={self._version}, "
             f"t={self._obs.time:.2f}s, clock={'simulated' if self._simulated else 'wall'})"
         )
+
+
+def _close_planner(planner: Any) -> None:
+    """Release a planner's resources (the topology-guided planner owns a thread pool)."""
+    close = getattr(planner, "close", None)
+    if callable(close):
+        close()
 
 
 def _robot_limits(robot: Any) -> Any:
