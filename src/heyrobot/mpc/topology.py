@@ -111,17 +111,7 @@ class TopologyChoice:
 
 
 class _GuidedSolver(MPCSolver):
-    """An :class:`MPCSolver` whose warm start can be replaced by a guidance trajectory.
-
-    The hook is :meth:`MPCSolver._fill_path_and_guess`, the private method that builds the
-    warm start of each tick (the shifted previous plan, or a constant-velocity guess): after
-    it ran (it also sets the path segments and the initial state), the guess is overwritten
-    with the guidance and the per-stage path segments are recomputed for the guidance's
-    progress. A public ``MPCSolver.set_initial_guess(z)`` would make this subclass
-    unnecessary.
-    """
-
-    _pending_guess: FloatArray | None = None
+    """An :class:`MPCSolver` that starts a tick from a guidance trajectory on request."""
 
     def set_guidance(self, z: FloatArray) -> None:
         """Start the next tick from ``z`` ``(N + 1, NX + NU)`` instead of the warm start.
@@ -130,21 +120,7 @@ class _GuidedSolver(MPCSolver):
         another class than the previous solution.
         """
         self.reset_warm_start()
-        self._pending_guess = z
-
-    def _fill_path_and_guess(self, x0: FloatArray, context: MPCContext) -> FloatArray:
-        guess = super()._fill_path_and_guess(x0, context)
-        z = self._pending_guess
-        if z is None:
-            return guess
-        self._pending_guess = None
-        s0 = float(self._guess[0, 4])
-        self._guess[:] = z
-        self._guess[:, 4] += s0
-        self._guess[0, :_NX] = (x0[0], x0[1], x0[2], x0[3], s0)
-        polyline, _ = self._path_for(x0, context)
-        polyline.stage_segments(self._guess[:, 4], out=self._v_seg)
-        return guess
+        self.set_initial_guess(z[:, :4], z[:-1, _NX:])
 
 
 @dataclass
