@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal, Protocol, TypeVar, runtime_checkable
+from typing import Any, Literal, Protocol, TypeVar, runtime_checkable
 
 from pydantic import BaseModel
 
@@ -161,6 +162,34 @@ class CallLog:
         """Record one call."""
         with self._lock:
             self._items.append(stats)
+
+    def record_local(
+        self,
+        *,
+        model: str,
+        response_model: type[Any],
+        started: float,
+        error: BaseException | None,
+    ) -> None:
+        """Record one call of a local client (one attempt, no token counts).
+
+        Args:
+            model: The model name to report.
+            response_model: The requested response model.
+            started: ``time.monotonic()`` when the call began.
+            error: The exception the call ended with, if any.
+        """
+        self.append(
+            CallStats(
+                model=model,
+                response_model=response_model.__name__,
+                latency_s=time.monotonic() - started,
+                attempts=1,
+                prompt_tokens=None,
+                completion_tokens=None,
+                error=None if error is None else type(error).__name__,
+            )
+        )
 
     def snapshot(self) -> tuple[CallStats, ...]:
         """Return the calls recorded so far, oldest first."""

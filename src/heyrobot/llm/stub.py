@@ -119,16 +119,8 @@ class StubClient:
             error = exc
             raise
         finally:
-            self._calls.append(
-                CallStats(
-                    model=self._model,
-                    response_model=response_model.__name__,
-                    latency_s=time.monotonic() - started,
-                    attempts=1,
-                    prompt_tokens=None,
-                    completion_tokens=None,
-                    error=None if error is None else type(error).__name__,
-                )
+            self._calls.record_local(
+                model=self._model, response_model=response_model, started=started, error=error
             )
 
 
