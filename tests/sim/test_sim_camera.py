@@ -17,7 +17,7 @@ from heyrobot.bench import sim as bench_sim
 from heyrobot.errors import ConfigError
 from heyrobot.robots import Command
 from heyrobot.robots.sim import CameraConfig, encode_png, plot_top_view
-from heyrobot.scenarios import make
+from heyrobot.scenarios import make, names
 
 
 def _decode_png(data: bytes) -> np.ndarray:
@@ -154,4 +154,4 @@ def test_the_docs_picture_script_runs(tmp_path: Path) -> None:
     subprocess.run([sys.executable, str(script), str(tmp_path)], check=True, capture_output=True)
     written = sorted(p.name for p in tmp_path.glob("*.png"))
     assert "scenario_corridor.png" in written and "camera_corridor_empty.png" in written
-    assert len(written) == 2 * 5 + 3
+    assert len(written) == 2 * len(names()) + 3

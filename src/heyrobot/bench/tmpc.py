@@ -55,7 +55,7 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-STANDARD = (("corridor", 10), ("crossing", 12), ("open_crowd", 20))
+STANDARD = (("corridor", 10), ("crossing", 12), ("open_crowd", 20), ("headon", 5))
 """Standard scenarios (name, people) of the benchmark."""
 
 

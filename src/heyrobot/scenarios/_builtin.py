@@ -1,8 +1,8 @@
-"""The built-in scenarios: corridor, open_crowd, crossing, follow and goal."""
+"""The built-in scenarios: corridor, open_crowd, crossing, follow, goal and headon."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -13,6 +13,7 @@ from heyrobot.robots.sim import (
     RegionFlow,
     RouteFlow,
     Scene,
+    SocialForceParams,
     StreamFlow,
     box,
     polygon,
@@ -24,6 +25,7 @@ __all__ = [
     "CrossingOptions",
     "FollowOptions",
     "GoalOptions",
+    "HeadOnOptions",
     "OpenCrowdOptions",
 ]
 
@@ -226,6 +228,62 @@ def build_goal(opts: GoalOptions) -> Scene:
     )
 
 
+def _rigid_crowd() -> SocialForceParams:
+    return SocialForceParams(robot_strength=0.0, pedestrian_strength=0.0, fluctuation_std=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class HeadOnOptions(ScenarioOptions):
+    """Options of the ``headon`` scenario."""
+
+    humans: int = 5
+    """People in the first row, walking abreast 0.6 m apart; a second row of ``humans - 2``
+    follows 6 m behind."""
+    speed: float = 1.0
+    """Walking speed of the group [m/s]."""
+    width: float = 6.0
+    """Corridor width [m]."""
+    max_time: float = 40.0
+    """Episode time limit [s]."""
+    social_force: SocialForceParams = field(default_factory=_rigid_crowd)
+    """The group neither makes way for the robot nor spreads out (no robot or pedestrian
+    repulsion, no fluctuation): a test of local minima, not of people's courtesy."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not 1 <= self.humans <= 7:
+            raise ScenarioError(f"headon humans (first row) must be 1..7, got {self.humans}")
+        if not 0.2 <= self.speed <= 2.5:
+            raise ScenarioError(f"headon speed must be 0.2..2.5 m/s, got {self.speed}")
+        if not 4.0 <= self.width <= 12.0:
+            raise ScenarioError(f"headon width must be 4..12 m, got {self.width}")
+
+
+def build_headon(opts: HeadOnOptions) -> Scene:
+    """A group walking abreast straight at the robot along a 6 m wide corridor.
+
+    A local MPC whose warm start runs into the group brakes in front of it and is walked
+    into; getting past needs leaving the centre line early (the topology-guided planner's
+    case).
+    """
+    length = 30.0
+    half = opts.width / 2.0
+    crowd = []
+    for x, count in ((12.0, opts.humans), (18.0, opts.humans - 2)):
+        for k in range(count):
+            y = 0.6 * (k - (count - 1) / 2.0)
+            flow = RouteFlow(waypoints=((x, y), (x - 45.0, y)), speed=opts.speed)
+            crowd.append(CrowdGroup(flow=flow, count=1))
+    return Scene(
+        name="headon",
+        walls=_rectangle(-5.0, length + 5.0, -half, half),
+        start=(0.0, 0.0, 0.0),
+        task=TaskContext(path=_straight_path((0.0, 0.0), (length, 0.0)), goal=(length, 0.0)),
+        crowd=tuple(crowd),
+        success="path_end",
+    )
+
+
 register(
     "corridor",
     build_corridor,
@@ -257,4 +315,13 @@ register(
     build_goal,
     options=GoalOptions,
     description="reach a goal in a room with tables and people walking around",
+)
+register(
+    "headon",
+    build_headon,
+    options=HeadOnOptions,
+    description=(
+        "a group walking abreast straight at the robot, neither making way nor spreading out "
+        "(local minima: the single MPC brakes in front of it)"
+    ),
 )
