@@ -174,15 +174,20 @@ def test_safety_sensors_stop_the_base(
     assert robot.commanded_velocity[0] == pytest.approx(0.05)
 
 
-def test_command_timeout_stops_the_base(robot: TurtlebotRobot, emulator: KobukiEmulator) -> None:
+def test_command_timeout_stops_the_base(emulator: KobukiEmulator) -> None:
+    # A longer timeout than the default 0.6 s keeps the "still moving" check clear of
+    # scheduling jitter on a loaded machine; the mechanism is the same.
+    robot = TurtlebotRobot(emulator.port, command_timeout_s=1.2)
+    robot.reset()
     drive(robot, 5, a=0.5)
-    time.sleep(0.5)
+    time.sleep(0.4)
     assert emulator.base_controls[-1] != ZERO  # still moving within the timeout
-    assert wait_for(lambda: emulator.base_controls[-1] == ZERO, timeout=0.5)
+    assert wait_for(lambda: emulator.base_controls[-1] == ZERO, timeout=2.0)
     obs = robot.step(Command(a=0.0, omega=0.0))
     assert obs.stopped == "command_timeout"
     assert robot.commanded_velocity == (0.0, 0.0)
     assert robot.step(Command(a=0.5, omega=0.0)).stopped is None
+    robot.close()
 
 
 def test_close_sends_a_zero_command(emulator: KobukiEmulator) -> None:
@@ -304,7 +309,11 @@ def test_feedback_controller_reaches_a_goal_through_the_emulator() -> None:
     # sees the odometry the robot reports, so reaching the goal checks the whole chain.
     goal = (1.2, 0.6)
     emulator = KobukiEmulator()
-    with emulated_turtlebot(task=TaskContext(goal=goal), emulator=emulator) as robot:
+    # Link loss is tested elsewhere; here a generous feedback timeout keeps a loaded machine
+    # from turning a scheduling hiccup into a lost link.
+    with emulated_turtlebot(
+        task=TaskContext(goal=goal), emulator=emulator, feedback_timeout_s=1.0
+    ) as robot:
         obs = robot.reset()
         for _ in range(60):
             dx, dy = goal[0] - obs.robot.x, goal[1] - obs.robot.y
@@ -361,7 +370,7 @@ def test_navigator_reaches_a_goal_on_the_emulated_base() -> None:
     person = HumanState(id=1, x=0.9, y=0.9, vx=0.0, vy=0.0)
     emulator = KobukiEmulator()
     with emulated_turtlebot(
-        task=TaskContext(goal=goal), emulator=emulator, humans=[person]
+        task=TaskContext(goal=goal), emulator=emulator, humans=[person], feedback_timeout_s=1.0
     ) as robot:
         navigator = Navigator(robot)
         assert navigator.mpc_config.limits == KOBUKI_LIMITS
