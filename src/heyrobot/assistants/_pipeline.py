@@ -11,7 +11,7 @@ from collections import deque
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 from heyrobot.assistants._base import DEFAULT_MAX_RETRIES, Asked, check_retries, cost_context
 from heyrobot.assistants._camera import CameraAssistant
@@ -31,6 +31,8 @@ from heyrobot.llm import LLMClient
 from heyrobot.llm.stub import guess_route, interpret_query
 
 __all__ = ["MAX_QUERY_CHARS", "Pipeline", "Reconfiguration", "summarize_change"]
+
+A = TypeVar("A")
 
 _log = logging.getLogger(__name__)
 
@@ -250,50 +252,52 @@ class Pipeline:
         route = decided.value.route
         first_stage = decided.attempts
         later = 0
+
+        def settle(future: Future[Asked[A]] | None, call: Callable[[], Asked[A]]) -> A:
+            """The speculated answer (its round trips overlapped the capability call), or
+            the answer of a call made now (its round trips come after)."""
+            nonlocal first_stage, later
+            if future is not None:
+                asked = future.result()
+                first_stage = max(first_stage, asked.attempts)
+            else:
+                asked = call()
+                later += asked.attempts
+            return asked.value
+
         generation: GeneratedCost | None = None
         camera: CameraAnswer | None = None
         try:
             if route == "update":
                 _discard(spec_generation)
                 _discard(spec_camera)
-                if spec_weights is not None:
-                    asked_w = spec_weights.result()
-                    first_stage = max(first_stage, asked_w.attempts)
-                else:
-                    asked_w = self.weights.ask(query, behavior, history=history)
-                    later += asked_w.attempts
-                retrieved = asked_w.value
+                retrieved = settle(
+                    spec_weights, lambda: self.weights.ask(query, behavior, history=history)
+                )
             elif route == "new_cost":
                 _discard(spec_weights)
                 _discard(spec_camera)
-                if spec_generation is not None:
-                    asked_g = spec_generation.result()
-                    first_stage = max(first_stage, asked_g.attempts)
-                else:
-                    asked_g = self.generation.ask(query, behavior, history=history)
-                    later += asked_g.attempts
-                generation = asked_g.value
-                draft, new_terms = _carry_over(behavior, generation, self.limits)
-                asked_w = self.weights.ask(
-                    query, draft, history=history, new_terms=new_terms
+                generated = settle(
+                    spec_generation,
+                    lambda: self.generation.ask(query, behavior, history=history),
                 )
-                later += asked_w.attempts
-                retrieved = asked_w.value
+                generation = generated
+                draft, new_terms = _carry_over(behavior, generated, self.limits)
+                retrieved = settle(
+                    None,
+                    lambda: self.weights.ask(query, draft, history=history, new_terms=new_terms),
+                )
             else:
                 _discard(spec_weights)
                 _discard(spec_generation)
-                if spec_camera is not None:
-                    asked_c = spec_camera.result()
-                    first_stage = max(first_stage, asked_c.attempts)
-                else:
-                    asked_c = self._camera_ask(query, behavior, history)
-                    later += asked_c.attempts
-                camera = asked_c.value
-                asked_w = self.weights.ask(
-                    camera.description, behavior, history=(*history, query), source="camera"
+                seen = settle(spec_camera, lambda: self._camera_ask(query, behavior, history))
+                camera = seen
+                retrieved = settle(
+                    None,
+                    lambda: self.weights.ask(
+                        seen.description, behavior, history=(*history, query), source="camera"
+                    ),
                 )
-                later += asked_w.attempts
-                retrieved = asked_w.value
         except BaseException:
             for future in (spec_weights, spec_generation, spec_camera):
                 _discard(future)
