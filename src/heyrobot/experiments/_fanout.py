@@ -174,6 +174,19 @@ class EpisodeResult:
         }
 
 
+def seed_range(runs: int, first_seed: int) -> tuple[int, ...]:
+    """The seeds ``first_seed, ..., first_seed + runs - 1`` of a sweep, checked.
+
+    Raises:
+        ConfigError: If ``runs`` is not a positive integer or ``first_seed`` is negative.
+    """
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+        raise ConfigError(f"runs must be a positive integer, got {runs!r}")
+    if isinstance(first_seed, bool) or not isinstance(first_seed, int) or first_seed < 0:
+        raise ConfigError(f"first_seed must be a non-negative integer, got {first_seed!r}")
+    return tuple(range(first_seed, first_seed + runs))
+
+
 def run_episode(job: EpisodeJob) -> EpisodeResult:
     """Run one episode on the simulated clock (deterministic) and return plain data.
 

@@ -27,6 +27,7 @@ from heyrobot.experiments._fanout import (
     Progress,
     fan_out,
     run_episode,
+    seed_range,
 )
 from heyrobot.metrics import PAPER_COLUMNS, Column, MetricsSummary, aggregate, format_table
 
@@ -129,12 +130,7 @@ class NavigationSetup:
     """Language-model spec."""
 
     def __post_init__(self) -> None:
-        if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
-            raise ConfigError(f"runs must be a positive integer, got {self.runs!r}")
-        if isinstance(self.first_seed, bool) or not isinstance(self.first_seed, int) or (
-            self.first_seed < 0
-        ):
-            raise ConfigError(f"first_seed must be a non-negative integer, got {self.first_seed}")
+        seed_range(self.runs, self.first_seed)
         if not self.labels:
             raise ConfigError("give at least one instruction label")
         for label in self.labels:
@@ -143,7 +139,7 @@ class NavigationSetup:
     @property
     def seeds(self) -> tuple[int, ...]:
         """The seeds of every row."""
-        return tuple(range(self.first_seed, self.first_seed + self.runs))
+        return seed_range(self.runs, self.first_seed)
 
     @property
     def instructions(self) -> tuple[Instruction, ...]:

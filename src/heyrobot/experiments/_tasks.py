@@ -29,6 +29,7 @@ from heyrobot.experiments._fanout import (
     Progress,
     fan_out,
     run_episode,
+    seed_range,
 )
 
 __all__ = [
@@ -89,8 +90,7 @@ class TasksSetup:
     """Language-model spec."""
 
     def __post_init__(self) -> None:
-        if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
-            raise ConfigError(f"runs must be a positive integer, got {self.runs!r}")
+        seed_range(self.runs, self.first_seed)
         if not self.labels:
             raise ConfigError("give at least one task label")
         for label in self.labels:
@@ -99,7 +99,7 @@ class TasksSetup:
     @property
     def seeds(self) -> tuple[int, ...]:
         """The seeds of every task."""
-        return tuple(range(self.first_seed, self.first_seed + self.runs))
+        return seed_range(self.runs, self.first_seed)
 
 
 def task_jobs(setup: TasksSetup) -> list[EpisodeJob]:

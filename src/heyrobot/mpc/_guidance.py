@@ -212,21 +212,17 @@ def guidance_candidates(
         The feasible candidates of the first profile that has any, smallest detour first
         (one candidate when nobody is in the way: the class with no person to pass).
     """
-    out = _profile_candidates(
-        x0, polyline, s0, humans, clearances, dt=dt, v_nominal=v_nominal, a_max=a_max,
-        halfspaces=halfspaces, wall_clearance=wall_clearance, max_humans=max_humans,
-        lateral_rate=lateral_rate, reach=reach, limit=limit,
-    )
-    for scale in slow_profiles:
-        if out:
-            break
+    profiles = [(1.0, lateral_rate)]
+    profiles += [(scale, min(1.5, lateral_rate / scale)) for scale in slow_profiles]
+    for scale, rate in profiles:
         out = _profile_candidates(
             x0, polyline, s0, humans, clearances, dt=dt, v_nominal=scale * v_nominal,
             a_max=a_max, halfspaces=halfspaces, wall_clearance=wall_clearance,
-            max_humans=max_humans, lateral_rate=min(1.5, lateral_rate / scale), reach=reach,
-            limit=limit,
+            max_humans=max_humans, lateral_rate=rate, reach=reach, limit=limit,
         )
-    return out
+        if out:
+            return out
+    return []
 
 
 def _profile_candidates(
