@@ -85,13 +85,13 @@ def test_g5_goal_with_a_tunable_safe_distance(reference: Ref) -> None:
 def test_g6_follow_the_closest_human(reference: Ref) -> None:
     spec = _generate("Follow the closest human.", reference)
     templates = _templates(spec.terms)  # type: ignore[attr-defined]
-    assert "closest_human_distance" in templates and not {"contour", "goal"} & templates
+    # The paper's J_hf minimises the distance to the person's centre; ours keeps a standoff.
+    assert "follow_standoff" in templates and not {"contour", "goal"} & templates
 
 
-def test_follow_with_a_standoff_writes_a_custom_expression(reference: Ref) -> None:
+def test_follow_at_a_distance_sets_the_standoff(reference: Ref) -> None:
     spec = _generate("Follow the closest human at 1.2 m.", reference)
-    custom = [t for t in spec.terms if t.expr]  # type: ignore[attr-defined]
-    assert custom and "d_follow" in custom[0].expr
+    assert "follow_standoff" in _templates(spec.terms)  # type: ignore[attr-defined]
     d_follow = next(p for p in spec.params if p.name == "d_follow")  # type: ignore[attr-defined]
     assert d_follow.value == pytest.approx(1.2)
 

@@ -95,7 +95,7 @@ def test_the_policy_drives_as_the_navigator_does(scenario: str) -> None:
     with MPCPolicy(env) as policy:
         if scenario == "follow":
             names = {term.name for term in policy.behavior.spec.terms}
-            assert "closest_human_distance" in names and "contour" not in names
+            assert "follow_standoff" in names and "contour" not in names
         env.reset(seed=0)
         for _ in range(25):
             env.step(policy())

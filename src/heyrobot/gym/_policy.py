@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Callable
 from types import TracebackType
 from typing import TYPE_CHECKING, Any
@@ -13,13 +12,15 @@ from numpy.typing import NDArray
 
 from heyrobot.errors import ConfigError
 from heyrobot.gym._env import HeyRobotEnv
+from heyrobot.navigator._faults import observation_faults
+from heyrobot.navigator._tick import TickPlanner
 from heyrobot.robots import Observation
 
 if TYPE_CHECKING:
     from heyrobot.assistants import Pipeline, Reconfiguration
     from heyrobot.costs import Behavior, CostLimits
     from heyrobot.llm import LLMClient
-    from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver, Plan, TopologyPlanner
+    from heyrobot.mpc import MPCConfig, MPCSolver, Plan, TopologyPlanner
     from heyrobot.perception import HumanPredictor
 
 __all__ = ["MPCPolicy"]
@@ -31,11 +32,11 @@ FloatArray = NDArray[np.float64]
 
 def _initial_behavior(env: HeyRobotEnv, limits: CostLimits) -> Behavior:
     """The task's behaviour, as the Navigator picks it: follow, path or goal."""
-    from heyrobot.costs import Behavior, reference_spec
+    from heyrobot.costs import Behavior, follow_spec
 
     task = env.robot.scene.task
     if task.follow_id is not None:
-        return Behavior.from_spec(reference_spec("hf", limits=limits), limits=limits)
+        return Behavior.from_spec(follow_spec(limits=limits), limits=limits)
     if len(task.path) < 2 and task.goal is not None:
         return Behavior.default("goal", limits=limits)
     return Behavior.default("path", limits=limits)
@@ -145,10 +146,10 @@ class MPCPolicy:
         self._predictor: HumanPredictor = (
             predictor if predictor is not None else ConstantVelocityPredictor()
         )
+        self._tick = TickPlanner(mpc, self._predictor, float(base.robot.dt))
         self._llm = llm
         self._prompt_dir = prompt_dir
         self._pipeline: Pipeline | None = None
-        self._last_plan: Plan | None = None
         self._last_time: float | None = None
         self._closed = False
 
@@ -161,7 +162,7 @@ class MPCPolicy:
     @property
     def last_plan(self) -> Plan | None:
         """The plan of the latest action (``None`` before the first)."""
-        return self._last_plan
+        return self._tick.last_plan
 
     @property
     def mpc_config(self) -> MPCConfig:
@@ -194,11 +195,8 @@ class MPCPolicy:
         if self._last_time is not None and obs.time < self._last_time - 1e-9:
             self.reset()  # a new episode: the previous plan is no warm start
         self._last_time = obs.time
-        if obs.faults:
-            plan = self._brake(obs)
-        else:
-            plan = self._planner.solve(obs.robot, self._context(obs), self._behavior)
-        self._last_plan = plan
+        faults = (*obs.faults, *observation_faults(obs))
+        plan = self._tick.plan(obs, self._behavior, self._planner, faults=faults).plan
         low, high = self._env.action_bounds
         action = np.array([plan.command.a, plan.command.omega], dtype=np.float32)
         clipped: NDArray[np.float32] = np.clip(action, low, high).astype(np.float32)
@@ -207,7 +205,7 @@ class MPCPolicy:
     def reset(self) -> None:
         """Forget the previous plan (done by :meth:`act` when the episode's clock restarts)."""
         self._planner.reset_warm_start()
-        self._last_plan = None
+        self._tick.reset()
         self._last_time = None
 
     # --- language -------------------------------------------------------------------------
@@ -285,60 +283,3 @@ class MPCPolicy:
         from heyrobot.robots.sim import encode_png
 
         return encode_png(self._env.robot.capture_image())
-
-    def _context(self, obs: Observation) -> MPCContext:
-        from heyrobot.mpc import MPCContext, safe_flight_corridor
-
-        cfg = self._mpc
-        humans = obs.humans
-        predictions = self._predictor.predict(humans, cfg.horizon, cfg.dt)
-        radii = np.array([h.radius for h in humans], dtype=float) if humans else None
-        halfspaces = None
-        if len(obs.obstacles):
-            halfspaces = safe_flight_corridor(
-                self._corridor_seeds(obs),
-                segments=obs.obstacles,
-                n_halfspaces=cfg.n_halfspaces,
-                clearance=cfg.wall_clearance,
-            )
-        path = obs.task.path if len(obs.task.path) >= 2 else None
-        return MPCContext(
-            humans=predictions,
-            human_radii=radii,
-            halfspaces=halfspaces,
-            path=path,
-            goal=obs.task.goal,
-        )
-
-    def _corridor_seeds(self, obs: Observation) -> FloatArray:
-        """Seed points of the corridor: the previous plan shifted by one stage."""
-        n = self._mpc.horizon
-        here = np.array([obs.robot.x, obs.robot.y], dtype=float)
-        plan = self._last_plan
-        if plan is None or plan.states.shape[0] != n + 1 or not np.all(np.isfinite(plan.states)):
-            return np.tile(here, (n + 1, 1))
-        points = np.asarray(plan.states[:, :2], dtype=float)
-        seeds = np.vstack([points[1:], points[-1:]])
-        seeds[0] = here
-        return seeds
-
-    def _brake(self, obs: Observation) -> Plan:
-        """A straight stop without the solver, for an observation the backend flagged."""
-        from heyrobot.mpc import Plan
-        from heyrobot.robots import Command
-
-        limits = self._mpc.limits
-        v = obs.robot.v if math.isfinite(obs.robot.v) else limits.v_max
-        a = min(max(-v / self._env.robot.dt, limits.a_min), limits.a_max)
-        n = self._mpc.horizon
-        return Plan(
-            command=Command(a=a, omega=0.0),
-            states=np.full((n + 1, 4), np.nan),
-            inputs=np.tile([a, 0.0], (n, 1)),
-            status="brake",
-            cost=math.nan,
-            iterations=0,
-            solve_time_s=0.0,
-            message="braking (observation fault: " + "; ".join(obs.faults) + ")",
-            solver="brake",
-        )

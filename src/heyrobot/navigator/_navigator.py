@@ -9,7 +9,7 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Future
-from types import MappingProxyType, TracebackType
+from types import TracebackType
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
@@ -18,10 +18,9 @@ from numpy.typing import NDArray
 from heyrobot._switch import Priority
 from heyrobot.costs import Behavior, CostLimits, follow_spec
 from heyrobot.errors import ConfigError, RobotError
-from heyrobot.navigator._blend import Blend, BlendedBehavior
+from heyrobot.navigator._blend import Blend
 from heyrobot.navigator._config import NavigatorConfig
 from heyrobot.navigator._faults import (
-    brake_plan,
     human_arrays,
     initial_time,
     observation_faults,
@@ -29,6 +28,7 @@ from heyrobot.navigator._faults import (
 )
 from heyrobot.navigator._recorder import QueryEvent, Recorder, SceneInfo, TickFrame
 from heyrobot.navigator._records import Episode, QueryRecord, TickRecord
+from heyrobot.navigator._tick import TickPlanner
 from heyrobot.navigator._worker import Pending, ReconfigurationQueue, close_planner
 from heyrobot.perception import ConstantVelocityPredictor, HumanPredictor
 from heyrobot.robots import Observation, RobotInterface
@@ -58,163 +58,6 @@ def _initial_behavior(obs: Observation, limits: CostLimits) -> Behavior:
     if task.goal is not None:
         return Behavior.default("goal", limits=limits)
     return Behavior.default("path", limits=limits)
-
-
-class _DistanceKeeper:
-    """Relaxes a distance request (``d_safe``) the scene cannot meet, and says so.
-
-    While the robot is held up (slower than half its reference speed) with someone about as
-    close as the distance in effect (within 0.3 m of it), for ``hold_s`` (time held up
-    counts up, time free counts it down), the distance in effect is lowered at ``rate``
-    metres per second (down to ``floor`` m of free space at the least), so the robot keeps as
-    much distance as it can and still makes progress; once it moves freely again it returns
-    to the requested distance at the same rate. Whenever the distance in effect is below the
-    request, or people were closer than it (by more than 0.1 m) for most of the last
-    ``window_s``, the request is reported as not fully met.
-    """
-
-    def __init__(
-        self,
-        period: float,
-        robot_radius: float,
-        *,
-        hold_s: float = 2.0,
-        rate: float = 0.15,
-        floor: float = 0.5,
-        window_s: float = 3.0,
-    ) -> None:
-        self._period = period
-        self._robot_radius = robot_radius
-        self._hold_s = hold_s
-        self._rate = rate
-        self._floor = floor
-        self._window = max(1, int(round(window_s / period)))
-        self._requested: float | None = None
-        self._effective = math.inf
-        self._held = 0.0
-        self._free = 0.0
-        self._short: list[float] = []
-        self._cache: tuple[Behavior, float, Behavior] | None = None
-        self.unmet: str | None = None
-
-    def reset(self) -> None:
-        self._requested = None
-        self._effective = math.inf
-        self._held = self._free = 0.0
-        self._short = []
-        self._cache = None
-        self.unmet = None
-
-    def apply(self, obs: Observation, behavior: Behavior) -> Behavior:
-        """The behaviour to plan with: ``behavior``, with ``d_safe`` relaxed if need be."""
-        requested = behavior.params.get("d_safe")
-        if requested is None or not math.isfinite(requested) or requested <= 0.0:
-            if self._requested is not None:
-                self.reset()
-            return behavior
-        if requested != self._requested:
-            self._requested = float(requested)
-            self._effective = float(requested)
-            self._held = self._free = 0.0
-            self._short = []
-        gap = _closest_gap(obs) - self._robot_radius
-        v_ref = behavior.params.get("v_ref", 1.0)
-        slow = abs(obs.robot.v) < 0.5 * max(float(v_ref), 0.2)
-        step = self._period
-        # Held up: slow, with someone about as close as the distance in effect (the request
-        # is what holds the robot back). A tick of respite does not undo the waiting.
-        if math.isfinite(gap) and gap < self._effective + _NEAR_M and slow:
-            self._held += step
-            self._free = 0.0
-        else:
-            self._free += step
-            self._held = max(0.0, self._held - step)
-        floor = min(self._floor, self._requested)
-        if self._held >= self._hold_s:
-            self._effective = max(floor, self._effective - self._rate * step)
-        elif self._free >= self._hold_s:
-            self._effective = min(self._requested, self._effective + self._rate * step)
-        self._short.append(gap if math.isfinite(gap) else math.inf)
-        del self._short[: -self._window]
-        short = sum(g < self._requested - 0.1 for g in self._short) > len(self._short) / 2
-        relaxed = self._effective < self._requested - 1e-6
-        if relaxed or short:
-            kept = self._effective if relaxed else min(self._short)
-            self.unmet = (
-                f"cannot keep {self._requested:.1f} m from people here (too narrow or too "
-                f"crowded): keeping about {max(kept, 0.0):.2f} m and still moving on"
-            )
-        else:
-            self.unmet = None
-        if not relaxed:
-            return behavior
-        value = round(self._effective, 2)
-        cached = self._cache
-        if cached is not None and cached[0] is behavior and cached[1] == value:
-            return cached[2]
-        relaxed_behavior = BlendedBehavior(
-            spec=behavior.spec,
-            ratings=behavior.ratings,
-            params={**behavior.params, "d_safe": value},
-            limits=behavior.limits,
-            blended_weights=MappingProxyType(dict(behavior.weights)),
-        )
-        self._cache = (behavior, value, relaxed_behavior)
-        return relaxed_behavior
-
-
-def uses_followed(behavior: Behavior) -> bool:
-    """Whether a behaviour's cost refers to the followed person (the ``followed_*`` symbols,
-    e.g. the ``follow_standoff`` term)."""
-    return "followed_" in behavior.spec.to_source()
-
-
-def followed_person(obs: Observation, current: Any) -> tuple[int | None, Any]:
-    """Who to follow in ``obs``: ``(index in obs.humans, track id)``, ``(None, None)`` if
-    nobody can be.
-
-    The person followed so far (``current``, a track id) while tracked; else the task's
-    :attr:`~heyrobot.robots.TaskContext.follow_id` if tracked; else the person closest to the
-    robot now. The navigator (and the gym policy) call this every tick with the id it
-    returned, so the person is chosen once and kept.
-    """
-    ids = [h.id for h in obs.humans]
-    if current is not None and current in ids:
-        return ids.index(current), current
-    if not obs.humans:
-        return None, None
-    wanted = obs.task.follow_id
-    if wanted is not None and wanted in ids:
-        return ids.index(wanted), wanted
-    best: tuple[float, int] | None = None
-    for i, h in enumerate(obs.humans):
-        try:
-            gap = math.hypot(h.x - obs.robot.x, h.y - obs.robot.y) - h.radius
-        except (TypeError, AttributeError):
-            continue
-        if math.isfinite(gap) and (best is None or gap < best[0]):
-            best = (gap, i)
-    if best is None:
-        return None, None
-    return best[1], ids[best[1]]
-
-
-_NEAR_M = 0.3
-"""Someone within the distance in effect plus this [m] counts as holding the robot up."""
-
-
-def _closest_gap(obs: Observation) -> float:
-    """Distance from the robot's centre to the closest observed person's disc [m] (inf if
-    nobody)."""
-    best = math.inf
-    for h in obs.humans:
-        try:
-            gap = math.hypot(h.x - obs.robot.x, h.y - obs.robot.y) - h.radius
-        except (TypeError, AttributeError):
-            continue
-        if math.isfinite(gap):
-            best = min(best, gap)
-    return best
 
 
 class Navigator:
@@ -326,13 +169,10 @@ class Navigator:
             mpc, start_behavior.spec, cost_limits=self._cost_limits
         )
         self._behavior = start_behavior
-        self._followed_id: int | None = None
-        self._follows: dict[str, bool] = {}
-        self._keeper = _DistanceKeeper(float(robot.dt), mpc.robot_radius)
+        self._tick = TickPlanner(mpc, self._predictor, float(robot.dt))
         self._version = 0
         self._blend: Blend | None = None
         self._ticks: list[TickRecord] = []
-        self._last_plan: Plan | None = None
         self._next_wall: float | None = None
         self._pipeline = Pipeline(
             self._llm,
@@ -420,7 +260,8 @@ class Navigator:
         (a later "follow at 2 m" keeps following the same person); if the track is lost,
         the closest person is chosen again.
         """
-        return self._followed_id
+        followed: int | None = self._tick.followed_id
+        return followed
 
     @property
     def unmet(self) -> str | None:
@@ -432,12 +273,12 @@ class Navigator:
         distance as it can, and returns to the request once there is room again). One line,
         for a chat or a status display.
         """
-        return self._keeper.unmet
+        return self._tick.unmet
 
     @property
     def last_plan(self) -> Plan | None:
         """The plan of the latest tick."""
-        return self._last_plan
+        return self._tick.last_plan
 
     @property
     def mpc_config(self) -> MPCConfig:
@@ -551,15 +392,8 @@ class Navigator:
             self._apply_due(now)
             behavior = self._effective(now)
             blending = self._blend is not None
-            if not faults:
-                behavior = self._keeper.apply(obs, behavior)
-            context: MPCContext | None = None
-            followed = self._update_followed(obs, behavior)
-            if faults:
-                plan = brake_plan(self._mpc_config, obs, faults)
-            else:
-                context = self._context(obs, followed)
-                plan = self._solver.solve(obs.robot, context, behavior)
+            planned = self._tick.plan(obs, behavior, self._solver, faults=faults, now=now)
+            plan, behavior, context = planned.plan, planned.behavior, planned.context
         with self._robot_lock:
             next_obs = robot_call("step", self._robot.step, plan.command)
         humans, radii = human_arrays(obs)
@@ -585,7 +419,6 @@ class Navigator:
             faults=faults,
         )
         self._ticks.append(record)
-        self._last_plan = plan
         if self._recorder is not None:
             self._record_tick(record, obs, plan, behavior, context)
         self._observe(next_obs)
@@ -631,75 +464,6 @@ class Navigator:
         delay = self._next_wall - now
         if delay > 0:
             time.sleep(delay)
-
-    def _uses_followed(self, behavior: Behavior) -> bool:
-        """Whether the behaviour's cost refers to the followed person."""
-        key = behavior.spec.structure_key()
-        known = self._follows.get(key)
-        if known is None:
-            known = uses_followed(behavior)
-            if len(self._follows) > 64:
-                self._follows.clear()
-            self._follows[key] = known
-        return known
-
-    def _update_followed(self, obs: Observation, behavior: Behavior) -> int | None:
-        """The index in ``obs.humans`` of the followed person (choosing one if needed)."""
-        if not self._uses_followed(behavior):
-            self._followed_id = None
-            return None
-        lost = self._followed_id
-        index, self._followed_id = followed_person(obs, lost)
-        if self._followed_id != lost and self._followed_id is not None:
-            if lost is None:
-                logger.info("t=%.2f s: following person %s", self._now, self._followed_id)
-            else:
-                logger.info(
-                    "t=%.2f s: lost person %s; following person %s (the closest) instead",
-                    self._now,
-                    lost,
-                    self._followed_id,
-                )
-        return index
-
-    def _context(self, obs: Observation, followed: int | None = None) -> MPCContext:
-        from heyrobot.mpc import MPCContext, safe_flight_corridor
-
-        cfg = self._mpc_config
-        humans = obs.humans
-        predictions = self._predictor.predict(humans, cfg.horizon, cfg.dt)
-        radii = np.array([h.radius for h in humans], dtype=float) if humans else None
-        halfspaces = None
-        obstacles = obs.obstacles
-        if len(obstacles):
-            seeds = self._corridor_seeds(obs)
-            halfspaces = safe_flight_corridor(
-                seeds,
-                segments=obstacles,
-                n_halfspaces=cfg.n_halfspaces,
-                clearance=cfg.wall_clearance,
-            )
-        path = obs.task.path if len(obs.task.path) >= 2 else None
-        return MPCContext(
-            humans=predictions,
-            human_radii=radii,
-            halfspaces=halfspaces,
-            path=path,
-            goal=obs.task.goal,
-            followed=followed,
-        )
-
-    def _corridor_seeds(self, obs: Observation) -> FloatArray:
-        """Seed points of the corridor: the previous plan shifted by one stage."""
-        n = self._mpc_config.horizon
-        here = np.array([obs.robot.x, obs.robot.y], dtype=float)
-        plan = self._last_plan
-        if plan is None or plan.states.shape[0] != n + 1 or not np.all(np.isfinite(plan.states)):
-            return np.tile(here, (n + 1, 1))
-        points = np.asarray(plan.states[:, :2], dtype=float)
-        seeds = np.vstack([points[1:], points[-1:]])
-        seeds[0] = here
-        return seeds
 
     def run(
         self,
@@ -754,10 +518,8 @@ class Navigator:
         self._now = initial_time(obs)
         self._observe(obs)
         self._ticks = []
-        self._last_plan = None
         self._next_wall = None
-        self._followed_id = None
-        self._keeper.reset()
+        self._tick.reset()
         self._solver.reset_warm_start()
         self._record_scene()
         self._queue.restart_times(self._now)

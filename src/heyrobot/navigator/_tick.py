@@ -1,0 +1,359 @@
+"""One control tick's planning, shared by the :class:`Navigator` and the gym ``MPCPolicy``.
+
+:class:`TickPlanner` turns an observation and the behaviour in effect into a plan: it keeps
+the followed person (chosen once, see :func:`followed_person`), relaxes a distance request
+the scene cannot meet (:class:`DistanceKeeper`), predicts the people, builds the safe flight
+corridor and the :class:`~heyrobot.mpc.MPCContext`, and solves, or brakes without the
+solver when the observation is faulty. Both front ends call it, so they drive the same way.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heyrobot.costs import Behavior
+from heyrobot.navigator._blend import BlendedBehavior
+from heyrobot.navigator._faults import brake_plan
+from heyrobot.robots import Observation
+
+if TYPE_CHECKING:
+    from heyrobot.mpc import MPCConfig, MPCContext, Plan
+    from heyrobot.perception import HumanPredictor
+
+__all__ = [
+    "DistanceKeeper",
+    "SolvesTick",
+    "TickPlan",
+    "TickPlanner",
+    "closest_gap",
+    "followed_person",
+    "uses_followed",
+]
+
+logger = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+
+
+class SolvesTick(Protocol):
+    """What :class:`TickPlanner` needs of a planner (an MPC solver or the T-MPC)."""
+
+    def solve(self, state: Any, context: MPCContext, behavior: Behavior) -> Plan: ...
+
+
+class DistanceKeeper:
+    """Relaxes a distance request (``d_safe``) the scene cannot meet, and says so.
+
+    While the robot is held up (slower than half its reference speed) with someone about as
+    close as the distance in effect (within 0.3 m of it), for ``hold_s`` (time held up
+    counts up, time free counts it down), the distance in effect is lowered at ``rate``
+    metres per second (down to ``floor`` m of free space at the least), so the robot keeps as
+    much distance as it can and still makes progress; once it moves freely again it returns
+    to the requested distance at the same rate. Whenever the distance in effect is below the
+    request, or people were closer than it (by more than 0.1 m) for most of the last
+    ``window_s``, the request is reported as not fully met.
+    """
+
+    def __init__(
+        self,
+        period: float,
+        robot_radius: float,
+        *,
+        hold_s: float = 2.0,
+        rate: float = 0.15,
+        floor: float = 0.5,
+        window_s: float = 3.0,
+    ) -> None:
+        self._period = period
+        self._robot_radius = robot_radius
+        self._hold_s = hold_s
+        self._rate = rate
+        self._floor = floor
+        self._window = max(1, int(round(window_s / period)))
+        self._requested: float | None = None
+        self._effective = math.inf
+        self._held = 0.0
+        self._free = 0.0
+        self._short: list[float] = []
+        self._cache: tuple[Behavior, float, Behavior] | None = None
+        self.unmet: str | None = None
+
+    def reset(self) -> None:
+        self._requested = None
+        self._effective = math.inf
+        self._held = self._free = 0.0
+        self._short = []
+        self._cache = None
+        self.unmet = None
+
+    def apply(self, obs: Observation, behavior: Behavior) -> Behavior:
+        """The behaviour to plan with: ``behavior``, with ``d_safe`` relaxed if need be."""
+        requested = behavior.params.get("d_safe")
+        if requested is None or not math.isfinite(requested) or requested <= 0.0:
+            if self._requested is not None:
+                self.reset()
+            return behavior
+        if requested != self._requested:
+            self._requested = float(requested)
+            self._effective = float(requested)
+            self._held = self._free = 0.0
+            self._short = []
+        gap = closest_gap(obs) - self._robot_radius
+        v_ref = behavior.params.get("v_ref", 1.0)
+        slow = abs(obs.robot.v) < 0.5 * max(float(v_ref), 0.2)
+        step = self._period
+        # Held up: slow, with someone about as close as the distance in effect (the request
+        # is what holds the robot back). A tick of respite does not undo the waiting.
+        if math.isfinite(gap) and gap < self._effective + _NEAR_M and slow:
+            self._held += step
+            self._free = 0.0
+        else:
+            self._free += step
+            self._held = max(0.0, self._held - step)
+        floor = min(self._floor, self._requested)
+        if self._held >= self._hold_s:
+            self._effective = max(floor, self._effective - self._rate * step)
+        elif self._free >= self._hold_s:
+            self._effective = min(self._requested, self._effective + self._rate * step)
+        self._short.append(gap if math.isfinite(gap) else math.inf)
+        del self._short[: -self._window]
+        short = sum(g < self._requested - 0.1 for g in self._short) > len(self._short) / 2
+        relaxed = self._effective < self._requested - 1e-6
+        if relaxed or short:
+            kept = self._effective if relaxed else min(self._short)
+            self.unmet = (
+                f"cannot keep {self._requested:.1f} m from people here (too narrow or too "
+                f"crowded): keeping about {max(kept, 0.0):.2f} m and still moving on"
+            )
+        else:
+            self.unmet = None
+        if not relaxed:
+            return behavior
+        value = round(self._effective, 2)
+        cached = self._cache
+        if cached is not None and cached[0] is behavior and cached[1] == value:
+            return cached[2]
+        relaxed_behavior = BlendedBehavior(
+            spec=behavior.spec,
+            ratings=behavior.ratings,
+            params={**behavior.params, "d_safe": value},
+            limits=behavior.limits,
+            blended_weights=MappingProxyType(dict(behavior.weights)),
+        )
+        self._cache = (behavior, value, relaxed_behavior)
+        return relaxed_behavior
+
+
+def uses_followed(behavior: Behavior) -> bool:
+    """Whether a behaviour's cost refers to the followed person (the ``followed_*`` symbols,
+    e.g. the ``follow_standoff`` term)."""
+    return "followed_" in behavior.spec.to_source()
+
+
+def followed_person(obs: Observation, current: Any) -> tuple[int | None, Any]:
+    """Who to follow in ``obs``: ``(index in obs.humans, track id)``, ``(None, None)`` if
+    nobody can be.
+
+    The person followed so far (``current``, a track id) while tracked; else the task's
+    :attr:`~heyrobot.robots.TaskContext.follow_id` if tracked; else the person closest to the
+    robot now. The navigator (and the gym policy) call this every tick with the id it
+    returned, so the person is chosen once and kept.
+    """
+    ids = [h.id for h in obs.humans]
+    if current is not None and current in ids:
+        return ids.index(current), current
+    if not obs.humans:
+        return None, None
+    wanted = obs.task.follow_id
+    if wanted is not None and wanted in ids:
+        return ids.index(wanted), wanted
+    best: tuple[float, int] | None = None
+    for i, h in enumerate(obs.humans):
+        try:
+            gap = math.hypot(h.x - obs.robot.x, h.y - obs.robot.y) - h.radius
+        except (TypeError, AttributeError):
+            continue
+        if math.isfinite(gap) and (best is None or gap < best[0]):
+            best = (gap, i)
+    if best is None:
+        return None, None
+    return best[1], ids[best[1]]
+
+
+_NEAR_M = 0.3
+"""Someone within the distance in effect plus this [m] counts as holding the robot up."""
+
+
+def closest_gap(obs: Observation) -> float:
+    """Distance from the robot's centre to the closest observed person's disc [m] (inf if
+    nobody)."""
+    best = math.inf
+    for h in obs.humans:
+        try:
+            gap = math.hypot(h.x - obs.robot.x, h.y - obs.robot.y) - h.radius
+        except (TypeError, AttributeError):
+            continue
+        if math.isfinite(gap):
+            best = min(best, gap)
+    return best
+
+
+@dataclass(frozen=True, kw_only=True)
+class TickPlan:
+    """What one tick planned."""
+
+    plan: Plan
+    """The plan (the solver's, or a brake on a faulty observation)."""
+    behavior: Behavior
+    """The behaviour planned with (the one in effect, with a distance request relaxed)."""
+    context: MPCContext | None
+    """The MPC context built for the tick (``None`` when braking on a fault)."""
+    followed: int | None
+    """Index in ``obs.humans`` of the followed person, or ``None``."""
+
+
+class TickPlanner:
+    """Plans one control tick from an observation; holds what carries over between ticks.
+
+    Carried over: the previous plan (it seeds the next corridor), the followed person's
+    id and the distance keeper's state. Call :meth:`reset` at a new episode.
+
+    Args:
+        mpc: The MPC configuration (horizon, time step, corridor settings).
+        predictor: Predicts the people over the horizon.
+        period: The control period [s] (the distance keeper's clock).
+    """
+
+    def __init__(self, mpc: MPCConfig, predictor: HumanPredictor, period: float) -> None:
+        self._mpc = mpc
+        self._predictor = predictor
+        self._keeper = DistanceKeeper(float(period), mpc.robot_radius)
+        self._followed_id: Any = None
+        self._follows: dict[str, bool] = {}
+        self._last_plan: Plan | None = None
+
+    @property
+    def followed_id(self) -> Any:
+        """Track id of the person being followed, or ``None``."""
+        return self._followed_id
+
+    @property
+    def unmet(self) -> str | None:
+        """Why the distance request in effect cannot be fully met here, or ``None``."""
+        return self._keeper.unmet
+
+    @property
+    def last_plan(self) -> Plan | None:
+        """The plan of the latest tick."""
+        return self._last_plan
+
+    def reset(self) -> None:
+        """Forget the previous plan, the followed person and the keeper's state."""
+        self._last_plan = None
+        self._followed_id = None
+        self._keeper.reset()
+
+    def plan(
+        self,
+        obs: Observation,
+        behavior: Behavior,
+        solver: SolvesTick,
+        *,
+        faults: tuple[str, ...] = (),
+        now: float | None = None,
+    ) -> TickPlan:
+        """Plan the tick: brake on ``faults``, else solve ``behavior`` from ``obs``.
+
+        Args:
+            obs: The latest observation.
+            behavior: The behaviour in effect.
+            solver: The planner to solve with.
+            faults: Why the observation cannot be trusted (braking without the solver).
+            now: The tick's time for log lines (default ``obs.time``).
+        """
+        when = obs.time if now is None else now
+        if faults:
+            followed = self._update_followed(obs, behavior, when)
+            plan = brake_plan(self._mpc, obs, faults)
+            self._last_plan = plan
+            return TickPlan(plan=plan, behavior=behavior, context=None, followed=followed)
+        planned = self._keeper.apply(obs, behavior)
+        followed = self._update_followed(obs, planned, when)
+        context = self.context(obs, followed)
+        plan = solver.solve(obs.robot, context, planned)
+        self._last_plan = plan
+        return TickPlan(plan=plan, behavior=planned, context=context, followed=followed)
+
+    def context(self, obs: Observation, followed: int | None = None) -> MPCContext:
+        """The MPC context of ``obs``: predictions, radii, corridor, path, goal, followed."""
+        from heyrobot.mpc import MPCContext, safe_flight_corridor
+
+        cfg = self._mpc
+        humans = obs.humans
+        predictions = self._predictor.predict(humans, cfg.horizon, cfg.dt)
+        radii = np.array([h.radius for h in humans], dtype=float) if humans else None
+        halfspaces = None
+        if len(obs.obstacles):
+            halfspaces = safe_flight_corridor(
+                self._corridor_seeds(obs),
+                segments=obs.obstacles,
+                n_halfspaces=cfg.n_halfspaces,
+                clearance=cfg.wall_clearance,
+            )
+        path = obs.task.path if len(obs.task.path) >= 2 else None
+        return MPCContext(
+            humans=predictions,
+            human_radii=radii,
+            halfspaces=halfspaces,
+            path=path,
+            goal=obs.task.goal,
+            followed=followed,
+        )
+
+    def _corridor_seeds(self, obs: Observation) -> FloatArray:
+        """Seed points of the corridor: the previous plan shifted by one stage."""
+        n = self._mpc.horizon
+        here = np.array([obs.robot.x, obs.robot.y], dtype=float)
+        plan = self._last_plan
+        if plan is None or plan.states.shape[0] != n + 1 or not np.all(np.isfinite(plan.states)):
+            return np.tile(here, (n + 1, 1))
+        points = np.asarray(plan.states[:, :2], dtype=float)
+        seeds = np.vstack([points[1:], points[-1:]])
+        seeds[0] = here
+        return seeds
+
+    def _uses_followed(self, behavior: Behavior) -> bool:
+        key = behavior.spec.structure_key()
+        known = self._follows.get(key)
+        if known is None:
+            known = uses_followed(behavior)
+            if len(self._follows) > 64:
+                self._follows.clear()
+            self._follows[key] = known
+        return known
+
+    def _update_followed(self, obs: Observation, behavior: Behavior, now: float) -> int | None:
+        """The index in ``obs.humans`` of the followed person (choosing one if needed)."""
+        if not self._uses_followed(behavior):
+            self._followed_id = None
+            return None
+        lost = self._followed_id
+        index, self._followed_id = followed_person(obs, lost)
+        if self._followed_id != lost and self._followed_id is not None:
+            if lost is None:
+                logger.info("t=%.2f s: following person %s", now, self._followed_id)
+            else:
+                logger.info(
+                    "t=%.2f s: lost person %s; following person %s (the closest) instead",
+                    now,
+                    lost,
+                    self._followed_id,
+                )
+        return index
