@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from heyrobot.errors import ConfigError
@@ -40,7 +40,11 @@ def test_crossing_matches_a_sign_test(
     def side(o: tuple[float, float], u: tuple[float, float], w: tuple[float, float]) -> float:
         return (u[0] - o[0]) * (w[1] - o[1]) - (u[1] - o[1]) * (w[0] - o[0])
 
-    expected = side(a, b, p) * side(a, b, q) < 0 and side(p, q, a) * side(p, q, b) < 0
+    sides = (side(a, b, p), side(a, b, q), side(p, q, a), side(p, q, b))
+    # An end point within rounding of the other segment's line is a touch, not a crossing
+    # or a miss that floating point can decide (b = (0.5, -5e-243) against p, q on y = 0).
+    assume(all(abs(value) > 1e-9 for value in sides))
+    expected = sides[0] * sides[1] < 0 and sides[2] * sides[3] < 0
     got = WallSet([[a, b]]).crossed(np.array([p]), np.array([q]))[0]
     assert bool(got) == expected
 

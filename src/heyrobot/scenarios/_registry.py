@@ -3,20 +3,15 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
-from heyrobot.dynamics import UnicycleLimits
 from heyrobot.errors import ConfigError, ScenarioError
 from heyrobot.robots.sim import (
-    CameraConfig,
-    ObservationNoise,
     Scene,
     SimConfig,
     SimRobot,
-    SocialForceParams,
 )
 
 __all__ = [
@@ -37,35 +32,19 @@ subclass with its own end-of-task rule, for instance)."""
 
 
 @dataclass(frozen=True, kw_only=True)
-class ScenarioOptions:
-    """Options every scenario accepts; scenarios subclass this to add their own."""
+class ScenarioOptions(SimConfig):
+    """Options every scenario accepts; scenarios subclass this to add their own.
+
+    Every :class:`~heyrobot.robots.sim.SimConfig` setting (``dt``, ``limits``,
+    ``max_time``, ``follow_distance``, ``noise``, ...) is an option, with the same default
+    and validation, plus the number of pedestrians.
+    """
 
     humans: int = 10
     """Number of pedestrians (besides a person to follow)."""
-    dt: float = 0.1
-    """Control period [s]."""
-    limits: UnicycleLimits = field(default_factory=UnicycleLimits)
-    """Robot actuator and speed limits."""
-    max_time: float = 60.0
-    """Episode time limit [s]."""
-    robot_radius: float = 0.3
-    """Robot radius [m]."""
-    human_radius: float = 0.3
-    """Pedestrian radius [m]."""
-    goal_tolerance: float = 1.0
-    """Distance to the path end or goal at which the task is reached [m]."""
-    obstacle_radius: float = 8.0
-    """Walls closer than this are reported in observations [m]."""
-    sensing_radius: float = math.inf
-    """Pedestrians closer than this are reported in observations [m]."""
-    noise: ObservationNoise = field(default_factory=ObservationNoise)
-    """Observation noise."""
-    social_force: SocialForceParams = field(default_factory=SocialForceParams)
-    """Pedestrian model parameters."""
-    camera: CameraConfig = field(default_factory=CameraConfig)
-    """Camera settings."""
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if (
             isinstance(self.humans, bool)
             or not isinstance(self.humans, int)
@@ -74,19 +53,9 @@ class ScenarioOptions:
             raise ScenarioError(f"humans must be an integer in 0..500, got {self.humans!r}")
 
     def sim_config(self) -> SimConfig:
-        """The :class:`SimConfig` these options describe."""
+        """The :class:`SimConfig` these options describe (their simulator settings)."""
         return SimConfig(
-            dt=self.dt,
-            limits=self.limits,
-            robot_radius=self.robot_radius,
-            human_radius=self.human_radius,
-            max_time=self.max_time,
-            goal_tolerance=self.goal_tolerance,
-            obstacle_radius=self.obstacle_radius,
-            sensing_radius=self.sensing_radius,
-            noise=self.noise,
-            social_force=self.social_force,
-            camera=self.camera,
+            **{f.name: getattr(self, f.name) for f in dataclasses.fields(SimConfig) if f.init}
         )
 
 
