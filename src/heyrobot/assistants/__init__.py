@@ -6,6 +6,10 @@
 - :class:`WeightRetrievalAssistant` rates each term 0-10 and sets the tunable parameters.
 - :class:`Pipeline` chains them (speculatively, to save round trips) and returns a
   :class:`Reconfiguration`.
+- :func:`guess_route` is the cheap local router the pipeline speculates with: the route a
+  query probably takes, from :func:`interpret_query` (a small rule-based reading of the
+  request, :class:`QueryFeatures`) and the roles of the current cost's terms, with no
+  language model. The offline model (``heyrobot.llm.stub``) answers with the same rules.
 
 Each assistant owns its prompt (``prompts/<name>.md``), its response model and its
 validation; invalid answers are retried with the problem fed back to the model.
@@ -37,6 +41,8 @@ from heyrobot.assistants._pipeline import (
     Reconfiguration,
     summarize_change,
 )
+from heyrobot.assistants._query import QueryFeatures, interpret_query
+from heyrobot.assistants._router import RouteGuess, guess_route, route_query
 from heyrobot.assistants._weight_retrieval import (
     QuerySource,
     RetrievedWeights,
@@ -59,16 +65,21 @@ __all__ = [
     "GeneratedCost",
     "ParamValue",
     "Pipeline",
+    "QueryFeatures",
     "QuerySource",
     "Rating",
     "Reconfiguration",
     "RetrievedWeights",
     "Route",
+    "RouteGuess",
     "TemplateSet",
     "WeightAnswer",
     "WeightRetrievalAssistant",
     "apply_weights",
     "compile_cached",
+    "guess_route",
+    "interpret_query",
     "offered_templates",
+    "route_query",
     "summarize_change",
 ]

@@ -28,11 +28,12 @@ from heyrobot.assistants._models import (
     Route,
     WeightAnswer,
 )
+from heyrobot.assistants._query import interpret_query
+from heyrobot.assistants._router import guess_route
 from heyrobot.assistants._weight_retrieval import RetrievedWeights, WeightRetrievalAssistant
 from heyrobot.costs import DEFAULT_LIMITS, Behavior, CostLimits
 from heyrobot.errors import AssistantError, ConfigError, HeyRobotError, ReconfigurationError
 from heyrobot.llm import LLMClient
-from heyrobot.llm.stub import guess_route, interpret_query
 
 __all__ = ["MAX_QUERY_CHARS", "Pipeline", "Reconfiguration", "summarize_change"]
 

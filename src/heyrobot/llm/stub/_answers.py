@@ -1,0 +1,386 @@
+"""The offline model's answers for the Capability, Cost Generation and Weight Retrieval
+assistants, computed from the query's features and the roles of the current cost's terms.
+
+- Capability: the local router's decision (:func:`heyrobot.assistants.guess_route`).
+- Cost Generation: the terms the tasks need (path, goal, following, distance to humans),
+  from the offered templates or as expressions when a template is not offered, plus the
+  velocity, acceleration and angular velocity terms always.
+- Weight Retrieval: each feature moves the ratings of the terms of one role (a faster
+  request raises the velocity term...), then parameter values (``v_ref``, ``d_safe``,
+  ``d_follow``) follow the explicit quantities or the direction asked for.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from heyrobot.assistants import QueryFeatures, interpret_query, route_query
+from heyrobot.assistants._router import cost_roles
+
+__all__ = ["answer_capability", "answer_cost_generation", "answer_weights"]
+
+
+def answer_capability(context: Mapping[str, Any]) -> dict[str, Any]:
+    """The Capability answer: the local router's route and reason."""
+    guess = route_query(str(context.get("query") or ""), context.get("cost"))
+    return {"reason": guess.reason, "route": guess.route}
+
+
+# Cost generation
+
+_DEFAULT_D_SAFE = 1.0
+_DEFAULT_D_FOLLOW = 1.0
+"""The stub's following standoff [m] of free space when the query names none."""
+_WALKING_SPEED = 1.3
+
+
+def answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
+    query = str(context.get("query") or "")
+    feats = interpret_query(query)
+    cost = cost_roles(context.get("cost"))
+    templates = {
+        str(t.get("name")) if isinstance(t, dict) else str(t) for t in context.get("templates", ())
+    }
+    builtin = {
+        str(p.get("name")): p for p in context.get("builtin_params", ()) if isinstance(p, dict)
+    }
+    current_values = {str(p.get("name")): p.get("value") for p in cost.params}
+    old_roles = set(cost.term_roles.values())
+
+    tasks = set(feats.tasks)
+    main = tasks & {"path", "goal", "follow", "minimize", "maximize"}
+    if not main:
+        # Keep the current task; the query only adds a requirement.
+        for role, task in (
+            ("path", "path"),
+            ("goal", "goal"),
+            ("attract", "follow"),
+            ("repel", "maximize"),
+        ):
+            if role in old_roles and task not in feats.dropped:
+                main.add(task)
+        if not main:
+            main.add("goal" if "path" in feats.dropped else "path")
+    safe = "safe" in tasks or (
+        (feats.distance > 0 or feats.distance_value is not None)
+        and not main & {"follow", "minimize", "maximize"}
+    )
+    if not safe and "safe" in old_roles and not main & {"follow", "minimize", "maximize"}:
+        safe = True  # an earlier request for a safe distance still counts
+
+    terms: list[dict[str, Any]] = []
+    params: list[dict[str, Any]] = []
+    reasons: list[str] = []
+
+    def template_or_expr(name: str, template: str, expr: str, desc: str) -> None:
+        if not templates or template in templates:
+            terms.append({"name": name, "template": template, "expr": None, "description": desc})
+        else:
+            terms.append({"name": name, "template": None, "expr": expr, "description": desc})
+
+    if "path" in main:
+        template_or_expr(
+            "contour",
+            "contour",
+            "(sin(path_heading) * (x - path_x) - cos(path_heading) * (y - path_y)) ** 2",
+            "Lateral error to the reference path.",
+        )
+        template_or_expr(
+            "lag",
+            "lag",
+            "(-cos(path_heading) * (x - path_x) - sin(path_heading) * (y - path_y)) ** 2",
+            "Longitudinal error along the reference path.",
+        )
+        reasons.append("contour and lag terms track the path")
+    if "goal" in main:
+        template_or_expr(
+            "goal", "goal", "(goal_x - x) ** 2 + (goal_y - y) ** 2", "Squared distance to the goal."
+        )
+        reasons.append("a goal term reaches the goal")
+    if "follow" in main:
+        # Following keeps a social standoff from one person (chosen once and kept), never
+        # the person's centre: the minimum of the term is d_follow metres of free space.
+        d_follow = feats.distance_value if feats.distance_value is not None else _DEFAULT_D_FOLLOW
+        bounds = builtin.get("d_follow", {})
+        d_follow = min(max(d_follow, float(bounds.get("min", 0.3))), float(bounds.get("max", 5.0)))
+        template_or_expr(
+            "follow_human",
+            "follow_standoff",
+            "followed_active * 2 * (sqrt(1 + ((followed_gap - d_follow) / 0.3) ** 2) - 1)",
+            "Keep the followed person at the standoff d_follow (free space).",
+        )
+        params.append(
+            {
+                "name": "d_follow",
+                "value": d_follow,
+                "min": float(bounds.get("min", 0.3)),
+                "max": float(bounds.get("max", 5.0)),
+                "unit": "m",
+                "description": "Free space kept to the followed person.",
+            }
+        )
+        reasons.append("a standoff term keeps the followed person at a tunable free space")
+    elif main & {"minimize"}:
+        if feats.distance_value is not None:
+            d_follow = feats.distance_value
+            terms.append(
+                {
+                    "name": "follow_human",
+                    "template": None,
+                    "expr": "(closest_human_dist_sq - d_follow ** 2) ** 2",
+                    "description": "Keep the closest human at the following distance d_follow.",
+                }
+            )
+            params.append(
+                {
+                    "name": "d_follow",
+                    "value": d_follow,
+                    "min": 0.3,
+                    "max": 5.0,
+                    "unit": "m",
+                    "description": "Distance kept to the followed human.",
+                }
+            )
+            reasons.append("a custom term keeps the closest human at a tunable distance")
+        else:
+            template_or_expr(
+                "human_following",
+                "closest_human_distance",
+                "closest_human_dist_sq",
+                "Squared distance to the closest human (minimised).",
+            )
+            reasons.append("a quadratic term minimises the distance to the closest human")
+    if "maximize" in main:
+        template_or_expr(
+            "human_avoidance",
+            "inverse_human_distance",
+            "1 / (closest_human_dist_sq + 0.1)",
+            "Inverse squared distance to the closest human (maximises distance).",
+        )
+        reasons.append("an inverse term maximises the distance to the closest human")
+    if safe:
+        current_d = current_values.get("d_safe")
+        d = feats.distance_value
+        if d is None:
+            d = float(current_d) if isinstance(current_d, (int, float)) else _DEFAULT_D_SAFE
+        template_or_expr(
+            "safe_distance",
+            "safe_distance",
+            "if_else(closest_human_gap < d_safe, ((d_safe - closest_human_gap) / 0.3) ** 2, 0)",
+            "Penalty when the free space to the closest human is less than d_safe.",
+        )
+        bounds = builtin.get("d_safe", {})
+        params.append(
+            {
+                "name": "d_safe",
+                "value": float(d or _DEFAULT_D_SAFE),
+                "min": float(bounds.get("min", 0.0)),
+                "max": float(bounds.get("max", 3.0)),
+                "unit": "m",
+                "description": "Safe distance to keep from humans.",
+            }
+        )
+        reasons.append("a safe-distance term with a tunable d_safe")
+    template_or_expr(
+        "velocity", "velocity", "(v - v_ref) ** 2", "Tracking of the reference speed v_ref."
+    )
+    template_or_expr("acceleration", "acceleration", "a ** 2", "Acceleration penalty.")
+    template_or_expr(
+        "angular_velocity", "angular_velocity", "omega ** 2", "Angular velocity penalty."
+    )
+    v_bounds = builtin.get("v_ref", {})
+    v_now = current_values.get("v_ref")
+    v_ref = (
+        float(v_now)
+        if isinstance(v_now, (int, float))
+        else float(v_bounds.get("value", 0.8 * float(v_bounds.get("max", 3.0))))
+    )
+    params.insert(
+        0,
+        {
+            "name": "v_ref",
+            "value": v_ref,
+            "min": float(v_bounds.get("min", 0.0)),
+            "max": float(v_bounds.get("max", 3.0)),
+            "unit": "m/s",
+            "description": "Reference speed.",
+        },
+    )
+    reason = "; ".join(reasons) + "; velocity, acceleration and angular velocity terms always."
+    return {"reason": reason[0].upper() + reason[1:], "terms": terms, "params": params}
+
+
+# Weight retrieval
+
+_NEW_TERM_RATING = {
+    "path": 7,
+    "goal": 7,
+    "attract": 7,
+    "repel": 7,
+    "safe": 7,
+    "velocity": 5,
+    "acceleration": 5,
+    "angular_velocity": 5,
+    "other": 5,
+}
+
+
+def answer_weights(context: Mapping[str, Any]) -> dict[str, Any]:
+    query = str(context.get("query") or "")
+    feats = interpret_query(query)
+    cost = cost_roles(context.get("cost"))
+    ratings: dict[str, int] = {}
+    start: dict[str, int] = {}
+    for term in cost.terms:
+        name = str(term.get("name"))
+        current = term.get("rating")
+        role = cost.term_roles[name]
+        if isinstance(current, (int, float)) and not isinstance(current, bool):
+            start[name] = int(round(float(current)))
+        else:
+            start[name] = _NEW_TERM_RATING.get(role, 5)
+    delta: dict[str, float] = {name: 0.0 for name in start}
+
+    def bump(role: str, amount: float) -> None:
+        for name, r in cost.term_roles.items():
+            if r == role:
+                delta[name] += amount
+
+    speed = feats.speed
+    if feats.speed_value is not None:
+        speed = 0.0
+    bump("velocity", 1.5 * speed if speed > 0 else 0.8 * speed)
+    bump("acceleration", 2.0 * feats.smooth)
+    bump("angular_velocity", 2.0 * feats.smooth - 2.5 * feats.rotation)
+    bump("path", 3.0 * feats.path)
+    bump("goal", 2.5 * feats.goal)
+    bump("safe", 2.0 * (feats.distance + feats.soft_distance))
+    bump("repel", 2.0 * (feats.distance + feats.soft_distance))
+    bump("attract", 2.0 * feats.attract - (1.0 * feats.distance if feats.distance > 0 else 0.0))
+    for name in start:
+        ratings[name] = int(min(10, max(1, round(start[name] + delta[name]))))
+
+    _enforce_directions(start, ratings, delta)
+
+    params_out = []
+    for param in cost.params:
+        name = str(param.get("name"))
+        role = cost.param_roles[name]
+        value = float(param.get("value") or 0.0)
+        lo = float(param.get("min", -math.inf))
+        hi = float(param.get("max", math.inf))
+        if role == "speed":
+            if feats.speed_value is not None:
+                value = feats.speed_value
+            elif speed > 0:
+                grown = value * (1.0 + 0.25 * speed)
+                value = max(grown, value + 0.3 * speed) if math.isfinite(hi) else grown
+                if speed >= 1.0 and math.isfinite(hi) and math.isfinite(lo):
+                    # "Drive quickly" means a fast speed, not just a bit faster than now.
+                    value = max(value, lo + (hi - lo) * min(0.9, 0.6 + 0.1 * speed))
+            elif speed < 0:
+                value = value * max(0.2, 1.0 - 0.3 * abs(speed))
+                if speed <= -1.0 and math.isfinite(hi) and math.isfinite(lo):
+                    # ... and "drive slowly" a slow one, whatever the speed was.
+                    value = min(value, lo + (hi - lo) * max(0.25, 0.75 - 0.15 * abs(speed)))
+            if (
+                feats.speed_value is None
+                and speed <= 0
+                and set(feats.tasks)
+                & {
+                    "follow",
+                    "minimize",
+                }
+            ):
+                # A person walks at about 1.3 m/s: following faster only makes the robot circle.
+                value = min(value, _WALKING_SPEED)
+        elif role == "safe":
+            if feats.distance_value is not None and "follow" not in feats.tasks:
+                value = feats.distance_value
+            elif feats.distance or feats.soft_distance:
+                value = max(0.0, value + 0.5 * (feats.distance + feats.soft_distance))
+        elif role == "follow":
+            if feats.distance_value is not None:
+                value = feats.distance_value
+            elif feats.distance or feats.attract:
+                value = max(0.0, value + 0.5 * feats.distance - 0.3 * feats.attract)
+        value = min(hi, max(lo, value))
+        params_out.append({"name": name, "value": value})
+
+    reason = _weights_reason(feats)
+    return {
+        "reason": reason,
+        "ratings": [{"term": name, "rating": ratings[name]} for name in start],
+        "params": params_out,
+    }
+
+
+def _weights(ratings: Mapping[str, int]) -> dict[str, float]:
+    mean = sum(ratings.values()) / max(1, len(ratings))
+    if mean <= 0:
+        return {k: 1.0 for k in ratings}
+    return {k: v / mean for k, v in ratings.items()}
+
+
+def _enforce_directions(
+    start: Mapping[str, int], ratings: dict[str, int], delta: Mapping[str, float]
+) -> None:
+    """Adjust untouched terms so each targeted weight moves the intended way after
+    normalisation (a raised rating capped at 10 still wins by lowering the others)."""
+    up = {n for n, d in delta.items() if round(d) > 0}
+    down = {n for n, d in delta.items() if round(d) < 0}
+    others = [n for n in ratings if n not in up and n not in down]
+    for _ in range(12):
+        before, after = _weights(start), _weights(ratings)
+        bad_up = [n for n in up if after[n] <= before[n] + 1e-9]
+        bad_down = [n for n in down if after[n] >= before[n] - 1e-9]
+        if not bad_up and not bad_down:
+            return
+        changed = False
+        if bad_up:
+            for n in others + sorted(down):
+                if ratings[n] > 1:
+                    ratings[n] -= 1
+                    changed = True
+        elif bad_down:
+            for n in others + sorted(up):
+                if ratings[n] < 10:
+                    ratings[n] += 1
+                    changed = True
+        if not changed:
+            return
+
+
+def _weights_reason(feats: QueryFeatures) -> str:
+    parts = []
+    if feats.speed_value is not None:
+        parts.append(f"drive at {feats.speed_value:.2f} m/s")
+    elif feats.speed > 0:
+        parts.append("drive faster")
+    elif feats.speed < 0:
+        parts.append("drive slower")
+    if feats.smooth > 0:
+        parts.append("move more smoothly")
+    elif feats.smooth < 0:
+        parts.append("allow sharper inputs")
+    if feats.rotation > 0:
+        parts.append("turn more freely")
+    elif feats.rotation < 0:
+        parts.append("turn less")
+    if feats.path > 0:
+        parts.append("track the path closely")
+    elif feats.path < 0:
+        parts.append("allow deviating from the path")
+    if feats.distance_value is not None:
+        parts.append(f"keep {feats.distance_value:.2f} m from humans")
+    elif feats.distance > 0:
+        parts.append("keep more distance to humans")
+    elif feats.distance < 0:
+        parts.append("allow getting closer to humans")
+    if feats.places:
+        parts.append("suit the place (" + ", ".join(feats.places) + ")")
+    if not parts:
+        return "The query asks for no change of emphasis; the ratings stay balanced."
+    return "The query asks to " + ", ".join(parts) + "."

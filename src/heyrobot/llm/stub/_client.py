@@ -1,0 +1,134 @@
+"""The offline client: finds the context block and hands it to the right answer."""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from pydantic import BaseModel, ValidationError
+
+from heyrobot.errors import ConfigError, HeyRobotError, LLMError, LLMInvalidResponse, LLMRefusal
+from heyrobot.llm._types import CallLog, CallStats, Message, T
+from heyrobot.llm.stub._answers import answer_capability, answer_cost_generation, answer_weights
+from heyrobot.llm.stub._scene import answer_camera
+
+__all__ = ["StubClient"]
+
+_CONTEXT_BLOCK = re.compile(r"```context[ \t]*\r?\n(.*?)\r?\n[ \t]*```", re.DOTALL)
+
+
+class StubClient:
+    """Offline, deterministic :class:`~heyrobot.llm.LLMClient` for the four assistants.
+
+    Args:
+        delay_s: Seconds to sleep before each answer, to imitate a model's latency.
+        model: The model name recorded in :attr:`calls`.
+
+    Raises:
+        ConfigError: If ``delay_s`` is negative.
+
+    Example:
+        >>> from heyrobot.llm.stub import interpret_query
+        >>> interpret_query("Don't go so fast.").speed < 0
+        True
+    """
+
+    def __init__(self, *, delay_s: float = 0.0, model: str = "stub") -> None:
+        if not delay_s >= 0.0:
+            raise ConfigError(f"delay_s must be >= 0, got {delay_s!r}")
+        self._delay_s = float(delay_s)
+        self._model = model
+        self._calls = CallLog()
+
+    def __repr__(self) -> str:
+        return f"StubClient(delay_s={self._delay_s})"
+
+    @property
+    def calls(self) -> tuple[CallStats, ...]:
+        """Per-call statistics, oldest first."""
+        return self._calls.snapshot()
+
+    def complete(self, messages: Sequence[Message], response_model: type[T]) -> T:
+        """Answer from the last context block in ``messages`` (and their images).
+
+        Raises:
+            LLMRefusal: If no message holds a context block, or the response model is not one
+                the stub knows how to answer.
+            LLMInvalidResponse: If the stub's answer does not validate (a stub bug).
+            LLMError: If anything else goes wrong (the cause is chained).
+        """
+        started = time.monotonic()
+        error: BaseException | None = None
+        try:
+            if self._delay_s:
+                time.sleep(self._delay_s)
+            context = _find_context(messages)
+            kind = _assistant_kind(response_model)
+            if kind == "capability":
+                data = answer_capability(context)
+            elif kind == "cost_generation":
+                data = answer_cost_generation(context)
+            elif kind == "weight_retrieval":
+                data = answer_weights(context)
+            else:
+                data = answer_camera(context, [img for m in messages for img in m.images])
+            try:
+                return response_model.model_validate(data)
+            except ValidationError as exc:
+                raw = json.dumps(data)
+                raise LLMInvalidResponse(
+                    f"the stub's answer does not match {response_model.__name__}: {exc}",
+                    raw_text=raw,
+                    validation_error=str(exc),
+                ) from exc
+        except HeyRobotError as exc:
+            error = exc
+            raise
+        except Exception as exc:  # a request the stub's parser did not foresee
+            error = LLMError(
+                f"the stub cannot answer this request ({type(exc).__name__}: {str(exc)[:200]})"
+            )
+            raise error from exc
+        except BaseException as exc:
+            error = exc
+            raise
+        finally:
+            self._calls.record_local(
+                model=self._model, response_model=response_model, started=started, error=error
+            )
+
+
+def _find_context(messages: Sequence[Message]) -> dict[str, Any]:
+    for message in reversed(messages):
+        blocks = _CONTEXT_BLOCK.findall(message.text)
+        if blocks:
+            try:
+                data = json.loads(blocks[-1])
+            except json.JSONDecodeError as exc:
+                raise LLMRefusal(f"the stub cannot read the context block: {exc}") from exc
+            if not isinstance(data, dict):
+                raise LLMRefusal("the stub needs the context block to hold one JSON object")
+            return data
+    raise LLMRefusal(
+        "the stub backend found no ```context block in the messages; it only answers the "
+        "prompts of heyrobot's assistants"
+    )
+
+
+def _assistant_kind(response_model: type[BaseModel]) -> str:
+    fields = set(response_model.model_fields)
+    if "route" in fields:
+        return "capability"
+    if "terms" in fields:
+        return "cost_generation"
+    if "ratings" in fields:
+        return "weight_retrieval"
+    if "bullets" in fields:
+        return "camera"
+    raise LLMRefusal(
+        f"the stub does not know how to answer {response_model.__name__} (fields: "
+        f"{', '.join(sorted(fields))})"
+    )
