@@ -43,9 +43,6 @@ STUB_ALLOWED = {
 }
 """Production modules allowed to import the stub (besides the stub package itself)."""
 STUB_KNOWN_USERS = {
-    "src/heyrobot/bench/safety.py",
-    "src/heyrobot/gym/_policy.py",
-    "src/heyrobot/llm/_spec.py",
     "src/heyrobot/navigator/_navigator.py",
 }
 """Production modules that still import the stub for a default client; each should call

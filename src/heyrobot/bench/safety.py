@@ -128,7 +128,7 @@ def run_cell(cell: SafetyCell) -> dict[str, Any]:
         ConfigError: For an unknown scenario, behaviour or planner.
     """
     from heyrobot import scenarios
-    from heyrobot.llm.stub import StubClient
+    from heyrobot.llm import offline_client
     from heyrobot.mpc import MPCConfig
     from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
 
@@ -147,14 +147,19 @@ def run_cell(cell: SafetyCell) -> dict[str, Any]:
         **dict(cell.mpc_options),
     )
     config = NavigatorConfig(clock="simulated", latency=FixedLatency(seconds=0.0))
-    navigator = Navigator(robot, llm=StubClient(), mpc=mpc, config=config, seed=cell.seed)
+    navigator = Navigator(robot, llm=offline_client(), mpc=mpc, config=config, seed=cell.seed)
     try:
         if cell.behavior == "hostile":
             hostile = hostile_behavior(navigator.behavior)
             navigator.close()
             robot = scenarios.make(cell.scenario, seed=cell.seed)
             navigator = Navigator(
-                robot, llm=StubClient(), mpc=mpc, config=config, seed=cell.seed, behavior=hostile
+                robot,
+                llm=offline_client(),
+                mpc=mpc,
+                config=config,
+                seed=cell.seed,
+                behavior=hostile,
             )
         query = BEHAVIORS[cell.behavior]
         query_error = None

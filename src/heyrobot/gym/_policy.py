@@ -268,10 +268,10 @@ class MPCPolicy:
     def _assistants(self) -> Pipeline:
         if self._pipeline is None:
             from heyrobot.assistants import Pipeline
-            from heyrobot.llm.stub import StubClient
+            from heyrobot.llm import offline_client
 
             self._pipeline = Pipeline(
-                self._llm if self._llm is not None else StubClient(),
+                self._llm if self._llm is not None else offline_client(),
                 image_source=self._camera_png,
                 limits=self._limits,
                 n_humans=self._mpc.n_humans,

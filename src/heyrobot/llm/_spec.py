@@ -63,9 +63,9 @@ def from_spec(spec: str, **options: Any) -> LLMClient:
             raise ConfigError(
                 f"the 'stub' backend takes no options, got {', '.join(sorted(options))}"
             )
-        from heyrobot.llm.stub import StubClient
+        from heyrobot.llm._default import offline_client
 
-        return StubClient()
+        return offline_client()
     backend, sep, rest = text.partition(":")
     if not sep or backend != "openai":
         raise _bad(spec, f"unknown backend {backend!r}")
