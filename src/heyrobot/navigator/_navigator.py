@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heyrobot._switch import Priority
-from heyrobot.costs import Behavior, CostLimits, follow_spec
+from heyrobot.costs import Behavior, CostLimits, CostSpec, follow_spec
 from heyrobot.errors import ConfigError, RobotError
 from heyrobot.navigator._blend import Blend
 from heyrobot.navigator._config import NavigatorConfig
@@ -194,6 +194,7 @@ class Navigator:
             base=start_behavior,
             clock=lambda: self._now,
             on_event=self._record_query,
+            validate_cost=self._validate_cost,
         )
         self._record_scene()
         logger.info(
@@ -215,7 +216,11 @@ class Navigator:
 
     @property
     def version(self) -> int:
-        """Version of the behaviour in effect: 0 at start, +1 per applied query."""
+        """Version of the behaviour in effect: 0 at start, +1 per applied query.
+
+        A query (or :meth:`set_behavior`) whose result equals the behaviour in effect is
+        applied without a new version.
+        """
         return self._version
 
     @property
@@ -281,6 +286,18 @@ class Navigator:
         return self._tick.last_plan
 
     @property
+    def cost_limits(self) -> CostLimits:
+        """The bounds every cost is checked with here.
+
+        Derived from the robot's actuator limits (built-in parameter bounds such as
+        ``v_ref``), the robot and human radii (``clearance``) and the scene (the workspace a
+        cost must be defined on: start, path, goal and walls plus a margin). Use it to check a
+        cost before handing it to :meth:`set_behavior`:
+        ``compile_cost(spec, n_humans=nav.mpc_config.n_humans, limits=nav.cost_limits)``.
+        """
+        return self._cost_limits
+
+    @property
     def mpc_config(self) -> MPCConfig:
         """The MPC configuration."""
         return self._mpc_config
@@ -324,6 +341,75 @@ class Navigator:
         self._queue.schedule(text.strip(), float(at), future)
         return future
 
+    def set_behavior(
+        self,
+        behavior: Behavior | CostSpec,
+        *,
+        at: float | None = None,
+        label: str | None = None,
+    ) -> Future[Reconfiguration]:
+        """Set the behaviour by hand, without a language model; returns at once.
+
+        The change takes the same path as a query (:meth:`ask`; :meth:`schedule` with
+        ``at``): it is queued behind the queries asked before it, checked and, when the cost
+        structure changed, its solver is built on the worker thread; it takes effect at a
+        later tick (weights and parameters blended, a new structure at once) and is recorded
+        in :attr:`history` with the route ``"manual"``, no round trips and a record text
+        starting ``"set by hand: "``. Later queries build on it. On the simulated clock it
+        takes effect at the first tick at or after its time plus the latency model's time
+        for no round trips (with the default model: at once, or 0.1 s when the solver is
+        rebuilt).
+
+        A behaviour is re-checked with :attr:`cost_limits` (built-in parameter bounds come
+        from the robot, values are clamped); a spec gets every rating 5 and its own parameter
+        values. A behaviour equal to the one it replaces (same structure, weights, parameter
+        values and bounds) is recorded as applied with a summary that says it changed
+        nothing, and keeps the :attr:`version`.
+
+        Args:
+            behavior: The new behaviour, or a cost spec to drive with.
+            at: Robot time [s] at which to set it; ``None`` sets it now.
+            label: What the record calls the change (e.g. the file it came from); by default
+                the spec's term names.
+
+        Returns:
+            A future resolving with the :class:`~heyrobot.assistants.Reconfiguration` when
+            the behaviour is ready. A cost that is refused (an unknown symbol, a term not
+            defined over the workspace) or whose solver cannot be built makes it raise
+            :class:`~heyrobot.errors.ReconfigurationError`, and the record fails; the robot
+            keeps its last good behaviour.
+
+        Raises:
+            ConfigError: If ``behavior`` is neither a Behavior nor a CostSpec, ``at`` is not
+                a finite time, ``label`` is not text, or the navigator is closed.
+        """
+        self._check_open()
+        if not isinstance(behavior, (Behavior, CostSpec)):
+            raise ConfigError(
+                f"set_behavior takes a Behavior or a CostSpec, got {type(behavior).__name__}"
+            )
+        if label is not None and (not isinstance(label, str) or not label.strip()):
+            raise ConfigError(f"label must be a non-empty string or None, got {label!r}")
+        if at is not None and (
+            isinstance(at, bool) or not isinstance(at, (int, float)) or not math.isfinite(at)
+        ):
+            raise ConfigError(f"at must be a finite time in seconds, got {at!r}")
+        spec = behavior.spec if isinstance(behavior, Behavior) else behavior
+        name = label if label is not None else "cost " + ", ".join(t.name for t in spec.terms)
+        text = f"{MANUAL_PREFIX}{' '.join(name.split())[:MAX_LABEL_CHARS]}"
+        future: Future[Reconfiguration] = Future()
+        if at is None:
+            self._queue.submit(text, future, self._now, manual=behavior)
+        else:
+            self._queue.schedule(text, float(at), future, manual=behavior)
+        return future
+
+    def _validate_cost(self, spec: CostSpec) -> None:
+        """Worker thread: check a cost as a new solver would (raises CostSpecError)."""
+        from heyrobot.costs import compile_cost
+
+        compile_cost(spec, n_humans=self._mpc_config.n_humans, limits=self._cost_limits)
+
     def _apply_due(self, now: float) -> None:
         """Control thread: swap in every processed query that is due, in order."""
         for pending in self._queue.due(now):
@@ -344,6 +430,15 @@ class Navigator:
         if result is None:  # pragma: no cover - guarded by the caller
             return
         target = result.behavior
+        if pending.unchanged:
+            # The request asked for the behaviour already in effect: nothing to swap or blend.
+            if pending.solver is not None:  # pragma: no cover - never built for no change
+                close_planner(pending.solver)
+            self._queue.mark_applied(pending, now, self._version)
+            logger.info(
+                "t=%.2f s: %r changed nothing (behaviour v%d)", now, result.query, self._version
+            )
+            return
         if pending.solver is not None:
             pending.solver.copy_warm_start_from(self._solver)
             old, self._solver = self._solver, pending.solver
@@ -667,6 +762,11 @@ class Navigator:
             f"t={self._now:.2f}s, clock={'simulated' if self._simulated else 'wall'})"
         )
 
+
+MANUAL_PREFIX = "set by hand: "
+"""How the record text of a behaviour set with :meth:`Navigator.set_behavior` starts."""
+MAX_LABEL_CHARS = 200
+"""Longest label kept in the record of a behaviour set by hand."""
 
 WORKSPACE_MARGIN_M = 5.0
 """How far beyond the scene (start, path, goal, walls) costs are checked to be defined [m]."""

@@ -9,20 +9,28 @@ the queries that are :meth:`due` and swaps them in itself.
 Rules (see ``docs/architecture.md``): queries are processed one at a time, in order, each on
 top of the previous *wanted* result; an abandoned query is cancelled, never the base of
 anything; after :meth:`close` every record is final.
+
+A behaviour set by hand (:meth:`Navigator.set_behavior`) takes the same path with the
+assistants replaced by :func:`manual_reconfiguration`: it is checked, its planner built on the
+worker when the structure changed, and it is swapped in by the same tick logic. A result that
+equals the behaviour it builds on (:func:`same_behavior`) is recorded as applied but changes
+nothing: no new version, no blend.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
+import math
 import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, InvalidStateError, ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 from heyrobot._switch import Priority, lowered
-from heyrobot.costs import Behavior, CostSpec
+from heyrobot.costs import Behavior, CostLimits, CostSpec
 from heyrobot.errors import ConfigError, HeyRobotError, ReconfigurationError
 from heyrobot.navigator._config import NavigatorConfig
 from heyrobot.navigator._recorder import QueryEvent
@@ -31,12 +39,26 @@ from heyrobot.navigator._records import QueryRecord
 if TYPE_CHECKING:
     from heyrobot.assistants import Pipeline, Reconfiguration
 
-__all__ = ["Pending", "ReconfigurationQueue", "close_planner"]
+__all__ = [
+    "MANUAL_ROUTE",
+    "Pending",
+    "ReconfigurationQueue",
+    "close_planner",
+    "manual_reconfiguration",
+    "same_behavior",
+]
 
 logger = logging.getLogger(__name__)
 
 BUILD_SWITCH_INTERVAL_S = 5e-4
 """The interpreter's switch interval while the worker builds a planner [s]."""
+MANUAL_ROUTE = "manual"
+"""The :attr:`~heyrobot.assistants.Reconfiguration.route` of a behaviour set by hand."""
+NO_CHANGE_NOTE = "Changed nothing: the requested behaviour is the one already in effect."
+"""How the summary of a query that changed nothing starts."""
+
+Manual = Behavior | CostSpec
+"""What :meth:`Navigator.set_behavior` accepts."""
 
 
 @dataclass
@@ -50,6 +72,109 @@ class Pending:
     solver: Any = None
     """The planner built for a new cost structure, or ``None`` when the current one fits."""
     failed: bool = False
+    manual: Manual | None = None
+    """The behaviour or spec set by hand, or ``None`` for a language query."""
+    unchanged: bool = False
+    """Whether the result equals the behaviour it built on (applied without a new version)."""
+
+
+def same_behavior(a: Behavior, b: Behavior) -> bool:
+    """Whether two behaviours drive the same: structure, parameter bounds, weights, values.
+
+    Descriptions do not count; ratings count through their weights (all ratings 5 and all
+    ratings 10 are the same behaviour).
+    """
+    if a.spec.structure_key() != b.spec.structure_key():
+        return False
+    if _bounds(a) != _bounds(b):
+        return False
+    wa, wb = a.weights, b.weights
+    if set(wa) != set(wb) or set(a.params) != set(b.params):
+        return False
+    return all(_close(wa[name], wb[name]) for name in wa) and all(
+        _close(a.params[name], b.params[name]) for name in a.params
+    )
+
+
+def _close(x: float, y: float) -> bool:
+    return math.isclose(x, y, rel_tol=1e-9, abs_tol=1e-12)
+
+
+def _bounds(behavior: Behavior) -> tuple[tuple[str, float, float], ...]:
+    return tuple((p.name, float(p.min), float(p.max)) for p in behavior.spec.params)
+
+
+def _as_behavior(wanted: Manual, limits: CostLimits) -> tuple[Behavior, dict[str, float]]:
+    """The behaviour for ``wanted`` under the navigator's ``limits``, and the values asked."""
+    if isinstance(wanted, Behavior):
+        asked = dict(wanted.params)
+        behavior = Behavior(
+            spec=wanted.spec, ratings=dict(wanted.ratings), params=asked, limits=limits
+        )
+        return behavior, asked
+    asked = {param.name: float(param.value) for param in wanted.params}
+    return Behavior.from_spec(wanted, limits=limits), asked
+
+
+def manual_reconfiguration(
+    text: str, wanted: Manual, base: Behavior, *, limits: CostLimits
+) -> Reconfiguration:
+    """The :class:`~heyrobot.assistants.Reconfiguration` of a behaviour set by hand.
+
+    No language model is asked: the route is :data:`MANUAL_ROUTE`, there are no round trips,
+    and the answers are those a model would have given for exactly this behaviour. A spec gets
+    rating 5 for every term and its own parameter values; both are re-checked with ``limits``
+    (built-in parameter bounds from the robot, values clamped).
+
+    Raises:
+        CostSpecError: If the spec or the ratings are invalid.
+    """
+    from heyrobot.assistants import (
+        CapabilityAnswer,
+        ParamValue,
+        Rating,
+        Reconfiguration,
+        Route,
+        WeightAnswer,
+        summarize_change,
+    )
+
+    started = time.monotonic()
+    behavior, asked = _as_behavior(wanted, limits)
+    changed = behavior.spec.structure_key() != base.spec.structure_key()
+    route: Route = "new_cost" if changed else "update"
+    reason = "Set by hand; no language model was asked"
+    capability = CapabilityAnswer(reason=f"{reason}.", route=route)
+    weights = WeightAnswer(
+        reason=f"{reason}.",
+        ratings=tuple(Rating(term=name, rating=value) for name, value in behavior.ratings.items()),
+        params=tuple(ParamValue(name=name, value=value) for name, value in behavior.params.items()),
+    )
+    clamped = tuple(
+        name
+        for name, value in behavior.params.items()
+        if name in asked and not _close(asked[name], value)
+    )
+    summary = summarize_change(base, behavior, route=route, reason=reason)
+    return Reconfiguration(
+        query=text,
+        # The assistants' Route type has no name for "set by hand"; every reader of
+        # ``route`` treats it as text (it is saved as text in episodes).
+        route=cast("Route", MANUAL_ROUTE),
+        previous=base,
+        behavior=behavior,
+        capability=capability,
+        generation=None,
+        camera=None,
+        weights=weights,
+        round_trips=0,
+        llm_calls=0,
+        speculated=(),
+        elapsed_s=time.monotonic() - started,
+        summary=summary,
+        structure_changed=changed,
+        clamped=clamped,
+    )
 
 
 def close_planner(planner: Any) -> None:
@@ -86,6 +211,9 @@ class ReconfigurationQueue:
         base: The behaviour the first query builds on.
         clock: The navigator's current time [s] (for event time stamps).
         on_event: Called on every change of a query's state (any thread).
+        validate_cost: Checks a behaviour set by hand whose parameter bounds changed but
+            whose structure did not (a new structure is checked by ``build_planner``);
+            raises :class:`~heyrobot.errors.CostSpecError`. Called on the worker.
         priority: When given, the worker's Python work (assistants, planner builds) yields the
             GIL to the control thread's busy stretches (see :class:`heyrobot._switch.Priority`).
     """
@@ -100,6 +228,7 @@ class ReconfigurationQueue:
         base: Behavior,
         clock: Callable[[], float],
         on_event: Callable[[float, QueryRecord, QueryEvent], None],
+        validate_cost: Callable[[CostSpec], object] | None = None,
         priority: Priority | None = None,
     ) -> None:
         self._pipeline = pipeline
@@ -108,12 +237,13 @@ class ReconfigurationQueue:
         self._simulated = simulated
         self._clock = clock
         self._on_event = on_event
+        self._validate_cost = validate_cost
         self._priority = priority
         self._lock = threading.Lock()
         self._closed = False
         self._records: list[QueryRecord] = []
         self._pending: list[Pending] = []
-        self._scheduled: list[tuple[float, str, Future[Reconfiguration]]] = []
+        self._scheduled: list[tuple[float, str, Future[Reconfiguration], Manual | None]] = []
         # Worker-side view: the behaviour and cost structure the next query builds on.
         self._base = base
         self._base_key = base.spec.structure_key()
@@ -127,15 +257,22 @@ class ReconfigurationQueue:
             return tuple(self._records)
 
     # ---- asking ---------------------------------------------------------------------------
-    def submit(self, text: str, future: Future[Reconfiguration], issued_at: float) -> None:
-        """Queue ``text`` for the worker.
+    def submit(
+        self,
+        text: str,
+        future: Future[Reconfiguration],
+        issued_at: float,
+        *,
+        manual: Manual | None = None,
+    ) -> None:
+        """Queue ``text`` for the worker (with ``manual``: that behaviour, set by hand).
 
         Raises:
             ConfigError: If the queue is closed (checked under the lock :meth:`close` takes,
                 so a query racing close is either queued and then cancelled, or refused).
         """
         record = QueryRecord(text=text, issued_at=issued_at)
-        pending = Pending(record=record, future=future)
+        pending = Pending(record=record, future=future, manual=manual)
         with self._lock:
             if self._closed:
                 raise ConfigError("the navigator is closed")
@@ -145,12 +282,19 @@ class ReconfigurationQueue:
         logger.info("query at t=%.2f s: %r", issued_at, text)
         self._on_event(issued_at, record, "asked")
 
-    def schedule(self, text: str, at: float, future: Future[Reconfiguration]) -> None:
-        """Queue ``text`` to be submitted when the robot time reaches ``at``."""
+    def schedule(
+        self,
+        text: str,
+        at: float,
+        future: Future[Reconfiguration],
+        *,
+        manual: Manual | None = None,
+    ) -> None:
+        """Queue ``text`` (or ``manual``) to be submitted when the robot time reaches ``at``."""
         with self._lock:
             if self._closed:
                 raise ConfigError("the navigator is closed")
-            self._scheduled.append((at, text, future))
+            self._scheduled.append((at, text, future, manual))
             self._scheduled.sort(key=lambda item: item[0])
 
     # ---- the worker -----------------------------------------------------------------------
@@ -174,14 +318,33 @@ class ReconfigurationQueue:
             base, base_key = self._base, self._base_key
         started = time.monotonic()
         try:
-            result = self._pipeline.process(record.text, base)
+            if pending.manual is not None:
+                result = manual_reconfiguration(
+                    record.text, pending.manual, base, limits=self._pipeline.limits
+                )
+            else:
+                result = self._pipeline.process(record.text, base)
             key = result.behavior.spec.structure_key()
+            unchanged = same_behavior(result.behavior, base)
             solver = None
             if key != base_key:
                 # Building is hundreds of ms of Python; hand the GIL back to the control
                 # thread often so its ticks are not stretched (see heyrobot._switch).
                 with lowered(BUILD_SWITCH_INTERVAL_S):
                     solver = self._build_planner(result.behavior.spec)
+            elif (
+                pending.manual is not None
+                and self._validate_cost is not None
+                and _bounds(result.behavior) != _bounds(base)
+            ):
+                # Same structure, other parameter bounds: the planner stays, but the cost
+                # was only ever checked over the old bounds.
+                with lowered(BUILD_SWITCH_INTERVAL_S):
+                    self._validate_cost(result.behavior.spec)
+            if unchanged:
+                result = dataclasses.replace(
+                    result, summary=f"{NO_CHANGE_NOTE} {result.capability.reason}".strip()
+                )
             measured = time.monotonic() - started
         except Exception as exc:  # the worker must never die, whatever failed
             self._fail(pending, exc)
@@ -192,8 +355,11 @@ class ReconfigurationQueue:
         with self._lock:
             discarded = self._unwanted(pending)
             if not discarded:
-                # Only a query that is still wanted becomes the base of the next one.
-                self._base, self._base_key = result.behavior, key
+                # Only a query that is still wanted (and changed something) becomes the
+                # base of the next one.
+                if not unchanged:
+                    self._base, self._base_key = result.behavior, key
+                pending.unchanged = unchanged
                 pending.result = result
                 pending.solver = solver
                 record.reconfiguration = result
@@ -202,7 +368,8 @@ class ReconfigurationQueue:
                 pending.done.set()
         if discarded:
             logger.info("query %r finished after it was abandoned; discarded", record.text)
-            self._pipeline.retract(record.text)
+            if pending.manual is None:
+                self._pipeline.retract(record.text)
             if solver is not None:
                 close_planner(solver)
             return
@@ -243,9 +410,9 @@ class ReconfigurationQueue:
         with self._lock:
             due = [item for item in self._scheduled if item[0] <= now + 1e-9]
             self._scheduled = self._scheduled[len(due) :]
-        for _, text, future in due:
+        for _, text, future, manual in due:
             try:
-                self.submit(text, future, now)
+                self.submit(text, future, now, manual=manual)
             except ConfigError as exc:
                 resolve(future, error=exc)
         ready: list[Pending] = []
@@ -337,5 +504,5 @@ class ReconfigurationQueue:
             item.future.cancel()
             if item.solver is not None:
                 close_planner(item.solver)
-        for _, _, future in scheduled:
+        for _, _, future, _ in scheduled:
             future.cancel()
