@@ -22,6 +22,7 @@ import stat
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 
@@ -36,6 +37,7 @@ __all__ = [
     "MAX_ROBOT_TIME_S",
     "MAX_SEED",
     "MAX_SPEC_BYTES",
+    "NamedSpec",
     "check_output_dir",
     "dask_address",
     "float_in",
@@ -57,6 +59,7 @@ __all__ = [
     "robot_time",
     "scenario_name",
     "seed",
+    "named_spec_file",
     "spec_file",
     "usage_errors",
     "workers",
@@ -67,7 +70,7 @@ MAX_ROBOT_TIME_S = 3600.0
 MAX_SEED = 2**32 - 1
 """Largest accepted random seed."""
 MAX_SPEC_BYTES = 1 << 20
-"""Largest CostSpec file ``heyrobot cost --spec`` reads (1 MiB), checked before reading."""
+"""Largest CostSpec file ``--spec`` reads (1 MiB), checked before reading."""
 MAX_JSON_DEPTH = 32
 """Deepest bracket nesting accepted in a JSON file, checked before parsing."""
 MAX_MESSAGE_CHARS = 1000
@@ -543,6 +546,21 @@ def spec_file(text: str) -> CostSpec:
     except HeyRobotError as exc:
         _fail(f"{_shown(text)}: {exc}")
     return spec
+
+
+@dataclass(frozen=True, kw_only=True)
+class NamedSpec:
+    """A CostSpec read from a file named on the command line."""
+
+    path: str
+    """The file name as given."""
+    spec: CostSpec
+    """The spec it holds (validated by :func:`spec_file`)."""
+
+
+def named_spec_file(text: str) -> NamedSpec:
+    """An argparse type: :func:`spec_file`, keeping the file name (for messages and records)."""
+    return NamedSpec(path=text, spec=spec_file(text))
 
 
 # -- checks after parsing -----------------------------------------------------------------------

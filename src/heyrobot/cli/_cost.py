@@ -11,6 +11,44 @@ from heyrobot.cli._args import non_negative_int, reference_task, spec_file, usag
 MAX_HUMANS = 64
 """Most human slots a cost layout has."""
 
+# Spelled out so that ``heyrobot --help`` does not import CasADi; the tests check that these
+# are exactly what the command accepts (``reference_spec``, ``TEMPLATE_NAMES``, ``FUNCTIONS``).
+REFERENCE_COSTS: dict[str, str] = {
+    "path": "follow the path",
+    "goal": "drive to the goal",
+    "hf": "follow the closest human",
+    "hmax": "keep away from the closest human",
+    "sd": "safe distance and goal",
+}
+"""The names ``--task`` accepts, with what each reference cost does."""
+TEMPLATES = (
+    "contour",
+    "lag",
+    "goal",
+    "velocity",
+    "acceleration",
+    "angular_velocity",
+    "closest_human_distance",
+    "inverse_human_distance",
+    "safe_distance",
+    "follow_standoff",
+)
+"""The library templates a term of a ``--spec`` file may name."""
+FUNCTIONS = (
+    "sqrt",
+    "exp",
+    "log",
+    "tanh",
+    "sin",
+    "cos",
+    "atan2",
+    "fabs",
+    "fmin",
+    "fmax",
+    "if_else",
+)
+"""The functions an expression of a ``--spec`` file may call."""
+
 
 def register(commands: Any) -> None:
     """Add the ``cost`` subcommand."""
@@ -21,14 +59,19 @@ def register(commands: Any) -> None:
             "Compile a cost through the allowlisted DSL compiler, validate it and print its "
             "source, ratings, weights and value at a sample state."
         ),
+        epilog=(
+            f"A --spec file's terms may use the templates {', '.join(TEMPLATES)}; its "
+            f"expressions may call the functions {', '.join(FUNCTIONS)} (docs/costs.md)."
+        ),
     )
     source = parser.add_mutually_exclusive_group()
     source.add_argument(
         "--task",
         type=reference_task,
         default="path",
-        help="reference cost: path, goal, hf (follow the closest human), hmax (keep away), "
-        "sd (safe distance)",
+        help="reference cost: "
+        + ", ".join(f"{name} ({what})" for name, what in REFERENCE_COSTS.items())
+        + " (default path)",
     )
     source.add_argument(
         "--spec",

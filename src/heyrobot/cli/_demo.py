@@ -14,6 +14,9 @@ from typing import TYPE_CHECKING, Any
 from heyrobot.cli._args import (
     MAX_ROBOT_TIME_S,
     MAX_SEED,
+    MAX_SPEC_BYTES,
+    NamedSpec,
+    named_spec_file,
     non_negative_float,
     output_file,
     plot_file,
@@ -25,7 +28,7 @@ from heyrobot.cli._args import (
 )
 from heyrobot.cli._llm import add_llm_options, open_llm, waiting_notice
 from heyrobot.cli._viz import add_recorder_options, recorder_from, serve_until_interrupted
-from heyrobot.errors import ConfigError
+from heyrobot.errors import ConfigError, HeyRobotError
 
 if TYPE_CHECKING:
     from heyrobot.navigator import Episode, Navigator, TickRecord
@@ -34,6 +37,24 @@ DEFAULT_QUERIES = ("Drive carefully.", "Now drive quickly.")
 DEFAULT_TIMES = (2.0, 9.0)
 KOBUKI_MAX_TIME_S = 20.0
 """Robot-time limit of the demo on the emulated Kobuki base [s]."""
+
+Request = str | NamedSpec
+"""One request of the demo: a query for the assistants, or a cost spec file set by hand."""
+
+
+class _InOrder(argparse.Action):
+    """Append the value to its option's list and to ``requests`` (``--query`` and ``--spec``
+    in the order given, so the n-th ``--at`` belongs to the n-th request)."""
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: Any,
+        option_string: str | None = None,
+    ) -> None:
+        setattr(namespace, self.dest, [*(getattr(namespace, self.dest, None) or []), values])
+        namespace.requests = [*(getattr(namespace, "requests", None) or []), values]
 
 
 def register(commands: Any) -> None:
@@ -44,23 +65,38 @@ def register(commands: Any) -> None:
         description=(
             "Run a simulated scenario, issue the queries at the given times, print what each "
             "query changed and the episode's navigation metrics. Without arguments: the "
-            "corridor with two queries, on the offline stub backend."
+            "corridor with two queries, on the offline stub backend. With --spec FILE the "
+            "robot drives with that cost from the start (or from --at)."
         ),
     )
     _common(demo)
     demo.add_argument(
         "--query",
-        action="append",
+        action=_InOrder,
         type=request_text,
         metavar="TEXT",
         help="a request (repeat for several)",
+    )
+    demo.add_argument(
+        "--spec",
+        action=_InOrder,
+        type=named_spec_file,
+        metavar="FILE",
+        help=(
+            "drive with this cost, set by hand (no model asked): a CostSpec JSON file as "
+            f"`heyrobot cost --spec` reads, at most {MAX_SPEC_BYTES >> 20} MiB; every rating 5, "
+            "the file's parameter values (repeat for several)"
+        ),
     )
     demo.add_argument(
         "--at",
         action="append",
         type=non_negative_float(MAX_ROBOT_TIME_S),
         metavar="SECONDS",
-        help="robot time of each --query (default: 2 s, then every 6 s)",
+        help=(
+            "robot time of each --query and --spec, in the order given (default: a --spec "
+            "at the start, the queries at 2 s, then every 6 s)"
+        ),
     )
     demo.add_argument(
         "--max-time",
@@ -106,6 +142,15 @@ def register(commands: Any) -> None:
         ),
     )
     _common(chat)
+    chat.add_argument(
+        "--spec",
+        type=named_spec_file,
+        metavar="FILE",
+        help=(
+            "start with this cost, set by hand: a CostSpec JSON file as `heyrobot cost "
+            f"--spec` reads (at most {MAX_SPEC_BYTES >> 20} MiB); requests then change it"
+        ),
+    )
     add_recorder_options(chat)
     chat.set_defaults(run=run_chat, parser=chat)
 
@@ -183,10 +228,10 @@ def run_demo(args: argparse.Namespace) -> int:
     from heyrobot.metrics import aggregate, format_table
 
     with usage_errors(args):
-        queries, times = _plan(args)
+        plan = _plan(args)
 
     if args.robot == "kobuki-emulator":
-        return _demo_kobuki(args, queries, times)
+        return _demo_kobuki(args, plan)
 
     recorder = recorder_from(args)
     started = time.perf_counter()
@@ -194,11 +239,11 @@ def run_demo(args: argparse.Namespace) -> int:
         serve_until_interrupted(recorder),
         _make_navigator(args, clock="simulated", recorder=recorder) as nav,
     ):
+        _check_specs(args, nav, [request for request, _ in plan])
         print(f"heyrobot demo: scenario {args.scenario!r}, llm {args.llm!r}, seed {args.seed}")
         if recorder is not None and recorder.viewer_url:
             print(f"live view: {recorder.viewer_url}")
-        for text, at in zip(queries, times, strict=True):
-            nav.schedule(text, at=at)
+        _schedule(nav, plan)
         printed: set[int] = set()
         noted: list[str | None] = [None]
 
@@ -273,30 +318,74 @@ def _max_time(args: argparse.Namespace) -> float:
     return min(limit, KOBUKI_MAX_TIME_S) if args.robot == "kobuki-emulator" else limit
 
 
-def _plan(args: argparse.Namespace) -> tuple[list[str], list[float]]:
-    """The queries and the robot times to ask them at, checked against each other.
+def _plan(args: argparse.Namespace) -> list[tuple[Request, float]]:
+    """The requests (``--query`` and ``--spec`` in the order given) and their robot times.
+
+    The n-th ``--at`` is the time of the n-th request. Without one, a spec is set at the
+    start (0 s) and a query is asked 6 s after the previous query (the first at 2 s).
+    Without any ``--query`` or ``--spec``, the two default queries.
 
     Raises:
-        ConfigError: For more ``--at`` than ``--query``, or an ``--at`` after the time limit.
+        ConfigError: For more ``--at`` than requests, or an ``--at`` after the time limit.
     """
-    queries = list(args.query) if args.query else list(DEFAULT_QUERIES)
+    given: list[Request] = list(getattr(args, "requests", None) or [])
+    requests = given if given else list(DEFAULT_QUERIES)
     times = list(args.at) if args.at else []
-    if len(times) > len(queries):
+    if len(times) > len(requests):
+        what = "--query" if not any(isinstance(r, NamedSpec) for r in requests) else "request"
         raise ConfigError(
-            f"{len(times)} --at for {len(queries)} --query: give at most one --at per --query"
+            f"{len(times)} --at for {len(requests)} {what}: give at most one --at per --query "
+            "or --spec"
         )
     limit = _max_time(args)
     late = [at for at in times if at >= limit]
     if late:
         raise ConfigError(
             f"--at {late[0]:g} is not before the {limit:g} s time limit (--max-time): "
-            "that query would never be asked"
+            "that request would never be asked"
         )
-    if args.query is None and not times:
+    if not given and not times:
         times = list(DEFAULT_TIMES)
-    while len(times) < len(queries):
-        times.append(times[-1] + 6.0 if times else 2.0)
-    return queries, times
+    plan: list[tuple[Request, float]] = []
+    last_query: float | None = None
+    for index, request in enumerate(requests):
+        if index < len(times):
+            at = times[index]
+        elif isinstance(request, NamedSpec):
+            at = 0.0
+        else:
+            at = 2.0 if last_query is None else last_query + 6.0
+        if not isinstance(request, NamedSpec):
+            last_query = at
+        plan.append((request, at))
+    return plan
+
+
+def _check_specs(args: argparse.Namespace, nav: Navigator, requests: list[Any]) -> None:
+    """Compile every ``--spec`` with the navigator's limits (its robot and scene) now.
+
+    A cost the file's own check let through but that is not defined over this scene (or
+    cannot be compiled for this MPC) is a usage error, reported before the robot starts.
+    """
+    from heyrobot.costs import compile_cost
+
+    with usage_errors(args):
+        for request in requests:
+            if not isinstance(request, NamedSpec):
+                continue
+            try:
+                compile_cost(request.spec, n_humans=nav.mpc_config.n_humans, limits=nav.cost_limits)
+            except HeyRobotError as exc:
+                raise ConfigError(f"--spec {request.path!r}: {exc}") from None
+
+
+def _schedule(nav: Navigator, plan: list[tuple[Request, float]]) -> None:
+    """Schedule each query, and set each spec by hand, at its robot time."""
+    for request, at in plan:
+        if isinstance(request, NamedSpec):
+            nav.set_behavior(request.spec, at=at, label=request.path)
+        else:
+            nav.schedule(request, at=at)
 
 
 def _write_outputs(args: argparse.Namespace, episode: Episode, *, title: str) -> None:
@@ -320,7 +409,7 @@ def _median(values: Any) -> float:
     return float(np.median(values)) if len(values) else float("nan")
 
 
-def _demo_kobuki(args: argparse.Namespace, queries: list[str], times: list[float]) -> int:
+def _demo_kobuki(args: argparse.Namespace, plan: list[tuple[Request, float]]) -> int:
     """Drive the Turtlebot driver against an emulated Kobuki base, in real time."""
     from heyrobot.llm import from_spec
     from heyrobot.mpc import MPCConfig
@@ -341,12 +430,12 @@ def _demo_kobuki(args: argparse.Namespace, queries: list[str], times: list[float
             robot, llm=from_spec(args.llm), mpc=mpc, config=NavigatorConfig(clock="wall")
         )
         with nav:
+            _check_specs(args, nav, [request for request, _ in plan])
             print(
                 "heyrobot demo: Turtlebot driver on an emulated Kobuki base over a "
                 "pseudo-terminal, real time, goal 6 m ahead, two people"
             )
-            for text, at in zip(queries, times, strict=True):
-                nav.schedule(text, at=at)
+            _schedule(nav, plan)
             episode = nav.run(
                 max_time=max_time,
                 until=lambda obs: math.hypot(obs.robot.x - 6.0, obs.robot.y) < 0.3,
@@ -393,10 +482,17 @@ def run_chat(args: argparse.Namespace) -> int:
     stop = threading.Event()
     thread = threading.Thread(target=loop, name="heyrobot-control", daemon=True)
     with nav:
+        spec: NamedSpec | None = getattr(args, "spec", None)
+        if spec is not None:
+            _check_specs(args, nav, [spec])
         print(
             f"heyrobot chat: scenario {args.scenario!r}, llm {args.llm!r}. "
             "Type a request; 'help' lists the built-in commands, 'quit' leaves."
         )
+        if spec is not None:
+            text = f"--spec {spec.path}"
+            future = nav.set_behavior(spec.spec, label=spec.path)
+            future.add_done_callback(functools.partial(_report, text=text, nav=nav))
         thread.start()
         try:
             while not stop.is_set():
