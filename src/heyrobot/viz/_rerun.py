@@ -30,6 +30,7 @@ from heyrobot.errors import ConfigError, MissingExtraError
 if TYPE_CHECKING:
     from heyrobot.navigator import Episode, QueryRecord, SceneInfo, TickFrame
     from heyrobot.navigator._recorder import QueryEvent
+    from heyrobot.viz._terms import PlanTermEvaluator
 
 __all__ = ["RerunRecorder", "make_recorder", "require_rerun"]
 
@@ -119,6 +120,8 @@ class _Tick:
     chosen: int | None = None
     weights: dict[str, float] = field(default_factory=dict)
     halfspaces: FloatArray | None = None  # stage-0 rows a_x, a_y, b
+    terms: dict[str, float] = field(default_factory=dict)  # each term summed over the plan
+    weighted_terms: dict[str, float] = field(default_factory=dict)  # times its weight
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -134,7 +137,7 @@ class _Query:
     round_trips: int | None
 
 
-def _tick_of_frame(frame: TickFrame) -> _Tick:
+def _tick_of_frame(frame: TickFrame, terms: PlanTermEvaluator | None = None) -> _Tick:
     record = frame.record
     obs = frame.observation
     people = [(int(h.id) if isinstance(h.id, int) else -1, h.x, h.y, h.radius) for h in obs.humans]
@@ -154,6 +157,14 @@ def _tick_of_frame(frame: TickFrame) -> _Tick:
     if context is not None and context.halfspaces is not None and len(context.halfspaces):
         halfspaces = np.asarray(context.halfspaces[0], dtype=float)
     plan_states = np.asarray(frame.plan.states, dtype=float)
+    values = None
+    if terms is not None:
+        try:
+            values = terms.evaluate(frame.plan, frame.behavior, context)
+        except Exception:  # the term timelines are optional: the tick is still logged
+            logger.debug(
+                "the cost terms of tick %d could not be evaluated", record.index, exc_info=True
+            )
     return _Tick(
         index=record.index,
         time=record.time,
@@ -171,6 +182,8 @@ def _tick_of_frame(frame: TickFrame) -> _Tick:
         chosen=chosen,
         weights={str(k): float(v) for k, v in frame.weights.items()},
         halfspaces=halfspaces,
+        terms={} if values is None else values.values,
+        weighted_terms={} if values is None else values.weighted,
     )
 
 
@@ -348,6 +361,9 @@ class RerunRecorder:
         self._people: set[str] = set()
         self._styled: set[str] = set()
         self._tick_seq = 0
+        from heyrobot.viz._terms import PlanTermEvaluator
+
+        self._terms = PlanTermEvaluator()  # used by the logging thread only
         self._thread = threading.Thread(target=self._run, name="heyrobot-rerun", daemon=True)
         self._thread.start()
 
@@ -460,7 +476,8 @@ class RerunRecorder:
     def log_episode(self, episode: Episode) -> None:
         """Log a finished (for example a loaded) episode: scene, ticks and query events.
 
-        Without the live-only parts (predictions, T-MPC candidates, weights, images).
+        Without the live-only parts (predictions, T-MPC candidates, weights, cost terms,
+        images).
         """
         self._put(
             "scene",
@@ -542,7 +559,7 @@ class RerunRecorder:
 
     def _handle(self, kind: str, payload: Any) -> None:
         if kind == "tick":
-            self._log_tick(_tick_of_frame(payload))
+            self._log_tick(_tick_of_frame(payload, self._terms))
         elif kind == "data":
             self._log_tick(payload)
         elif kind == "scene":
@@ -700,6 +717,10 @@ class RerunRecorder:
             self._log("timeseries/solver/cost", rr.Scalars(float(tick.cost)))
         for name, value in tick.weights.items():
             self._log(f"timeseries/weights/{name}", rr.Scalars(value))
+        for name, value in tick.terms.items():
+            self._log(f"timeseries/terms/{name}", rr.Scalars(value))
+        for name, value in tick.weighted_terms.items():
+            self._log(f"timeseries/weighted_terms/{name}", rr.Scalars(value))
         if tick.status != "optimal" or tick.faults:
             detail = "; ".join(tick.faults) if tick.faults else ""
             self._log(
@@ -777,7 +798,13 @@ def _blueprint(rr: Any) -> Any:
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="timeseries/motion", name="v, a, omega"),
                 rrb.TimeSeriesView(origin="timeseries/gap", name="closest gap [m]"),
-                rrb.TimeSeriesView(origin="timeseries/weights", name="weights"),
+                rrb.Tabs(
+                    rrb.TimeSeriesView(origin="timeseries/weights", name="weights"),
+                    rrb.TimeSeriesView(
+                        origin="timeseries/weighted_terms", name="cost terms (weighted)"
+                    ),
+                    rrb.TimeSeriesView(origin="timeseries/terms", name="cost terms"),
+                ),
                 rrb.Tabs(
                     rrb.TextDocumentView(origin="behavior", name="cost in effect"),
                     rrb.Spatial2DView(origin="camera", name="camera"),
