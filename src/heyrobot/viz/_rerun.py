@@ -161,6 +161,7 @@ def _tick_of_frame(frame: TickFrame, terms: PlanTermEvaluator | None = None) -> 
     if terms is not None:
         try:
             values = terms.evaluate(frame.plan, frame.behavior, context)
+            time.sleep(0)  # hand the interpreter lock over, as after every logged entity
         except Exception:  # the term timelines are optional: the tick is still logged
             logger.debug(
                 "the cost terms of tick %d could not be evaluated", record.index, exc_info=True

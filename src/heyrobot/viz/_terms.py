@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from heyrobot.costs import CompiledCost, compile_cost
 from heyrobot.costs._symbols import FOLLOWED_NAMES
-from heyrobot.errors import CostSpecError, HeyRobotError
+from heyrobot.errors import CostSpecError
 from heyrobot.mpc import Polyline
 
 if TYPE_CHECKING:
@@ -130,8 +130,16 @@ class PlanTermEvaluator:
         """Costs that could not be compiled here (their ticks log no term values)."""
 
     def compiled(self, behavior: Behavior, n_people: int = 0) -> CompiledCost | None:
-        """The behaviour's compiled cost (built once per cost structure), ``None`` if it
-        does not compile."""
+        """The behaviour's compiled cost, built once per cost structure and kept.
+
+        Args:
+            behavior: The behaviour whose cost to compile (with its ``limits``).
+            n_people: People of the tick: the cost gets at least as many human slots (up
+                to 64; more slots means one more compilation).
+
+        Returns:
+            The compiled cost, or ``None`` if it does not compile (warned once).
+        """
         slots = self._slots
         while slots < min(n_people, MAX_SLOTS):
             slots = min(2 * slots, MAX_SLOTS)
@@ -199,9 +207,7 @@ class PlanTermEvaluator:
         fn.u[:horizon] = inputs
         fn.u[horizon] = 0.0
         fn.p[:] = params
-        try:
-            self._pack(fn, states[0], progress, humans, context)
-        except HeyRobotError:
+        if not self._pack(fn, states[0], progress, humans, context):
             return None
         values = fn()
         if not np.isfinite(values).all():
@@ -270,7 +276,8 @@ class PlanTermEvaluator:
         progress: FloatArray,
         humans: FloatArray,
         context: MPCContext,
-    ) -> None:
+    ) -> bool:
+        """Write every stage's context into ``fn.ctx``; ``False`` if a value is not finite."""
         ctx = fn.ctx
         polyline = self._polyline(x0, context)
         seg = polyline.stage_segments(progress)
@@ -303,5 +310,4 @@ class PlanTermEvaluator:
             ctx[:, fx] = fn.parked
             ctx[:, fy] = fn.parked
             ctx[:, factive] = 0.0
-        if not math.isfinite(float(ctx.sum())):
-            raise HeyRobotError("a non-finite context value")
+        return math.isfinite(float(ctx.sum()))
