@@ -1,4 +1,8 @@
-"""Types every robot backend speaks: observations, states, commands and the interface."""
+"""Types every robot backend speaks: observations, states, commands and the interface.
+
+:class:`RobotState` and :class:`Command` live in :mod:`heyrobot.state` (the planner uses them
+too) and are re-exported here.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heyrobot.errors import ConfigError
+from heyrobot.state import Command, RobotState
 
 if TYPE_CHECKING:
     from heyrobot.dynamics import UnicycleLimits
@@ -42,26 +47,6 @@ def _frozen_array(values: object, shape_tail: tuple[int, ...], what: str) -> Flo
 
 
 @dataclass(frozen=True, kw_only=True)
-class RobotState:
-    """Pose and speed of the robot (the unicycle state)."""
-
-    x: float
-    """Position x [m] in the world frame."""
-    y: float
-    """Position y [m] in the world frame."""
-    theta: float
-    """Heading [rad], counter-clockwise from the x axis."""
-    v: float
-    """Forward speed [m/s]."""
-    omega: float = 0.0
-    """Measured angular speed [rad/s] (informative; not part of the MPC state)."""
-
-    def as_array(self) -> FloatArray:
-        """The MPC state vector ``(x, y, theta, v)``."""
-        return np.array([self.x, self.y, self.theta, self.v], dtype=float)
-
-
-@dataclass(frozen=True, kw_only=True)
 class HumanState:
     """A tracked person: position, velocity and radius."""
 
@@ -77,21 +62,6 @@ class HumanState:
     """Velocity y [m/s]."""
     radius: float = 0.3
     """Radius of the disc the person occupies [m]."""
-
-
-@dataclass(frozen=True, kw_only=True)
-class Command:
-    """The MPC's command: linear acceleration and angular speed."""
-
-    a: float
-    """Linear acceleration [m/s^2]."""
-    omega: float
-    """Angular speed [rad/s]."""
-
-    @classmethod
-    def zero(cls) -> Command:
-        """A command that keeps speed and heading rate at zero acceleration and rotation."""
-        return cls(a=0.0, omega=0.0)
 
 
 @dataclass(frozen=True, kw_only=True)
