@@ -17,7 +17,7 @@ import pytest
 from heyrobot.bench.tmpc import headon_episode
 from heyrobot.costs import Behavior, reference_spec
 from heyrobot.errors import ConfigError, SolverError
-from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver
+from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver, TopologySettings
 from heyrobot.mpc._guidance import passing_sides
 
 if TYPE_CHECKING:
@@ -38,9 +38,8 @@ def behavior() -> Behavior:
 def planner(behavior: Behavior) -> Iterator[TopologyPlanner]:
     from heyrobot.mpc.topology import TopologyPlanner
 
-    tmpc = TopologyPlanner(
-        CONFIG, behavior.spec, n_guided=4, consistency_bonus=0.0, avoid_dead_ends=False
-    )
+    settings = TopologySettings(n_guided=4, consistency_bonus=0.0, avoid_dead_ends=False)
+    tmpc = TopologyPlanner(CONFIG, behavior.spec, settings=settings)
     yield tmpc
     tmpc.close()
 
@@ -90,7 +89,8 @@ def test_the_chosen_plan_is_the_cheapest_optimal_candidate(
 def test_the_class_of_the_last_tick_gets_the_bonus(behavior: Behavior) -> None:
     from heyrobot.mpc.topology import TopologyPlanner
 
-    planner = TopologyPlanner(CONFIG, behavior.spec, n_guided=2, consistency_bonus=0.5)
+    settings = TopologySettings(n_guided=2, consistency_bonus=0.5)
+    planner = TopologyPlanner(CONFIG, behavior.spec, settings=settings)
     try:
         context = _two_people()
         x = np.array([0.0, 0.0, 0.0, 1.5])
@@ -117,7 +117,7 @@ def test_tmpc_passes_the_group_that_traps_the_single_mpc(
 
     single.reset_warm_start()
     stuck = headon_episode(single, CONFIG, behavior, max_time=25.0)
-    default = TopologyPlanner(CONFIG, behavior.spec, n_guided=4)  # avoid_dead_ends=True
+    default = TopologyPlanner(CONFIG, behavior.spec)  # n_guided=4, avoid_dead_ends=True
     try:
         passed = headon_episode(default, CONFIG, behavior, max_time=25.0)
     finally:
@@ -171,6 +171,7 @@ def test_drop_in_surface_and_factory(planner: TopologyPlanner, behavior: Behavio
     other = planner.rebuild(sd.spec)
     try:
         assert isinstance(other, TopologyPlanner) and other.n_guided == 4
+        assert other.settings == planner.settings and not other.settings.avoid_dead_ends
         plan = other.solve(np.zeros(4), MPCContext.empty(N, goal=(5.0, 0.0)), sd)
         assert plan.status == "optimal"
         other.copy_warm_start_from(planner)
@@ -180,7 +181,8 @@ def test_drop_in_surface_and_factory(planner: TopologyPlanner, behavior: Behavio
         other.close()
     single = make_planner(CONFIG, behavior.spec)
     assert type(single) is MPCSolver
-    tmpc = make_planner(CONFIG, behavior.spec, planner="tmpc", n_guided=1, workers=1)
+    settings = TopologySettings(n_guided=1, workers=1)
+    tmpc = make_planner(CONFIG, behavior.spec, planner="tmpc", settings=settings)
     try:
         assert isinstance(tmpc, TopologyPlanner) and tmpc.workers == 1
         tmpc.copy_warm_start_from(single)
@@ -207,7 +209,28 @@ def test_bad_options_raise_config_errors(behavior: Behavior, option: str, value:
     from heyrobot.mpc.topology import TopologyPlanner
 
     with pytest.raises(ConfigError, match=option):
+        TopologySettings(**{option: value})  # type: ignore[arg-type]
+    # The keyword shorthand replaces fields of the settings, with the same checks.
+    with pytest.raises(ConfigError, match=option):
         TopologyPlanner(CONFIG, behavior.spec, **{option: value})  # type: ignore[arg-type]
+
+
+def test_keyword_shorthand_and_unknown_options(behavior: Behavior) -> None:
+    from heyrobot.mpc.topology import TopologyPlanner
+
+    base = TopologySettings(n_guided=3, avoid_dead_ends=False)
+    tmpc = TopologyPlanner(CONFIG, behavior.spec, settings=base, n_guided=1, workers=1)
+    try:
+        assert tmpc.settings == TopologySettings(n_guided=1, workers=1, avoid_dead_ends=False)
+        assert tmpc.n_guided == 1 and tmpc.workers == 1
+    finally:
+        tmpc.close()
+    with pytest.raises(ConfigError, match="n_guidd"):
+        TopologyPlanner(CONFIG, behavior.spec, n_guidd=2)
+    with pytest.raises(ConfigError, match="TopologySettings"):
+        TopologyPlanner(CONFIG, behavior.spec, settings={"n_guided": 2})  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="avoid_dead_ends"):
+        TopologySettings(avoid_dead_ends=1)  # type: ignore[arg-type]
 
 
 def _abreast_group() -> MPCContext:
@@ -252,8 +275,12 @@ def test_threads_and_serial_solve_the_same_candidates(behavior: Behavior) -> Non
     context = _two_people()
     x = np.array([0.0, 0.0, 0.0, 1.5])
     costs = []
-    for options in ({"workers": 1}, {"workers": 2}, {"workers": 2, "overlap_guidance": True}):
-        tmpc = TopologyPlanner(CONFIG, behavior.spec, n_guided=3, **options)  # type: ignore[arg-type]
+    for settings in (
+        TopologySettings(n_guided=3, workers=1),
+        TopologySettings(n_guided=3, workers=2),
+        TopologySettings(n_guided=3, workers=2, overlap_guidance=True),
+    ):
+        tmpc = TopologyPlanner(CONFIG, behavior.spec, settings=settings)
         try:
             plan = tmpc.solve(x, context, behavior)
             choice = tmpc.last_choice

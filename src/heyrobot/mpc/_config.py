@@ -1,4 +1,4 @@
-"""Configuration of the MPC solver."""
+"""Configuration of the MPC solver and of the topology-guided planner."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import Literal
 from heyrobot.dynamics import UnicycleLimits
 from heyrobot.errors import ConfigError
 
-__all__ = ["MPCConfig", "SolverName"]
+__all__ = ["MPCConfig", "SolverName", "TopologySettings"]
 
 _INTEGER_FIELDS = (
     "horizon",
@@ -209,3 +209,78 @@ class MPCConfig:
     def min_distance(self) -> float:
         """Centre distance the human constraint keeps for the default human radius [m]."""
         return self.robot_radius + self.human_radius + self.safety_margin
+
+
+def _is_real(value: object) -> bool:
+    return not isinstance(value, bool) and isinstance(value, numbers.Real)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TopologySettings:
+    """Options of the topology-guided planner (:class:`~heyrobot.mpc.TopologyPlanner`).
+
+    Everything here is fixed when a planner is built (with the :class:`MPCConfig`), and a
+    rebuilt planner keeps it. Validated when made.
+
+    Raises:
+        ConfigError: For a value out of range or of the wrong type.
+    """
+
+    n_guided: int = 4
+    """Number of guided MPCs G (0 makes the planner the single solver plus overhead)."""
+    class_rows: int = 2
+    """Number of people (nearest first) whose class is enforced with halfspaces; the
+    guided solvers get this many extra rows per stage."""
+    max_humans: int = 5
+    """At most this many people define the classes (``2^M`` examined, ``M <= 8``)."""
+    consistency_bonus: float = 0.1
+    """Fraction of its cost that the class executed at the previous tick is credited when
+    comparing candidates, in ``[0, 1)``."""
+    workers: int | None = None
+    """Threads that solve candidates (the calling thread is one of them); ``None``: the
+    number of CPUs. At most ``n_guided + 1`` are used."""
+    guidance_margin: float = 0.1
+    """Extra clearance the guidance keeps from people [m]."""
+    switch_interval: float | None = 2e-4
+    """While candidates are solved in parallel, the interpreter's thread switch interval
+    (``sys.setswitchinterval``, process-wide) is lowered to this [s] and restored
+    afterwards, so a thread whose solver finished gets the GIL back at once instead of after
+    up to 5 ms; ``None`` leaves it alone."""
+    avoid_dead_ends: bool = True
+    """Rank the unguided plan after every other optimal candidate when it passes the people
+    in a combination for which the guidance found no feasible way (it heads into a squeeze
+    the horizon does not reach yet, e.g. between people walking abreast). This trusts the
+    predictions beyond the horizon: it helps against groups that keep walking, and costs
+    time among people who make way."""
+    overlap_guidance: bool = False
+    """With worker threads, compute the guidance while a worker already solves the
+    unguided MPC. Off by default: the hand-over costs more than it saves (closed-loop
+    median step 2.25 ms against 1.86 ms here); the guidance then runs first and the
+    threads are only used from three solves per tick."""
+
+    def __post_init__(self) -> None:
+        for name, low in (("n_guided", 0), ("class_rows", 0), ("max_humans", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
+        if self.max_humans > 8:
+            raise ConfigError(
+                f"max_humans above 8 examines too many classes, got {self.max_humans}"
+            )
+        bonus = self.consistency_bonus
+        if not (_is_real(bonus) and math.isfinite(bonus) and 0.0 <= bonus < 1.0):
+            raise ConfigError(f"consistency_bonus must be in [0, 1), got {bonus!r}")
+        margin = self.guidance_margin
+        if not (_is_real(margin) and math.isfinite(margin) and margin >= 0.0):
+            raise ConfigError(f"guidance_margin must be >= 0, got {margin!r}")
+        workers = self.workers
+        if workers is not None and (not isinstance(workers, int) or workers < 1):
+            raise ConfigError(f"workers must be a positive integer or None, got {workers!r}")
+        interval = self.switch_interval
+        if interval is not None and not (
+            _is_real(interval) and math.isfinite(interval) and interval > 0.0
+        ):
+            raise ConfigError(f"switch_interval must be positive or None, got {interval!r}")
+        for name in ("avoid_dead_ends", "overlap_guidance"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name} must be a bool, got {getattr(self, name)!r}")

@@ -5,173 +5,43 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Any, Literal, cast
+from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from heyrobot.dynamics import UnicycleModel
 from heyrobot.errors import CostSpecError, SolverError
+from heyrobot.mpc._attempt import COLD_RTI_ITERATIONS, WARM_RTI_ITERATIONS, Attempt, SolverRunner
 from heyrobot.mpc._config import MPCConfig, SolverName
 from heyrobot.mpc._context import MPCContext, check_context
+from heyrobot.mpc._fallback import (
+    best_stop,
+    blind_stop,
+    shifted_plan,
+    stored_trajectory,
+    terminal_violation,
+)
 from heyrobot.mpc._path import Polyline
-from heyrobot.mpc._problem import NU, NX, CompiledProblem, ParameterLayout, build_problem
-from heyrobot.mpc._safety import brake_inputs, collision_violation, rollout
-from heyrobot.robots import Command, RobotState
+from heyrobot.mpc._plan import Plan, PlanStatus, state_is_usable, state_vector
+from heyrobot.mpc._planner import Planner, WarmStart, frozen_copy
+from heyrobot.mpc._problem import NU, NX, ParameterLayout, build_problem
+from heyrobot.state import Command, RobotState
 
 if TYPE_CHECKING:
     from heyrobot.costs import Behavior, CompiledCost, CostLimits, CostSpec
-    from heyrobot.mpc.topology import TopologyPlanner
 
-__all__ = ["MPCSolver", "Plan", "PlanStatus"]
+__all__ = ["MPCSolver"]
 
 logger = logging.getLogger(__name__)
 
 FloatArray = NDArray[np.float64]
 
-PlanStatus = Literal["optimal", "fallback", "brake"]
-"""How a plan was obtained: solved, shifted from the previous plan, or a braking manoeuvre."""
-
 _TRIVIAL_B = 1e3
 """Right-hand side of the padding halfspace rows ``0 . p <= 1000``."""
-_RTI_GAP_TOL = 0.05
-"""Largest dynamics defect [state units] an RTI iterate may have to be used as a plan."""
-_CONVERGED_GAP_TOL = 1e-3
-"""Largest dynamics defect of a plan from a converging solver."""
-_COLD_RTI_ITERATIONS = 10
-"""RTI iterations at a cold start (or after a failed tick) before the plan is checked."""
-_WARM_RTI_ITERATIONS = 5
-"""RTI iterations of a warm tick at most: further steps only run while the iterate still
-violates a collision constraint and each step shrinks the violation (the constraints are
-curved in position and speed, so one Gauss-Newton step can end slightly inside them; a few
-more RTI steps cost a millisecond each, a converging fallback tens)."""
 _FALLBACK_EVERY = 3
 """While ticks keep failing, the converging fallback runs on every third failed tick."""
-
-
-@dataclass(frozen=True, kw_only=True)
-class Plan:
-    """The result of one MPC tick."""
-
-    command: Command
-    """The input to apply now (the first input of the plan)."""
-    states: FloatArray
-    """Planned robot states ``(x, y, theta, v)`` per stage, shape ``(N + 1, 4)``."""
-    inputs: FloatArray
-    """Planned inputs ``(a, omega)`` per interval, shape ``(N, 2)``."""
-    status: PlanStatus
-    """``"optimal"``: a solver produced a collision-free plan for this tick. ``"fallback"``:
-    the previous plan, shifted by one step and re-simulated from the current state, still
-    clear of the current predictions. ``"brake"``: neither; a straight stop at maximum
-    deceleration."""
-    cost: float
-    """Objective value of the plan (``nan`` for fallback and brake plans)."""
-    iterations: int
-    """Solver iterations spent this tick (all attempts)."""
-    solve_time_s: float
-    """Wall time of the whole :meth:`MPCSolver.solve` call [s]."""
-    message: str
-    """Which solver produced the plan, or why the solvers were not used."""
-    progress: FloatArray = field(default_factory=lambda: np.zeros(0))
-    """Progress ``s`` along the reference path per stage [m], shape ``(N + 1,)``."""
-    solver: str = ""
-    """``"rti"``, ``"fatrop"``, ``"ipopt"``, ``"shifted"`` or ``"brake"``."""
-
-
-@dataclass
-class _Attempt:
-    z: FloatArray
-    cost: float
-    iterations: int
-    ok: bool
-    message: str
-
-
-class _SolverIO:
-    """Numpy arrays bound to the solvers' inputs and outputs (zero-copy evaluation)."""
-
-    def __init__(self, problem: CompiledProblem, z_in: FloatArray, z_out: FloatArray) -> None:
-        n_z = problem.layout.n_z
-        n_g = problem.lbg.shape[0]
-        self.p = np.zeros(problem.layout.size)
-        self.lbx = problem.lbx.copy()
-        self.ubx = problem.ubx.copy()
-        self.lbg = problem.lbg.copy()
-        self.ubg = problem.ubg.copy()
-        self.lam_x0 = np.zeros(n_z)
-        self.lam_g0 = np.zeros(n_g)
-        self.f = np.zeros(1)
-        self.g = np.zeros(n_g)
-        self.lam_x = np.zeros(n_z)
-        self.lam_g = np.zeros(n_g)
-        self.lam_p = np.zeros(problem.layout.size)
-        self.collision_rows = problem.collision_rows
-        self.gap_rows = problem.gap_rows
-        inputs: list[Any] = [
-            z_in[:n_z],
-            self.p,
-            self.lbx,
-            self.ubx,
-            self.lbg,
-            self.ubg,
-            self.lam_x0,
-            self.lam_g0,
-        ]
-        outputs: list[Any] = [z_out[:n_z], self.f, self.g, self.lam_x, self.lam_g, self.lam_p]
-        self.buffers: dict[str, Any] = {}
-        self.triggers: dict[str, Any] = {}
-        self.check_out = np.zeros(1)
-        self.check: Any = None
-        if problem.objective_check is not None:
-            buf, trigger = problem.objective_check.buffer()
-            buf = cast(Any, buf)
-            arrays: list[Any] = [z_in, self.p, self.check_out]
-            buf.set_arg(0, memoryview(arrays[0]))
-            buf.set_arg(1, memoryview(arrays[1]))
-            buf.set_res(0, memoryview(arrays[2]))
-            self._check_buffer = buf  # keeps the buffer alive
-            self.check = trigger
-        for name, fn in problem.solvers.items():
-            buf, trigger = fn.buffer()
-            buf = cast(Any, buf)  # the stubs' set_arg/set_res signatures differ from the binding
-            for i, array in enumerate(inputs):
-                buf.set_arg(i, memoryview(array))
-            for i, array in enumerate(outputs):
-                buf.set_res(i, memoryview(array))
-            self.buffers[name] = buf
-            self.triggers[name] = trigger
-
-
-def state_vector(state: FloatArray | RobotState) -> FloatArray:
-    """The state ``(x, y, theta, v)`` as an array of 4 floats (possibly not finite).
-
-    Raises:
-        SolverError: If ``state`` is not 4 numbers or a :class:`RobotState`.
-    """
-    try:
-        if isinstance(state, RobotState):
-            x = state.as_array()
-        else:
-            x = np.array(state, dtype=float).reshape(-1)
-    except (TypeError, ValueError, OverflowError) as exc:
-        raise SolverError(f"state must be (x, y, theta, v) or a RobotState: {exc}") from exc
-    if x.shape != (4,):
-        raise SolverError(
-            f"state must be 4 numbers (x, y, theta, v) or a RobotState, got {state!r}"
-        )
-    return x
-
-
-def state_is_usable(x: FloatArray) -> bool:
-    """Whether a plan can start from ``x``: finite, and a position within ``MAX_STATE``."""
-    total = float(x[0] + x[1] + x[2] + x[3])  # NaN or inf if any entry is
-    return math.isfinite(total) and max(abs(x[0]), abs(x[1]), abs(x[2]), abs(x[3])) <= MAX_STATE
-
-
-MAX_STATE = 1e6
-"""Largest magnitude of a state entry a plan starts from (position [m], unwrapped heading
-[rad], speed [m/s]); a larger one is a sensor fault, handled like a NaN."""
 
 
 class MPCSolver:
@@ -196,8 +66,8 @@ class MPCSolver:
         SolverError: If the problem cannot be built.
     """
 
-    _warm_rti_iterations = _WARM_RTI_ITERATIONS
-    """RTI steps a warm tick may take (see ``_WARM_RTI_ITERATIONS``)."""
+    _warm_rti_iterations = WARM_RTI_ITERATIONS
+    """RTI steps a warm tick may take (see ``WARM_RTI_ITERATIONS``)."""
 
     def __init__(
         self,
@@ -211,16 +81,18 @@ class MPCSolver:
         start = time.perf_counter()
         limits = cost_limits if cost_limits is not None else CostLimits.from_unicycle(config.limits)
         compiled = compile_cost(cost_spec, n_humans=config.n_humans, limits=limits)
-        self._cost_limits: CostLimits | None = limits
         self._setup(config, compiled, {cost_spec.structure_key()}, start)
 
     @classmethod
     def from_compiled(cls, config: MPCConfig, cost: CompiledCost) -> MPCSolver:
-        """Build a solver for an already compiled cost (compiled with ``config.n_humans``)."""
+        """Build a solver for an already compiled cost (compiled with ``config.n_humans``).
+
+        The solver keeps the limits the cost was compiled with (``cost.limits``), so
+        :meth:`rebuild` validates a new cost against the same limits.
+        """
         start = time.perf_counter()
         solver = cls.__new__(cls)
         solver._setup(config, cost, set(), start)
-        solver._cost_limits = cost.limits  # so rebuild() validates with the same limits
         return solver
 
     def _setup(self, config: MPCConfig, cost: CompiledCost, keys: set[str], start: float) -> None:
@@ -228,6 +100,7 @@ class MPCSolver:
             raise SolverError(f"config must be an MPCConfig, got {type(config).__name__}")
         self._config = config
         self._cost = cost
+        self._cost_limits: CostLimits = cost.limits  # rebuild() validates with the same limits
         self._keys = keys | {cost.spec.structure_key()}
         self._model = UnicycleModel(limits=config.limits)
         primary: SolverName = config.solver
@@ -240,12 +113,8 @@ class MPCSolver:
         self._problem = build_problem(config, cost, tuple(names))
         layout = self._layout = self._problem.layout
         n = config.horizon
-        # The decision vector x0, u0, ..., xN is stored padded to (N + 1) x (NX + NU) so
-        # states and inputs are plain views.
-        self._z_in_pad = np.zeros((n + 1) * (NX + NU))
-        self._z_out_pad = np.zeros((n + 1) * (NX + NU))
-        self._io = _SolverIO(self._problem, self._z_in_pad, self._z_out_pad)
-        self._p = self._io.p
+        self._runner = SolverRunner(self._problem, config, self._model)
+        self._p = self._runner.io.p
         self._stages = self._p[layout.stages_start :].reshape(n + 1, layout.stride)
         # Views into the per-stage parameter blocks, written in place each tick.
         k_h, n_hs = config.n_humans, config.n_halfspaces
@@ -312,22 +181,59 @@ class MPCSolver:
         solver.copy_warm_start_from(self)
         return solver
 
-    def copy_warm_start_from(self, other: MPCSolver | TopologyPlanner) -> None:
-        """Take over another solver's warm start (same horizon needed, else ignored).
+    def warm_start(self) -> WarmStart:
+        """The warm start as a plain value: the previous plan and the solver's bookkeeping.
 
-        From a topology-guided planner, the warm start of its unguided solver is taken: it
-        continues from the plan that was executed.
+        Hand it to another planner of the same horizon with :meth:`set_warm_start`.
         """
-        if not isinstance(other, MPCSolver):
-            other = other.unguided
-        if other._config.horizon != self._config.horizon:
+        return WarmStart(
+            horizon=self._config.horizon,
+            trajectory=frozen_copy(self._prev_z),
+            path=self._path_points,
+            polyline=self._polyline,
+            converge_next=self._converge_next,
+            failed_ticks=self._failed_ticks,
+        )
+
+    def set_warm_start(self, warm_start: WarmStart) -> None:
+        """Continue from ``warm_start`` (same horizon needed, else ignored).
+
+        From a topology-guided planner, the warm start of its unguided solver is used (the
+        top-level fields of its :class:`WarmStart`): it continues from the plan that was
+        executed.
+
+        Raises:
+            SolverError: If ``warm_start`` is not a :class:`WarmStart`.
+        """
+        if not isinstance(warm_start, WarmStart):
+            raise SolverError(f"warm_start must be a WarmStart, got {type(warm_start).__name__}")
+        n = self._config.horizon
+        if warm_start.horizon != n:
             return
-        self._prev_z = None if other._prev_z is None else other._prev_z.copy()
-        self._prev_inputs = None if other._prev_inputs is None else other._prev_inputs.copy()
-        self._polyline = other._polyline
-        self._path_points = other._path_points
-        self._converge_next = other._converge_next
-        self._failed_ticks = other._failed_ticks
+        trajectory = warm_start.trajectory
+        if trajectory is not None and trajectory.shape != (n + 1, NX + NU):
+            raise SolverError(
+                f"a warm start's trajectory must have shape ({n + 1}, {NX + NU}), got "
+                f"{trajectory.shape}"
+            )
+        self._prev_z = None if trajectory is None else np.array(trajectory, dtype=float)
+        self._prev_inputs = None if self._prev_z is None else self._prev_z[:n, NX:].copy()
+        self._polyline = warm_start.polyline
+        self._path_points = warm_start.path
+        self._converge_next = warm_start.converge_next
+        self._failed_ticks = warm_start.failed_ticks
+
+    def copy_warm_start_from(self, other: Planner) -> None:
+        """Take over another planner's warm start (same horizon needed, else ignored).
+
+        The same as ``set_warm_start(other.warm_start())``; from a topology-guided planner,
+        the warm start of its unguided solver is taken.
+        """
+        self.set_warm_start(other.warm_start())
+
+    def close(self) -> None:
+        """Nothing to release (a single solver owns no threads); for the :class:`Planner`
+        protocol."""
 
     def set_initial_guess(self, states: FloatArray, inputs: FloatArray | None = None) -> None:
         """Start the next tick from this trajectory instead of the shifted previous plan.
@@ -463,22 +369,10 @@ class MPCSolver:
         forgotten: the next tick starts cold.
         """
         begin = time.perf_counter() if start is None else start
-        cfg = self._config
-        lim = cfg.limits
-        n = cfg.horizon
-        v = float(x0[3])
-        if not (math.isfinite(v) and abs(v) <= MAX_STATE):
-            prev = self._prev_z
-            guess = float(prev[1, 3]) if prev is not None else self._blind_speed
-            v = guess if math.isfinite(guess) else lim.v_max
-        v = min(max(v, lim.v_min), lim.v_max)
-        inputs = brake_inputs(self._model, v, n, cfg.dt)
-        start_state = np.array(x0, dtype=float)
-        start_state[3] = v
-        start_state[~np.isfinite(start_state) | (np.abs(start_state) > MAX_STATE)] = math.nan
-        with np.errstate(invalid="ignore"):
-            states = rollout(self._model, start_state, inputs, cfg.dt)
-        states[0] = x0
+        n = self._config.horizon
+        prev = self._prev_z
+        predicted = float(prev[1, 3]) if prev is not None else self._blind_speed
+        states, inputs = blind_stop(self._model, self._config, x0, predicted)
         self.reset_warm_start()
         self._blind_speed = float(states[1, 3])  # the speed this stop predicts for next tick
         reason = f"the state {tuple(float(value) for value in x0)} is not finite or out of range"
@@ -800,105 +694,11 @@ class MPCSolver:
             return [self._fallback, self._primary]
         return [self._primary, self._fallback]
 
-    def _call(self, name: SolverName, guess: FloatArray) -> tuple[float, float, float]:
-        """Run one solver from ``guess``; the solution lands in ``self._z_out_pad``."""
-        io = self._io
-        self._z_in_pad[:] = guess
-        io.triggers[name]()
-        g = io.g
-        violation = float(np.max(g[io.collision_rows])) if io.collision_rows.size else -math.inf
-        gap = float(np.max(np.abs(g[io.gap_rows])))
-        return float(io.f[0]), violation, gap
+    def _attempt(self, name: SolverName, guess: FloatArray) -> Attempt:
+        steps = COLD_RTI_ITERATIONS if self._converge_next else self._warm_rti_iterations
+        return self._runner.attempt(name, guess, rti_steps=steps)
 
-    def _start_point(self, name: SolverName, guess: FloatArray) -> FloatArray | None:
-        """Where a converging solver may start: ``guess`` if the cost is twice
-        differentiable there, else a straight stop from the current state if it is, else
-        ``None`` (fatrop would loop for ever on a NaN Hessian; see ``_objective_check``)."""
-        io = self._io
-        if name == "rti" or io.check is None:
-            return guess
-        self._z_in_pad[:] = guess
-        io.check()
-        if math.isfinite(float(io.check_out[0])):
-            return guess
-        cfg = self._config
-        n = cfg.horizon
-        x0 = self._p[self._layout.x0]
-        inputs = brake_inputs(self._model, float(x0[3]), n, cfg.dt)
-        states = rollout(self._model, x0[:4].copy(), inputs, cfg.dt)
-        stop = np.zeros((n + 1, NX + NU))
-        stop[:, :4] = states
-        step = np.hypot(np.diff(states[:, 0]), np.diff(states[:, 1]))
-        stop[:, 4] = x0[4] + np.concatenate(([0.0], np.cumsum(step)))
-        stop[:n, NX:] = inputs
-        flat: FloatArray = stop.reshape(-1)
-        self._z_in_pad[:] = flat
-        io.check()
-        if math.isfinite(float(io.check_out[0])):
-            return flat
-        return None
-
-    def _attempt(self, name: SolverName, guess: FloatArray) -> _Attempt:
-        tol = self._config.constraint_tol
-        begin = self._start_point(name, guess)
-        if begin is None:
-            return _Attempt(
-                guess,
-                math.nan,
-                0,
-                False,
-                "not started: the cost or its derivatives are not finite at the warm start "
-                "nor along a stop from the current state",
-            )
-        guess = begin
-        repeats = 1
-        if name == "rti":
-            repeats = _COLD_RTI_ITERATIONS if self._converge_next else self._warm_rti_iterations
-        iterations = 0
-        z = guess
-        last = (math.nan, math.inf, math.inf)
-        try:
-            previous = math.inf
-            for step in range(repeats):
-                cost, violation, gap = self._call(name, z)
-                if (
-                    name == "rti"
-                    and step > 0
-                    and not (math.isfinite(cost) and np.all(np.isfinite(self._z_out_pad)))
-                ):
-                    # A further step broke down: keep the last usable iterate.
-                    cost, violation, gap = last
-                    break
-                z = self._z_out_pad.copy()
-                if name != "rti" or not math.isfinite(cost):
-                    break
-                last = (cost, violation, gap)
-                iterations += self._config.rti_iterations
-                # Iterated RTI stops once the iterate is usable, or when the collision
-                # violation stops shrinking (an infeasible QP will not recover).
-                if (violation <= tol and gap <= _RTI_GAP_TOL) or violation > 0.9 * previous:
-                    break
-                previous = max(violation, tol)
-        except RuntimeError as exc:
-            return _Attempt(guess, math.nan, iterations, False, f"raised {exc}")
-        if name == "rti":
-            gap_tol = _RTI_GAP_TOL
-        else:
-            stats = self._io.buffers[name].stats()
-            iterations += int(stats.get("iter_count", 0))
-            if not stats.get("success", False):
-                status = stats.get("return_status", stats.get("unified_return_status", "?"))
-                return _Attempt(z, cost, iterations, False, f"not converged ({status})")
-            gap_tol = _CONVERGED_GAP_TOL
-        if not (math.isfinite(cost) and np.all(np.isfinite(z))):
-            return _Attempt(z, cost, iterations, False, "non-finite result")
-        if violation > tol:
-            return _Attempt(z, cost, iterations, False, f"collision constraint {violation:.2g}")
-        if gap > gap_tol:
-            return _Attempt(z, cost, iterations, False, f"dynamics defect {gap:.2g}")
-        return _Attempt(z, cost, iterations, True, "ok")
-
-    def _plan_from_z(self, attempt: _Attempt, name: str, iterations: int, start: float) -> Plan:
+    def _plan_from_z(self, attempt: Attempt, name: str, iterations: int, start: float) -> Plan:
         n = self._config.horizon
         z = attempt.z.reshape(n + 1, NX + NU)
         xs = z[:, :NX]
@@ -924,79 +724,40 @@ class MPCSolver:
         )
 
     def _fallback_plan(self, x0: FloatArray, iterations: int, start: float, reason: str) -> Plan:
-        cfg = self._config
         if self._prev_inputs is not None:
-            inputs = np.vstack([self._prev_inputs[1:], self._prev_inputs[-1:]])
-            states = rollout(self._model, x0, inputs, cfg.dt)
-            violation = collision_violation(
-                states[:, :2],
+            shifted = shifted_plan(
+                self._model,
+                self._config,
+                x0,
+                self._prev_inputs,
                 self._v_hxy,
                 self._v_inv_r2,
                 self._v_hs,
-                speeds=states[:, 3],
-                stop_clearance=cfg.stop_clearance_coefficients,
+                self._stop_violation,
             )
-            if violation <= cfg.constraint_tol:
-                violation = max(violation, self._stop_violation(states[-1]))
-            if violation <= cfg.constraint_tol:
+            if shifted is not None:
                 return self._stored_plan(
-                    states,
-                    inputs,
+                    *shifted,
                     "fallback",
                     iterations,
                     start,
                     f"shifted previous plan ({reason})",
                     "shifted",
                 )
-        states, inputs, turn = self._best_stop(x0)
+        states, inputs, turn = best_stop(
+            self._model, self._config, x0, self._v_hxy, self._v_inv_r2, self._v_hs
+        )
         how = "" if turn == 0.0 else f", turning {'left' if turn > 0 else 'right'}"
         return self._stored_plan(
             states, inputs, "brake", iterations, start, f"braking{how} ({reason})", "brake"
         )
 
-    def _best_stop(self, x0: FloatArray) -> tuple[FloatArray, FloatArray, float]:
-        """The stop at full deceleration that keeps clearest of this tick's predictions.
-
-        Straight, or turning at full or half angular speed to either side while braking (a
-        small set of braking manoeuvres, as in passive-safety planners): the one whose
-        closest approach to a person (or an obstacle plane) while the robot still moves is
-        the largest; straight on a tie. Once at rest, the robot stays.
-        """
-        cfg = self._config
-        n, dt = cfg.horizon, cfg.dt
-        base = brake_inputs(self._model, float(x0[3]), n, cfg.dt)
-        moving = np.abs(x0[3] + np.cumsum(base[:, 0]) * dt) > 1e-9
-        moving = np.concatenate(([True], moving[:-1]))  # the step that reaches rest turns too
-        omega_max = cfg.limits.omega_max
-        last = int(np.count_nonzero(moving)) + 1
-        turns: tuple[float, ...] = (0.0,)  # at rest already: nothing to turn
-        if abs(float(x0[3])) >= 1e-9:
-            turns = (0.0, omega_max, -omega_max, 0.5 * omega_max, -0.5 * omega_max)
-        best: tuple[float, FloatArray, FloatArray, float] = (math.inf, base, base, 0.0)
-        for turn in turns:
-            inputs = base.copy()
-            inputs[:, 1] = np.where(moving, turn, 0.0)
-            states = rollout(self._model, x0, inputs, dt)
-            worst = collision_violation(
-                states[: last + 1, :2],
-                self._v_hxy[: last + 1],
-                self._v_inv_r2[: last + 1],
-                self._v_hs[: last + 1],
-            )
-            if worst < best[0] - 1e-9 or turn == 0.0:
-                best = (worst, states, inputs, turn)
-        return best[1], best[2], best[3]
-
     def _stop_violation(self, last: FloatArray) -> float:
-        """The largest terminal-constraint value at the last state ``(x, y, theta, v)`` of a
-        plan under this tick's parameters (``<= 0``: the stop from there is clear)."""
-        check = self._problem.terminal_check
-        if check is None:
-            return -math.inf
-        x_n = np.array([last[0], last[1], last[2], last[3], 0.0])
+        """The terminal-constraint value at a plan's last state under this tick's parameters."""
         n = self._config.horizon
-        values = np.asarray(check(x_n, self._stages[n - 1], self._stages[n])).reshape(-1)
-        return float(values.max()) if values.size else -math.inf
+        return terminal_violation(
+            self._problem.terminal_check, last, self._stages[n - 1], self._stages[n]
+        )
 
     def _stored_plan(
         self,
@@ -1008,20 +769,12 @@ class MPCSolver:
         message: str,
         solver: str,
     ) -> Plan:
-        n = self._config.horizon
-        dt = self._config.dt
+        if self._config.horizon != inputs.shape[0]:  # pragma: no cover - internal invariant
+            raise SolverError("internal error: plan length mismatch")
         s0 = float(self._p[self._layout.x0][4])
-        advance = states[:-1, 3] * dt + 0.5 * dt * dt * inputs[:, 0]
-        steps = np.concatenate(([0.0], np.cumsum(advance)))
-        progress = s0 + steps
-        z = np.zeros((n + 1, NX + NU))
-        z[:, :4] = states
-        z[:, 4] = progress
-        z[:n, NX:] = inputs
+        z, progress = stored_trajectory(states, inputs, s0, self._config.dt)
         self._prev_z = z
         self._prev_inputs = inputs
-        if n != inputs.shape[0]:  # pragma: no cover - internal invariant
-            raise SolverError("internal error: plan length mismatch")
         return Plan(
             command=Command(a=float(inputs[0, 0]), omega=float(inputs[0, 1])),
             states=states,

@@ -34,7 +34,7 @@ import time
 import weakref
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -42,102 +42,60 @@ from numpy.typing import NDArray
 
 from heyrobot._switch import lowered
 from heyrobot.errors import ConfigError, SolverError
-from heyrobot.mpc._config import MPCConfig
+from heyrobot.mpc._config import MPCConfig, TopologySettings
 from heyrobot.mpc._context import MPCContext, check_context
-from heyrobot.mpc._guidance import (
-    GuidanceCandidate,
-    class_label,
-    guidance_candidates,
-    guidance_states,
-    winding_angles,
-)
+from heyrobot.mpc._guidance import GuidanceCandidate, class_label, guidance_candidates
+from heyrobot.mpc._guided import GuidedSolver, Slot, assign_slots, guided_context
 from heyrobot.mpc._path import Polyline
-from heyrobot.mpc._solver import MPCSolver, Plan, state_is_usable, state_vector
-from heyrobot.robots import RobotState
+from heyrobot.mpc._plan import Plan, state_is_usable, state_vector
+from heyrobot.mpc._planner import GuidedWarmStart, Planner, WarmStart, frozen_copy
+from heyrobot.mpc._ranking import CandidateResult, TopologyChoice, rank_candidates, sides_of
+from heyrobot.mpc._solver import MPCSolver
+from heyrobot.state import RobotState
 
 if TYPE_CHECKING:
     from heyrobot.costs import Behavior, CompiledCost, CostLimits, CostSpec
 
-__all__ = ["CandidateResult", "TopologyChoice", "TopologyPlanner", "make_planner"]
+__all__ = [
+    "CandidateResult",
+    "TopologyChoice",
+    "TopologyPlanner",
+    "TopologySettings",
+    "make_planner",
+]
 
 logger = logging.getLogger(__name__)
 
 FloatArray = NDArray[np.float64]
 
-_NX = 5
-"""States of the MPC's decision vector per stage (x, y, theta, v, s)."""
 _PARALLEL_FROM = 3
 """Solves per tick from which they are spread over the worker threads."""
 
 
-@dataclass(frozen=True, kw_only=True)
-class CandidateResult:
-    """One optimisation of a tick."""
-
-    label: str
-    """The class name (see :func:`~heyrobot.mpc._guidance.class_label`, e.g. ``"0L.3R"``);
-    ``"unguided"`` for the unguided MPC (``"unguided (no way through)"`` when it heads for
-    a combination of sides the guidance found infeasible)."""
-    guided: bool
-    """Whether the candidate was guided (else the unguided MPC)."""
-    status: str
-    """The plan's status (``"optimal"``, ``"fallback"`` or ``"brake"``)."""
-    cost: float
-    """The plan's objective (``nan`` unless optimal)."""
-    score: float
-    """The selection score: the cost, lowered by the consistency bonus for the class
-    executed last tick (``inf`` unless optimal)."""
-    plan: Plan
-    """The candidate's plan."""
-
-
-@dataclass(frozen=True, kw_only=True)
-class TopologyChoice:
-    """What :meth:`TopologyPlanner.solve` compared and chose at the last tick."""
-
-    label: str
-    """The executed class: a guided candidate's label, or ``"unguided"`` followed by the
-    sides the unguided plan passes the people on (e.g. ``"unguided (2L.1L)"``) when the
-    unguided MPC won or nothing was optimal."""
-    sides: tuple[tuple[int, int], ...]
-    """``(person index, side)`` pairs of the executed plan (``+1`` left, ``-1`` right) for
-    the people the classes were built from."""
-    chosen: int
-    """Index into :attr:`candidates` of the executed plan."""
-    n_feasible: int
-    """Number of optimal candidates."""
-    candidates: tuple[CandidateResult, ...]
-    """Every optimisation of the tick; index 0 is the unguided MPC."""
-
-
-class _GuidedSolver(MPCSolver):
-    """An :class:`MPCSolver` that starts a tick from a guidance trajectory on request.
-
-    A warm tick takes at most two RTI steps (the single solver up to five): a guided
-    candidate that needs more is rarely the one executed, and five of them per tick would
-    add up."""
-
-    _warm_rti_iterations = 2
-
-    def set_guidance(self, z: FloatArray) -> None:
-        """Start the next tick from ``z`` ``(N + 1, NX + NU)`` instead of the warm start.
-
-        The solver is treated as cold (iterated RTI from the guess): the guess lies in
-        another class than the previous solution.
-        """
-        self.reset_warm_start()
-        self.set_initial_guess(z[:, :4], z[:-1, _NX:])
-
-
-@dataclass
-class _Slot:
-    solver: _GuidedSolver
-    sides: dict[int, int] | None = None
-    """The class the slot's warm start is in (``None``: no usable warm start)."""
-
-
 def _shutdown(pool: ThreadPoolExecutor) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _settings(
+    settings: TopologySettings | None, overrides: dict[str, float | None]
+) -> TopologySettings:
+    """``settings`` (or the defaults) with the fields named in ``overrides`` replaced.
+
+    Raises:
+        ConfigError: For a name that is not a field, or an invalid value.
+    """
+    base = TopologySettings() if settings is None else settings
+    if not isinstance(base, TopologySettings):
+        raise ConfigError(f"settings must be a TopologySettings, got {type(base).__name__}")
+    if not overrides:
+        return base
+    unknown = sorted(set(overrides) - set(TopologySettings.__dataclass_fields__))
+    if unknown:
+        raise ConfigError(
+            f"unknown TopologyPlanner option(s) {', '.join(unknown)}; the options are the "
+            "fields of TopologySettings"
+        )
+    return replace(base, **overrides)  # type: ignore[arg-type]
 
 
 class TopologyPlanner:
@@ -145,33 +103,15 @@ class TopologyPlanner:
 
     Args:
         config: Problem size, robot geometry and solvers, as for the single solver. The
-            unguided MPC uses it as it is; the guided ones get ``class_rows`` extra halfspace
-            rows per stage for their class constraints and no converging fallback (a guided
-            candidate that fails is simply not chosen).
+            unguided MPC uses it as it is; the guided ones get ``settings.class_rows`` extra
+            halfspace rows per stage for their class constraints and no converging fallback
+            (a guided candidate that fails is simply not chosen).
         cost_spec: The cost to minimise.
-        n_guided: Number of guided MPCs G (0 makes this the single solver plus overhead).
+        settings: The planner's options (number of guided MPCs, threads, ranking); the
+            defaults of :class:`TopologySettings` if omitted.
         cost_limits: Bounds of the built-in cost parameters (as for ``MPCSolver``).
-        class_rows: Number of people (nearest first) whose class is enforced with
-            halfspaces; the guided solvers get this many extra rows.
-        max_humans: At most this many people define the classes (``2^M`` examined).
-        consistency_bonus: Fraction of its cost that the class executed at the previous
-            tick is credited when comparing candidates.
-        workers: Threads that solve candidates (the calling thread is one of them); by
-            default the number of CPUs, at most ``n_guided + 1``.
-        guidance_margin: Extra clearance the guidance keeps from people [m].
-        avoid_dead_ends: Rank the unguided plan after every other optimal candidate when
-            it passes the people in a combination for which the guidance found no feasible
-            way (it heads into a squeeze the horizon does not reach yet, e.g. between people
-            walking abreast). This trusts the predictions beyond the horizon: it helps
-            against groups that keep walking, and costs time among people who make way.
-        overlap_guidance: With worker threads, compute the guidance while a worker already
-            solves the unguided MPC. Off by default: the hand-over costs more than it saves
-            (closed-loop median step 2.25 ms against 1.86 ms here); the guidance then runs
-            first and the threads are only used from three solves per tick.
-        switch_interval: While candidates are solved in parallel, the interpreter's thread
-            switch interval (``sys.setswitchinterval``, process-wide) is lowered to this
-            [s] and restored afterwards, so a thread whose solver finished gets the GIL
-            back at once instead of after up to 5 ms; ``None`` leaves it alone.
+        **overrides: Fields of :class:`TopologySettings` by name, replacing those of
+            ``settings`` (a shorthand: ``TopologyPlanner(config, spec, n_guided=2)``).
 
     Raises:
         ConfigError: For invalid options.
@@ -184,78 +124,36 @@ class TopologyPlanner:
         config: MPCConfig,
         cost_spec: CostSpec,
         *,
-        n_guided: int = 4,
+        settings: TopologySettings | None = None,
         cost_limits: CostLimits | None = None,
-        class_rows: int = 2,
-        max_humans: int = 5,
-        consistency_bonus: float = 0.1,
-        workers: int | None = None,
-        guidance_margin: float = 0.1,
-        switch_interval: float | None = 2e-4,
-        avoid_dead_ends: bool = True,
-        overlap_guidance: bool = False,
+        **overrides: float | None,
     ) -> None:
         from heyrobot.costs import CostLimits, compile_cost
 
         start = time.perf_counter()
         if not isinstance(config, MPCConfig):
             raise SolverError(f"config must be an MPCConfig, got {type(config).__name__}")
-        for name, value, low in (
-            ("n_guided", n_guided, 0),
-            ("class_rows", class_rows, 0),
-            ("max_humans", max_humans, 1),
-        ):
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
-        if max_humans > 8:
-            raise ConfigError(f"max_humans above 8 examines too many classes, got {max_humans}")
-        if not (math.isfinite(consistency_bonus) and 0.0 <= consistency_bonus < 1.0):
-            raise ConfigError(f"consistency_bonus must be in [0, 1), got {consistency_bonus!r}")
-        if not (math.isfinite(guidance_margin) and guidance_margin >= 0.0):
-            raise ConfigError(f"guidance_margin must be >= 0, got {guidance_margin!r}")
-        if workers is not None and (not isinstance(workers, int) or workers < 1):
-            raise ConfigError(f"workers must be a positive integer or None, got {workers!r}")
-        self._options = {
-            "n_guided": n_guided,
-            "class_rows": class_rows,
-            "max_humans": max_humans,
-            "consistency_bonus": consistency_bonus,
-            "workers": workers,
-            "guidance_margin": guidance_margin,
-            "switch_interval": switch_interval,
-            "avoid_dead_ends": avoid_dead_ends,
-            "overlap_guidance": overlap_guidance,
-        }
+        settings = _settings(settings, overrides)
+        self._settings = settings
         self._config = config
-        self._n_guided = n_guided
-        self._class_rows = class_rows
-        self._max_humans = max_humans
-        self._bonus = consistency_bonus
-        self._margin = guidance_margin
-        if switch_interval is not None and not (
-            math.isfinite(switch_interval) and switch_interval > 0.0
-        ):
-            raise ConfigError(f"switch_interval must be positive or None, got {switch_interval!r}")
-        self._switch_interval = switch_interval
-        self._avoid_dead_ends = bool(avoid_dead_ends)
-        self._overlap = bool(overlap_guidance)
         self._last_states: FloatArray | None = None
         limits = cost_limits if cost_limits is not None else CostLimits.from_unicycle(config.limits)
         self._cost_limits = limits
         compiled = compile_cost(cost_spec, n_humans=config.n_humans, limits=limits)
         self._unguided = MPCSolver.from_compiled(config, compiled)
         guided_config = replace(
-            config, n_halfspaces=config.n_halfspaces + class_rows, fallback_solver=None
+            config, n_halfspaces=config.n_halfspaces + settings.class_rows, fallback_solver=None
         )
         self._guided_config = guided_config
-        self._slots: list[_Slot] = []
-        for _ in range(n_guided):
-            solver = _GuidedSolver.from_compiled(guided_config, compiled)
-            if not isinstance(solver, _GuidedSolver):  # pragma: no cover - invariant
+        self._slots: list[Slot] = []
+        for _ in range(settings.n_guided):
+            solver = GuidedSolver.from_compiled(guided_config, compiled)
+            if not isinstance(solver, GuidedSolver):  # pragma: no cover - invariant
                 raise SolverError("internal error: guided solver of the wrong type")
-            self._slots.append(_Slot(solver=solver))
+            self._slots.append(Slot(solver=solver))
+        workers = settings.workers
         n_workers = workers if workers is not None else (os.cpu_count() or 1)
-        self._n_workers = max(1, min(n_workers, n_guided + 1))
+        self._n_workers = max(1, min(n_workers, settings.n_guided + 1))
         self._pool: ThreadPoolExecutor | None = None
         if self._n_workers > 1:
             self._pool = ThreadPoolExecutor(
@@ -270,7 +168,9 @@ class TopologyPlanner:
         self.build_time_s = time.perf_counter() - start
         """Time it took to compile the cost and build all solvers [s]."""
         logger.debug(
-            "built T-MPC with %d guided solvers in %.1f ms", n_guided, 1e3 * self.build_time_s
+            "built T-MPC with %d guided solvers in %.1f ms",
+            settings.n_guided,
+            1e3 * self.build_time_s,
         )
 
     # ---- the MPCSolver surface ------------------------------------------------------------
@@ -285,9 +185,14 @@ class TopologyPlanner:
         return self._unguided.cost
 
     @property
+    def settings(self) -> TopologySettings:
+        """The planner's options."""
+        return self._settings
+
+    @property
     def n_guided(self) -> int:
         """Number of guided MPCs."""
-        return self._n_guided
+        return self._settings.n_guided
 
     @property
     def workers(self) -> int:
@@ -300,13 +205,10 @@ class TopologyPlanner:
         return self._last_choice
 
     def rebuild(self, cost_spec: CostSpec) -> TopologyPlanner:
-        """A new planner with the same configuration and options for another cost; it takes
-        over this planner's warm starts (see :meth:`copy_warm_start_from`)."""
+        """A new planner with the same configuration and settings for another cost; it
+        takes over this planner's warm starts (see :meth:`copy_warm_start_from`)."""
         planner = TopologyPlanner(
-            self._config,
-            cost_spec,
-            cost_limits=self._cost_limits,
-            **self._options,  # type: ignore[arg-type]
+            self._config, cost_spec, settings=self._settings, cost_limits=self._cost_limits
         )
         planner.copy_warm_start_from(self)
         return planner
@@ -316,21 +218,53 @@ class TopologyPlanner:
         """The unguided solver (T-MPC++'s extra candidate); it carries the failure contract."""
         return self._unguided
 
-    def copy_warm_start_from(self, other: MPCSolver | TopologyPlanner) -> None:
-        """Take over another planner's (or single solver's) warm start."""
-        if isinstance(other, TopologyPlanner):
-            self._unguided.copy_warm_start_from(other._unguided)
-            for mine, theirs in zip(self._slots, other._slots, strict=False):
-                mine.solver.copy_warm_start_from(theirs.solver)
-                mine.sides = None if theirs.sides is None else dict(theirs.sides)
-            self._last_sides = None if other._last_sides is None else dict(other._last_sides)
-            self._last_states = other._last_states
-        else:
-            self._unguided.copy_warm_start_from(other)
+    def warm_start(self) -> WarmStart:
+        """The warm start as a plain value: the unguided MPC's (the top-level fields, what
+        a single solver continues from), every guided solver's and the executed class."""
+        unguided = self._unguided.warm_start()
+        return replace(
+            unguided,
+            guided=tuple(
+                GuidedWarmStart(
+                    solver=slot.solver.warm_start(),
+                    sides=None if slot.sides is None else tuple(slot.sides.items()),
+                )
+                for slot in self._slots
+            ),
+            last_sides=None if self._last_sides is None else tuple(self._last_sides.items()),
+            last_states=frozen_copy(self._last_states),
+        )
+
+    def set_warm_start(self, warm_start: WarmStart) -> None:
+        """Continue from ``warm_start``, of another planner or a single solver.
+
+        The unguided MPC takes its top-level fields (same horizon needed, else ignored).
+        From a topology-guided planner, the guided solvers take theirs slot by slot, with
+        their classes and the class executed last; from a single solver, the guided
+        solvers keep their own warm starts but no class.
+
+        Raises:
+            SolverError: If ``warm_start`` is not a :class:`WarmStart`.
+        """
+        self._unguided.set_warm_start(warm_start)
+        guided = warm_start.guided
+        if guided is None:
             for slot in self._slots:
                 slot.sides = None
             self._last_sides = None
             self._last_states = None
+            return
+        for mine, theirs in zip(self._slots, guided, strict=False):
+            mine.solver.set_warm_start(theirs.solver)
+            mine.sides = None if theirs.sides is None else dict(theirs.sides)
+        last = warm_start.last_sides
+        self._last_sides = None if last is None else dict(last)
+        self._last_states = warm_start.last_states
+
+    def copy_warm_start_from(self, other: Planner) -> None:
+        """Take over another planner's (or single solver's) warm start; the same as
+        ``set_warm_start(other.warm_start())``."""
+        self.set_warm_start(other.warm_start())
 
     def reset_warm_start(self) -> None:
         """Forget every previous plan and class; the next tick starts cold."""
@@ -384,22 +318,48 @@ class TopologyPlanner:
         if not state_is_usable(x0):
             return self._blind_brake(x0, context, behavior, start)
         job_sides: list[dict[int, int] | None] = [None]
-        prepared: list[tuple[list[GuidanceCandidate], list[tuple[_Slot, GuidanceCandidate]]]] = []
+        prepared: list[tuple[list[GuidanceCandidate], list[tuple[Slot, GuidanceCandidate]]]] = []
 
         def prepare() -> list[tuple[MPCSolver, MPCContext]]:
             found = self._candidates(x0, context, behavior) if self._slots else []
-            pairs = self._assign(found, x0, context.humans)
+            pairs = assign_slots(
+                self._slots,
+                found,
+                x0,
+                context.humans,
+                last_sides=self._last_sides,
+                last_states=self._last_states,
+                config=self._guided_config,
+            )
             prepared.append((found, pairs))
             extra: list[tuple[MPCSolver, MPCContext]] = []
             for slot, candidate in pairs:
-                extra.append((slot.solver, self._guided_context(context, candidate, x0)))
+                guided = guided_context(
+                    self._config,
+                    context,
+                    candidate,
+                    x0,
+                    class_rows=self._settings.class_rows,
+                    clearances=self._clearances(context),
+                    margin=self._settings.guidance_margin,
+                )
+                extra.append((slot.solver, guided))
                 job_sides.append(dict(zip(candidate.humans, candidate.sides, strict=True)))
             return extra
 
         plans = self._run(x0, context, behavior, prepare)
         candidates, used = prepared[0]
         considered = candidates[0].humans if candidates else ()
-        chosen, results = self._select(plans, job_sides, used, candidates, context)
+        chosen, results = rank_candidates(
+            plans,
+            job_sides,
+            [candidate.label for _, candidate in used],
+            candidates,
+            context.humans,
+            last_sides=self._last_sides,
+            bonus=self._settings.consistency_bonus,
+            avoid_dead_ends=self._settings.avoid_dead_ends,
+        )
         for (slot, _), plan in zip(used, plans[1:], strict=True):
             if plan.status != "optimal":
                 slot.sides = None  # its warm start is not in the class any more
@@ -412,7 +372,9 @@ class TopologyPlanner:
             # The unguided MPC continues from the executed plan (and its fallback, should
             # every candidate fail next tick, shifts the executed plan).
             self._unguided.copy_warm_start_from(used[chosen - 1][0].solver)
-        sides = job_sides[chosen] if chosen > 0 else self._sides_of(best, considered, context)
+        sides = (
+            job_sides[chosen] if chosen > 0 else sides_of(best.states, considered, context.humans)
+        )
         self._last_sides = sides if best.status == "optimal" else None
         self._last_states = np.asarray(best.states)
         self._s_hint = float(best.progress[1]) if best.progress.shape[0] > 1 else None
@@ -487,7 +449,9 @@ class TopologyPlanner:
         radii = (
             np.full(count, cfg.human_radius) if context.human_radii is None else context.human_radii
         )
-        clear: FloatArray = cfg.robot_radius + cfg.safety_margin + self._margin + radii
+        clear: FloatArray = (
+            cfg.robot_radius + cfg.safety_margin + self._settings.guidance_margin + radii
+        )
         return clear
 
     def _candidates(
@@ -513,113 +477,7 @@ class TopologyPlanner:
             a_max=0.5 * lim.a_max,
             halfspaces=context.halfspaces,
             wall_clearance=cfg.wall_clearance,
-            max_humans=self._max_humans,
-        )
-
-    def _warm_sides(self, considered: tuple[int, ...], humans: FloatArray) -> dict[int, int] | None:
-        """Passing sides of the executed plan shifted by one stage (the unguided MPC's warm
-        start) w.r.t. this tick's predictions; ``None`` without a previous plan."""
-        states = self._last_states
-        if states is None or states.shape[0] != humans.shape[0]:
-            return None
-        if not considered:
-            return {}
-        warm = np.vstack([states[1:, :2], states[-1:, :2]])
-        idx = list(considered)
-        w = winding_angles(warm, humans[:, idx])
-        return {j: (1 if a < 0 else -1) for j, a in zip(idx, w, strict=True) if abs(a) > 0.3}
-
-    def _assign(
-        self, candidates: list[GuidanceCandidate], x0: FloatArray, humans: FloatArray
-    ) -> list[tuple[_Slot, GuidanceCandidate]]:
-        """Give the G best classes a solver each: the class executed last tick first, slots
-        that stayed in their class keep their warm start, the others start from guidance."""
-        if not candidates:
-            return []
-        last = self._last_sides
-        order = list(candidates)
-        warm = self._warm_sides(candidates[0].humans, humans)
-        if warm is not None:
-            # The unguided MPC continues from the executed plan: a class that plan is
-            # already in needs no guided solver of its own.
-            order = [
-                c
-                for c in order
-                if not all(warm.get(j) == s for j, s in zip(c.humans, c.sides, strict=True))
-            ]
-        if last is not None:
-            order.sort(key=lambda c: not _consistent(c, last))
-        chosen = order[: len(self._slots)]
-        free = list(self._slots)
-        pairs: list[tuple[_Slot, GuidanceCandidate]] = []
-        fresh: list[GuidanceCandidate] = []
-        for candidate in chosen:
-            sides = dict(zip(candidate.humans, candidate.sides, strict=True))
-            keep = next((s for s in free if s.sides is not None and s.sides == sides), None)
-            if keep is None:
-                fresh.append(candidate)
-            else:
-                free.remove(keep)
-                pairs.append((keep, candidate))
-        cfg = self._guided_config
-        lim = cfg.limits
-        for candidate, slot in zip(fresh, free, strict=False):
-            z = guidance_states(
-                candidate,
-                x0,
-                dt=cfg.dt,
-                a_bounds=(lim.a_min, lim.a_max),
-                omega_max=lim.omega_max,
-                v_bounds=(lim.v_min, lim.v_max),
-            )
-            slot.solver.set_guidance(z)
-            slot.sides = dict(zip(candidate.humans, candidate.sides, strict=True))
-            pairs.append((slot, candidate))
-        return pairs
-
-    def _guided_context(
-        self, context: MPCContext, candidate: GuidanceCandidate, x0: FloatArray
-    ) -> MPCContext:
-        """The context with the class's halfspaces appended to the corridor rows."""
-        cfg = self._config
-        n1 = cfg.horizon + 1
-        k_rows = self._class_rows
-        corridor = context.halfspaces
-        h_rows = 0 if corridor is None else corridor.shape[1]
-        merged = np.empty((n1, h_rows + k_rows, 3))
-        if corridor is not None:
-            merged[:, :h_rows] = corridor
-        merged[:, h_rows:] = (0.0, 0.0, 1e3)  # trivially satisfied padding
-        idx = list(candidate.humans[:k_rows])
-        if idx:
-            radii = self._clearances(context)[idx] - (
-                cfg.robot_radius + cfg.safety_margin + self._margin
-            )
-            full = cfg.wall_clearance
-            h = context.humans[:, idx]  # (S, r, 2)
-            d = h - candidate.positions[:, None, :]
-            dist = np.sqrt(np.einsum("srj,srj->sr", d, d))
-            # Only where the guidance is near the person: far away the tangent is irrelevant.
-            use = (dist > 1e-6) & (dist < radii + full + 2.0)
-            use[0] = False
-            a = d / np.maximum(dist, 1e-6)[..., None]
-            b = np.einsum("srj,srj->sr", a, h) - radii
-            # A plane the robot is already within its clearance of (or beyond) would make
-            # the problem infeasible at the first stages, or the solver relax the corridor
-            # and try an escape manoeuvre: such a row is moved out to just the clearance
-            # from the robot (the disc constraint still keeps the person clear).
-            a_x0 = a @ x0[:2]
-            b = np.where(b - a_x0 < full + 1e-3, a_x0 + full + 2e-3, b)
-            rows = merged[:, h_rows : h_rows + len(idx)]
-            rows[..., 0:2] = np.where(use[..., None], a, 0.0)
-            rows[..., 2] = np.where(use, b, 1e3)
-        return MPCContext(
-            humans=context.humans,
-            human_radii=context.human_radii,
-            halfspaces=merged,
-            path=context.path,
-            goal=context.goal,
-            followed=context.followed,
+            max_humans=self._settings.max_humans,
         )
 
     # ---- solving and choosing -------------------------------------------------------------
@@ -657,7 +515,7 @@ class TopologyPlanner:
                 work(i)
 
         pool = self._pool
-        early = pool is not None and self._overlap
+        early = pool is not None and self._settings.overlap_guidance
         if not early:
             jobs.extend(prepare())
         if pool is None or (not early and len(jobs) < _PARALLEL_FROM):
@@ -666,7 +524,7 @@ class TopologyPlanner:
         else:
             # A thread whose solver returned waits for the GIL until the thread running
             # Python code hands it over, by default every 5 ms (longer than a solve).
-            with lowered(self._switch_interval):
+            with lowered(self._settings.switch_interval):
                 pending.put(0)
                 n_threads = self._n_workers - 1 if early else min(self._n_workers, len(jobs)) - 1
                 futures = [pool.submit(worker) for _ in range(n_threads)]
@@ -706,80 +564,6 @@ class TopologyPlanner:
             plans.append(replace(first, status="brake", cost=math.nan))
         return plans
 
-    def _select(
-        self,
-        plans: list[Plan],
-        job_sides: list[dict[int, int] | None],
-        used: list[tuple[_Slot, GuidanceCandidate]],
-        candidates: list[GuidanceCandidate],
-        context: MPCContext,
-    ) -> tuple[int, list[CandidateResult]]:
-        last = self._last_sides
-        considered = candidates[0].humans if candidates else ()
-        results: list[CandidateResult] = []
-        best, best_key = 0, (1, math.inf)
-        for i, plan in enumerate(plans):
-            sides = job_sides[i]
-            dead_end = False
-            if i == 0:
-                label = "unguided"
-                if plan.status == "optimal" and considered:
-                    sides = self._sides_of(plan, considered, context)
-                    # A plan heading for a class the guidance found no way through (between
-                    # people walking abreast, say) only looks cheap because the horizon ends
-                    # before the squeeze.
-                    dead_end = (
-                        self._avoid_dead_ends
-                        and bool(sides)
-                        and not any(
-                            all(c.side_of(j) in (0, side) for j, side in sides.items())
-                            for c in candidates
-                        )
-                    )
-                    if dead_end:
-                        label = "unguided (no way through)"
-            else:
-                label = used[i - 1][1].label
-            score = math.inf
-            if plan.status == "optimal" and math.isfinite(plan.cost):
-                score = plan.cost
-                if last is not None and sides is not None and _same_class(sides, last):
-                    score -= self._bonus * abs(plan.cost)
-            results.append(
-                CandidateResult(
-                    label=label,
-                    guided=i > 0,
-                    status=plan.status,
-                    cost=plan.cost if plan.status == "optimal" else math.nan,
-                    score=score,
-                    plan=plan,
-                )
-            )
-            key = (int(dead_end), score)
-            if key < best_key:
-                best, best_key = i, key
-        return best, results
-
-    def _sides_of(
-        self, plan: Plan, considered: tuple[int, ...], context: MPCContext
-    ) -> dict[int, int]:
-        """Passing sides of a plan w.r.t. the considered people (undecided ones left out)."""
-        if not considered:
-            return {}
-        idx = list(considered)
-        w = winding_angles(plan.states[:, :2], context.humans[:, idx])
-        return {j: (1 if a < 0 else -1) for j, a in zip(idx, w, strict=True) if abs(a) > 0.3}
-
-
-def _same_class(a: dict[int, int], b: dict[int, int]) -> bool:
-    """Whether two classes agree on every person both decide."""
-    common = a.keys() & b.keys()
-    return bool(common) and all(a[j] == b[j] for j in common)
-
-
-def _consistent(candidate: GuidanceCandidate, last: dict[int, int]) -> bool:
-    return _same_class(dict(zip(candidate.humans, candidate.sides, strict=True)), last)
-
 
 def make_planner(
     config: MPCConfig,
@@ -787,16 +571,18 @@ def make_planner(
     *,
     planner: str | None = None,
     cost_limits: CostLimits | None = None,
-    **options: object,
+    settings: TopologySettings | None = None,
 ) -> MPCSolver | TopologyPlanner:
     """The planner ``config.planner`` names: the single MPC or the topology-guided one.
+
+    Both implement :class:`~heyrobot.mpc.Planner`.
 
     Args:
         config: The MPC configuration.
         cost_spec: The cost to minimise.
         planner: Overrides ``config.planner`` (``"single"`` or ``"tmpc"``).
         cost_limits: Bounds of the built-in cost parameters.
-        **options: Keyword options of :class:`TopologyPlanner` (ignored for ``"single"``).
+        settings: Options of the topology-guided planner (ignored for ``"single"``).
 
     Raises:
         ConfigError: For an unknown planner name.
@@ -805,10 +591,5 @@ def make_planner(
     if name == "single":
         return MPCSolver(config, cost_spec, cost_limits=cost_limits)
     if name == "tmpc":
-        return TopologyPlanner(
-            config,
-            cost_spec,
-            cost_limits=cost_limits,
-            **options,  # type: ignore[arg-type]
-        )
+        return TopologyPlanner(config, cost_spec, settings=settings, cost_limits=cost_limits)
     raise ConfigError(f"planner must be 'single' or 'tmpc', got {name!r}")

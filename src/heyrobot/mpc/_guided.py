@@ -1,0 +1,182 @@
+"""The guided candidates of the topology-guided planner.
+
+A guided candidate is an :class:`~heyrobot.mpc.MPCSolver` (:class:`GuidedSolver`) that starts
+from the guidance trajectory of its homotopy class, or continues from its own previous
+solution while it stays in the class, and is kept in the class by one separating halfspace
+per person and stage (:func:`guided_context`). :func:`assign_slots` gives the best classes a
+solver each.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heyrobot.mpc._config import MPCConfig
+from heyrobot.mpc._context import MPCContext
+from heyrobot.mpc._guidance import GuidanceCandidate, guidance_states
+from heyrobot.mpc._problem import NX
+from heyrobot.mpc._ranking import consistent, warm_sides
+from heyrobot.mpc._solver import MPCSolver
+
+__all__ = ["GuidedSolver", "Slot", "assign_slots", "guided_context"]
+
+FloatArray = NDArray[np.float64]
+
+
+class GuidedSolver(MPCSolver):
+    """An :class:`MPCSolver` that starts a tick from a guidance trajectory on request.
+
+    A warm tick takes at most two RTI steps (the single solver up to five): a guided
+    candidate that needs more is rarely the one executed, and five of them per tick would
+    add up."""
+
+    _warm_rti_iterations = 2
+
+    def set_guidance(self, z: FloatArray) -> None:
+        """Start the next tick from ``z`` ``(N + 1, NX + NU)`` instead of the warm start.
+
+        The solver is treated as cold (iterated RTI from the guess): the guess lies in
+        another class than the previous solution.
+        """
+        self.reset_warm_start()
+        self.set_initial_guess(z[:, :4], z[:-1, NX:])
+
+
+@dataclass
+class Slot:
+    """A guided solver and the class its warm start is in."""
+
+    solver: GuidedSolver
+    sides: dict[int, int] | None = None
+    """The class the slot's warm start is in (``None``: no usable warm start)."""
+
+
+def assign_slots(
+    slots: list[Slot],
+    candidates: list[GuidanceCandidate],
+    x0: FloatArray,
+    humans: FloatArray,
+    *,
+    last_sides: dict[int, int] | None,
+    last_states: FloatArray | None,
+    config: MPCConfig,
+) -> list[tuple[Slot, GuidanceCandidate]]:
+    """Give the best classes a solver each: the class executed last tick first, slots
+    that stayed in their class keep their warm start, the others start from guidance.
+
+    Args:
+        slots: The guided solvers.
+        candidates: The feasible guidance candidates, best first.
+        x0: The current state ``(x, y, theta, v)``.
+        humans: This tick's predictions ``(N + 1, n, 2)``.
+        last_sides: The class executed at the previous tick, if any.
+        last_states: The executed plan's states, if any (the unguided MPC continues from
+            it, so its class needs no guided solver).
+        config: The guided solvers' configuration.
+    """
+    if not candidates:
+        return []
+    order = list(candidates)
+    warm = warm_sides(last_states, candidates[0].humans, humans)
+    if warm is not None:
+        # The unguided MPC continues from the executed plan: a class that plan is
+        # already in needs no guided solver of its own.
+        order = [
+            c
+            for c in order
+            if not all(warm.get(j) == s for j, s in zip(c.humans, c.sides, strict=True))
+        ]
+    if last_sides is not None:
+        last = last_sides
+        order.sort(key=lambda c: not consistent(c, last))
+    chosen = order[: len(slots)]
+    free = list(slots)
+    pairs: list[tuple[Slot, GuidanceCandidate]] = []
+    fresh: list[GuidanceCandidate] = []
+    for candidate in chosen:
+        sides = dict(zip(candidate.humans, candidate.sides, strict=True))
+        keep = next((s for s in free if s.sides is not None and s.sides == sides), None)
+        if keep is None:
+            fresh.append(candidate)
+        else:
+            free.remove(keep)
+            pairs.append((keep, candidate))
+    lim = config.limits
+    for candidate, slot in zip(fresh, free, strict=False):
+        z = guidance_states(
+            candidate,
+            x0,
+            dt=config.dt,
+            a_bounds=(lim.a_min, lim.a_max),
+            omega_max=lim.omega_max,
+            v_bounds=(lim.v_min, lim.v_max),
+        )
+        slot.solver.set_guidance(z)
+        slot.sides = dict(zip(candidate.humans, candidate.sides, strict=True))
+        pairs.append((slot, candidate))
+    return pairs
+
+
+def guided_context(
+    config: MPCConfig,
+    context: MPCContext,
+    candidate: GuidanceCandidate,
+    x0: FloatArray,
+    *,
+    class_rows: int,
+    clearances: FloatArray,
+    margin: float,
+) -> MPCContext:
+    """The context with the class's halfspaces appended to the corridor rows.
+
+    Args:
+        config: The planner's configuration (the unguided MPC's).
+        context: This tick's context.
+        candidate: The class to keep the plan in.
+        x0: The current state.
+        class_rows: Rows appended per stage (the nearest people of the class get one each).
+        clearances: The guidance's clearance per person (``robot_radius + safety_margin +
+            margin + human radius``).
+        margin: The guidance's extra clearance from people.
+    """
+    cfg = config
+    n1 = cfg.horizon + 1
+    k_rows = class_rows
+    corridor = context.halfspaces
+    h_rows = 0 if corridor is None else corridor.shape[1]
+    merged = np.empty((n1, h_rows + k_rows, 3))
+    if corridor is not None:
+        merged[:, :h_rows] = corridor
+    merged[:, h_rows:] = (0.0, 0.0, 1e3)  # trivially satisfied padding
+    idx = list(candidate.humans[:k_rows])
+    if idx:
+        radii = clearances[idx] - (cfg.robot_radius + cfg.safety_margin + margin)
+        full = cfg.wall_clearance
+        h = context.humans[:, idx]  # (S, r, 2)
+        d = h - candidate.positions[:, None, :]
+        dist = np.sqrt(np.einsum("srj,srj->sr", d, d))
+        # Only where the guidance is near the person: far away the tangent is irrelevant.
+        use = (dist > 1e-6) & (dist < radii + full + 2.0)
+        use[0] = False
+        a = d / np.maximum(dist, 1e-6)[..., None]
+        b = np.einsum("srj,srj->sr", a, h) - radii
+        # A plane the robot is already within its clearance of (or beyond) would make
+        # the problem infeasible at the first stages, or the solver relax the corridor
+        # and try an escape manoeuvre: such a row is moved out to just the clearance
+        # from the robot (the disc constraint still keeps the person clear).
+        a_x0 = a @ x0[:2]
+        b = np.where(b - a_x0 < full + 1e-3, a_x0 + full + 2e-3, b)
+        rows = merged[:, h_rows : h_rows + len(idx)]
+        rows[..., 0:2] = np.where(use[..., None], a, 0.0)
+        rows[..., 2] = np.where(use, b, 1e3)
+    return MPCContext(
+        humans=context.humans,
+        human_radii=context.human_radii,
+        halfspaces=merged,
+        path=context.path,
+        goal=context.goal,
+        followed=context.followed,
+    )
