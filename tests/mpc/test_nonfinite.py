@@ -26,7 +26,7 @@ from heyrobot.costs import (
 )
 from heyrobot.errors import ConfigError, SolverError
 from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver, TopologyPlanner
-from heyrobot.robots import RobotState
+from heyrobot.state import RobotState
 
 N = 15
 CONFIG = MPCConfig(horizon=N, n_humans=2, n_halfspaces=4)
@@ -39,7 +39,7 @@ _PRELUDE = textwrap.dedent(
     import numpy as np
     from heyrobot.costs import Behavior, CostSpec, custom_term, template_term
     from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver
-    from heyrobot.robots import RobotState
+    from heyrobot.state import RobotState
 
     N = 15
     rows = []

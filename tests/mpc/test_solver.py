@@ -13,7 +13,7 @@ from heyrobot.dynamics import UnicycleModel
 from heyrobot.errors import ConfigError, SolverError
 from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver
 from heyrobot.mpc._safety import brake_inputs, rollout
-from heyrobot.robots import RobotState
+from heyrobot.state import RobotState
 
 from .conftest import CONFIG, closed_loop
 
