@@ -16,6 +16,7 @@ from heyrobot.errors import CostSpecError, SolverError
 from heyrobot.mpc._attempt import COLD_RTI_ITERATIONS, WARM_RTI_ITERATIONS, Attempt, SolverRunner
 from heyrobot.mpc._config import MPCConfig, SolverName
 from heyrobot.mpc._context import MPCContext, check_context
+from heyrobot.mpc._escape import escape_guess, relax_halfspaces
 from heyrobot.mpc._fallback import (
     best_stop,
     blind_stop,
@@ -544,61 +545,14 @@ class MPCSolver:
 
     def _relax_halfspaces(self, x0: FloatArray) -> bool:
         """Relax the clearance of planes the robot is already too close to; True if any."""
-        cfg = self._config
-        hs = self._v_hs
-        if hs.shape[1] == 0 or self._hs_trivial:
+        if self._v_hs.shape[1] == 0 or self._hs_trivial:
             return False
-        full = cfg.wall_clearance
-        b = hs[:, :, 2] + full  # the free-space bound a . p <= b
-        d0 = b - (hs[:, :, 0] * x0[0] + hs[:, :, 1] * x0[1])  # clearance now, per row
-        close = (d0 >= 0.0) & (d0 < full - 1e-6)
-        # Only when the robot is too close to a plane of the next stage (else planes of far
-        # stages, e.g. the back of a box around a seed ahead, would trigger it all the time).
-        if not close[1].any():
-            return False
-        # Never closer to those planes than now (1 mm of slack); later ticks tighten the
-        # bound again as the robot moves away, until the full clearance is back.
-        hs[:, :, 2] = np.where(close, b - (d0 - 1e-3), hs[:, :, 2])
-        return True
+        return relax_halfspaces(self._v_hs, x0, self._config.wall_clearance)
 
     def _escape_guess(self, x0: FloatArray) -> FloatArray:
-        """A guess that turns in place to the free-space side, then drives off.
-
-        Standing still facing an obstacle is a stationary point of the problem (at v = 0
-        the position does not depend on the heading to first order), so solvers started
-        from "stay" stay. The guess turns at full rate towards the reference direction
-        (or straight away from the closest violated plane if that points into it) and then
-        accelerates gently.
-        """
-        cfg = self._config
-        n, dt = cfg.horizon, cfg.dt
-        lim = cfg.limits
-        hs = self._v_hs[1]
-        values = hs[:, 0] * x0[0] + hs[:, 1] * x0[1] - hs[:, 2]
-        worst = int(np.argmax(values))
-        away = math.atan2(-hs[worst, 1], -hs[worst, 0])
-        ref = float(self._v_seg[0, 4])
-        if hs[worst, 0] * math.cos(ref) + hs[worst, 1] * math.sin(ref) < 0.0:
-            away = ref
-        z = self._guess.copy()
-        x, y, th, v = (float(value) for value in x0)
-        s = float(z[0, 4])
-        for k in range(n + 1):
-            z[k, :NX] = (x, y, th, v, s)
-            if k == n:
-                break
-            err = math.remainder(away - th, 2.0 * math.pi)
-            om = max(-lim.omega_max, min(lim.omega_max, err / dt))
-            a = 0.5 * lim.a_max if abs(err) < 0.3 else (max(lim.a_min, -v / dt) if v > 0 else 0.0)
-            z[k, NX:] = (a, om)
-            x += dt * v * math.cos(th)
-            y += dt * v * math.sin(th)
-            s += dt * v
-            th += dt * om
-            v = min(max(v + dt * a, lim.v_min), lim.v_max)
-        z[n, NX:] = z[n - 1, NX:]
-        flat: FloatArray = z.reshape(-1)
-        return flat
+        """A guess that turns to the free-space side, then drives off (see
+        :func:`~heyrobot.mpc._escape.escape_guess`)."""
+        return escape_guess(self._config, x0, self._v_hs[1], float(self._v_seg[0, 4]), self._guess)
 
     def _path_for(self, x0: FloatArray, context: MPCContext) -> tuple[Polyline, bool]:
         """The reference polyline and whether it is the same as at the previous tick."""

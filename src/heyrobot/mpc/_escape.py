@@ -1,0 +1,92 @@
+"""When the robot is already closer to an obstacle plane than its clearance.
+
+After a contact, or when pushed there, no plan can restore the clearance at once: the
+clearance of those planes is lowered to the current one (:func:`relax_halfspaces`), and the
+solvers start from a guess that turns away first (:func:`escape_guess`), because standing
+still facing the obstacle is a stationary point of the problem.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heyrobot.mpc._config import MPCConfig
+from heyrobot.mpc._problem import NX
+
+__all__ = ["escape_guess", "relax_halfspaces"]
+
+FloatArray = NDArray[np.float64]
+
+
+def relax_halfspaces(hs: FloatArray, x0: FloatArray, full: float) -> bool:
+    """Relax, in place, the planes the robot is already too close to; True if any.
+
+    Args:
+        hs: The packed halfspace rows ``(N + 1, H, 3)``, ``a . p <= b - full``.
+        x0: The current state.
+        full: The wall clearance subtracted from every row's ``b``.
+    """
+    b = hs[:, :, 2] + full  # the free-space bound a . p <= b
+    d0 = b - (hs[:, :, 0] * x0[0] + hs[:, :, 1] * x0[1])  # clearance now, per row
+    close = (d0 >= 0.0) & (d0 < full - 1e-6)
+    # Only when the robot is too close to a plane of the next stage (else planes of far
+    # stages, e.g. the back of a box around a seed ahead, would trigger it all the time).
+    if not close[1].any():
+        return False
+    # Never closer to those planes than now (1 mm of slack); later ticks tighten the
+    # bound again as the robot moves away, until the full clearance is back.
+    hs[:, :, 2] = np.where(close, b - (d0 - 1e-3), hs[:, :, 2])
+    return True
+
+
+def escape_guess(
+    config: MPCConfig, x0: FloatArray, hs: FloatArray, ref: float, guess: FloatArray
+) -> FloatArray:
+    """A guess that turns in place to the free-space side, then drives off.
+
+    Standing still facing an obstacle is a stationary point of the problem (at v = 0
+    the position does not depend on the heading to first order), so solvers started
+    from "stay" stay. The guess turns at full rate towards the reference direction
+    (or straight away from the closest violated plane if that points into it) and then
+    accelerates gently.
+
+    Args:
+        config: The MPC configuration.
+        x0: The current state ``(x, y, theta, v)``.
+        hs: The next stage's packed halfspace rows ``(H, 3)``.
+        ref: The reference heading at stage 0 [rad].
+        guess: This tick's guess ``(N + 1, NX + NU)`` (its progress at stage 0 is kept).
+
+    Returns:
+        The flat decision vector of the escape.
+    """
+    cfg = config
+    n, dt = cfg.horizon, cfg.dt
+    lim = cfg.limits
+    values = hs[:, 0] * x0[0] + hs[:, 1] * x0[1] - hs[:, 2]
+    worst = int(np.argmax(values))
+    away = math.atan2(-hs[worst, 1], -hs[worst, 0])
+    if hs[worst, 0] * math.cos(ref) + hs[worst, 1] * math.sin(ref) < 0.0:
+        away = ref
+    z = guess.copy()
+    x, y, th, v = (float(value) for value in x0)
+    s = float(z[0, 4])
+    for k in range(n + 1):
+        z[k, :NX] = (x, y, th, v, s)
+        if k == n:
+            break
+        err = math.remainder(away - th, 2.0 * math.pi)
+        om = max(-lim.omega_max, min(lim.omega_max, err / dt))
+        a = 0.5 * lim.a_max if abs(err) < 0.3 else (max(lim.a_min, -v / dt) if v > 0 else 0.0)
+        z[k, NX:] = (a, om)
+        x += dt * v * math.cos(th)
+        y += dt * v * math.sin(th)
+        s += dt * v
+        th += dt * om
+        v = min(max(v + dt * a, lim.v_min), lim.v_max)
+    z[n, NX:] = z[n - 1, NX:]
+    flat: FloatArray = z.reshape(-1)
+    return flat
