@@ -42,15 +42,12 @@ STUB_ALLOWED = {
     "src/heyrobot/llm/_default.py",  # heyrobot.llm.offline_client(), the default offline model
 }
 """Production modules allowed to import the stub (besides the stub package itself)."""
-STUB_KNOWN_USERS = {
-    "src/heyrobot/navigator/_navigator.py",
-}
-"""Production modules that still import the stub for a default client; each should call
-``heyrobot.llm.offline_client()`` instead. Remove a file from here once it does."""
+STUB_KNOWN_USERS: set[str] = set()
+"""Production modules allowed to import the stub: none (a default offline client comes from
+``heyrobot.llm.offline_client()``)."""
 KNOWN_LONG_FILES = {
     "src/heyrobot/llm/openai.py",
-    "src/heyrobot/mpc/_solver.py",
-    "src/heyrobot/mpc/topology.py",
+    "src/heyrobot/navigator/_navigator.py",
     "src/heyrobot/robots/turtlebot/_driver.py",
     "src/heyrobot/viz/_rerun.py",
 }

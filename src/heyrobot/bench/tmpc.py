@@ -367,8 +367,7 @@ def run_benchmark(
         ConfigError: For an unknown scenario.
     """
     from heyrobot.costs import Behavior
-    from heyrobot.mpc import MPCConfig, MPCSolver
-    from heyrobot.mpc.topology import TopologyPlanner
+    from heyrobot.mpc import MPCConfig, MPCSolver, TopologyPlanner, TopologySettings
 
     known = list(HEADON) + [name for name, _ in STANDARD]
     names = list(scenarios) if scenarios is not None else known
@@ -381,11 +380,13 @@ def run_benchmark(
     single = MPCSolver(config, behavior.spec)
     single_build = time.perf_counter() - start
     load_before = os.getloadavg()[0]
-    tmpc = TopologyPlanner(config, behavior.spec, n_guided=n_guided)
+    tmpc = TopologyPlanner(config, behavior.spec, settings=TopologySettings(n_guided=n_guided))
     planners: list[tuple[str, Any]] = [("single", single), (f"tmpc G={n_guided}", tmpc)]
     serial_planner = None
     if serial_too and tmpc.workers > 1:
-        serial_planner = TopologyPlanner(config, behavior.spec, n_guided=n_guided, workers=1)
+        serial_planner = TopologyPlanner(
+            config, behavior.spec, settings=TopologySettings(n_guided=n_guided, workers=1)
+        )
         planners.append((f"tmpc G={n_guided}, 1 thread", serial_planner))
     episodes: list[EpisodeFigures] = []
     for scenario in names:

@@ -20,7 +20,7 @@ if TYPE_CHECKING:
     from heyrobot.assistants import Pipeline, Reconfiguration
     from heyrobot.costs import Behavior, CostLimits
     from heyrobot.llm import LLMClient
-    from heyrobot.mpc import MPCConfig, MPCSolver, Plan, TopologyPlanner
+    from heyrobot.mpc import MPCConfig, Plan, Planner
     from heyrobot.perception import HumanPredictor
 
 __all__ = ["MPCPolicy"]
@@ -52,12 +52,6 @@ def _scene_points(env: HeyRobotEnv) -> FloatArray:
     if scene.task.goal is not None:
         points.append(np.asarray(scene.task.goal, dtype=float).reshape(1, 2))
     return np.concatenate(points)
-
-
-def _close_planner(planner: object) -> None:
-    close = getattr(planner, "close", None)
-    if callable(close):
-        close()
 
 
 class MPCPolicy:
@@ -140,9 +134,7 @@ class MPCPolicy:
             raise ConfigError(f"behavior must be a Behavior, got {type(start).__name__}")
         self._behavior = start
         self._planner_name = planner
-        self._planner: MPCSolver | TopologyPlanner = make_planner(
-            mpc, start.spec, cost_limits=limits, planner=planner
-        )
+        self._planner: Planner = make_planner(mpc, start.spec, cost_limits=limits, planner=planner)
         self._predictor: HumanPredictor = (
             predictor if predictor is not None else ConstantVelocityPredictor()
         )
@@ -234,7 +226,7 @@ class MPCPolicy:
             )
             solver.copy_warm_start_from(self._planner)
             old, self._planner = self._planner, solver
-            _close_planner(old)
+            old.close()
         self._behavior = target
         logger.info("behaviour changed by %r: %s", result.query, result.summary)
         return result
@@ -245,7 +237,7 @@ class MPCPolicy:
         if self._closed:
             return
         self._closed = True
-        _close_planner(self._planner)
+        self._planner.close()
         if self._pipeline is not None:
             self._pipeline.close()
 

@@ -36,9 +36,7 @@ from heyrobot.robots import Observation, RobotInterface
 if TYPE_CHECKING:
     from heyrobot.assistants import Reconfiguration
     from heyrobot.llm import LLMClient
-    from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver, Plan, TopologyPlanner
-
-    Planner = MPCSolver | TopologyPlanner
+    from heyrobot.mpc import MPCConfig, MPCContext, Plan, Planner
 
 __all__ = ["Navigator"]
 
@@ -111,7 +109,7 @@ class Navigator:
         recorder: Recorder | None = None,
     ) -> None:
         from heyrobot.assistants import Pipeline
-        from heyrobot.llm.stub import StubClient
+        from heyrobot.llm import offline_client
         from heyrobot.mpc import MPCConfig, make_planner
 
         if not isinstance(robot, RobotInterface):
@@ -128,7 +126,7 @@ class Navigator:
             raise ConfigError(f"mpc must be an MPCConfig, got {mpc!r}")
         self._mpc_config = mpc
         self._robot = robot
-        self._llm: LLMClient = llm if llm is not None else StubClient()
+        self._llm: LLMClient = llm if llm is not None else offline_client()
         self._predictor: HumanPredictor = (
             predictor if predictor is not None else ConstantVelocityPredictor()
         )

@@ -13,7 +13,7 @@ import logging
 import math
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,12 +24,11 @@ from heyrobot.navigator._faults import brake_plan
 from heyrobot.robots import Observation
 
 if TYPE_CHECKING:
-    from heyrobot.mpc import MPCConfig, MPCContext, Plan
+    from heyrobot.mpc import MPCConfig, MPCContext, Plan, Planner
     from heyrobot.perception import HumanPredictor
 
 __all__ = [
     "DistanceKeeper",
-    "SolvesTick",
     "TickPlan",
     "TickPlanner",
     "closest_gap",
@@ -40,12 +39,6 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 FloatArray = NDArray[np.float64]
-
-
-class SolvesTick(Protocol):
-    """What :class:`TickPlanner` needs of a planner (an MPC solver or the T-MPC)."""
-
-    def solve(self, state: Any, context: MPCContext, behavior: Behavior) -> Plan: ...
 
 
 class DistanceKeeper:
@@ -264,7 +257,7 @@ class TickPlanner:
         self,
         obs: Observation,
         behavior: Behavior,
-        solver: SolvesTick,
+        solver: Planner,
         *,
         faults: tuple[str, ...] = (),
         now: float | None = None,

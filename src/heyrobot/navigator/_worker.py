@@ -38,6 +38,7 @@ from heyrobot.navigator._records import QueryRecord
 
 if TYPE_CHECKING:
     from heyrobot.assistants import Pipeline, Reconfiguration
+    from heyrobot.mpc import Planner
 
 __all__ = [
     "MANUAL_ROUTE",
@@ -177,11 +178,9 @@ def manual_reconfiguration(
     )
 
 
-def close_planner(planner: Any) -> None:
+def close_planner(planner: Planner) -> None:
     """Release a planner's resources (the topology-guided planner owns a thread pool)."""
-    close = getattr(planner, "close", None)
-    if callable(close):
-        close()
+    planner.close()
 
 
 def resolve(
@@ -222,7 +221,7 @@ class ReconfigurationQueue:
         self,
         *,
         pipeline: Pipeline,
-        build_planner: Callable[[CostSpec], Any],
+        build_planner: Callable[[CostSpec], Planner],
         config: NavigatorConfig,
         simulated: bool,
         base: Behavior,
