@@ -47,7 +47,6 @@ STUB_KNOWN_USERS: set[str] = set()
 ``heyrobot.llm.offline_client()``)."""
 KNOWN_LONG_FILES = {
     "src/heyrobot/llm/openai.py",
-    "src/heyrobot/navigator/_navigator.py",
     "src/heyrobot/robots/turtlebot/_driver.py",
     "src/heyrobot/viz/_rerun.py",
 }

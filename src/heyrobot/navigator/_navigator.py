@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heyrobot._switch import Priority
-from heyrobot.costs import Behavior, CostLimits, CostSpec, follow_spec
+from heyrobot.costs import Behavior, CostLimits, CostSpec
 from heyrobot.errors import ConfigError, RobotError
 from heyrobot.navigator._blend import Blend
 from heyrobot.navigator._config import NavigatorConfig
@@ -28,10 +28,17 @@ from heyrobot.navigator._faults import (
 )
 from heyrobot.navigator._recorder import QueryEvent, Recorder, SceneInfo, TickFrame
 from heyrobot.navigator._records import Episode, QueryRecord, TickRecord
+from heyrobot.navigator._setup import (
+    WORKSPACE_MARGIN_M,
+    done_flag,
+    initial_behavior,
+    scene_points,
+    success_flag,
+)
 from heyrobot.navigator._tick import TickPlanner
 from heyrobot.navigator._worker import Pending, ReconfigurationQueue, close_planner
 from heyrobot.perception import ConstantVelocityPredictor, HumanPredictor
-from heyrobot.robots import Observation, RobotInterface
+from heyrobot.robots import Observation, RobotInterface, robot_metadata
 
 if TYPE_CHECKING:
     from heyrobot.assistants import Reconfiguration
@@ -45,17 +52,6 @@ _R = TypeVar("_R")
 logger = logging.getLogger(__name__)
 
 FloatArray = NDArray[np.float64]
-
-
-def _initial_behavior(obs: Observation, limits: CostLimits) -> Behavior:
-    task = obs.task
-    if task.follow_id is not None:
-        return Behavior.from_spec(follow_spec(limits=limits), limits=limits)
-    if len(task.path) >= 2:
-        return Behavior.default("path", limits=limits)
-    if task.goal is not None:
-        return Behavior.default("goal", limits=limits)
-    return Behavior.default("path", limits=limits)
 
 
 class Navigator:
@@ -119,8 +115,9 @@ class Navigator:
         self._config = config if config is not None else NavigatorConfig()
         if not isinstance(self._config, NavigatorConfig):
             raise ConfigError(f"config must be a NavigatorConfig, got {self._config!r}")
+        self._metadata = robot_metadata(robot)
         if mpc is None:
-            limits = _robot_limits(robot)
+            limits = self._metadata.limits
             mpc = MPCConfig() if limits is None else MPCConfig(limits=limits)
         if not isinstance(mpc, MPCConfig):
             raise ConfigError(f"mpc must be an MPCConfig, got {mpc!r}")
@@ -130,9 +127,9 @@ class Navigator:
         self._predictor: HumanPredictor = (
             predictor if predictor is not None else ConstantVelocityPredictor()
         )
-        self._simulated = self._resolve_clock(robot)
+        self._simulated = self._resolve_clock()
         # Real robots whose step() already waits for the period must not be paced twice.
-        self._self_paced = bool(getattr(robot, "self_paced", False))
+        self._self_paced = self._metadata.self_paced
         self._cost_limits = CostLimits.from_unicycle(
             mpc.limits, clearance=mpc.robot_radius + mpc.human_radius
         )
@@ -153,13 +150,13 @@ class Navigator:
         self._observe(first)
         # Costs are validated over the region the robot can reach in this scene, not a fixed
         # box: a cost undefined anywhere in it is refused before it can reach the solver.
-        points = _scene_points(self._obs)
+        points = scene_points(self._obs)
         if len(points):
             self._cost_limits = self._cost_limits.with_workspace_around(
                 points, margin=WORKSPACE_MARGIN_M
             )
         start_behavior = (
-            behavior if behavior is not None else _initial_behavior(self._obs, self._cost_limits)
+            behavior if behavior is not None else initial_behavior(self._obs, self._cost_limits)
         )
         if not isinstance(start_behavior, Behavior):
             raise ConfigError(f"behavior must be a Behavior, got {start_behavior!r}")
@@ -580,15 +577,15 @@ class Navigator:
                 and neither ``max_time`` nor ``until`` is given).
         """
         self._check_open()
-        done_flag = _done_flag(self._robot)
-        if max_time is None and until is None and done_flag is None:
+        is_done = done_flag(self._robot, self._metadata)
+        if max_time is None and until is None and is_done is None:
             raise ConfigError("give max_time or until: this robot cannot tell when it is done")
         if max_time is not None and not (math.isfinite(max_time) and max_time >= 0):
             raise ConfigError(f"max_time must be a non-negative number of seconds, got {max_time}")
         end = None if max_time is None else self._now + max_time
         self._stop.clear()
         while not self._stop.is_set():
-            if done_flag is not None and done_flag():
+            if is_done is not None and is_done():
                 break
             if until is not None and until(self._obs):
                 break
@@ -624,7 +621,7 @@ class Navigator:
 
     def episode(self) -> Episode:
         """The records since the last reset as an :class:`Episode`."""
-        done_flag = _success_flag(self._robot)
+        succeeded = success_flag(self._robot, self._metadata)
         queries = self._queue.records
         return Episode(
             ticks=tuple(self._ticks),
@@ -633,7 +630,7 @@ class Navigator:
             path=np.array(self._obs.task.path, dtype=float),
             goal=self._obs.task.goal,
             robot_radius=self._mpc_config.robot_radius,
-            success=None if done_flag is None else done_flag(),
+            success=None if succeeded is None else succeeded(),
             walls=np.array(self._obs.obstacles, dtype=float),
         )
 
@@ -704,7 +701,7 @@ class Navigator:
 
     # ---- camera ---------------------------------------------------------------------------
     def _camera_png(self) -> bytes:
-        from heyrobot.robots.sim import encode_png
+        from heyrobot.images import encode_png
 
         with self._robot_lock:
             image = robot_call("capture_image", self._robot.capture_image)
@@ -714,12 +711,10 @@ class Navigator:
         return png
 
     # ---- lifecycle ------------------------------------------------------------------------
-    def _resolve_clock(self, robot: RobotInterface) -> bool:
+    def _resolve_clock(self) -> bool:
         clock = self._config.clock
         if clock == "auto":
-            from heyrobot.robots.sim import SimRobot
-
-            return isinstance(robot, SimRobot)
+            return self._metadata.clock == "simulated"
         return clock == "simulated"
 
     def _check_open(self) -> None:
@@ -765,44 +760,3 @@ MANUAL_PREFIX = "set by hand: "
 """How the record text of a behaviour set with :meth:`Navigator.set_behavior` starts."""
 MAX_LABEL_CHARS = 200
 """Longest label kept in the record of a behaviour set by hand."""
-
-WORKSPACE_MARGIN_M = 5.0
-"""How far beyond the scene (start, path, goal, walls) costs are checked to be defined [m]."""
-
-
-def _scene_points(obs: Observation) -> FloatArray:
-    """The scene's extent as points: robot start, path way-points, goal and wall ends."""
-    parts = [
-        np.array([[obs.robot.x, obs.robot.y]], dtype=float),
-        np.asarray(obs.task.path, dtype=float).reshape(-1, 2),
-        np.asarray(obs.obstacles, dtype=float).reshape(-1, 2),
-    ]
-    if obs.task.goal is not None:
-        parts.append(np.array([obs.task.goal], dtype=float))
-    points = np.vstack(parts)
-    return points[np.all(np.isfinite(points), axis=1)]
-
-
-def _robot_limits(robot: Any) -> Any:
-    """The robot's UnicycleLimits when it exposes them (``model.limits`` or ``limits``)."""
-    from heyrobot.dynamics import UnicycleLimits
-
-    for candidate in (
-        getattr(getattr(robot, "model", None), "limits", None),
-        getattr(robot, "limits", None),
-    ):
-        if isinstance(candidate, UnicycleLimits):
-            return candidate
-    return None
-
-
-def _done_flag(robot: Any) -> Callable[[], bool] | None:
-    if isinstance(getattr(type(robot), "done", None), property):
-        return lambda: bool(robot.done)
-    return None
-
-
-def _success_flag(robot: Any) -> Callable[[], bool] | None:
-    if isinstance(getattr(type(robot), "success", None), property):
-        return lambda: bool(robot.success)
-    return None
