@@ -51,7 +51,16 @@ def test_a_declaration_that_does_not_hold_is_a_contract_error() -> None:
 
 @pytest.mark.parametrize(
     "kwargs",
-    [{"clock": "sometimes"}, {"self_paced": 1}, {"camera": "yes"}, {"limits": (1, 2)}],
+    [
+        {"clock": "sometimes"},
+        {"self_paced": 1},
+        {"camera": "yes"},
+        {"limits": (1, 2)},
+        {"extent": (0.0, 0.0, 1.0)},
+        {"extent": (0.0, 0.0, float("nan"), 1.0)},
+        {"extent": (1.0, 0.0, 0.0, 1.0)},
+        {"extent": [0.0, 0.0, 1.0, 1.0]},
+    ],
 )
 def test_malformed_metadata_is_refused(kwargs: dict[str, Any]) -> None:
     with pytest.raises(ConfigError):
@@ -61,3 +70,19 @@ def test_malformed_metadata_is_refused(kwargs: dict[str, Any]) -> None:
 def test_limits_are_kept_as_declared() -> None:
     limits = UnicycleLimits(v_max=0.7)
     assert RobotMetadata(limits=limits).limits is limits
+
+
+def test_the_simulator_declares_its_whole_world_and_costs_are_validated_over_it() -> None:
+    # paper_follow's side hallway lies beyond what the first observation shows (walls within
+    # 8 m): the declared extent covers it, and the Navigator validates costs over it + 5 m.
+    from heyrobot import Navigator
+
+    robot = scenarios.make("paper_follow", seed=0)
+    x_min, y_min, x_max, y_max = robot_metadata(robot).extent or (0.0, 0.0, 0.0, 0.0)
+    points = robot.scene.all_segments.reshape(-1, 2)
+    assert x_min <= points[:, 0].min() and points[:, 0].max() <= x_max
+    assert y_min <= points[:, 1].min() and points[:, 1].max() <= y_max
+    with Navigator(robot) as nav:
+        wx_min, wx_max, wy_min, wy_max = nav.cost_limits.workspace
+    assert (wx_min, wy_min) == pytest.approx((x_min - 5.0, y_min - 5.0))
+    assert (wx_max, wy_max) == pytest.approx((x_max + 5.0, y_max + 5.0))

@@ -150,7 +150,7 @@ class Navigator:
         self._observe(first)
         # Costs are validated over the region the robot can reach in this scene, not a fixed
         # box: a cost undefined anywhere in it is refused before it can reach the solver.
-        points = scene_points(self._obs)
+        points = scene_points(self._obs, self._metadata.extent)
         if len(points):
             self._cost_limits = self._cost_limits.with_workspace_around(
                 points, margin=WORKSPACE_MARGIN_M

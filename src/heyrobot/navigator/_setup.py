@@ -40,8 +40,11 @@ def initial_behavior(obs: Observation, limits: CostLimits) -> Behavior:
     return Behavior.default("path", limits=limits)
 
 
-def scene_points(obs: Observation) -> FloatArray:
-    """The scene's extent as points: robot start, path way-points, goal and wall ends."""
+def scene_points(
+    obs: Observation, extent: tuple[float, float, float, float] | None = None
+) -> FloatArray:
+    """The scene's extent as points: robot start, path way-points, goal and wall ends seen
+    in ``obs``, and the corners of the robot's declared ``extent`` (its whole world)."""
     parts = [
         np.array([[obs.robot.x, obs.robot.y]], dtype=float),
         np.asarray(obs.task.path, dtype=float).reshape(-1, 2),
@@ -49,6 +52,9 @@ def scene_points(obs: Observation) -> FloatArray:
     ]
     if obs.task.goal is not None:
         parts.append(np.array([obs.task.goal], dtype=float))
+    if extent is not None:
+        x_min, y_min, x_max, y_max = extent
+        parts.append(np.array([[x_min, y_min], [x_max, y_max]], dtype=float))
     points = np.vstack(parts)
     finite: FloatArray = points[np.all(np.isfinite(points), axis=1)]
     return finite

@@ -6,6 +6,7 @@ too) and are re-exported here.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from types import TracebackType
 from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
@@ -132,9 +133,29 @@ class RobotMetadata:
     reports_done: bool = False
     """Whether the backend has ``done`` and ``success`` properties that tell when the task is
     over and whether it was reached."""
+    extent: tuple[float, float, float, float] | None = None
+    """``(x_min, y_min, x_max, y_max)`` [m]: the region of the world the robot works in (a
+    simulator's walls, path, goal and start), or ``None`` if unknown. A controller validates
+    costs over it; without it, only over what the first observation shows."""
 
     def __post_init__(self) -> None:
         from heyrobot.dynamics import UnicycleLimits
+
+        if self.extent is not None:
+            box = self.extent
+            if (
+                not isinstance(box, tuple)
+                or len(box) != 4
+                or not all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                    for v in box
+                )
+                or not (box[0] <= box[2] and box[1] <= box[3])
+            ):
+                raise ConfigError(
+                    "extent must be finite (x_min, y_min, x_max, y_max) with min <= max, "
+                    f"got {box!r}"
+                )
 
         if self.clock not in ("simulated", "wall"):
             raise ConfigError(f"clock must be 'simulated' or 'wall', got {self.clock!r}")

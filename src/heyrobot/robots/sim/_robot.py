@@ -184,13 +184,23 @@ class SimRobot:
 
     @property
     def metadata(self) -> RobotMetadata:
-        """Simulated clock, not self-paced, the model's limits, a rendered camera, ``done``."""
+        """Simulated clock, not self-paced, the model's limits, a rendered camera, ``done``,
+        and the scene's extent (walls, path, goal, start)."""
+        scene = self._scene
+        parts = [np.asarray(scene.start[:2], dtype=float).reshape(1, 2)]
+        parts.append(scene.all_segments.reshape(-1, 2))
+        parts.append(np.asarray(scene.task.path, dtype=float).reshape(-1, 2))
+        if scene.task.goal is not None:
+            parts.append(np.asarray(scene.task.goal, dtype=float).reshape(1, 2))
+        points = np.vstack(parts)
+        low, high = points.min(axis=0), points.max(axis=0)
         return RobotMetadata(
             clock="simulated",
             self_paced=False,
             limits=self._model.limits,
             camera=True,
             reports_done=True,
+            extent=(float(low[0]), float(low[1]), float(high[0]), float(high[1])),
         )
 
     @property
