@@ -49,7 +49,6 @@ KNOWN_LONG_FILES = {
     "src/heyrobot/llm/openai.py",
     "src/heyrobot/navigator/_navigator.py",
     "src/heyrobot/robots/turtlebot/_driver.py",
-    "src/heyrobot/viz/_rerun.py",
 }
 """Source files over :data:`MAX_LINES` lines today. Remove a file from here once it is split;
 never add one."""

@@ -1,0 +1,203 @@
+"""Plain data the Rerun recorder's logging thread draws, and the geometry it needs.
+
+The navigator's frames and query events become the frozen records here (:class:`_Tick`,
+:class:`_Scene`, :class:`_Query`) on the logging thread; :func:`closest_gap` and
+:func:`corridor_polygon` are the plain geometry of the view. Nothing here imports Rerun.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from heyrobot.navigator import QueryRecord, TickFrame
+    from heyrobot.viz._terms import PlanTermEvaluator
+
+logger = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Scene:
+    walls: FloatArray
+    path: FloatArray
+    goal: tuple[float, float] | None
+    robot_radius: float
+    planner: str
+    cost_source: str
+    time: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Tick:
+    index: int
+    time: float
+    state: FloatArray  # x, y, theta, v
+    a: float
+    omega: float
+    status: str
+    cost: float
+    solve_time_s: float
+    faults: tuple[str, ...]
+    people: list[tuple[int, float, float, float]]  # id, x, y, radius
+    predictions: list[FloatArray] = field(default_factory=list)  # one (N + 1, 2) per person
+    plan: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
+    candidates: list[tuple[str, str, FloatArray]] = field(default_factory=list)
+    chosen: int | None = None
+    weights: dict[str, float] = field(default_factory=dict)
+    halfspaces: FloatArray | None = None  # stage-0 rows a_x, a_y, b
+    terms: dict[str, float] = field(default_factory=dict)  # each term summed over the plan
+    weighted_terms: dict[str, float] = field(default_factory=dict)  # times its weight
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Query:
+    time: float
+    event: str
+    text: str
+    route: str | None
+    summary: str | None
+    version: int | None
+    error: str | None
+    cost_source: str | None
+    round_trips: int | None
+
+
+def _tick_of_frame(frame: TickFrame, terms: PlanTermEvaluator | None = None) -> _Tick:
+    record = frame.record
+    obs = frame.observation
+    people = [(int(h.id) if isinstance(h.id, int) else -1, h.x, h.y, h.radius) for h in obs.humans]
+    predictions: list[FloatArray] = []
+    pred = np.asarray(frame.predictions, dtype=float)
+    if pred.ndim == 3 and pred.shape[0] == len(people):
+        predictions = [pred[k] for k in range(pred.shape[0])]
+    candidates: list[tuple[str, str, FloatArray]] = []
+    chosen = None
+    choice = frame.topology
+    if choice is not None:
+        for cand in choice.candidates:
+            candidates.append((cand.label, cand.status, np.asarray(cand.plan.states)[:, :2]))
+        chosen = int(choice.chosen)
+    halfspaces = None
+    context = frame.context
+    if context is not None and context.halfspaces is not None and len(context.halfspaces):
+        halfspaces = np.asarray(context.halfspaces[0], dtype=float)
+    plan_states = np.asarray(frame.plan.states, dtype=float)
+    values = None
+    if terms is not None:
+        try:
+            values = terms.evaluate(frame.plan, frame.behavior, context)
+            time.sleep(0)  # hand the interpreter lock over, as after every logged entity
+        except Exception:  # the term timelines are optional: the tick is still logged
+            logger.debug(
+                "the cost terms of tick %d could not be evaluated", record.index, exc_info=True
+            )
+    return _Tick(
+        index=record.index,
+        time=record.time,
+        state=record.state.as_array(),
+        a=record.command.a,
+        omega=record.command.omega,
+        status=record.status,
+        cost=record.cost,
+        solve_time_s=record.solve_time_s,
+        faults=record.faults,
+        people=people,
+        predictions=predictions,
+        plan=plan_states[:, :2] if plan_states.ndim == 2 and len(plan_states) else np.zeros((0, 2)),
+        candidates=candidates,
+        chosen=chosen,
+        weights={str(k): float(v) for k, v in frame.weights.items()},
+        halfspaces=halfspaces,
+        terms={} if values is None else values.values,
+        weighted_terms={} if values is None else values.weighted,
+    )
+
+
+def _query_of(
+    time_s: float,
+    record: QueryRecord,
+    event: str,
+    version: int | None = None,
+    error: str | None = None,
+) -> _Query:
+    """The event as plain data (the outcome's source text is rendered here, on the logging
+    thread; ``version`` and ``error`` are the values when the event happened)."""
+    outcome = record.outcome if event in ("ready", "applied") else None
+    return _Query(
+        time=time_s,
+        event=event,
+        text=record.text,
+        route=None if outcome is None else outcome.route,
+        summary=None if outcome is None else outcome.summary,
+        version=version,
+        error=error,
+        cost_source=None if outcome is None else outcome.cost_source,
+        round_trips=None if outcome is None else outcome.round_trips,
+    )
+
+
+def closest_gap(
+    x: float,
+    y: float,
+    robot_radius: float,
+    people: list[tuple[int, float, float, float]],
+    walls: FloatArray,
+) -> float:
+    """Free space between the robot's disc and the nearest person's disc or wall [m].
+
+    ``inf`` when there is nothing around; negative when overlapping.
+    """
+    best = math.inf
+    for _, px, py, pr in people:
+        best = min(best, math.hypot(px - x, py - y) - pr - robot_radius)
+    if len(walls):
+        a, b = walls[:, 0, :], walls[:, 1, :]
+        d = b - a
+        p = np.array([x, y])
+        length2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-12)
+        t = np.clip(np.einsum("ij,ij->i", p - a, d) / length2, 0.0, 1.0)
+        nearest = a + t[:, None] * d
+        best = min(best, float(np.min(np.hypot(*(nearest - p).T))) - robot_radius)
+    return best
+
+
+def corridor_polygon(halfspaces: FloatArray, center: FloatArray, span: float = 12.0) -> FloatArray:
+    """The free-space polygon ``a . p <= b`` of one stage, clipped to a square around ``center``.
+
+    Returns the closed polygon's vertices ``(k, 2)`` (empty when the region is empty).
+    """
+    cx, cy = float(center[0]), float(center[1])
+    poly = [
+        (cx - span, cy - span),
+        (cx + span, cy - span),
+        (cx + span, cy + span),
+        (cx - span, cy + span),
+    ]
+    for ax, ay, b in np.asarray(halfspaces, dtype=float):
+        if not (math.isfinite(ax) and math.isfinite(ay) and math.isfinite(b)):
+            continue
+        if abs(ax) + abs(ay) < 1e-12:
+            continue
+        out: list[tuple[float, float]] = []
+        for i, p in enumerate(poly):
+            q = poly[(i + 1) % len(poly)]
+            fp = ax * p[0] + ay * p[1] - b
+            fq = ax * q[0] + ay * q[1] - b
+            if fp <= 0:
+                out.append(p)
+            if (fp <= 0) != (fq <= 0):
+                s = fp / (fp - fq)
+                out.append((p[0] + s * (q[0] - p[0]), p[1] + s * (q[1] - p[1])))
+        poly = out
+        if not poly:
+            return np.zeros((0, 2))
+    return np.array(poly + poly[:1], dtype=float)
