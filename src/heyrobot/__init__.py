@@ -33,6 +33,7 @@ if TYPE_CHECKING:
     from heyrobot.robots.sim import SimRobot
 
 __version__ = "0.1.0"
+"""The package version."""
 
 __all__ = [
     "Behavior",
@@ -69,10 +70,34 @@ _LAZY = {
 }
 
 
+_SUBPACKAGES = frozenset(
+    {
+        "assistants",
+        "costs",
+        "dynamics",
+        "errors",
+        "experiments",
+        "gym",
+        "images",
+        "llm",
+        "metrics",
+        "mpc",
+        "navigator",
+        "perception",
+        "robots",
+        "scenarios",
+        "testing",
+        "viz",
+    }
+)
+"""Subpackages reachable as attributes (``heyrobot.llm.from_spec``) without importing them."""
+
+
 def __getattr__(name: str) -> Any:
-    """Load the heavier parts of the public surface on first use."""
-    if name == "scenarios":
-        return importlib.import_module("heyrobot.scenarios")  # safe: fixed name of our own
+    """Load the heavier parts of the public surface, and subpackages, on first use."""
+    if name in _SUBPACKAGES:
+        # safe: a fixed set of our own subpackage names
+        return importlib.import_module(f"heyrobot.{name}")
     where = _LAZY.get(name)
     if where is None:
         raise AttributeError(f"module 'heyrobot' has no attribute {name!r}")

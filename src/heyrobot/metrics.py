@@ -53,7 +53,6 @@ from heyrobot.errors import ConfigError
 
 __all__ = [
     "ALL_COLUMNS",
-    "CONTACT_CLOSING_THRESHOLD",
     "CONTACT_SPEED_THRESHOLD",
     "FAULT_CLOSING_THRESHOLD",
     "INTIMATE_DISTANCE",
@@ -61,18 +60,14 @@ __all__ = [
     "PERSONAL_DISTANCE",
     "SAFETY_COLUMNS",
     "Column",
-    "ContactKind",
     "EpisodeMetrics",
     "MetricsSummary",
     "Stat",
     "aggregate",
     "classify_contact",
-    "closing_speed",
     "contacts_at_fault",
     "episode_metrics",
-    "format_row",
     "format_table",
-    "reached_target",
 ]
 
 FloatArray = NDArray[np.float64]

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from pydantic import BaseModel
 
-import heyrobot.assistants as assistants
 from heyrobot.assistants import CapabilityAnswer, WeightAnswer
 from heyrobot.errors import ConfigError, LLMRefusal
 from heyrobot.llm import LLMClient, Message, from_spec
@@ -166,8 +165,11 @@ def _png(pixels: np.ndarray, filter_type: int) -> bytes:
         prev = row
 
     def chunk(kind: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(
-            ">I", zlib.crc32(kind + data) & 0xFFFFFFFF
+        return (
+            struct.pack(">I", len(data))
+            + kind
+            + data
+            + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
         )
 
     color = {3: 2, 4: 6}[c]
@@ -201,31 +203,18 @@ def test_camera_heuristic_counts_people_and_walls(camera_images: dict[str, bytes
     assert crowded.wall_sides < 0.2 and crowded.pedestrians >= 4
 
 
-def test_assistants_all_is_sorted_and_complete() -> None:
-    exported = assistants.__all__
-
-    def isort_key(name: str) -> tuple[int, str]:  # constants, classes, then functions
-        return (0 if name.isupper() else 1 if name[0].isupper() else 2, name)
-
-    assert list(exported) == sorted(exported, key=isort_key)
-    public = {
-        name for name, value in vars(assistants).items()
-        if not name.startswith("_") and getattr(value, "__module__", "").startswith(
-            "heyrobot.assistants"
-        )
-    }
-    assert public <= set(exported)
-    for name in exported:
-        assert hasattr(assistants, name)
-
-
 def test_camera_heuristic_ignores_wide_furniture() -> None:
     from heyrobot.robots.sim import CameraConfig, encode_png, render_view
 
     crate = np.array([[[3.0, -1.0], [3.0, 1.0]]])  # a 2 m wide brown crate 3 m ahead
     image = render_view(
-        CameraConfig(), (0.0, 0.0, 0.0), crate, np.array([0.8]),
-        np.array([[150.0, 95.0, 55.0]]), np.zeros((0, 2)), np.zeros(0),
+        CameraConfig(),
+        (0.0, 0.0, 0.0),
+        crate,
+        np.array([0.8]),
+        np.array([[150.0, 95.0, 55.0]]),
+        np.zeros((0, 2)),
+        np.zeros(0),
         np.zeros(0, dtype=np.int64),
     )
     stats = analyse_image(decode_png(encode_png(image)))

@@ -45,11 +45,12 @@ def _custom_spec() -> CostSpec:
     )
 
 
-def test_all_is_sorted_and_complete() -> None:
-    assert costs.__all__ == sorted(costs.__all__)
+def test_the_exported_surface_is_a_subset_of_what_the_package_offers() -> None:
+    # Sorting, documentation and size of __all__: tests/test_exported_members.py. Names left
+    # out of __all__ (compiler limits, internals) stay importable from the package.
     public = {name for name in dir(costs) if not name.startswith("_")}
-    modules = {name for name in public if type(getattr(costs, name)).__name__ == "module"}
-    assert set(costs.__all__) == public - modules
+    assert set(costs.__all__) <= public
+    assert {"MAX_NODES", "compile_expression", "normalize_spec"} <= public - set(costs.__all__)
 
 
 def test_term_needs_exactly_one_of_template_and_expr() -> None:

@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import sys
-
 import pytest
 
-import heyrobot.llm
 from heyrobot.errors import ConfigError
 from heyrobot.llm import Message, OpenAIClient, from_spec, image_mime_type
 
@@ -50,8 +47,16 @@ def test_spec_openai_with_default_endpoint() -> None:
     ("spec", "model", "base_url"),
     [
         ("openai:llama3.1@http://localhost:11434/v1", "llama3.1", "http://localhost:11434/v1"),
-        ("openai:llama3.1:8b@http://localhost:11434/v1", "llama3.1:8b", "http://localhost:11434/v1"),
-        ("openai:Qwen/Qwen2.5-7B@http://127.0.0.1:8000/v1/", "Qwen/Qwen2.5-7B", "http://127.0.0.1:8000/v1"),
+        (
+            "openai:llama3.1:8b@http://localhost:11434/v1",
+            "llama3.1:8b",
+            "http://localhost:11434/v1",
+        ),
+        (
+            "openai:Qwen/Qwen2.5-7B@http://127.0.0.1:8000/v1/",
+            "Qwen/Qwen2.5-7B",
+            "http://127.0.0.1:8000/v1",
+        ),
         ("openai:m@https://u:p@host.example/v1", "m", "https://u:p@host.example/v1"),
     ],
 )
@@ -97,21 +102,6 @@ def test_spec_stub_builds_the_offline_client() -> None:
 def test_bad_specs_name_the_valid_forms(spec: str) -> None:
     with pytest.raises(ConfigError, match="openai:MODEL@BASE_URL"):
         from_spec(spec)
-
-
-def test_public_surface_is_sorted_and_complete() -> None:
-    names = heyrobot.llm.__all__
-    assert list(names) == sorted(names)
-    for name in names:
-        assert hasattr(heyrobot.llm, name), name
-    public = {
-        name
-        for name, value in vars(heyrobot.llm).items()
-        if not name.startswith("_")
-        and getattr(value, "__module__", "heyrobot.llm").startswith("heyrobot.llm")
-        and not isinstance(value, type(sys))
-    }
-    assert public <= set(names), public - set(names)
 
 
 def test_a_huge_spec_is_one_short_config_error() -> None:

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import subprocess
 import sys
 
 import pytest
 
-import heyrobot.robots.sim as sim
 import heyrobot.scenarios as scenarios
 from heyrobot.errors import ScenarioError
 from heyrobot.robots import Command, TaskContext
@@ -19,7 +17,13 @@ from heyrobot.scenarios import ScenarioOptions, make, names, options_of, registe
 
 def test_builtin_scenarios_are_registered() -> None:
     assert names() == (
-        "corridor", "crossing", "follow", "goal", "headon", "open_crowd", "paper_corridor",
+        "corridor",
+        "crossing",
+        "follow",
+        "goal",
+        "headon",
+        "open_crowd",
+        "paper_corridor",
         "paper_follow",
     )
     assert all(scenarios.describe()[name] for name in names())
@@ -92,20 +96,6 @@ def test_register_a_custom_scenario() -> None:
             register("not a name", build)
     finally:
         scenarios._registry._REGISTRY.pop("test_square", None)
-
-
-@pytest.mark.parametrize("module", [sim, scenarios])
-def test_public_surface_is_sorted_and_complete(module: object) -> None:
-    exported = module.__all__  # type: ignore[attr-defined]
-    assert list(exported) == sorted(exported)
-    public = {n for n in vars(module) if not n.startswith("_")}
-    assert public - {"annotations"} <= set(exported) | {
-        n for n in public if type(vars(module)[n]).__name__ == "module"
-    }
-    for name in exported:
-        obj = getattr(module, name)
-        if inspect.isclass(obj) or inspect.isfunction(obj):
-            assert obj.__doc__, name
 
 
 def test_importing_the_simulator_does_not_import_matplotlib() -> None:

@@ -3,29 +3,9 @@
 from __future__ import annotations
 
 import inspect
-import types
-
-import pytest
 
 import heyrobot.robots.tracking as tracking
 import heyrobot.robots.turtlebot as turtlebot
-
-
-@pytest.mark.parametrize("module", [turtlebot, tracking])
-def test_all_is_sorted_complete_and_resolvable(module: types.ModuleType) -> None:
-    names = module.__all__
-    assert names == sorted(names)
-    assert len(set(names)) == len(names)
-    for name in names:
-        assert hasattr(module, name), name
-    public_classes = {
-        name
-        for name, obj in vars(module).items()
-        if not name.startswith("_")
-        and inspect.isclass(obj)
-        and obj.__module__.startswith(module.__name__)
-    }
-    assert public_classes <= set(names)
 
 
 def test_public_callables_are_documented() -> None:

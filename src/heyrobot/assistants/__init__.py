@@ -15,7 +15,9 @@ Each assistant owns its prompt (``prompts/<name>.md``), its response model and i
 validation; invalid answers are retried with the problem fed back to the model.
 """
 
-from heyrobot.assistants._base import DEFAULT_MAX_RETRIES, AnswerRejected, Asked
+from heyrobot.assistants._base import DEFAULT_MAX_RETRIES as DEFAULT_MAX_RETRIES
+from heyrobot.assistants._base import AnswerRejected as AnswerRejected
+from heyrobot.assistants._base import Asked as Asked
 from heyrobot.assistants._camera import CameraAssistant
 from heyrobot.assistants._capability import CapabilityAssistant
 from heyrobot.assistants._cost_generation import (
@@ -23,9 +25,9 @@ from heyrobot.assistants._cost_generation import (
     CostGenerationAssistant,
     GeneratedCost,
     TemplateSet,
-    compile_cached,
-    offered_templates,
 )
+from heyrobot.assistants._cost_generation import compile_cached as compile_cached
+from heyrobot.assistants._cost_generation import offered_templates as offered_templates
 from heyrobot.assistants._models import (
     CameraAnswer,
     CapabilityAnswer,
@@ -43,19 +45,16 @@ from heyrobot.assistants._pipeline import (
 )
 from heyrobot.assistants._query import QueryFeatures, interpret_query
 from heyrobot.assistants._router import RouteGuess, guess_route, route_query
+from heyrobot.assistants._weight_retrieval import QuerySource as QuerySource
 from heyrobot.assistants._weight_retrieval import (
-    QuerySource,
     RetrievedWeights,
     WeightRetrievalAssistant,
-    apply_weights,
 )
+from heyrobot.assistants._weight_retrieval import apply_weights as apply_weights
 
 __all__ = [
-    "DEFAULT_MAX_RETRIES",
     "MAX_QUERY_CHARS",
     "PAPER_TEMPLATES",
-    "AnswerRejected",
-    "Asked",
     "CameraAnswer",
     "CameraAssistant",
     "CapabilityAnswer",
@@ -66,7 +65,6 @@ __all__ = [
     "ParamValue",
     "Pipeline",
     "QueryFeatures",
-    "QuerySource",
     "Rating",
     "Reconfiguration",
     "RetrievedWeights",
@@ -75,11 +73,8 @@ __all__ = [
     "TemplateSet",
     "WeightAnswer",
     "WeightRetrievalAssistant",
-    "apply_weights",
-    "compile_cached",
     "guess_route",
     "interpret_query",
-    "offered_templates",
     "route_query",
     "summarize_change",
 ]

@@ -7,106 +7,84 @@ CasADi functions the MPC evaluates at every stage, after validating it; :class:`
 holds the active spec with its importance ratings and parameter values.
 """
 
+from heyrobot.costs._behavior import DEFAULT_RATING as DEFAULT_RATING
 from heyrobot.costs._behavior import (
-    DEFAULT_RATING,
     MAX_RATING,
     MIN_MANDATORY_RATING,
     Behavior,
     weights_from_ratings,
 )
-from heyrobot.costs._bench import benchmark_compile_cost
-from heyrobot.costs._compile import CompiledCost, ValidationSample, compile_cost, normalize_spec
-from heyrobot.costs._expr import (
-    FUNCTIONS,
-    MAX_DEPTH,
-    MAX_EXPONENT,
-    MAX_LITERAL,
-    MAX_NODES,
-    MAX_SOURCE_LENGTH,
-    canonical_expression,
-    compile_expression,
-    expression_names,
-)
-from heyrobot.costs._limits import DEFAULT_LIMITS, MAX_WORKSPACE, CostLimits, Workspace
+from heyrobot.costs._bench import benchmark_compile_cost as benchmark_compile_cost
+from heyrobot.costs._compile import CompiledCost, compile_cost
+from heyrobot.costs._compile import ValidationSample as ValidationSample
+from heyrobot.costs._compile import normalize_spec as normalize_spec
+from heyrobot.costs._expr import FUNCTIONS
+from heyrobot.costs._expr import MAX_DEPTH as MAX_DEPTH
+from heyrobot.costs._expr import MAX_EXPONENT as MAX_EXPONENT
+from heyrobot.costs._expr import MAX_LITERAL as MAX_LITERAL
+from heyrobot.costs._expr import MAX_NODES as MAX_NODES
+from heyrobot.costs._expr import MAX_SOURCE_LENGTH as MAX_SOURCE_LENGTH
+from heyrobot.costs._expr import canonical_expression as canonical_expression
+from heyrobot.costs._expr import compile_expression as compile_expression
+from heyrobot.costs._expr import expression_names as expression_names
+from heyrobot.costs._limits import DEFAULT_LIMITS, CostLimits
+from heyrobot.costs._limits import MAX_WORKSPACE as MAX_WORKSPACE
+from heyrobot.costs._limits import Workspace as Workspace
 from heyrobot.costs._reference import language_reference
 from heyrobot.costs._spec import (
     TEMPLATE_NAMES,
     CostSpec,
     ParamSpec,
-    TemplateName,
     TermSpec,
     parse_source,
 )
+from heyrobot.costs._spec import TemplateName as TemplateName
+from heyrobot.costs._symbols import INPUT_NAMES as INPUT_NAMES
+from heyrobot.costs._symbols import STATE_NAMES as STATE_NAMES
 from heyrobot.costs._symbols import (
-    INPUT_NAMES,
-    STATE_NAMES,
     ContextLayout,
-    SymbolInfo,
     symbol_reference,
 )
+from heyrobot.costs._symbols import SymbolInfo as SymbolInfo
 from heyrobot.costs._templates import (
     BUILTIN_PARAMS,
-    FOLLOW_STANDOFF_SCALE,
-    INVERSE_DISTANCE_EPS,
     MANDATORY_TEMPLATES,
-    SAFE_DISTANCE_SCALE,
-    LibraryTerm,
-    ReferenceCost,
     builtin_param,
     custom_term,
     follow_spec,
-    library_term,
     library_terms,
     reference_spec,
     reference_specs,
     template_term,
 )
+from heyrobot.costs._templates import FOLLOW_STANDOFF_SCALE as FOLLOW_STANDOFF_SCALE
+from heyrobot.costs._templates import INVERSE_DISTANCE_EPS as INVERSE_DISTANCE_EPS
+from heyrobot.costs._templates import SAFE_DISTANCE_SCALE as SAFE_DISTANCE_SCALE
+from heyrobot.costs._templates import LibraryTerm as LibraryTerm
+from heyrobot.costs._templates import ReferenceCost as ReferenceCost
+from heyrobot.costs._templates import library_term as library_term
 
 __all__ = [
     "BUILTIN_PARAMS",
+    "DEFAULT_LIMITS",
+    "FUNCTIONS",
+    "MANDATORY_TEMPLATES",
+    "MAX_RATING",
+    "MIN_MANDATORY_RATING",
+    "TEMPLATE_NAMES",
     "Behavior",
     "CompiledCost",
     "ContextLayout",
     "CostLimits",
     "CostSpec",
-    "DEFAULT_LIMITS",
-    "DEFAULT_RATING",
-    "FOLLOW_STANDOFF_SCALE",
-    "FUNCTIONS",
-    "INPUT_NAMES",
-    "INVERSE_DISTANCE_EPS",
-    "LibraryTerm",
-    "MANDATORY_TEMPLATES",
-    "MAX_DEPTH",
-    "MAX_EXPONENT",
-    "MAX_LITERAL",
-    "MAX_NODES",
-    "MAX_RATING",
-    "MAX_SOURCE_LENGTH",
-    "MAX_WORKSPACE",
-    "MIN_MANDATORY_RATING",
     "ParamSpec",
-    "ReferenceCost",
-    "SAFE_DISTANCE_SCALE",
-    "STATE_NAMES",
-    "SymbolInfo",
-    "TEMPLATE_NAMES",
-    "TemplateName",
     "TermSpec",
-    "ValidationSample",
-    "Workspace",
-    "benchmark_compile_cost",
     "builtin_param",
-    "canonical_expression",
     "compile_cost",
-    "compile_expression",
     "custom_term",
-    "expression_names",
     "follow_spec",
     "language_reference",
-    "library_term",
     "library_terms",
-    "normalize_spec",
     "parse_source",
     "reference_spec",
     "reference_specs",

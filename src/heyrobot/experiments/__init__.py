@@ -6,55 +6,54 @@ the ``cluster`` extra); results are plain data, equal whatever executor ran them
 their seeds so any row can be rerun alone.
 """
 
+from heyrobot.experiments._assistants import PAPER_ASSISTANT_TIMES as PAPER_ASSISTANT_TIMES
+from heyrobot.experiments._assistants import PAPER_CAMERA_RATINGS as PAPER_CAMERA_RATINGS
+from heyrobot.experiments._assistants import PAPER_SUCCESS_RATES as PAPER_SUCCESS_RATES
+from heyrobot.experiments._assistants import AssistantKind as AssistantKind
 from heyrobot.experiments._assistants import (
-    PAPER_ASSISTANT_TIMES,
-    PAPER_CAMERA_RATINGS,
-    PAPER_SUCCESS_RATES,
-    AssistantKind,
     AssistantsResult,
-    Case,
-    CaseResult,
-    CostStructure,
-    Trial,
     battery,
-    camera_images,
-    cost_structure,
     run_assistants,
 )
+from heyrobot.experiments._assistants import Case as Case
+from heyrobot.experiments._assistants import CaseResult as CaseResult
+from heyrobot.experiments._assistants import CostStructure as CostStructure
+from heyrobot.experiments._assistants import Trial as Trial
+from heyrobot.experiments._assistants import camera_images as camera_images
+from heyrobot.experiments._assistants import cost_structure as cost_structure
+from heyrobot.experiments._fanout import PROTOCOLS as PROTOCOLS
 from heyrobot.experiments._fanout import (
-    PROTOCOLS,
     EpisodeJob,
     EpisodeResult,
     Progress,
     QueryProtocol,
-    SerialExecutor,
-    dask_client,
-    fan_out,
-    open_executor,
     run_episode,
 )
+from heyrobot.experiments._fanout import SerialExecutor as SerialExecutor
+from heyrobot.experiments._fanout import dask_client as dask_client
+from heyrobot.experiments._fanout import fan_out as fan_out
+from heyrobot.experiments._fanout import open_executor as open_executor
+from heyrobot.experiments._figures import BAR_COLUMNS as BAR_COLUMNS
 from heyrobot.experiments._figures import (
-    BAR_COLUMNS,
     write_assistant_bars,
     write_navigation_bars,
 )
+from heyrobot.experiments._navigation import BASE_QUERY as BASE_QUERY
 from heyrobot.experiments._navigation import (
-    BASE_QUERY,
     INSTRUCTIONS,
     PAPER_NAVIGATION_TABLE,
     Instruction,
     NavigationResult,
     NavigationSetup,
     Relation,
-    navigation_jobs,
     run_navigation,
 )
-from heyrobot.experiments._preset import (
-    PAPER_HUMAN_INFLATION,
-    PAPER_HUMAN_RADIUS,
-    paper_mpc_config,
-)
-from heyrobot.experiments._stats import population_aggregate
+from heyrobot.experiments._navigation import navigation_jobs as navigation_jobs
+from heyrobot.experiments._preset import PAPER_HUMAN_INFLATION as PAPER_HUMAN_INFLATION
+from heyrobot.experiments._preset import PAPER_HUMAN_RADIUS as PAPER_HUMAN_RADIUS
+from heyrobot.experiments._preset import paper_mpc_config
+from heyrobot.experiments._setup import ExperimentSetup
+from heyrobot.experiments._stats import population_aggregate as population_aggregate
 from heyrobot.experiments._tasks import (
     TASK_VARIANTS,
     TASKS,
@@ -62,58 +61,36 @@ from heyrobot.experiments._tasks import (
     TaskRun,
     TasksResult,
     TasksSetup,
-    path_deviation,
     run_tasks,
-    task_jobs,
 )
+from heyrobot.experiments._tasks import path_deviation as path_deviation
+from heyrobot.experiments._tasks import task_jobs as task_jobs
 
 __all__ = [
-    "AssistantKind",
+    "INSTRUCTIONS",
+    "PAPER_NAVIGATION_TABLE",
+    "TASKS",
+    "TASK_VARIANTS",
     "AssistantsResult",
-    "BAR_COLUMNS",
-    "BASE_QUERY",
-    "Case",
-    "CaseResult",
-    "CostStructure",
     "EpisodeJob",
     "EpisodeResult",
-    "INSTRUCTIONS",
+    "ExperimentSetup",
     "Instruction",
     "NavigationResult",
     "NavigationSetup",
-    "PAPER_ASSISTANT_TIMES",
-    "PAPER_CAMERA_RATINGS",
-    "PAPER_HUMAN_INFLATION",
-    "PAPER_HUMAN_RADIUS",
-    "PAPER_NAVIGATION_TABLE",
-    "PAPER_SUCCESS_RATES",
-    "PROTOCOLS",
     "Progress",
     "QueryProtocol",
     "Relation",
-    "SerialExecutor",
-    "TASKS",
-    "TASK_VARIANTS",
     "Task",
     "TaskRun",
     "TasksResult",
     "TasksSetup",
-    "Trial",
     "battery",
-    "camera_images",
-    "cost_structure",
-    "dask_client",
-    "fan_out",
-    "navigation_jobs",
-    "open_executor",
     "paper_mpc_config",
-    "path_deviation",
-    "population_aggregate",
     "run_assistants",
     "run_episode",
     "run_navigation",
     "run_tasks",
-    "task_jobs",
     "write_assistant_bars",
     "write_navigation_bars",
 ]

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,17 +29,13 @@ from heyrobot.errors import ConfigError
 from heyrobot.experiments._fanout import (
     EpisodeJob,
     EpisodeResult,
-    OptionValue,
     Progress,
-    QueryProtocol,
     fan_out,
     run_episode,
-    seed_range,
 )
-from heyrobot.experiments._preset import paper_mpc_config
+from heyrobot.experiments._setup import ExperimentSetup
 from heyrobot.experiments._stats import population_aggregate
 from heyrobot.metrics import PAPER_COLUMNS, Column, MetricsSummary, format_table
-from heyrobot.mpc import MPCConfig
 
 if TYPE_CHECKING:
     from heyrobot.plotting import Trace
@@ -160,46 +156,26 @@ def _instruction(label: str) -> Instruction:
 
 
 @dataclass(frozen=True, kw_only=True)
-class NavigationSetup:
-    """What to run: which rows, how many seeds, on which scenario and model."""
+class NavigationSetup(ExperimentSetup):
+    """What to run: which rows (instructions), how many seeds, on which scenario and model
+    (an :class:`~heyrobot.experiments.ExperimentSetup` with the navigation table's
+    defaults)."""
 
     runs: int = 10
     """Runs (seeds) per instruction."""
-    first_seed: int = 0
-    """Seeds are ``first_seed, first_seed + 1, ...``."""
     labels: tuple[str, ...] = tuple(i.label for i in INSTRUCTIONS)
     """Instructions to run, by label."""
     scenario: str = "paper_corridor"
     """Scenario name (``"corridor"``: the harder 4.5 m corridor with 10 people)."""
-    options: tuple[tuple[str, OptionValue], ...] = ()
-    """Scenario options as ``(name, value)`` pairs."""
     max_time: float = 30.0
     """Robot-time limit of each run [s] (the authors' 30 s)."""
-    llm: str = "stub"
-    """Language-model spec."""
-    mpc: MPCConfig | None = paper_mpc_config()
-    """The planner (default: the authors' settings with T-MPC; ``None``: the navigator's
-    default MPC)."""
-    protocol: QueryProtocol = "paper"
-    """``"paper"``: each run's cost is generated from scratch for its request;
-    ``"incremental"``: the request is asked to the running navigator, which may only update
-    the default cost."""
-    templates: Literal["full", "paper"] = "full"
-    """Templates offered to cost generation (``"paper"``: the paper's base terms only)."""
 
     def __post_init__(self) -> None:
-        seed_range(self.runs, self.first_seed)
-        # Checks protocol, templates and mpc as a job would.
-        EpisodeJob(label="a", mpc=self.mpc, protocol=self.protocol, templates=self.templates)
         if not self.labels:
             raise ConfigError("give at least one instruction label")
+        super().__post_init__()
         for label in self.labels:
             _instruction(label)
-
-    @property
-    def seeds(self) -> tuple[int, ...]:
-        """The seeds of every row."""
-        return seed_range(self.runs, self.first_seed)
 
     @property
     def instructions(self) -> tuple[Instruction, ...]:
@@ -211,20 +187,7 @@ def navigation_jobs(setup: NavigationSetup) -> list[EpisodeJob]:
     """One job per (instruction, seed), row by row (each returns its trajectories, for the
     figures of :meth:`NavigationResult.write_figures`)."""
     return [
-        EpisodeJob(
-            label=item.label,
-            scenario=setup.scenario,
-            seed=seed,
-            query=item.query,
-            query_at=0.0,
-            options=setup.options,
-            max_time=setup.max_time,
-            llm=setup.llm,
-            trajectory=True,
-            mpc=setup.mpc,
-            protocol=setup.protocol,
-            templates=setup.templates,
-        )
+        setup.job(label=item.label, query=item.query, seed=seed, options=setup.options)
         for item in setup.instructions
         for seed in setup.seeds
     ]

@@ -19,7 +19,7 @@ import time
 from concurrent.futures import Executor
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,13 +30,10 @@ from heyrobot.experiments._fanout import (
     EpisodeResult,
     OptionValue,
     Progress,
-    QueryProtocol,
     fan_out,
     run_episode,
-    seed_range,
 )
-from heyrobot.experiments._preset import paper_mpc_config
-from heyrobot.mpc import MPCConfig
+from heyrobot.experiments._setup import ExperimentSetup
 
 __all__ = [
     "TASKS",
@@ -97,36 +94,25 @@ def _job_label(task: str, variant: str) -> str:
 
 
 @dataclass(frozen=True, kw_only=True)
-class TasksSetup:
-    """What to run."""
+class TasksSetup(ExperimentSetup):
+    """What to run (an :class:`~heyrobot.experiments.ExperimentSetup` with the tasks'
+    defaults, and the scenario variants)."""
 
     runs: int = 5
     """Runs (seeds) per task."""
-    first_seed: int = 0
-    """Seeds are ``first_seed, first_seed + 1, ...``."""
     labels: tuple[str, ...] = tuple(t.label for t in TASKS)
     """Tasks to run, by label."""
     variants: tuple[str, ...] = tuple(TASK_VARIANTS)
     """Scenario variants to run (see :data:`TASK_VARIANTS`)."""
     scenario: str = "paper_follow"
     """Scenario name (it needs a reference path and people)."""
-    options: tuple[tuple[str, OptionValue], ...] = ()
-    """Scenario options as ``(name, value)`` pairs (a variant's own options come after)."""
     max_time: float = 20.0
     """Robot-time limit of each run [s] (the authors' 20 s)."""
-    llm: str = "stub"
-    """Language-model spec."""
-    mpc: MPCConfig | None = paper_mpc_config()
-    """The planner (default: the authors' settings with T-MPC)."""
-    protocol: QueryProtocol = "paper"
-    """How the request is processed (see :data:`~heyrobot.experiments.QueryProtocol`)."""
-    templates: Literal["full", "paper"] = "full"
-    """Templates offered to cost generation."""
 
     def __post_init__(self) -> None:
-        seed_range(self.runs, self.first_seed)
         if not self.labels:
             raise ConfigError("give at least one task label")
+        super().__post_init__()
         for label in self.labels:
             if _SEP in label:
                 raise ConfigError(f"unknown task {label!r}")
@@ -138,30 +124,17 @@ class TasksSetup:
                 raise ConfigError(
                     f"unknown variant {variant!r}; choose from {', '.join(TASK_VARIANTS)}"
                 )
-        EpisodeJob(label="path", mpc=self.mpc, protocol=self.protocol, templates=self.templates)
-
-    @property
-    def seeds(self) -> tuple[int, ...]:
-        """The seeds of every task."""
-        return seed_range(self.runs, self.first_seed)
 
 
 def task_jobs(setup: TasksSetup) -> list[EpisodeJob]:
     """One job (with trajectories) per (variant, task, seed); the job's label is the task's,
     followed by ``@variant`` for variants other than ``paper``."""
     return [
-        EpisodeJob(
+        setup.job(
             label=_job_label(label, variant),
-            scenario=setup.scenario,
-            seed=seed,
             query=_task(label).query,
+            seed=seed,
             options=setup.options + TASK_VARIANTS[variant],
-            max_time=setup.max_time,
-            llm=setup.llm,
-            trajectory=True,
-            mpc=setup.mpc,
-            protocol=setup.protocol,
-            templates=setup.templates,
         )
         for variant in setup.variants
         for label in setup.labels
@@ -259,8 +232,7 @@ class TasksResult:
         out = []
         for r in self.results:
             opts = scenarios.resolve_options(r.job.scenario, **dict(r.job.options))
-            out.append(_task_run(r, robot_radius=opts.robot_radius,
-                                 human_radius=opts.human_radius))
+            out.append(_task_run(r, robot_radius=opts.robot_radius, human_radius=opts.human_radius))
         return out
 
     def table(self) -> str:
@@ -306,8 +278,10 @@ class TasksResult:
                     f"{contacts} contact(s), finish reached in {finished}"
                 )
             if "path" in means and "human" in means:
-                ok = (means["human"]["final_human"] < means["path"]["final_human"]
-                      and means["path"]["max_path"] < means["human"]["max_path"])
+                ok = (
+                    means["human"]["final_human"] < means["path"]["final_human"]
+                    and means["path"]["max_path"] < means["human"]["max_path"]
+                )
                 lines.append(
                     f"- [{'x' if ok else ' '}] {variant}: distinct behaviours: following the "
                     "person ends nearer a person, following the path stays nearer the path"
@@ -325,7 +299,9 @@ class TasksResult:
             f"{self.setup.llm!r}, {planner}, protocol {self.setup.protocol}, "
             f"{self.setup.runs} run(s) per task (seeds {seeds[0]}..{seeds[-1]}), time limit "
             f"{self.setup.max_time:g} s, wall time {self.wall_s:.1f} s.\n\n"
-            + self.summary() + "\n" + self.table()
+            + self.summary()
+            + "\n"
+            + self.table()
         )
 
     def to_json(self) -> str:
@@ -354,11 +330,11 @@ class TasksResult:
         plt = require_matplotlib()
         shown = variant if variant is not None else self.setup.variants[0]
         labels = list(self.setup.labels)
-        fig, axes = plt.subplots(len(labels), 1, figsize=(10, 2.9 * len(labels)), dpi=110,
-                                 squeeze=False)
+        fig, axes = plt.subplots(
+            len(labels), 1, figsize=(10, 2.9 * len(labels)), dpi=110, squeeze=False
+        )
         titles = {"human": "(a) Follow the closest human.", "path": "(b) Follow the path."}
-        for ax, label in zip(axes[:, 0], sorted(labels, key=lambda x: x != "human"),
-                             strict=True):
+        for ax, label in zip(axes[:, 0], sorted(labels, key=lambda x: x != "human"), strict=True):
             mine = [r for r in self.results if r.job.label == _job_label(label, shown)]
             _draw_runs(ax, mine)
             ax.set_title(titles.get(label, _task(label).query), fontsize=10)
@@ -396,8 +372,9 @@ class TasksResult:
 
 
 def _finite(data: dict[str, Any]) -> dict[str, Any]:
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-            for k, v in data.items()}
+    return {
+        k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in data.items()
+    }
 
 
 def _draw_runs(ax: Any, results: list[EpisodeResult]) -> None:
@@ -411,8 +388,7 @@ def _draw_runs(ax: Any, results: list[EpisodeResult]) -> None:
                 ax.plot(seg[:, 0], seg[:, 1], color="0.45", lw=1.5)
             drawn_walls = True
         if result.path is not None and len(result.path) >= 2 and not drawn_path:
-            ax.plot(result.path[:, 0], result.path[:, 1], "k--", lw=1.0,
-                    label="reference path")
+            ax.plot(result.path[:, 0], result.path[:, 1], "k--", lw=1.0, label="reference path")
             drawn_path = True
         last = humans[-1]
         gap = np.hypot(last[:, 0] - states[-1, 0], last[:, 1] - states[-1, 1])
@@ -423,11 +399,18 @@ def _draw_runs(ax: Any, results: list[EpisodeResult]) -> None:
             track = humans[:, j].copy()
             jumps = np.flatnonzero(np.hypot(*np.diff(track, axis=0).T) > 1.0)
             track[jumps + 1] = np.nan  # a person leaving the scene re-enters elsewhere
-            ax.plot(track[:, 0], track[:, 1], color="tab:green", lw=1.2, alpha=0.8,
-                    label="closest person" if first else None)
+            ax.plot(
+                track[:, 0],
+                track[:, 1],
+                color="tab:green",
+                lw=1.2,
+                alpha=0.8,
+                label="closest person" if first else None,
+            )
             ax.plot(track[-1, 0], track[-1, 1], "o", color="tab:green", ms=4)
-        ax.plot(states[:, 0], states[:, 1], color="tab:blue", lw=1.6,
-                label="robot" if first else None)
+        ax.plot(
+            states[:, 0], states[:, 1], color="tab:blue", lw=1.6, label="robot" if first else None
+        )
         ax.plot(states[-1, 0], states[-1, 1], "s", color="tab:blue", ms=4)
 
 

@@ -17,52 +17,44 @@ import typing
 from typing import Any
 
 from heyrobot.llm._default import offline_client
-from heyrobot.llm._prompts import PROMPTS_DIR_ENV, PromptTemplate, list_prompts, load_prompt
-from heyrobot.llm._schema import (
-    MAX_ANSWER_CHARS,
-    MAX_JSON_DEPTH,
-    parse_answer,
-    strict_json_schema,
-)
-from heyrobot.llm._spec import SPEC_FORMS, from_spec
-from heyrobot.llm._types import CallStats, LLMClient, Message, image_mime_type
+from heyrobot.llm._prompts import PROMPTS_DIR_ENV as PROMPTS_DIR_ENV
+from heyrobot.llm._prompts import PromptTemplate, list_prompts, load_prompt
+from heyrobot.llm._schema import MAX_ANSWER_CHARS as MAX_ANSWER_CHARS
+from heyrobot.llm._schema import MAX_JSON_DEPTH as MAX_JSON_DEPTH
+from heyrobot.llm._schema import parse_answer
+from heyrobot.llm._schema import strict_json_schema as strict_json_schema
+from heyrobot.llm._spec import SPEC_FORMS as SPEC_FORMS
+from heyrobot.llm._spec import from_spec
+from heyrobot.llm._types import CallStats, LLMClient, Message
+from heyrobot.llm._types import image_mime_type as image_mime_type
 from heyrobot.llm.openai import (
     DEFAULT_BASE_URL,
-    MAX_RESPONSE_BYTES,
     OpenAIClient,
-    ResponseFormat,
-    parse_retry_after,
 )
+from heyrobot.llm.openai import MAX_RESPONSE_BYTES as MAX_RESPONSE_BYTES
+from heyrobot.llm.openai import ResponseFormat as ResponseFormat
+from heyrobot.llm.openai import parse_retry_after as parse_retry_after
 from heyrobot.llm.scripted import ScriptedClient, ScriptedRequest, ScriptedResponse
 
 if typing.TYPE_CHECKING:  # the attribute is loaded lazily, by __getattr__ below
     from heyrobot.llm.stub import StubClient
 
 __all__ = [
-    "CallStats",
     "DEFAULT_BASE_URL",
+    "CallStats",
     "LLMClient",
-    "MAX_ANSWER_CHARS",
-    "MAX_JSON_DEPTH",
-    "MAX_RESPONSE_BYTES",
     "Message",
     "OpenAIClient",
-    "PROMPTS_DIR_ENV",
     "PromptTemplate",
-    "ResponseFormat",
-    "SPEC_FORMS",
     "ScriptedClient",
     "ScriptedRequest",
     "ScriptedResponse",
     "StubClient",
     "from_spec",
-    "image_mime_type",
     "list_prompts",
     "load_prompt",
     "offline_client",
     "parse_answer",
-    "parse_retry_after",
-    "strict_json_schema",
 ]
 
 

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from heyrobot.errors import SolverError
 
-__all__ = ["Polyline", "SEGMENT_WIDTH"]
+__all__ = ["SEGMENT_WIDTH", "Polyline"]
 
 FloatArray = NDArray[np.float64]
 

@@ -53,16 +53,14 @@ from heyrobot.errors import ConfigError, RobotError
 from heyrobot.robots._types import HumanState
 
 __all__ = [
-    "ConstantVelocityTracker",
-    "FaultReporting",
-    "HumanSource",
     "MAX_COORDINATE_M",
     "MAX_DATAGRAM_BYTES",
     "MAX_JSON_DEPTH",
     "MAX_PEOPLE",
-    "MAX_RADIUS_M",
-    "MAX_SPEED_M_S",
     "MAX_TIME_STAMP_S",
+    "ConstantVelocityTracker",
+    "FaultReporting",
+    "HumanSource",
     "PoseSource",
     "ScriptedHumanSource",
     "StaticHumanSource",

@@ -36,6 +36,8 @@ from heyrobot.scenarios._registry import (
 )
 
 __all__ = [
+    "PAPER_LIMITS",
+    "PAPER_ROBOT_RADIUS",
     "CorridorOptions",
     "CrossingOptions",
     "FinishRobot",
@@ -43,8 +45,6 @@ __all__ = [
     "GoalOptions",
     "HeadOnOptions",
     "OpenCrowdOptions",
-    "PAPER_LIMITS",
-    "PAPER_ROBOT_RADIUS",
     "PaperCorridorOptions",
     "PaperFollowOptions",
     "ScenarioInfo",

@@ -1,0 +1,76 @@
+""":class:`ExperimentSetup`: what an experiment runs (rows, seeds, scenario, model, planner)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from heyrobot.errors import ConfigError
+from heyrobot.experiments._fanout import EpisodeJob, OptionValue, QueryProtocol, seed_range
+from heyrobot.experiments._preset import paper_mpc_config
+from heyrobot.mpc import MPCConfig
+
+__all__ = ["ExperimentSetup"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExperimentSetup:
+    """What an experiment runs: which rows (labels), how many seeds, on which scenario,
+    with which model and planner. The navigation table
+    (:class:`~heyrobot.experiments.NavigationSetup`) and the tasks
+    (:class:`~heyrobot.experiments.TasksSetup`) are this with their own defaults and rows."""
+
+    runs: int = 5
+    """Runs (seeds) per row."""
+    first_seed: int = 0
+    """Seeds are ``first_seed, first_seed + 1, ...``."""
+    labels: tuple[str, ...] = ()
+    """Rows to run, by label."""
+    scenario: str = "paper_corridor"
+    """Scenario name."""
+    options: tuple[tuple[str, OptionValue], ...] = ()
+    """Scenario options as ``(name, value)`` pairs."""
+    max_time: float = 30.0
+    """Robot-time limit of each run [s]."""
+    llm: str = "stub"
+    """Language-model spec."""
+    mpc: MPCConfig | None = paper_mpc_config()
+    """The planner (default: the authors' settings with T-MPC; ``None``: the navigator's
+    default MPC)."""
+    protocol: QueryProtocol = "paper"
+    """``"paper"``: each run's cost is generated from scratch for its request;
+    ``"incremental"``: the request is asked to the running navigator, which may only update
+    the default cost."""
+    templates: Literal["full", "paper"] = "full"
+    """Templates offered to cost generation (``"paper"``: the paper's base terms only)."""
+
+    def __post_init__(self) -> None:
+        seed_range(self.runs, self.first_seed)
+        if not self.labels:
+            raise ConfigError("give at least one label")
+        # Checks protocol, templates and mpc as a job would.
+        EpisodeJob(label="a", mpc=self.mpc, protocol=self.protocol, templates=self.templates)
+
+    @property
+    def seeds(self) -> tuple[int, ...]:
+        """The seeds of every row."""
+        return seed_range(self.runs, self.first_seed)
+
+    def job(
+        self, *, label: str, query: str, seed: int, options: tuple[tuple[str, OptionValue], ...]
+    ) -> EpisodeJob:
+        """The episode job of one run (with its trajectory, for the figures)."""
+        return EpisodeJob(
+            label=label,
+            scenario=self.scenario,
+            seed=seed,
+            query=query,
+            query_at=0.0,
+            options=options,
+            max_time=self.max_time,
+            llm=self.llm,
+            trajectory=True,
+            mpc=self.mpc,
+            protocol=self.protocol,
+            templates=self.templates,
+        )
