@@ -46,9 +46,7 @@ STUB_KNOWN_USERS: set[str] = set()
 """Production modules allowed to import the stub: none (a default offline client comes from
 ``heyrobot.llm.offline_client()``)."""
 KNOWN_LONG_FILES = {
-    "src/heyrobot/llm/openai.py",
     "src/heyrobot/navigator/_navigator.py",
-    "src/heyrobot/robots/turtlebot/_driver.py",
     "src/heyrobot/viz/_rerun.py",
 }
 """Source files over :data:`MAX_LINES` lines today. Remove a file from here once it is split;

@@ -6,8 +6,6 @@ httpx only, no vendor SDK. See ``docs/llm.md`` for base URLs and known differenc
 
 from __future__ import annotations
 
-import base64
-import json
 import logging
 import math
 import os
@@ -15,26 +13,19 @@ import random
 import threading
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from types import TracebackType
 from typing import Any, Literal
 from urllib.parse import urlsplit
 
 import httpx
-from pydantic import BaseModel
 
 from heyrobot.errors import (
     ConfigError,
     HeyRobotError,
     LLMAuthError,
     LLMConnectionError,
-    LLMError,
-    LLMHTTPError,
     LLMInvalidResponse,
-    LLMRateLimited,
-    LLMRefusal,
     LLMTimeout,
-    LLMTruncated,
 )
 from heyrobot.llm._http import (
     _CURRENT_DEADLINE,
@@ -44,19 +35,24 @@ from heyrobot.llm._http import (
     _DeadlineTransport,
     _install_log_filter,
     _read_body,
-    _RedactedError,
     _Undecodable,
     parse_retry_after,
 )
-from heyrobot.llm._schema import (
-    bounded_text,
-    load_json,
-    parse_answer,
-    plain_json_schema,
-    schema_name,
-    strict_json_schema,
+from heyrobot.llm._openai_secret import _Secret
+from heyrobot.llm._openai_wire import (
+    _MAX_ERROR_TEXT,
+    _SCHEMA_REJECTED_HINTS,
+    ResponseFormat,
+    _Answer,
+    _Transient,
+    build_payload,
+    error_text,
+    read_answer,
+    should_downgrade,
+    status_error,
 )
-from heyrobot.llm._types import CallLog, CallStats, Message, T, image_mime_type
+from heyrobot.llm._schema import bounded_text, load_json
+from heyrobot.llm._types import CallLog, CallStats, Message, T
 
 __all__ = [
     "DEFAULT_BASE_URL",
@@ -71,58 +67,12 @@ _log = logging.getLogger(__name__)
 DEFAULT_BASE_URL = "https://api.openai.com/v1"
 """OpenAI's public endpoint, used when neither ``base_url`` nor ``OPENAI_BASE_URL`` is set."""
 
-ResponseFormat = Literal["json_schema", "json_object"]
-"""How the answer's structure is requested: a (strict) JSON schema, or plain JSON mode."""
-
-_RETRY_STATUSES = frozenset({408, 409, 429})
-_DOWNGRADE_STATUSES = frozenset({400, 422})
-_DOWNGRADE_HINTS = ("response_format", "json_schema")
-# A server that supports json_schema but rejected this particular schema.
-_SCHEMA_REJECTED_HINTS = ("invalid schema", "schema for response_format")
 _LOOPBACK_HOSTS = frozenset({"localhost", "127.0.0.1", "::1", "[::1]"})
-_MAX_ERROR_TEXT = 500
 _MAX_ERROR_BODY = 64 * 1024
-_MAX_SERVER_MODEL = 200
-_REDACTED = "***"
 
 MAX_RESPONSE_BYTES = 1024 * 1024
 """Largest HTTP answer body read, in bytes after decoding (gzip, deflate); checked while the
 body streams in, so a compressed bomb is cut off after this many bytes."""
-
-
-@dataclass(frozen=True)
-class _Transient:
-    """A failed attempt that may be retried: the error to raise if no retry is left."""
-
-    error: LLMError
-    retry_after_s: float | None = None
-
-
-class _Answer:
-    __slots__ = ("body", "headers", "status")
-
-    def __init__(self, status: int, headers: httpx.Headers, body: bytes) -> None:
-        self.status = status
-        self.headers = headers
-        self.body = body
-
-
-class _Secret:
-    """A string that never shows itself in a repr."""
-
-    __slots__ = ("_value",)
-
-    def __init__(self, value: str) -> None:
-        self._value = value
-
-    def __bool__(self) -> bool:
-        return bool(self._value)
-
-    def __repr__(self) -> str:
-        return "<secret>" if self._value else "<no secret>"
-
-    def reveal(self) -> str:
-        return self._value
 
 
 def _is_loopback(url: str) -> bool:
@@ -395,62 +345,19 @@ class OpenAIClient:
 
     # -- request building -------------------------------------------------------------------
 
-    def _wire_message(self, message: Message) -> dict[str, Any]:
-        if not isinstance(message, Message):
-            raise ConfigError(f"messages must be heyrobot.llm.Message objects, got {message!r}")
-        if not message.images:
-            return {"role": message.role, "content": message.text}
-        parts: list[dict[str, Any]] = [{"type": "text", "text": message.text}]
-        for image in message.images:
-            data = bytes(image)
-            url = f"data:{image_mime_type(data)};base64,{base64.b64encode(data).decode('ascii')}"
-            image_url: dict[str, str] = {"url": url}
-            if self._image_detail is not None:
-                image_url["detail"] = self._image_detail
-            parts.append({"type": "image_url", "image_url": image_url})
-        return {"role": message.role, "content": parts}
-
     def _payload(
-        self, messages: Sequence[Message], response_model: type[BaseModel], mode: ResponseFormat
+        self, messages: Sequence[Message], response_model: type[T], mode: ResponseFormat
     ) -> bytes:
-        plain = plain_json_schema(response_model)
-        try:
-            schema = strict_json_schema(response_model)
-            strict = True
-        except ConfigError as exc:
-            _log.warning("sending a non-strict schema for %s: %s", response_model.__name__, exc)
-            schema, strict = plain, False
-        wire = [self._wire_message(message) for message in messages]
-        if not wire:
-            raise ConfigError("complete() needs at least one message")
-        payload: dict[str, Any] = dict(self._extra_body)
-        payload["model"] = self._model
-        if mode == "json_schema":
-            payload["response_format"] = {
-                "type": "json_schema",
-                "json_schema": {
-                    "name": schema_name(response_model),
-                    "schema": schema,
-                    "strict": strict,
-                },
-            }
-        else:
-            instruction = (
-                "Answer with one JSON object and nothing else (no prose, no code fence). "
-                "It must validate against this JSON schema:\n"
-                + json.dumps(schema, separators=(",", ":"))
-            )
-            if wire[0]["role"] == "system" and isinstance(wire[0]["content"], str):
-                wire[0] = {"role": "system", "content": f"{wire[0]['content']}\n\n{instruction}"}
-            else:
-                wire.insert(0, {"role": "system", "content": instruction})
-            payload["response_format"] = {"type": "json_object"}
-        payload["messages"] = wire
-        if self._temperature is not None:
-            payload["temperature"] = self._temperature
-        if self._max_tokens is not None:
-            payload["max_tokens"] = self._max_tokens
-        return json.dumps(payload).encode("utf-8")
+        return build_payload(
+            messages,
+            response_model,
+            mode,
+            model=self._model,
+            extra_body=self._extra_body,
+            temperature=self._temperature,
+            max_tokens=self._max_tokens,
+            image_detail=self._image_detail,
+        )
 
     def check(self, *, timeout: float = 10.0) -> tuple[str, ...]:
         """Make one cheap request (``GET /models``) so a misconfiguration shows before use.
@@ -482,15 +389,13 @@ class OpenAIClient:
             )
         url = f"{self._base_url}/models"
         try:
-            answer = self._attempt(
-                b"", time.monotonic() + float(timeout), 1, method="GET", url=url
-            )
+            answer = self._attempt(b"", time.monotonic() + float(timeout), 1, method="GET", url=url)
             if isinstance(answer, _Transient):
                 raise answer.error
             if answer.status in (404, 405, 501):
                 return ()
             if answer.status >= 300:
-                failed = self._status_error(answer)
+                failed = status_error(answer, self._endpoint, self._redact)
                 raise failed.error
             try:
                 data = load_json(self._redact(answer.body.decode("utf-8", errors="replace")))
@@ -536,13 +441,15 @@ class OpenAIClient:
             outcome = self._attempt(payload, deadline, stats["attempts"])
             if isinstance(outcome, _Answer):
                 if outcome.status < 300:
-                    result = self._read_answer(outcome, response_model, stats)
+                    result = read_answer(
+                        outcome, response_model, stats, self._endpoint, self._redact
+                    )
                     if isinstance(result, _Transient):
                         outcome_error = result
                     else:
                         return result
-                elif self._should_downgrade(outcome, mode):
-                    detail = self._error_text(outcome)
+                elif should_downgrade(outcome, mode, self._auto_downgrade):
+                    detail = error_text(outcome, self._redact)
                     sticky = not any(hint in detail.lower() for hint in _SCHEMA_REJECTED_HINTS)
                     _log.warning(
                         "%s rejected response_format json_schema (HTTP %d: %s); using "
@@ -559,7 +466,7 @@ class OpenAIClient:
                     payload = self._payload(messages, response_model, mode)
                     continue
                 else:
-                    outcome_error = self._status_error(outcome)
+                    outcome_error = status_error(outcome, self._endpoint, self._redact)
             else:
                 outcome_error = outcome
             if retries_used >= self._max_retries:
@@ -675,174 +582,14 @@ class OpenAIClient:
             )
         )
 
-    # -- answer interpretation --------------------------------------------------------------
+    # -- keeping the key out of errors -------------------------------------------------------
 
     def _redact(self, text: str) -> str:
-        secret = self._secret.reveal()
-        if secret and secret in text:
-            text = text.replace(secret, _REDACTED)
-        return text
-
-    def _shows_secret(self, exc: BaseException) -> bool:
-        secret = self._secret.reveal()
-        if not secret:
-            return False
-        try:
-            shown = [str(exc), repr(exc.args), *map(str, getattr(exc, "__notes__", ()))]
-        except Exception:  # an exception that cannot show itself: do not show it
-            return True
-        return any(secret in text for text in shown)
-
-    def _clean_chain(self, exc: BaseException | None, seen: set[int]) -> BaseException | None:
-        """``exc`` and its causes and contexts with the key removed from every message."""
-        if exc is None or id(exc) in seen:
-            return exc
-        seen.add(id(exc))
-        if len(seen) > 64:
-            return None
-        target = exc
-        if isinstance(exc, HeyRobotError):
-            exc.args = tuple(self._redact(a) if isinstance(a, str) else a for a in exc.args)
-            for name in ("raw_text", "validation_error"):
-                value = getattr(exc, name, None)
-                if isinstance(value, str):
-                    setattr(exc, name, self._redact(value))
-        elif self._shows_secret(exc):
-            try:
-                text = self._redact(str(exc))
-            except Exception:
-                text = "(the message cannot be shown)"
-            kind = f"{type(exc).__module__}.{type(exc).__qualname__}"
-            target = _RedactedError(f"{kind}: {text}").with_traceback(exc.__traceback__)
-        suppress = exc.__suppress_context__
-        cause = self._clean_chain(exc.__cause__, seen)
-        context = self._clean_chain(exc.__context__, seen)
-        target.__cause__ = cause
-        target.__context__ = context
-        target.__suppress_context__ = suppress
-        return target
+        return self._secret.redact(text)
 
     def _safe_error(self, exc: Exception) -> HeyRobotError:
         """The exception to raise for ``exc``: a HeyRobotError, never showing the key."""
-        cleaned = self._clean_chain(exc, set())
-        if isinstance(cleaned, HeyRobotError):
-            return cleaned
-        try:
-            text = bounded_text(self._redact(str(exc)), _MAX_ERROR_TEXT)
-        except Exception:
-            text = "(the message cannot be shown)"
-        wrapped = LLMError(
-            f"the request to {self._endpoint} failed unexpectedly ({type(exc).__name__}: {text})"
-        )
-        wrapped.__cause__ = cleaned
-        return wrapped
-
-    def _error_text(self, answer: _Answer) -> str:
-        text = answer.body.decode("utf-8", errors="replace")
-        try:
-            data = load_json(text)
-        except ValueError:
-            data = None
-        if isinstance(data, dict):
-            error = data.get("error", data.get("message", data))
-            if isinstance(error, dict):
-                error = error.get("message", error)
-            text = error if isinstance(error, str) else json.dumps(error)
-        text = self._redact(" ".join(text.split()))
-        if len(text) > _MAX_ERROR_TEXT:
-            text = text[:_MAX_ERROR_TEXT] + "..."
-        return text
-
-    def _should_downgrade(self, answer: _Answer, mode: ResponseFormat) -> bool:
-        if mode != "json_schema" or not self._auto_downgrade:
-            return False
-        if answer.status not in _DOWNGRADE_STATUSES:
-            return False
-        text = answer.body.decode("utf-8", errors="replace").lower()
-        return any(hint in text for hint in _DOWNGRADE_HINTS)
-
-    def _status_error(self, answer: _Answer) -> _Transient:
-        status = answer.status
-        detail = self._error_text(answer)
-        where = f"{self._endpoint} answered HTTP {status}"
-        if status in (401, 403):
-            raise LLMAuthError(f"{where}: {detail}; check OPENAI_API_KEY / api_key")
-        retry_after = parse_retry_after(answer.headers)
-        if status == 429:
-            return _Transient(LLMRateLimited(f"{where} (rate limited): {detail}"), retry_after)
-        error = LLMHTTPError(f"{where}: {detail}", status_code=status)
-        if status in _RETRY_STATUSES or status >= 500:
-            return _Transient(error, retry_after)
-        raise error
-
-    def _read_answer(
-        self, answer: _Answer, response_model: type[T], stats: dict[str, Any]
-    ) -> T | _Transient:
-        # The key is taken out before anything is parsed, cut or kept in an error.
-        text = self._redact(answer.body.decode("utf-8", errors="replace"))
-        try:
-            envelope = load_json(text)
-        except json.JSONDecodeError as exc:
-            # A cut-off body (no Content-Length, connection closed early) lands here.
-            return _Transient(
-                LLMConnectionError(
-                    f"{self._endpoint} sent an incomplete or non-JSON answer ({exc}); "
-                    "the connection may have dropped mid-answer"
-                )
-            )
-        except ValueError as exc:  # over a limit of the JSON reader
-            raise _bad_envelope(text, str(exc)) from None
-        if not isinstance(envelope, dict):
-            raise _bad_envelope(text, "the answer is not a JSON object")
-        stats["usage"] = envelope.get("usage")
-        server_model = envelope.get("model")
-        if isinstance(server_model, str):
-            stats["server_model"] = bounded_text(self._redact(server_model), _MAX_SERVER_MODEL)
-        choices = envelope.get("choices")
-        if not isinstance(choices, list) or not choices or not isinstance(choices[0], dict):
-            if "error" in envelope:
-                problem = f"the server reported an error: {self._error_text(answer)}"
-                raise _bad_envelope(text, problem)
-            raise _bad_envelope(text, "the answer has no choices")
-        choice = choices[0]
-        message = choice.get("message")
-        if not isinstance(message, dict):
-            raise _bad_envelope(text, "the first choice has no message")
-        finish = choice.get("finish_reason")
-        content = self._redact(_content_text(message.get("content")))
-        refusal = message.get("refusal")
-        if isinstance(refusal, str) and refusal.strip():
-            shown = bounded_text(self._redact(" ".join(refusal.split())), _MAX_ERROR_TEXT)
-            raise LLMRefusal(f"the model refused: {shown}")
-        if finish == "content_filter":
-            raise LLMRefusal("a content filter stopped the answer (finish_reason content_filter)")
-        if finish == "length":
-            raise LLMTruncated(
-                "the answer was cut off by the token limit (finish_reason length)",
-                raw_text=bounded_text(content),
-                validation_error="the answer was cut off; give a shorter answer",
-            )
-        return parse_answer(content, response_model)
-
-
-def _bad_envelope(text: str, problem: str) -> LLMInvalidResponse:
-    shown = text if len(text) <= _MAX_ERROR_TEXT else text[:_MAX_ERROR_TEXT] + "..."
-    return LLMInvalidResponse(
-        f"not a chat-completions answer: {problem}", raw_text=shown, validation_error=problem
-    )
-
-
-def _content_text(content: object) -> str:
-    if isinstance(content, str):
-        return content
-    if isinstance(content, list):
-        pieces = [
-            part.get("text", "")
-            for part in content
-            if isinstance(part, dict) and isinstance(part.get("text"), str)
-        ]
-        return "".join(pieces)
-    return ""
+        return self._secret.safe_error(exc, self._endpoint)
 
 
 def _int_or_none(value: object) -> int | None:
