@@ -45,12 +45,8 @@ STUB_ALLOWED = {
 STUB_KNOWN_USERS: set[str] = set()
 """Production modules allowed to import the stub: none (a default offline client comes from
 ``heyrobot.llm.offline_client()``)."""
-KNOWN_LONG_FILES = {
-    "src/heyrobot/llm/openai.py",
-    "src/heyrobot/robots/turtlebot/_driver.py",
-}
-"""Source files over :data:`MAX_LINES` lines today. Remove a file from here once it is split;
-never add one."""
+KNOWN_LONG_FILES: set[str] = set()
+"""Source files over :data:`MAX_LINES` lines: none (split a file before it grows past it)."""
 KNOWN_CYCLES: set[frozenset[str]] = set()
 """Import cycles (strongly connected groups of runtime edges) anywhere in ``src/heyrobot``
 today: none. ``heyrobot.llm`` and ``heyrobot.assistants`` must never have one."""
