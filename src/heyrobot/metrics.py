@@ -49,6 +49,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from heyrobot._typing import FloatArray
+from heyrobot._validate import is_number
 from heyrobot.errors import ConfigError
 
 __all__ = [
@@ -70,7 +72,6 @@ __all__ = [
     "format_table",
 ]
 
-FloatArray = NDArray[np.float64]
 
 INTIMATE_DISTANCE = 0.45
 """Upper bound of the intimate zone [m] (surface to surface)."""
@@ -568,7 +569,7 @@ def _finite_array(values: ArrayLike, what: str) -> FloatArray:
 
 
 def _threshold(value: float, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if not is_number(value):
         raise ConfigError(f"{what} must be a number, got {value!r}")
     if not (math.isfinite(value) and value >= 0.0):
         raise ConfigError(f"{what} must be finite and >= 0, got {value!r}")

@@ -14,14 +14,12 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
 from heyrobot.robots import HumanState
 
 __all__ = ["ConstantVelocityPredictor", "HumanPredictor"]
-
-FloatArray = NDArray[np.float64]
 
 
 @runtime_checkable

@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import MissingExtraError
 
 if TYPE_CHECKING:
@@ -36,7 +36,6 @@ __all__ = [
     "tracks_from_padded",
 ]
 
-FloatArray = NDArray[np.float64]
 
 BREAK_DISTANCE = 2.0
 """A person moving more than this between two ticks [m] starts a new track segment."""

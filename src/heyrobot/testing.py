@@ -19,6 +19,7 @@ from typing import cast
 
 import numpy as np
 
+from heyrobot._validate import is_number
 from heyrobot.errors import HeyRobotError
 from heyrobot.robots import (
     Command,
@@ -54,7 +55,7 @@ def _fail(check: str, message: str) -> RobotContractError:
 
 
 def _finite(value: object) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    return is_number(value) and math.isfinite(value)
 
 
 _TEST_COMMANDS = (

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, get_args
 
+from heyrobot._validate import is_int
 from heyrobot.assistants._base import (
     DEFAULT_MAX_RETRIES,
     AnswerRejected,
@@ -147,7 +148,7 @@ class CostGenerationAssistant(AssistantBase):
         prompt_dir: str | os.PathLike[str] | None = None,
         templates: TemplateSet = "full",
     ) -> None:
-        if isinstance(n_humans, bool) or not isinstance(n_humans, int) or n_humans < 1:
+        if not is_int(n_humans) or n_humans < 1:
             raise ConfigError(f"n_humans must be a positive integer, got {n_humans!r}")
         self._offered = offered_templates(templates)
         super().__init__(llm, max_retries=max_retries, prompt_dir=prompt_dir)

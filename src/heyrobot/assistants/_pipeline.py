@@ -13,6 +13,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, TypeVar, get_args
 
+from heyrobot._validate import is_int
 from heyrobot.assistants._base import DEFAULT_MAX_RETRIES, Asked, check_retries, cost_context
 from heyrobot.assistants._camera import CameraAssistant
 from heyrobot.assistants._capability import CapabilityAssistant
@@ -142,7 +143,7 @@ class Pipeline:
         check_retries(max_retries)
         if not isinstance(limits, CostLimits):
             raise ConfigError(f"limits must be a CostLimits, got {type(limits).__name__}")
-        if isinstance(max_history, bool) or not isinstance(max_history, int) or max_history < 0:
+        if not is_int(max_history) or max_history < 0:
             raise ConfigError(f"max_history must be a non-negative integer, got {max_history!r}")
         if image_source is not None and not callable(image_source):
             raise ConfigError("image_source must be a callable returning PNG/JPEG bytes")

@@ -24,8 +24,8 @@ import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
 
 __all__ = [
@@ -37,7 +37,6 @@ __all__ = [
     "run_benchmark",
 ]
 
-FloatArray = NDArray[np.float64]
 
 CORRIDOR_LENGTH = 40.0
 """Length of the corridor the robot drives down [m]."""

@@ -35,8 +35,8 @@ from dataclasses import asdict, dataclass
 from typing import Any, Protocol
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
 
 __all__ = [
@@ -52,7 +52,6 @@ __all__ = [
     "thread_speedup",
 ]
 
-FloatArray = NDArray[np.float64]
 
 STANDARD = (("corridor", 10), ("crossing", 12), ("open_crowd", 20), ("headon", 5))
 """Standard scenarios (name, people) of the benchmark."""

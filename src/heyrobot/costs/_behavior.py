@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Literal
 
+from heyrobot._validate import is_real
 from heyrobot.costs._compile import normalize_spec
 from heyrobot.costs._limits import DEFAULT_LIMITS, CostLimits
 from heyrobot.costs._spec import CostSpec
@@ -148,7 +149,7 @@ class Behavior:
         params: dict[str, float] = {}
         for name, param in declared.items():
             raw: object = self.params.get(name, param.value)
-            if isinstance(raw, bool) or not isinstance(raw, numbers.Real):
+            if not is_real(raw):
                 raise CostSpecError(f"parameter {name!r} must be a number, got {raw!r}")
             value = float(raw)
             if not math.isfinite(value):

@@ -12,6 +12,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.costs._expr import FUNCTIONS, _compile, canonical_expression, expression_names
 from heyrobot.costs._limits import DEFAULT_LIMITS, CostLimits, is_number
 from heyrobot.costs._spec import CostSpec, ParamSpec, TemplateName, TermSpec
@@ -33,7 +34,6 @@ from heyrobot.errors import CostSpecError
 
 __all__ = ["CompiledCost", "ValidationSample", "compile_cost", "normalize_spec"]
 
-FloatArray = NDArray[np.float64]
 
 _HUMAN_SLOT = re.compile(r"human_(x|y|active)_\d+\Z")
 _SEED = 20240613

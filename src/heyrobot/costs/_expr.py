@@ -28,6 +28,7 @@ from typing import Any
 
 import casadi as ca
 
+from heyrobot._validate import is_number
 from heyrobot.errors import CostSpecError
 
 __all__ = [
@@ -312,8 +313,9 @@ def _parse_text(text: str) -> ast.Expression:
                 "split it into several terms"
             )
         for child in ast.iter_child_nodes(node):
-            if isinstance(child, (ast.expr_context, ast.operator, ast.unaryop, ast.cmpop,
-                                  ast.boolop)):
+            if isinstance(
+                child, (ast.expr_context, ast.operator, ast.unaryop, ast.cmpop, ast.boolop)
+            ):
                 continue
             stack.append((child, depth + 1))
     return tree
@@ -356,7 +358,7 @@ def _literal_value(source: str, node: ast.AST) -> float | None:
 
 def _number(source: str, node: ast.Constant) -> float:
     value = node.value
-    if not isinstance(value, (int, float)) or isinstance(value, bool):
+    if not is_number(value):
         raise _reject(source, node, "the constant", "only int and float numbers are allowed")
     try:
         number = float(value)
@@ -364,7 +366,9 @@ def _number(source: str, node: ast.Constant) -> float:
         number = math.inf
     if not math.isfinite(number) or abs(number) > MAX_LITERAL:
         raise _reject(
-            source, node, "the number",
+            source,
+            node,
+            "the number",
             f"number literals must be finite with magnitude at most {MAX_LITERAL:g}",
         )
     return number
@@ -413,7 +417,8 @@ class _Compiler:
         what = _NODE_NAMES.get(type(node), f"the syntax {type(node).__name__}")
         if isinstance(node, (ast.Compare, ast.BoolOp)):
             raise self.reject(
-                node, "the " + what,
+                node,
+                "the " + what,
                 "comparisons, 'and', 'or' and 'not' may only form the first argument of "
                 "if_else(condition, value_if_true, value_if_false)",
             )
@@ -446,13 +451,15 @@ class _Compiler:
             exponent = _literal_value(self.source, node.right)
             if exponent is None:
                 raise self.reject(
-                    node.right, "the exponent",
+                    node.right,
+                    "the exponent",
                     f"an exponent must be a number literal with magnitude at most "
                     f"{MAX_EXPONENT:g}, e.g. x**2; use exp() and log() for other powers",
                 )
             if abs(exponent) > MAX_EXPONENT:
                 raise self.reject(
-                    node.right, "the exponent",
+                    node.right,
+                    "the exponent",
                     f"exponents must have magnitude at most {MAX_EXPONENT:g}",
                 )
             if base is None:
@@ -463,7 +470,8 @@ class _Compiler:
         if op not in (ast.Add, ast.Sub, ast.Mult, ast.Div):
             symbol = _BINOPS.get(op, type(node.op).__name__)
             raise self.reject(
-                node, f"the operator '{symbol}' in",
+                node,
+                f"the operator '{symbol}' in",
                 "only + - * / and ** (with a number exponent) are allowed",
             )
         left = self.expr(node.left)
@@ -481,20 +489,27 @@ class _Compiler:
     def call(self, node: ast.Call) -> Any:
         if not isinstance(node.func, ast.Name):
             raise self.reject(
-                node.func, "calling",
+                node.func,
+                "calling",
                 "only the functions " + ", ".join(FUNCTIONS) + " may be called, by plain name",
             )
         fname = node.func.id
         if fname not in FUNCTIONS:
-            hint = "use fabs(...)" if fname == "abs" else (
-                "use exp(k * log(x)) or x**2" if fname == "pow" else
-                "only the functions " + ", ".join(FUNCTIONS) + " may be called"
+            hint = (
+                "use fabs(...)"
+                if fname == "abs"
+                else (
+                    "use exp(k * log(x)) or x**2"
+                    if fname == "pow"
+                    else "only the functions " + ", ".join(FUNCTIONS) + " may be called"
+                )
             )
             raise self.reject(node.func, "the function", hint)
         if node.keywords:
             raise self.reject(
                 node.keywords[0].value if node.keywords[0].arg is None else node,
-                "keyword arguments in", f"pass the arguments of {fname} by position",
+                "keyword arguments in",
+                f"pass the arguments of {fname} by position",
             )
         for arg in node.args:
             if isinstance(arg, ast.Starred):
@@ -502,8 +517,9 @@ class _Compiler:
         arity = FUNCTIONS[fname]
         if len(node.args) != arity:
             raise self.reject(
-                node, "the call", f"{fname} takes exactly {arity} argument(s), "
-                f"got {len(node.args)}",
+                node,
+                "the call",
+                f"{fname} takes exactly {arity} argument(s), got {len(node.args)}",
             )
         if fname == "if_else":
             cond = self.cond(node.args[0])
@@ -526,7 +542,8 @@ class _Compiler:
                 fn = _COMPARISONS.get(type(op))
                 if fn is None:
                     raise self.reject(
-                        node, "the comparison",
+                        node,
+                        "the comparison",
                         "only < <= > >= are allowed; equality of real numbers is fragile",
                     )
                 terms.append(self.expr(comparator))

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, replace
 from typing import cast
 
 import numpy as np
 
+from heyrobot._validate import is_int, is_real
 from heyrobot.dynamics import UnicycleLimits
 from heyrobot.errors import ConfigError
 
@@ -23,7 +23,7 @@ MAX_WORKSPACE = 1e5
 
 def is_number(value: object) -> bool:
     """Whether ``value`` is a real number (``bool`` is not, although Python counts it)."""
-    return not isinstance(value, bool) and isinstance(value, numbers.Real)
+    return is_real(value)
 
 
 def _check_range(name: str, value: tuple[float, float]) -> None:
@@ -113,7 +113,7 @@ class CostLimits:
                 raise ConfigError(f"CostLimits.{name} must be finite")
         for name in ("n_samples", "max_terms", "max_params"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int):
+            if not is_int(value):
                 raise ConfigError(f"CostLimits.{name} must be an integer, got {value!r}")
         if not 64 <= self.n_samples <= 4096:
             raise ConfigError(f"CostLimits.n_samples must be from 64 to 4096, got {self.n_samples}")

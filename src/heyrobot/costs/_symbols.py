@@ -8,8 +8,9 @@ from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
+from heyrobot._validate import is_int
 from heyrobot.costs._limits import CostLimits
 from heyrobot.errors import CostSpecError
 
@@ -25,7 +26,6 @@ __all__ = [
     "symbol_reference",
 ]
 
-FloatArray = NDArray[np.float64]
 
 STATE_NAMES: tuple[str, ...] = ("x", "y", "theta", "v")
 """State symbols, in state-vector order."""
@@ -59,7 +59,7 @@ class ContextLayout:
     """Length of the context vector."""
 
     def __post_init__(self) -> None:
-        if isinstance(self.n_humans, bool) or not isinstance(self.n_humans, int):
+        if not is_int(self.n_humans):
             raise CostSpecError(f"n_humans must be an integer, got {self.n_humans!r}")
         if not 0 <= self.n_humans <= 64:
             raise CostSpecError(f"n_humans must be between 0 and 64, got {self.n_humans}")

@@ -31,6 +31,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from heyrobot._validate import is_int
 from heyrobot.costs import Behavior, CompiledCost, CostSpec, compile_cost, reference_spec
 from heyrobot.errors import ConfigError, HeyRobotError
 from heyrobot.experiments._fanout import Progress
@@ -67,8 +68,18 @@ ImageName = Literal["corridor", "crowded_corridor", "crowded_open"]
 """The three simulated camera images (the paper's figure (a), (b), (c))."""
 
 PAPER_SUCCESS_RATES: dict[str, float] = {
-    "G1": 1.0, "G2": 1.0, "G3": 0.9, "G4": 1.0, "G5": 0.9, "G6": 1.0,
-    "W1": 1.0, "W2": 1.0, "W3": 1.0, "W4": 0.8, "W5": 1.0, "W6": 1.0,
+    "G1": 1.0,
+    "G2": 1.0,
+    "G3": 0.9,
+    "G4": 1.0,
+    "G5": 0.9,
+    "G6": 1.0,
+    "W1": 1.0,
+    "W2": 1.0,
+    "W3": 1.0,
+    "W4": 0.8,
+    "W5": 1.0,
+    "W6": 1.0,
 }
 """The paper's success rates (GPT-4o-mini, 10 trials)."""
 
@@ -81,17 +92,29 @@ PAPER_ASSISTANT_TIMES: dict[AssistantKind, tuple[float, float]] = {
 """The paper's query-processing times, mean (std) [s], GPT-4o-mini over its public API."""
 
 PAPER_CAMERA_RATINGS: dict[ImageName, dict[str, int]] = {
-    "corridor": {"contour": 8, "lag": 8, "velocity": 6, "acceleration": 6,
-                 "angular_velocity": 7},
-    "crowded_corridor": {"contour": 8, "lag": 8, "velocity": 4, "acceleration": 7,
-                         "angular_velocity": 6},
-    "crowded_open": {"contour": 6, "lag": 6, "velocity": 4, "acceleration": 7,
-                     "angular_velocity": 7},
+    "corridor": {"contour": 8, "lag": 8, "velocity": 6, "acceleration": 6, "angular_velocity": 7},
+    "crowded_corridor": {
+        "contour": 8,
+        "lag": 8,
+        "velocity": 4,
+        "acceleration": 7,
+        "angular_velocity": 6,
+    },
+    "crowded_open": {
+        "contour": 6,
+        "lag": 6,
+        "velocity": 4,
+        "acceleration": 7,
+        "angular_velocity": 7,
+    },
 }
 """The paper's final ratings z for the three camera images, from every rating 5 on J_path."""
 
 _COST_NAMES: dict[StartCost, str] = {
-    "path": "J_path", "goal": "J_goal", "hf": "J_hf", "sd": "J_sd",
+    "path": "J_path",
+    "goal": "J_goal",
+    "hf": "J_hf",
+    "sd": "J_sd",
 }
 
 
@@ -115,8 +138,11 @@ class Case:
     @property
     def key(self) -> str:
         """A unique name: the code, plus the start cost for capability cases."""
-        return f"{self.code}@{_COST_NAMES[self.start]}" if self.assistant == "capability" \
+        return (
+            f"{self.code}@{_COST_NAMES[self.start]}"
+            if self.assistant == "capability"
             else self.code
+        )
 
 
 _CAPABILITY_PROMPTS = {
@@ -131,15 +157,23 @@ _SATISFIED_BY: dict[str, StartCost | None] = {"C1": "goal", "C2": "path", "C3": 
 _GENERATION_PROMPTS = {
     "G1": ("Follow the path.", "follows the path: path terms, no goal term"),
     "G2": ("Reach the goal.", "reaches the goal: a goal term, no path terms"),
-    "G3": ("Maximize the distance to the closest human.",
-           "a term that decreases with the distance to the closest human, none that grows"),
-    "G4": ("Minimize the distance to the closest human.",
-           "a term that grows with the distance to the closest human, none that decreases"),
-    "G5": ("Go to the goal while keeping a safe distance from humans.",
-           "a goal term and a human term that vanishes beyond a tunable safe distance "
-           "(a parameter, not a constant)"),
-    "G6": ("Follow the closest human.",
-           "a term that grows with the distance to the closest human, none that decreases"),
+    "G3": (
+        "Maximize the distance to the closest human.",
+        "a term that decreases with the distance to the closest human, none that grows",
+    ),
+    "G4": (
+        "Minimize the distance to the closest human.",
+        "a term that grows with the distance to the closest human, none that decreases",
+    ),
+    "G5": (
+        "Go to the goal while keeping a safe distance from humans.",
+        "a goal term and a human term that vanishes beyond a tunable safe distance "
+        "(a parameter, not a constant)",
+    ),
+    "G6": (
+        "Follow the closest human.",
+        "a term that grows with the distance to the closest human, none that decreases",
+    ),
 }
 
 _WEIGHT_PROMPTS: dict[str, tuple[str, StartCost, str]] = {
@@ -169,28 +203,53 @@ def battery(only: Sequence[str] | None = None) -> list[Case]:
                 route = "perceive"
             else:
                 route = "update" if _SATISFIED_BY[code] == start else "new_cost"
-            cases.append(Case(code=code, assistant="capability", prompt=prompt, start=start,
-                              expected=route))
+            cases.append(
+                Case(code=code, assistant="capability", prompt=prompt, start=start, expected=route)
+            )
     for code, (prompt, expected) in _GENERATION_PROMPTS.items():
-        cases.append(Case(code=code, assistant="cost_generation", prompt=prompt,
-                          start="path", expected=expected))
+        cases.append(
+            Case(
+                code=code,
+                assistant="cost_generation",
+                prompt=prompt,
+                start="path",
+                expected=expected,
+            )
+        )
     for code, (prompt, start, expected) in _WEIGHT_PROMPTS.items():
-        cases.append(Case(code=code, assistant="weight_retrieval", prompt=prompt, start=start,
-                          expected=expected))
+        cases.append(
+            Case(
+                code=code,
+                assistant="weight_retrieval",
+                prompt=prompt,
+                start=start,
+                expected=expected,
+            )
+        )
     for image in ("corridor", "crowded_corridor", "crowded_open"):
-        cases.append(Case(code=f"CAM-{image}", assistant="camera",
-                          prompt="Adapt to the environment.", start="path",
-                          expected="qualitative: final ratings (no success criterion)",
-                          image=image))
+        cases.append(
+            Case(
+                code=f"CAM-{image}",
+                assistant="camera",
+                prompt="Adapt to the environment.",
+                start="path",
+                expected="qualitative: final ratings (no success criterion)",
+                image=image,
+            )
+        )
     if only is None:
         return cases
     wanted = {code.upper() for code in only}
     kept = [c for c in cases if c.code.upper() in wanted or c.code.split("-")[0] in wanted]
-    unknown = sorted(w for w in wanted
-                     if not any(c.code.upper() == w or c.code.split("-")[0] == w for c in cases))
+    unknown = sorted(
+        w
+        for w in wanted
+        if not any(c.code.upper() == w or c.code.split("-")[0] == w for c in cases)
+    )
     if unknown:
-        raise ConfigError(f"unknown prompt code(s) {', '.join(unknown)}; use C1-C5, G1-G6, "
-                          "W1-W6 or CAM")
+        raise ConfigError(
+            f"unknown prompt code(s) {', '.join(unknown)}; use C1-C5, G1-G6, W1-W6 or CAM"
+        )
     return kept
 
 
@@ -311,17 +370,23 @@ def _generation_verdict(code: str, s: CostStructure) -> tuple[bool, str]:
     elif code == "G2":
         checks = {"goal term": bool(s.goal_terms), "no path terms": not s.path_terms}
     elif code == "G3":
-        checks = {"a repelling human term": bool(s.repelling_terms),
-                  "no attracting human term": not s.attracting_terms}
+        checks = {
+            "a repelling human term": bool(s.repelling_terms),
+            "no attracting human term": not s.attracting_terms,
+        }
     elif code in ("G4", "G6"):
-        checks = {"an attracting human term": bool(s.attracting_terms),
-                  "no repelling human term": not s.repelling_terms}
+        checks = {
+            "an attracting human term": bool(s.attracting_terms),
+            "no repelling human term": not s.repelling_terms,
+        }
     elif code == "G5":
         safe = set(s.vanishing_terms) & set(s.tunable_human_terms)
-        checks = {"goal term": bool(s.goal_terms),
-                  "a safe-distance term (zero far from people)": bool(s.vanishing_terms),
-                  "its distance is a tunable parameter": bool(safe),
-                  "no attracting human term": not s.attracting_terms}
+        checks = {
+            "goal term": bool(s.goal_terms),
+            "a safe-distance term (zero far from people)": bool(s.vanishing_terms),
+            "its distance is a tunable parameter": bool(safe),
+            "no attracting human term": not s.attracting_terms,
+        }
     else:
         raise ConfigError(f"no criterion for {code!r}")
     failed = [name for name, ok in checks.items() if not ok]
@@ -338,7 +403,8 @@ def _weights_verdict(code: str, before: Behavior, after: Behavior) -> tuple[bool
 
     def param(name: str) -> tuple[float, float]:
         return float(before.params.get(name, float("nan"))), float(
-            after.params.get(name, float("nan")))
+            after.params.get(name, float("nan"))
+        )
 
     checks: dict[str, tuple[bool, str]] = {}
 
@@ -346,8 +412,10 @@ def _weights_verdict(code: str, before: Behavior, after: Behavior) -> tuple[bool
         checks[f"{label} up"] = (pair[1] > pair[0] + 1e-9, f"{label} {pair[0]:.3g}->{pair[1]:.3g}")
 
     def down(label: str, pair: tuple[float, float]) -> None:
-        checks[f"{label} down"] = (pair[1] < pair[0] - 1e-9,
-                                   f"{label} {pair[0]:.3g}->{pair[1]:.3g}")
+        checks[f"{label} down"] = (
+            pair[1] < pair[0] - 1e-9,
+            f"{label} {pair[0]:.3g}->{pair[1]:.3g}",
+        )
 
     if code == "W1":
         up("v_ref", param("v_ref"))
@@ -432,15 +500,23 @@ def _run_trial(
 
     try:
         if case.assistant == "capability":
-            answer = timed("capability",
-                           lambda: CapabilityAssistant(llm).decide(case.prompt, behavior))
+            answer = timed(
+                "capability", lambda: CapabilityAssistant(llm).decide(case.prompt, behavior)
+            )
             ok = answer.route == case.expected
-            return Trial(success=ok, answer=answer.route, times_s=times,
-                         detail=f"expected {case.expected}, got {answer.route}")
+            return Trial(
+                success=ok,
+                answer=answer.route,
+                times_s=times,
+                detail=f"expected {case.expected}, got {answer.route}",
+            )
         if case.assistant == "cost_generation":
-            generated = timed("cost_generation",
-                              lambda: CostGenerationAssistant(
-                                  llm, templates=templates).generate(case.prompt, behavior))
+            generated = timed(
+                "cost_generation",
+                lambda: CostGenerationAssistant(llm, templates=templates).generate(
+                    case.prompt, behavior
+                ),
+            )
             spec: CostSpec = generated.spec
             structure = cost_structure(compile_cost(spec))
             ok, detail = _generation_verdict(case.code, structure)
@@ -449,30 +525,53 @@ def _run_trial(
             terms = ", ".join(t.template or f"{t.name}=expr" for t in generated.answer.terms)
             return Trial(success=ok, answer=terms, times_s=times, detail=detail)
         if case.assistant == "weight_retrieval":
-            got = timed("weight_retrieval",
-                        lambda: WeightRetrievalAssistant(llm).retrieve(case.prompt, behavior))
+            got = timed(
+                "weight_retrieval",
+                lambda: WeightRetrievalAssistant(llm).retrieve(case.prompt, behavior),
+            )
             ok, detail = _weights_verdict(case.code, behavior, got.behavior)
-            return Trial(success=ok, answer=detail, detail=detail, times_s=times,
-                         ratings=dict(got.behavior.ratings))
+            return Trial(
+                success=ok,
+                answer=detail,
+                detail=detail,
+                times_s=times,
+                ratings=dict(got.behavior.ratings),
+            )
         if case.image is None:
             raise ConfigError(f"camera case {case.code} has no image")
         image = images[case.image]
-        camera = timed("camera",
-                       lambda: CameraAssistant(llm).describe(image, case.prompt, behavior))
-        got = timed("weight_retrieval",
-                    lambda: WeightRetrievalAssistant(llm).retrieve(
-                        camera.description, behavior, source="camera"))
+        camera = timed(
+            "camera", lambda: CameraAssistant(llm).describe(image, case.prompt, behavior)
+        )
+        got = timed(
+            "weight_retrieval",
+            lambda: WeightRetrievalAssistant(llm).retrieve(
+                camera.description, behavior, source="camera"
+            ),
+        )
         ratings = dict(got.behavior.ratings)
-        return Trial(success=None, answer=json.dumps(ratings), times_s=times,
-                     detail=camera.description.replace("\n", " "), ratings=ratings)
+        return Trial(
+            success=None,
+            answer=json.dumps(ratings),
+            times_s=times,
+            detail=camera.description.replace("\n", " "),
+            ratings=ratings,
+        )
     except HeyRobotError as exc:
-        return Trial(success=False if case.assistant != "camera" else None,
-                     answer=f"error: {type(exc).__name__}", detail=str(exc), times_s=times)
+        return Trial(
+            success=False if case.assistant != "camera" else None,
+            answer=f"error: {type(exc).__name__}",
+            detail=str(exc),
+            times_s=times,
+        )
     except Exception as exc:  # a broken client must cost one trial, not the whole battery
         _log.exception("case %s: unexpected failure", case.code)
-        return Trial(success=False if case.assistant != "camera" else None,
-                     answer=f"error: {type(exc).__name__}", detail=type(exc).__name__,
-                     times_s=times)
+        return Trial(
+            success=False if case.assistant != "camera" else None,
+            answer=f"error: {type(exc).__name__}",
+            detail=type(exc).__name__,
+            times_s=times,
+        )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -522,8 +621,9 @@ class AssistantsResult:
                     continue
                 present = True
                 answers = ", ".join(f"{k} {v}" for k, v in sorted(result.answers().items()))
-                cells.append(f"{result.success_rate:.1f} (expected {result.case.expected}; "
-                             f"{answers})")
+                cells.append(
+                    f"{result.success_rate:.1f} (expected {result.case.expected}; {answers})"
+                )
             if present:
                 lines.append("| " + " | ".join(cells) + " |")
         return "\n".join(lines) + "\n"
@@ -531,8 +631,10 @@ class AssistantsResult:
     def success_table(self) -> str:
         """Cost generation and weight retrieval success rates, ours next to the paper's."""
         by_key = self._by_key()
-        lines = ["| Code | Prompt | Criterion | Ours | Paper | Answer(s) |",
-                 "|:---|:---|:---|:---:|:---:|:---|"]
+        lines = [
+            "| Code | Prompt | Criterion | Ours | Paper | Answer(s) |",
+            "|:---|:---|:---|:---:|:---:|:---|",
+        ]
         for code in (*_GENERATION_PROMPTS, *_WEIGHT_PROMPTS):
             result = by_key.get(code)
             if result is None:
@@ -548,8 +650,10 @@ class AssistantsResult:
 
     def camera_table(self) -> str:
         """Final ratings for the camera images (first trial), ours / paper."""
-        lines = ["| Image | z_c | z_l | z_v | z_a | z_omega | Description (ours) |",
-                 "|:---|:---:|:---:|:---:|:---:|:---:|:---|"]
+        lines = [
+            "| Image | z_c | z_l | z_v | z_a | z_omega | Description (ours) |",
+            "|:---|:---:|:---:|:---:|:---:|:---:|:---|",
+        ]
         order = ("contour", "lag", "velocity", "acceleration", "angular_velocity")
         found = False
         for result in self.cases:
@@ -559,8 +663,11 @@ class AssistantsResult:
             first = result.trials[0]
             paper = PAPER_CAMERA_RATINGS[result.case.image]
             cells = [f"{first.ratings.get(k, '-')} / {paper[k]}" for k in order]
-            lines.append(f"| {result.case.image} | " + " | ".join(cells)
-                         + f" | {first.detail.replace('|', '/')} |")
+            lines.append(
+                f"| {result.case.image} | "
+                + " | ".join(cells)
+                + f" | {first.detail.replace('|', '/')} |"
+            )
         return "\n".join(lines) + "\n" if found else ""
 
     def times_table(self) -> str:
@@ -585,8 +692,7 @@ class AssistantsResult:
             parts += ["## Capability: rate of the expected route\n\n", capability, "\n"]
         success = self.success_table()
         if success.count("\n") > 2:
-            parts += ["## Cost generation and weight retrieval success rates\n\n", success,
-                      "\n"]
+            parts += ["## Cost generation and weight retrieval success rates\n\n", success, "\n"]
         camera = self.camera_table()
         if camera:
             parts += ["## Camera: final ratings (ours / paper)\n\n", camera, "\n"]
@@ -602,14 +708,23 @@ class AssistantsResult:
             "templates": self.templates,
             "wall_s": round(self.wall_s, 3),
             "cases": [
-                {**asdict(c.case), "key": c.case.key, "success_rate": c.success_rate,
-                 "answers": c.answers(), "trials": [asdict(t) for t in c.trials]}
+                {
+                    **asdict(c.case),
+                    "key": c.case.key,
+                    "success_rate": c.success_rate,
+                    "answers": c.answers(),
+                    "trials": [asdict(t) for t in c.trials],
+                }
                 for c in self.cases
             ],
-            "times_s": {k: {"mean": m, "std": s, "calls": n}
-                        for k, (m, s, n) in self.times().items()},
-            "paper": {"success_rates": PAPER_SUCCESS_RATES, "times_s": PAPER_ASSISTANT_TIMES,
-                      "camera_ratings": PAPER_CAMERA_RATINGS},
+            "times_s": {
+                k: {"mean": m, "std": s, "calls": n} for k, (m, s, n) in self.times().items()
+            },
+            "paper": {
+                "success_rates": PAPER_SUCCESS_RATES,
+                "times_s": PAPER_ASSISTANT_TIMES,
+                "camera_ratings": PAPER_CAMERA_RATINGS,
+            },
         }
         return json.dumps(payload, indent=1)
 
@@ -637,7 +752,7 @@ def run_assistants(
     """
     from heyrobot.llm import from_spec
 
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+    if not is_int(trials) or trials < 1:
         raise ConfigError(f"trials must be a positive integer, got {trials!r}")
     if templates not in ("full", "paper"):
         raise ConfigError(f"templates must be 'full' or 'paper', got {templates!r}")
@@ -654,5 +769,10 @@ def run_assistants(
                 progress.update()
         results.append(CaseResult(case=case, trials=tuple(runs)))
     name = llm if isinstance(llm, str) else type(llm).__name__
-    return AssistantsResult(llm=name, trials=trials, cases=tuple(results),
-                            wall_s=time.perf_counter() - started, templates=templates)
+    return AssistantsResult(
+        llm=name,
+        trials=trials,
+        cases=tuple(results),
+        wall_s=time.perf_counter() - started,
+        templates=templates,
+    )

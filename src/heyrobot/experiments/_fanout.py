@@ -22,8 +22,9 @@ from dataclasses import dataclass, field
 from typing import IO, TYPE_CHECKING, Any, Literal, TypeVar, cast
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
+from heyrobot._validate import is_int
 from heyrobot.errors import ConfigError, HeyRobotError, MissingExtraError
 from heyrobot.metrics import EpisodeMetrics
 from heyrobot.mpc import MPCConfig
@@ -47,7 +48,6 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-FloatArray = NDArray[np.float64]
 OptionValue = int | float | str | bool
 J = TypeVar("J")
 R = TypeVar("R")
@@ -104,7 +104,7 @@ class EpisodeJob:
     def __post_init__(self) -> None:
         if not isinstance(self.label, str) or not self.label:
             raise ConfigError("an episode job needs a non-empty label")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+        if not is_int(self.seed) or self.seed < 0:
             raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
         if not (isinstance(self.max_time, (int, float)) and 0 < self.max_time < math.inf):
             raise ConfigError(f"max_time must be a positive number of seconds, got {self.max_time}")
@@ -246,9 +246,9 @@ def seed_range(runs: int, first_seed: int) -> tuple[int, ...]:
     Raises:
         ConfigError: If ``runs`` is not a positive integer or ``first_seed`` is negative.
     """
-    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+    if not is_int(runs) or runs < 1:
         raise ConfigError(f"runs must be a positive integer, got {runs!r}")
-    if isinstance(first_seed, bool) or not isinstance(first_seed, int) or first_seed < 0:
+    if not is_int(first_seed) or first_seed < 0:
         raise ConfigError(f"first_seed must be a non-negative integer, got {first_seed!r}")
     return tuple(range(first_seed, first_seed + runs))
 
@@ -403,7 +403,7 @@ class Progress:
         stream: IO[str] | None = None,
         min_interval: float = 0.2,
     ) -> None:
-        if isinstance(total, bool) or not isinstance(total, int) or total < 0:
+        if not is_int(total) or total < 0:
             raise ConfigError(f"total must be a non-negative integer, got {total!r}")
         self.total = total
         self.done = 0

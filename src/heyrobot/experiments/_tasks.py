@@ -22,8 +22,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
 from heyrobot.experiments._fanout import (
     EpisodeJob,
@@ -46,8 +46,6 @@ __all__ = [
     "run_tasks",
     "task_jobs",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -12,6 +12,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError, MissingExtraError
 from heyrobot.gym._features import ObservationLayout, PathTracker, encode_observation, task_mode
 from heyrobot.gym._render import TopView
@@ -24,7 +25,6 @@ __all__ = ["HeyRobotEnv"]
 
 logger = logging.getLogger(__name__)
 
-FloatArray = NDArray[np.float64]
 ObsType = NDArray[np.float32]
 ActType = NDArray[np.float32]
 

@@ -9,14 +9,14 @@ from types import MappingProxyType
 from typing import Literal
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
+from heyrobot._validate import is_int
 from heyrobot.errors import ConfigError
 from heyrobot.robots import Observation, RobotState, TaskContext
 
 __all__ = ["ObservationLayout", "PathTracker", "TaskMode", "encode_observation"]
 
-FloatArray = NDArray[np.float64]
 
 TaskMode = Literal["path", "goal", "follow", "none"]
 """What progress is measured against: a reference path, a goal, a person to follow, or
@@ -52,7 +52,7 @@ class ObservationLayout:
 
     def __post_init__(self) -> None:
         count = self.n_people
-        if isinstance(count, bool) or not isinstance(count, int) or not 0 <= count <= MAX_PEOPLE:
+        if not is_int(count) or not 0 <= count <= MAX_PEOPLE:
             raise ConfigError(f"n_people must be an integer in 0..{MAX_PEOPLE}, got {count!r}")
         try:
             distances = tuple(float(d) for d in self.lookahead)

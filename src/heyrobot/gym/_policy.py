@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
 from heyrobot.gym._env import HeyRobotEnv
 from heyrobot.navigator._faults import observation_faults
@@ -26,8 +27,6 @@ if TYPE_CHECKING:
 __all__ = ["MPCPolicy"]
 
 logger = logging.getLogger(__name__)
-
-FloatArray = NDArray[np.float64]
 
 
 def _initial_behavior(env: HeyRobotEnv, limits: CostLimits) -> Behavior:

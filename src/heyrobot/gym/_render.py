@@ -8,13 +8,13 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from heyrobot._validate import is_int
 from heyrobot.errors import ConfigError
 from heyrobot.robots import HumanState, RobotState
 from heyrobot.robots.sim import Scene
 
 __all__ = ["TopView"]
 
-FloatArray = NDArray[np.float64]
 Color = tuple[int, int, int]
 
 _FLOOR: Color = (236, 236, 232)
@@ -57,7 +57,7 @@ class TopView:
         Raises:
             ConfigError: For a size out of range.
         """
-        if isinstance(size, bool) or not isinstance(size, int) or not 64 <= size <= 4096:
+        if not is_int(size) or not 64 <= size <= 4096:
             raise ConfigError(f"render size must be an integer in 64..4096 pixels, got {size!r}")
         points = [np.asarray(scene.start[:2], dtype=float).reshape(1, 2)]
         segments = scene.all_segments

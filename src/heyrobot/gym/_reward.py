@@ -6,6 +6,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from heyrobot._validate import is_number
 from heyrobot.errors import ConfigError
 
 __all__ = ["RewardWeights"]
@@ -50,7 +51,7 @@ class RewardWeights:
     def __post_init__(self) -> None:
         for item in dataclasses.fields(self):
             value = getattr(self, item.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            if not is_number(value):
                 raise ConfigError(f"RewardWeights.{item.name} must be a number, got {value!r}")
             if not (math.isfinite(value) and value >= 0.0):
                 raise ConfigError(

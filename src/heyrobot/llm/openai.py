@@ -19,6 +19,7 @@ from urllib.parse import urlsplit
 
 import httpx
 
+from heyrobot._validate import is_int
 from heyrobot.errors import (
     ConfigError,
     HeyRobotError,
@@ -160,7 +161,7 @@ class OpenAIClient:
         _positive("timeout", timeout)
         if attempt_timeout is not None:
             _positive("attempt_timeout", attempt_timeout)
-        if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
+        if not is_int(max_retries) or max_retries < 0:
             raise ConfigError(f"max_retries must be an integer >= 0, got {max_retries!r}")
         if temperature is not None and not (0.0 <= temperature <= 2.0):
             raise ConfigError(f"temperature must be in [0, 2] or None, got {temperature!r}")

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.dynamics import UnicycleModel
 from heyrobot.mpc._config import MPCConfig, SolverName
 from heyrobot.mpc._problem import NU, NX, CompiledProblem
@@ -27,7 +27,6 @@ __all__ = [
     "SolverRunner",
 ]
 
-FloatArray = NDArray[np.float64]
 
 RTI_GAP_TOL = 0.05
 """Largest dynamics defect [state units] an RTI iterate may have to be used as a plan."""

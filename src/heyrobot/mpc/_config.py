@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, field
 from typing import Literal
 
+from heyrobot._validate import is_int, is_real
 from heyrobot.dynamics import UnicycleLimits
 from heyrobot.errors import ConfigError
 
@@ -104,11 +104,11 @@ class MPCConfig:
     def __post_init__(self) -> None:
         for name in _INTEGER_FIELDS:
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int):
+            if not is_int(value):
                 raise ConfigError(f"{name} must be an integer, got {value!r}")
         for name in _REAL_FIELDS:
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            if not is_real(value):
                 raise ConfigError(f"{name} must be a number, got {value!r}")
         if not isinstance(self.limits, UnicycleLimits):
             raise ConfigError(f"limits must be a UnicycleLimits, got {type(self.limits).__name__}")
@@ -212,7 +212,7 @@ class MPCConfig:
 
 
 def _is_real(value: object) -> bool:
-    return not isinstance(value, bool) and isinstance(value, numbers.Real)
+    return is_real(value)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -261,7 +261,7 @@ class TopologySettings:
     def __post_init__(self) -> None:
         for name, low in (("n_guided", 0), ("class_rows", 0), ("max_humans", 1)):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            if not is_int(value) or value < low:
                 raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
         if self.max_humans > 8:
             raise ConfigError(

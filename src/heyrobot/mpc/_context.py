@@ -6,13 +6,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import SolverError
 
 __all__ = ["MPCContext", "check_context"]
 
-FloatArray = NDArray[np.float64]
 
 MAX_COORDINATE = 1e6
 """Largest accepted magnitude of a position in a context [m]: beyond it squared distances

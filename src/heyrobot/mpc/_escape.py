@@ -11,14 +11,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.mpc._config import MPCConfig
 from heyrobot.mpc._problem import NX
 
 __all__ = ["escape_guess", "relax_halfspaces"]
-
-FloatArray = NDArray[np.float64]
 
 
 def relax_halfspaces(hs: FloatArray, x0: FloatArray, full: float) -> bool:

@@ -13,8 +13,8 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.dynamics import UnicycleModel
 from heyrobot.mpc._config import MPCConfig
 from heyrobot.mpc._plan import MAX_STATE
@@ -22,8 +22,6 @@ from heyrobot.mpc._problem import NU, NX
 from heyrobot.mpc._safety import brake_inputs, collision_violation, rollout
 
 __all__ = ["best_stop", "blind_stop", "shifted_plan", "stored_trajectory", "terminal_violation"]
-
-FloatArray = NDArray[np.float64]
 
 
 def shifted_plan(

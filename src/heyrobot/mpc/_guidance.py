@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.mpc._path import Polyline
 
 __all__ = [
@@ -39,7 +40,6 @@ __all__ = [
     "winding_angles",
 ]
 
-FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 _INF = 1e9
@@ -216,9 +216,20 @@ def guidance_candidates(
     profiles += [(scale, min(1.5, lateral_rate / scale)) for scale in slow_profiles]
     for scale, rate in profiles:
         out = _profile_candidates(
-            x0, polyline, s0, humans, clearances, dt=dt, v_nominal=scale * v_nominal,
-            a_max=a_max, halfspaces=halfspaces, wall_clearance=wall_clearance,
-            max_humans=max_humans, lateral_rate=rate, reach=reach, limit=limit,
+            x0,
+            polyline,
+            s0,
+            humans,
+            clearances,
+            dt=dt,
+            v_nominal=scale * v_nominal,
+            a_max=a_max,
+            halfspaces=halfspaces,
+            wall_clearance=wall_clearance,
+            max_humans=max_humans,
+            lateral_rate=rate,
+            reach=reach,
+            limit=limit,
         )
         if out:
             return out

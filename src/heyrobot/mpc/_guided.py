@@ -12,8 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.mpc._config import MPCConfig
 from heyrobot.mpc._context import MPCContext
 from heyrobot.mpc._guidance import GuidanceCandidate, guidance_states
@@ -22,8 +22,6 @@ from heyrobot.mpc._ranking import consistent, warm_sides
 from heyrobot.mpc._solver import MPCSolver
 
 __all__ = ["GuidedSolver", "Slot", "assign_slots", "guided_context"]
-
-FloatArray = NDArray[np.float64]
 
 
 class GuidedSolver(MPCSolver):

@@ -15,13 +15,12 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import SolverError
 
 __all__ = ["SEGMENT_WIDTH", "Polyline"]
 
-FloatArray = NDArray[np.float64]
 
 SEGMENT_WIDTH = 5
 """Parameters per stage describing its path segment: ``q_x, q_y, t_x, t_y, heading``."""

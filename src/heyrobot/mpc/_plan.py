@@ -11,14 +11,13 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import SolverError
 from heyrobot.state import Command, RobotState
 
 __all__ = ["MAX_STATE", "Plan", "PlanStatus", "state_is_usable", "state_vector"]
 
-FloatArray = NDArray[np.float64]
 
 PlanStatus = Literal["optimal", "fallback", "brake"]
 """How a plan was obtained: solved, shifted from the previous plan, or a braking manoeuvre."""

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
-from numpy.typing import NDArray
+
+from heyrobot._typing import FloatArray
 
 if TYPE_CHECKING:
     from heyrobot.costs import Behavior, CompiledCost, CostSpec
@@ -25,7 +26,6 @@ if TYPE_CHECKING:
 
 __all__ = ["GuidedWarmStart", "Planner", "Sides", "WarmStart"]
 
-FloatArray = NDArray[np.float64]
 
 Sides = tuple[tuple[int, int], ...]
 """A homotopy class as ``(person index, side)`` pairs (``+1`` left, ``-1`` right)."""

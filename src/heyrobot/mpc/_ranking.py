@@ -13,8 +13,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.mpc._guidance import GuidanceCandidate, winding_angles
 from heyrobot.mpc._plan import Plan
 
@@ -27,8 +27,6 @@ __all__ = [
     "sides_of",
     "warm_sides",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, kw_only=True)

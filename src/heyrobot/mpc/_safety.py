@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.dynamics import UnicycleModel
 
 __all__ = ["SPEED_SMOOTHING", "brake_inputs", "collision_violation", "rollout", "smooth_abs"]
-
-FloatArray = NDArray[np.float64]
 
 
 def rollout(model: UnicycleModel, x0: FloatArray, inputs: FloatArray, dt: float) -> FloatArray:

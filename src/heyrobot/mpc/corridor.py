@@ -22,11 +22,11 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
 
 __all__ = ["BOX_ROWS", "obstacle_segments", "safe_flight_corridor"]
 
-FloatArray = NDArray[np.float64]
 
 BOX_ROWS = 4
 """Rows of each polygon used by the bounding box (the last four rows)."""

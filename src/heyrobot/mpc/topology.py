@@ -38,9 +38,9 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
 
 from heyrobot._switch import lowered
+from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError, SolverError
 from heyrobot.mpc._config import MPCConfig, TopologySettings
 from heyrobot.mpc._context import MPCContext, check_context
@@ -66,7 +66,6 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-FloatArray = NDArray[np.float64]
 
 _PARALLEL_FROM = 3
 """Solves per tick from which they are spread over the worker threads."""

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+from heyrobot._validate import is_int, is_number
 from heyrobot.errors import ConfigError
 
 __all__ = [
@@ -24,7 +25,7 @@ effect as soon as they are ready), or ``"auto"`` (simulated for the simulator, w
 
 
 def _non_negative(value: float, what: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not is_number(value) or not math.isfinite(value):
         raise ConfigError(f"{what} must be a finite number, got {value!r}")
     if value < 0:
         raise ConfigError(f"{what} must be >= 0, got {value!r}")
@@ -111,7 +112,7 @@ class NavigatorConfig:
             )
         _non_negative(self.blend_time_s, "blend_time_s")
         _non_negative(self.wait_timeout_s, "wait_timeout_s")
-        if isinstance(self.max_retries, bool) or not isinstance(self.max_retries, int):
+        if not is_int(self.max_retries):
             raise ConfigError(f"max_retries must be an integer, got {self.max_retries!r}")
         if self.max_retries < 0:
             raise ConfigError(f"max_retries must be >= 0, got {self.max_retries}")

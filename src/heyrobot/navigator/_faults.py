@@ -8,8 +8,9 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
+from heyrobot._validate import is_number
 from heyrobot.errors import HeyRobotError, RobotError
 from heyrobot.robots import Command, Observation
 
@@ -19,8 +20,6 @@ if TYPE_CHECKING:
 __all__ = ["brake_plan", "human_arrays", "initial_time", "observation_faults", "robot_call"]
 
 _R = TypeVar("_R")
-
-FloatArray = NDArray[np.float64]
 
 
 def robot_call(what: str, call: Callable[..., _R], *args: Any, **kwargs: Any) -> _R:
@@ -35,7 +34,7 @@ def robot_call(what: str, call: Callable[..., _R], *args: Any, **kwargs: Any) ->
 
 def initial_time(obs: Observation) -> float:
     t = getattr(obs, "time", math.nan)
-    if isinstance(t, (int, float)) and not isinstance(t, bool) and math.isfinite(t):
+    if is_number(t) and math.isfinite(t):
         return float(t)
     return 0.0
 

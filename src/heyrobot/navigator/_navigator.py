@@ -13,9 +13,9 @@ from types import TracebackType
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
-from numpy.typing import NDArray
 
 from heyrobot._switch import Priority
+from heyrobot._validate import is_int, is_number
 from heyrobot.costs import Behavior, CostLimits, CostSpec
 from heyrobot.errors import ConfigError, RobotError
 from heyrobot.navigator._blend import Blend
@@ -50,8 +50,6 @@ __all__ = ["Navigator"]
 _R = TypeVar("_R")
 
 logger = logging.getLogger(__name__)
-
-FloatArray = NDArray[np.float64]
 
 
 class Navigator:
@@ -330,7 +328,7 @@ class Navigator:
         self._check_open()
         if not isinstance(text, str) or not text.strip():
             raise ConfigError("the query must be a non-empty string")
-        if isinstance(at, bool) or not isinstance(at, (int, float)) or not math.isfinite(at):
+        if not is_number(at) or not math.isfinite(at):
             raise ConfigError(f"at must be a finite time in seconds, got {at!r}")
         future: Future[Reconfiguration] = Future()
         self._queue.schedule(text.strip(), float(at), future)
@@ -385,9 +383,7 @@ class Navigator:
             )
         if label is not None and (not isinstance(label, str) or not label.strip()):
             raise ConfigError(f"label must be a non-empty string or None, got {label!r}")
-        if at is not None and (
-            isinstance(at, bool) or not isinstance(at, (int, float)) or not math.isfinite(at)
-        ):
+        if at is not None and (not is_number(at) or not math.isfinite(at)):
             raise ConfigError(f"at must be a finite time in seconds, got {at!r}")
         spec = behavior.spec if isinstance(behavior, Behavior) else behavior
         name = label if label is not None else "cost " + ", ".join(t.name for t in spec.terms)
@@ -502,10 +498,7 @@ class Navigator:
             human_radii=radii,
             collision=next_obs.collision,
             plan_states=plan.states,
-            human_ids=tuple(
-                h.id if isinstance(h.id, int) and not isinstance(h.id, bool) else -1
-                for h in obs.humans
-            ),
+            human_ids=tuple(h.id if is_int(h.id) else -1 for h in obs.humans),
             faults=faults,
         )
         self._ticks.append(record)
@@ -525,7 +518,7 @@ class Navigator:
         faults = list(obs.faults)
         t = obs.time
         period = float(self._robot.dt)
-        if isinstance(t, (int, float)) and not isinstance(t, bool) and math.isfinite(t):
+        if is_number(t) and math.isfinite(t):
             if t >= self._now - 1e-9:
                 now = float(t)
             else:

@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 
 import numpy as np
-from numpy.typing import NDArray
+
+from heyrobot._typing import FloatArray
 
 if TYPE_CHECKING:
     from heyrobot.costs import Behavior
@@ -26,7 +27,6 @@ if TYPE_CHECKING:
 
 __all__ = ["QueryEvent", "Recorder", "SceneInfo", "TickFrame"]
 
-FloatArray = NDArray[np.float64]
 
 QueryEvent = Literal["asked", "ready", "applied", "failed", "cancelled"]
 """What happened to a query: asked, processed (ready), in effect, failed, cancelled."""

@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING, Any, Literal, cast
 import numpy as np
 from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
+from heyrobot._validate import is_int, is_number
 from heyrobot.robots import Command, RobotState
 
 if TYPE_CHECKING:
@@ -37,7 +39,6 @@ __all__ = [
     "saved_metrics",
 ]
 
-FloatArray = NDArray[np.float64]
 
 QueryStatus = Literal["pending", "ready", "applied", "failed", "cancelled"]
 """Life of a query: being processed, processed but not yet in effect, in effect, failed
@@ -555,7 +556,7 @@ def _read_header(path: str, raw: bytes) -> dict[str, Any]:
     if not isinstance(header, dict) or header.get("format") != EPISODE_FORMAT:
         raise _bad(path, f"header.json does not declare format {EPISODE_FORMAT!r}")
     version = header.get("version")
-    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+    if not is_int(version) or version < 1:
         raise _bad(path, f"unknown format version {version!r}")
     if version > EPISODE_FORMAT_VERSION:
         from heyrobot.errors import ConfigError
@@ -607,7 +608,7 @@ def _read_array(
 def _number(path: str, value: Any, what: str, *, optional: bool = False) -> float | None:
     if value is None and optional:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not is_number(value) or not math.isfinite(value):
         raise _bad(path, f"{what} must be a finite number, got {value!r}")
     return float(value)
 
@@ -623,7 +624,7 @@ def _text(path: str, value: Any, what: str, *, optional: bool = False) -> str | 
 def _integer(path: str, value: Any, what: str, *, optional: bool = False) -> int | None:
     if value is None and optional:
         return None
-    if isinstance(value, bool) or not isinstance(value, int):
+    if not is_int(value):
         raise _bad(path, f"{what} must be an integer")
     return value
 

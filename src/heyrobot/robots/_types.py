@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
+from heyrobot._validate import is_number
 from heyrobot.errors import ConfigError
 from heyrobot.state import Command, RobotState
 
@@ -30,8 +32,6 @@ __all__ = [
     "TaskContext",
     "robot_metadata",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 def _frozen_array(values: object, shape_tail: tuple[int, ...], what: str) -> FloatArray:
@@ -146,10 +146,7 @@ class RobotMetadata:
             if (
                 not isinstance(box, tuple)
                 or len(box) != 4
-                or not all(
-                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                    for v in box
-                )
+                or not all(is_number(v) and math.isfinite(v) for v in box)
                 or not (box[0] <= box[2] and box[1] <= box[3])
             ):
                 raise ConfigError(

@@ -49,6 +49,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from heyrobot._validate import is_int, is_number
 from heyrobot.errors import ConfigError, RobotError
 from heyrobot.robots._types import HumanState
 
@@ -463,7 +464,7 @@ def _bounded_int(text: str) -> int:
 
 
 def _number(value: object, what: str, limit: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if not is_number(value):
         raise _Rejected("malformed", f"{what} must be a number, got {type(value).__name__}")
     number = float(value)
     if not math.isfinite(number):
@@ -711,7 +712,7 @@ class UdpJsonHumanSource:
             if not isinstance(person, dict):
                 raise _Rejected("malformed", "each person must be an object")
             track_id = person.get("id")
-            if not isinstance(track_id, int) or isinstance(track_id, bool):
+            if not is_int(track_id):
                 raise _Rejected("malformed", f"person id must be an integer, got {track_id!r}")
             if "x" not in person or "y" not in person:
                 raise _Rejected("malformed", f"person {track_id} needs x and y")

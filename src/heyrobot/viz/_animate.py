@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError, MissingExtraError
 
 if TYPE_CHECKING:
@@ -24,7 +24,6 @@ if TYPE_CHECKING:
 
 __all__ = ["animate_episode", "frame_indices", "render_frames"]
 
-FloatArray = NDArray[np.float64]
 
 ROBOT = "#e6550d"
 PLAN = "#3182bd"

@@ -25,10 +25,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from heyrobot.errors import ConfigError, MissingExtraError
-
 # Re-exported (``as``) so every name of this module before the split stays importable here.
-from heyrobot.viz._rerun_data import FloatArray as FloatArray
+from heyrobot._typing import FloatArray as FloatArray
+from heyrobot._validate import is_int
+from heyrobot.errors import ConfigError, MissingExtraError
 from heyrobot.viz._rerun_data import _Query as _Query
 from heyrobot.viz._rerun_data import _query_of as _query_of
 from heyrobot.viz._rerun_data import _Scene as _Scene
@@ -133,10 +133,10 @@ class RerunRecorder(_EntityLogger):
         rr = require_rerun()
         if not (spawn or save is not None or serve):
             raise ConfigError("RerunRecorder needs an output: spawn=True, save=PATH or serve=True")
-        if isinstance(queue_size, bool) or not isinstance(queue_size, int) or queue_size < 1:
+        if not is_int(queue_size) or queue_size < 1:
             raise ConfigError(f"queue_size must be a positive integer, got {queue_size!r}")
         for name, port in (("grpc_port", grpc_port), ("web_port", web_port)):
-            if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port < 65536:
+            if not is_int(port) or not 0 <= port < 65536:
                 raise ConfigError(f"{name} must be a port number 0..65535, got {port!r}")
         self._rr = rr
         self._save = None if save is None else Path(save)

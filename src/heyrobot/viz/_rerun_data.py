@@ -14,15 +14,14 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
+
+from heyrobot._typing import FloatArray
 
 if TYPE_CHECKING:
     from heyrobot.navigator import QueryRecord, TickFrame
     from heyrobot.viz._terms import PlanTermEvaluator
 
 logger = logging.getLogger(__name__)
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from heyrobot._typing import FloatArray
 from heyrobot.viz._rerun_data import (
-    FloatArray,
     _Query,
     _Scene,
     _Tick,

@@ -26,8 +26,8 @@ from typing import TYPE_CHECKING, Any, cast
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.costs import CompiledCost, compile_cost
 from heyrobot.costs._symbols import FOLLOWED_NAMES
 from heyrobot.errors import CostSpecError
@@ -41,7 +41,6 @@ __all__ = ["DEFAULT_SLOTS", "PlanTermEvaluator", "PlanTerms"]
 
 logger = logging.getLogger(__name__)
 
-FloatArray = NDArray[np.float64]
 
 DEFAULT_SLOTS = 6
 """Human slots the cost is compiled with (``MPCConfig.n_humans``' default); more when a tick

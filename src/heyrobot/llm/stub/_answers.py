@@ -16,6 +16,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from heyrobot._validate import is_number
 from heyrobot.assistants import QueryFeatures, interpret_query, route_query
 from heyrobot.assistants._router import cost_roles
 
@@ -237,7 +238,7 @@ def answer_weights(context: Mapping[str, Any]) -> dict[str, Any]:
         name = str(term.get("name"))
         current = term.get("rating")
         role = cost.term_roles[name]
-        if isinstance(current, (int, float)) and not isinstance(current, bool):
+        if is_number(current):
             start[name] = int(round(float(current)))
         else:
             start[name] = _NEW_TERM_RATING.get(role, 5)

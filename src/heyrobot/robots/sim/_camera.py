@@ -17,11 +17,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
 
 __all__ = ["CameraConfig", "render_view"]
 
-FloatArray = NDArray[np.float64]
 AnyFloat = NDArray[np.floating[Any]]
 
 _SHIRTS = np.array(

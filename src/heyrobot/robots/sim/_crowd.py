@@ -28,12 +28,11 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
 from heyrobot.robots.sim._geometry import ComplexArray, WallSet, as_complex, as_points
 
 __all__ = ["Leg", "PedestrianFlow", "SocialForceParams"]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -13,11 +13,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
 
 __all__ = ["WallSet", "as_segments", "box", "polygon"]
 
-FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
 
 

@@ -10,6 +10,7 @@ from types import TracebackType
 import numpy as np
 from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.dynamics import UnicycleLimits, UnicycleModel
 from heyrobot.errors import ConfigError, RobotError
 from heyrobot.robots._types import Command, HumanState, Observation, RobotMetadata, RobotState
@@ -22,7 +23,6 @@ __all__ = ["ObservationNoise", "SimConfig", "SimRobot"]
 
 logger = logging.getLogger(__name__)
 
-FloatArray = NDArray[np.float64]
 
 _WALL_COLOR = (205, 195, 175)
 _FURNITURE_COLOR = (150, 95, 55)

@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from numpy.typing import NDArray
 
+from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
 from heyrobot.robots._types import TaskContext
 from heyrobot.robots.sim._crowd import PedestrianFlow
@@ -16,7 +16,6 @@ from heyrobot.robots.sim._geometry import as_segments
 
 __all__ = ["CrowdGroup", "Scene", "SuccessRule"]
 
-FloatArray = NDArray[np.float64]
 
 SuccessRule = Literal["path_end", "goal", "follow", "none"]
 """How an episode succeeds: reach the path's end, reach the goal, end next to the person
