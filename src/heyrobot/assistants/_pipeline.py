@@ -11,7 +11,7 @@ from collections import deque
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any, TypeVar, get_args
+from typing import Any, Literal, TypeVar, get_args
 
 from heyrobot._validate import is_int
 from heyrobot.assistants._base import DEFAULT_MAX_RETRIES, Asked, check_retries, cost_context
@@ -63,8 +63,10 @@ class Reconfiguration:
 
     query: str
     """The user's query."""
-    route: Route
-    """``"update"``, ``"new_cost"`` or ``"perceive"``."""
+    route: Route | Literal["manual"]
+    """``"update"``, ``"new_cost"`` or ``"perceive"``; ``"manual"`` for a behaviour set by
+    hand (:meth:`heyrobot.navigator.Navigator.set_behavior`), which no model was asked
+    about."""
     previous: Behavior
     """The behaviour before the query."""
     behavior: Behavior

@@ -27,7 +27,7 @@ import time
 from collections.abc import Callable
 from concurrent.futures import Future, InvalidStateError, ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, Any, Literal
 
 from heyrobot._switch import Priority, lowered
 from heyrobot.costs import Behavior, CostLimits, CostSpec
@@ -53,7 +53,7 @@ logger = logging.getLogger(__name__)
 
 BUILD_SWITCH_INTERVAL_S = 5e-4
 """The interpreter's switch interval while the worker builds a planner [s]."""
-MANUAL_ROUTE = "manual"
+MANUAL_ROUTE: Literal["manual"] = "manual"
 """The :attr:`~heyrobot.assistants.Reconfiguration.route` of a behaviour set by hand."""
 NO_CHANGE_NOTE = "Changed nothing: the requested behaviour is the one already in effect."
 """How the summary of a query that changed nothing starts."""
@@ -161,7 +161,7 @@ def manual_reconfiguration(
         query=text,
         # The assistants' Route type has no name for "set by hand"; every reader of
         # ``route`` treats it as text (it is saved as text in episodes).
-        route=cast("Route", MANUAL_ROUTE),
+        route="manual",
         previous=base,
         behavior=behavior,
         capability=capability,
