@@ -73,7 +73,8 @@ def test_the_default_is_the_papers_setup() -> None:
     # people are kept 0.1 m beyond the metric's 0.3 m radius: r = 0.325 + 0.4
     assert mpc.robot_radius + 0.3 + mpc.safety_margin == pytest.approx(0.725)
     # the authors' clearance from people is fixed, not growing with the speed
-    assert getattr(mpc, "human_deviation_speed", 0.0) == 0.0
+    assert (mpc.human_deviation_speed, mpc.human_deviation_acceleration) == (0.0, 0.0)
+    assert mpc.stop_clearance(3.0) == 0.0
     assert paper_mpc_config("single").planner == "single"
     with pytest.raises(ConfigError, match="planner"):
         paper_mpc_config("dwa")  # type: ignore[arg-type]

@@ -10,8 +10,7 @@ From ``tud-amr/mpc_planner``: ``mpc_planner_jackalsimulator/config/settings.yaml
 
 from __future__ import annotations
 
-import dataclasses
-from typing import Any, Literal
+from typing import Literal
 
 from heyrobot.errors import ConfigError
 from heyrobot.mpc import MPCConfig
@@ -38,8 +37,9 @@ def paper_mpc_config(
     constraint keeps the centres ``0.325 + 0.3 + 0.1 = 0.725`` m apart, the authors'
     ``r = r_r + r_h`` with ``r_h = 0.4``. (``MPCConfig`` has one margin for people and walls:
     the walls get the same 0.1 m.) Where ``MPCConfig`` has a speed-dependent clearance from
-    people (``human_deviation_speed``), the preset turns it off: the authors' planner keeps
-    the fixed clearance only.
+    people (``human_deviation_speed``, ``human_deviation_acceleration``), the preset turns
+    both off: the authors' planner keeps the fixed clearance only. The terminal stop of
+    passive motion safety (docs/safety.md) is not a setting and stays.
 
     Args:
         planner: ``"tmpc"`` (the paper's topology-guided MPC) or ``"single"``.
@@ -51,11 +51,6 @@ def paper_mpc_config(
     """
     if planner not in ("single", "tmpc"):
         raise ConfigError(f"planner must be 'single' or 'tmpc', got {planner!r}")
-    extra: dict[str, Any] = {}
-    if "human_deviation_speed" in {f.name for f in dataclasses.fields(MPCConfig)}:
-        # The authors' planner keeps a fixed clearance from people, not one that grows
-        # with the robot's speed.
-        extra["human_deviation_speed"] = 0.0
     return MPCConfig(
         horizon=30,
         dt=0.2,
@@ -65,5 +60,8 @@ def paper_mpc_config(
         safety_margin=PAPER_HUMAN_INFLATION,
         n_humans=n_humans,
         planner=planner,
-        **extra,
+        # The authors' planner keeps a fixed clearance from people, not one that grows with
+        # the robot's speed (the terminal stop of passive safety stays: no setting lifts it).
+        human_deviation_speed=0.0,
+        human_deviation_acceleration=0.0,
     )
