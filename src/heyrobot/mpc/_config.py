@@ -100,6 +100,9 @@ class MPCConfig:
     topology-guided MPC, several optimisations from guidance trajectories of different
     homotopy classes in parallel, the best feasible plan wins
     (:class:`~heyrobot.mpc.TopologyPlanner`; build either with :func:`make_planner`)."""
+    topology: TopologySettings | None = None
+    """Options of the topology-guided planner (``planner="tmpc"``); ``None``: the defaults of
+    :class:`TopologySettings`. A Navigator built with this config uses them."""
 
     def __post_init__(self) -> None:
         for name in _INTEGER_FIELDS:
@@ -157,6 +160,10 @@ class MPCConfig:
             )
         if self.planner not in ("single", "tmpc"):
             raise ConfigError(f"planner must be 'single' or 'tmpc', got {self.planner!r}")
+        if self.topology is not None and not isinstance(self.topology, TopologySettings):
+            raise ConfigError(
+                f"topology must be TopologySettings or None, got {type(self.topology).__name__}"
+            )
         for name, unit in (
             ("human_deviation_speed", "m/s"),
             ("human_deviation_acceleration", "m/s^2"),

@@ -581,14 +581,16 @@ def make_planner(
         cost_spec: The cost to minimise.
         planner: Overrides ``config.planner`` (``"single"`` or ``"tmpc"``).
         cost_limits: Bounds of the built-in cost parameters.
-        settings: Options of the topology-guided planner (ignored for ``"single"``).
+        settings: Options of the topology-guided planner (ignored for ``"single"``);
+            default ``config.topology``.
 
     Raises:
         ConfigError: For an unknown planner name.
     """
-    name = planner if planner is not None else getattr(config, "planner", "single")
+    name = planner if planner is not None else config.planner
     if name == "single":
         return MPCSolver(config, cost_spec, cost_limits=cost_limits)
     if name == "tmpc":
-        return TopologyPlanner(config, cost_spec, settings=settings, cost_limits=cost_limits)
+        chosen = settings if settings is not None else config.topology
+        return TopologyPlanner(config, cost_spec, settings=chosen, cost_limits=cost_limits)
     raise ConfigError(f"planner must be 'single' or 'tmpc', got {name!r}")
