@@ -13,9 +13,13 @@ the unguided one), from the same seed:
 - the standard simulated scenarios of :mod:`heyrobot.scenarios` (social-force pedestrians),
   each with a few seeds.
 
-Per tick the loop predicts the people at constant velocity
-(:class:`~heyrobot.perception.ConstantVelocityPredictor`), builds the safe flight corridor
-around the previous plan, calls ``solve`` and applies the first command. Reported per
+The standard scenarios run through the public :class:`~heyrobot.Navigator` (simulated
+clock, the offline default model, no queries): per tick it predicts the people at constant
+velocity, builds the safe flight corridor around the previous plan with the wall clearance
+of the MPC configuration, solves and applies the first command. The head-on worlds are not
+robots; their loop plans each tick with the Navigator's own
+:class:`~heyrobot.navigator._tick.TickPlanner` (the same predictions, corridor and path
+window) and moves the robot with the unicycle model. Reported per
 planner and scenario: success rate (task reached within the time limit), collisions (contact
 events), mean duration [s], minimum disc-to-disc distance to a person [m], and the per-step
 solve time (wall time of ``solve``, median and 95th percentile [ms]).
@@ -32,12 +36,15 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
+
+if TYPE_CHECKING:
+    from heyrobot.mpc import Planner
 
 __all__ = [
     "HEADON",
@@ -55,10 +62,6 @@ __all__ = [
 
 STANDARD = (("corridor", 10), ("crossing", 12), ("open_crowd", 20), ("headon", 5))
 """Standard scenarios (name, people) of the benchmark."""
-
-
-class _Planner(Protocol):
-    def solve(self, state: Any, context: Any, behavior: Any) -> Any: ...
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -137,7 +140,7 @@ HEADON = {
 
 
 def headon_episode(
-    planner: _Planner,
+    planner: Planner,
     config: Any,
     behavior: Any,
     *,
@@ -146,6 +149,10 @@ def headon_episode(
     name: str = "",
 ) -> EpisodeFigures:
     """One closed-loop episode of a head-on scenario (see :data:`HEADON`).
+
+    Each tick is planned by a :class:`~heyrobot.navigator._tick.TickPlanner`, as the
+    Navigator plans: constant-velocity predictions, the safe flight corridor (with
+    ``config.wall_clearance``) around the previous plan, the path.
 
     Args:
         planner: An :class:`~heyrobot.mpc.MPCSolver` or a
@@ -160,15 +167,14 @@ def headon_episode(
         The figures; ``success`` means the robot got to 1 m before the path's end.
     """
     from heyrobot.dynamics import UnicycleModel
-    from heyrobot.mpc import MPCContext, safe_flight_corridor
+    from heyrobot.navigator._tick import TickPlanner
+    from heyrobot.perception import ConstantVelocityPredictor
 
     world = HeadOnGroupWorld(**HEADON[scenario])  # type: ignore[arg-type]
-    n = config.horizon
     dt = config.dt
     model = UnicycleModel(limits=config.limits)
+    ticks = TickPlanner(config, ConstantVelocityPredictor(), dt)
     x = np.zeros(4)
-    seeds = np.tile(x[:2], (n + 1, 1))
-    stage_t = dt * np.arange(n + 1)
     contact = config.robot_radius + config.human_radius
     times: list[float] = []
     collisions = non_optimal = 0
@@ -180,12 +186,9 @@ def headon_episode(
     k = 0
     for k in range(steps):
         t = k * dt
-        predicted = world.humans_at(t + stage_t)
-        halfspaces = safe_flight_corridor(
-            seeds, segments=world.walls, n_halfspaces=config.n_halfspaces
-        )
-        context = MPCContext(humans=predicted, halfspaces=halfspaces, path=world.path)
-        plan = planner.solve(x, context, behavior)
+        plan = ticks.plan(
+            _headon_observation(world, t, x, config.human_radius), behavior, planner
+        ).plan
         times.append(plan.solve_time_s)
         non_optimal += int(plan.status != "optimal")
         x_next = model.step(x, np.array([plan.command.a, plan.command.omega]), dt)
@@ -199,7 +202,6 @@ def headon_episode(
         in_contact = hit
         track.add(t, x, plan.command, world.humans_at(t), hit)
         x = x_next
-        seeds = np.vstack([plan.states[1:, :2], plan.states[-1:, :2]])
         if x[0] >= world.length - 1.0:
             success = True
             break
@@ -217,6 +219,26 @@ def headon_episode(
         step_ms=tuple(1e3 * v for v in times),
         non_optimal=non_optimal,
         **safety,
+    )
+
+
+def _headon_observation(world: HeadOnGroupWorld, t: float, x: FloatArray, radius: float) -> Any:
+    """What the robot observes in ``world`` at time ``t`` from state ``x``."""
+    from heyrobot.robots import HumanState, Observation, RobotState, TaskContext
+
+    people = world.humans_at(t)
+    humans = tuple(
+        HumanState(
+            id=i, x=float(p[0]), y=float(p[1]), vx=float(v[0]), vy=float(v[1]), radius=radius
+        )
+        for i, (p, v) in enumerate(zip(people, world.velocity, strict=True))
+    )
+    return Observation(
+        time=t,
+        robot=RobotState(x=float(x[0]), y=float(x[1]), theta=float(x[2]), v=float(x[3])),
+        humans=humans,
+        obstacles=world.walls,
+        task=TaskContext(path=world.path),
     )
 
 
@@ -264,83 +286,75 @@ class _Track:
         }
 
 
-def _episode_sim(
-    planner: _Planner,
-    name: str,
+def _episode_navigator(
+    label: str,
+    planner: str,
+    settings: Any,
     config: Any,
-    behavior: Any,
     scenario: str,
     humans: int,
     seed: int,
     max_time: float,
 ) -> EpisodeFigures:
-    from heyrobot.mpc import MPCContext, safe_flight_corridor
-    from heyrobot.perception import ConstantVelocityPredictor
+    """One episode of a standard scenario through the :class:`~heyrobot.Navigator`.
+
+    ``settings`` (a :class:`~heyrobot.mpc.TopologySettings`) other than the defaults the
+    Navigator builds its T-MPC with (``--guided``, the one-thread rows) replace the
+    Navigator's planner by one built with them, for the same cost and cost bounds.
+    """
+    from dataclasses import replace
+
+    from heyrobot.llm import offline_client
+    from heyrobot.mpc import TopologyPlanner, TopologySettings
+    from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
+    from heyrobot.navigator._worker import close_planner
     from heyrobot.scenarios import make
 
     robot = make(scenario, seed=seed, humans=humans, max_time=max_time)
-    predictor = ConstantVelocityPredictor()
-    obs = robot.reset()
-    n = config.horizon
-    times: list[float] = []
-    non_optimal = 0
-    min_distance = math.inf
-    last_states: FloatArray | None = None
-    track = _Track()
+    sim = robot.config
+    mpc = replace(
+        config,
+        planner=planner,
+        limits=sim.limits,
+        robot_radius=sim.robot_radius,
+        human_radius=sim.human_radius,
+    )
+    custom = planner == "tmpc" and settings != TopologySettings()
+    if custom:
+        mpc = replace(mpc, planner="single")  # a cheap first build, replaced below
+    clock = NavigatorConfig(clock="simulated", latency=FixedLatency(seconds=0.0))
+    navigator = Navigator(robot, llm=offline_client(), mpc=mpc, config=clock, seed=seed)
     try:
-        while not robot.done:
-            here = np.array([obs.robot.x, obs.robot.y])
-            people = obs.humans
-            predicted = predictor.predict(people, n, config.dt)
-            radii = np.array([h.radius for h in people]) if people else None
-            halfspaces = None
-            if len(obs.obstacles):
-                if last_states is None:
-                    seeds = np.tile(here, (n + 1, 1))
-                else:
-                    seeds = np.vstack([last_states[1:], last_states[-1:]])
-                    seeds[0] = here
-                halfspaces = safe_flight_corridor(
-                    seeds, segments=obs.obstacles, n_halfspaces=config.n_halfspaces
-                )
-            path = obs.task.path if len(obs.task.path) >= 2 else None
-            context = MPCContext(
-                humans=predicted,
-                human_radii=radii,
-                halfspaces=halfspaces,
-                path=path,
-                goal=obs.task.goal,
+        if custom:
+            built = TopologyPlanner(
+                replace(mpc, planner="tmpc"),
+                navigator.behavior.spec,
+                settings=settings,
+                cost_limits=navigator.cost_limits,
             )
-            plan = planner.solve(obs.robot, context, behavior)
-            times.append(plan.solve_time_s)
-            non_optimal += int(plan.status != "optimal")
-            last_states = np.asarray(plan.states[:, :2])
-            before = robot.state
-            people_before = np.array([(h.x, h.y) for h in robot.humans]).reshape(-1, 2)
-            t_before = robot.time
-            obs = robot.step(plan.command)
-            track.add(t_before, before.as_array(), plan.command, people_before, obs.collision)
-            state = robot.state
-            for h in robot.humans:
-                gap = math.hypot(h.x - state.x, h.y - state.y) - h.radius - config.robot_radius
-                min_distance = min(min_distance, gap)
-        people_now = np.array([(h.x, h.y) for h in robot.humans]).reshape(-1, 2)
-        track.add(robot.time, robot.state.as_array(), None, people_now, False)
-        return EpisodeFigures(
-            scenario=scenario,
-            seed=seed,
-            planner=name,
-            success=bool(robot.success),
-            collisions=int(robot.collisions),
-            duration_s=float(robot.time),
-            min_distance=min_distance,
-            steps=len(times),
-            step_ms=tuple(1e3 * v for v in times),
-            non_optimal=non_optimal,
-            **track.safety(config.robot_radius, config.human_radius),
-        )
+            close_planner(navigator._solver)
+            navigator._solver = built
+        episode = navigator.run()
     finally:
-        robot.close()
+        navigator.close()
+    metrics = episode.metrics()
+    times = [tick.solve_time_s for tick in episode.ticks]
+    statuses = episode.status_counts()
+    return EpisodeFigures(
+        scenario=scenario,
+        seed=seed,
+        planner=label,
+        success=bool(metrics.success),
+        collisions=int(metrics.collisions),
+        duration_s=float(metrics.duration),
+        min_distance=float(metrics.min_distance),
+        steps=len(times),
+        step_ms=tuple(1e3 * v for v in times),
+        non_optimal=int(sum(v for k, v in statuses.items() if k != "optimal")),
+        at_fault_contacts=int(metrics.at_fault_contacts),
+        passive_contacts=int(metrics.passive_contacts),
+        intimate_s=float(metrics.intimate_s),
+    )
 
 
 def run_benchmark(
@@ -379,21 +393,24 @@ def run_benchmark(
     single = MPCSolver(config, behavior.spec)
     single_build = time.perf_counter() - start
     load_before = os.getloadavg()[0]
-    tmpc = TopologyPlanner(config, behavior.spec, settings=TopologySettings(n_guided=n_guided))
-    planners: list[tuple[str, Any]] = [("single", single), (f"tmpc G={n_guided}", tmpc)]
+    guided = TopologySettings(n_guided=n_guided)
+    tmpc = TopologyPlanner(config, behavior.spec, settings=guided)
+    planners: list[tuple[str, Any, str, Any]] = [
+        ("single", single, "single", None),
+        (f"tmpc G={n_guided}", tmpc, "tmpc", guided),
+    ]
     serial_planner = None
     if serial_too and tmpc.workers > 1:
-        serial_planner = TopologyPlanner(
-            config, behavior.spec, settings=TopologySettings(n_guided=n_guided, workers=1)
-        )
-        planners.append((f"tmpc G={n_guided}, 1 thread", serial_planner))
+        serial = TopologySettings(n_guided=n_guided, workers=1)
+        serial_planner = TopologyPlanner(config, behavior.spec, settings=serial)
+        planners.append((f"tmpc G={n_guided}, 1 thread", serial_planner, "tmpc", serial))
     episodes: list[EpisodeFigures] = []
     for scenario in names:
         runs = [0] if scenario in HEADON else list(seeds)
         for seed in runs:
-            for label, planner in planners:
-                planner.reset_warm_start()
+            for label, planner, kind, settings in planners:
                 if scenario in HEADON:
+                    planner.reset_warm_start()
                     figures = headon_episode(
                         planner,
                         config,
@@ -404,8 +421,8 @@ def run_benchmark(
                     )
                 else:
                     people = dict(STANDARD)[scenario]
-                    figures = _episode_sim(
-                        planner, label, config, behavior, scenario, people, seed, max_time
+                    figures = _episode_navigator(
+                        label, kind, settings, config, scenario, people, seed, max_time
                     )
                 episodes.append(figures)
                 if progress is not None:
@@ -422,7 +439,7 @@ def run_benchmark(
     threads = thread_speedup(config, behavior, solves=n_guided + 1)
     rows = []
     for scenario in names:
-        for label, _ in planners:
+        for label, *_ in planners:
             mine = [e for e in episodes if e.scenario == scenario and e.planner == label]
             steps = np.concatenate([np.asarray(e.step_ms) for e in mine])
             rows.append(
@@ -444,7 +461,7 @@ def run_benchmark(
             )
     all_steps = {
         label: np.concatenate([np.asarray(e.step_ms) for e in episodes if e.planner == label])
-        for label, _ in planners
+        for label, *_ in planners
     }
     medians = {label: float(np.median(v)) for label, v in all_steps.items()}
     p95 = {label: float(np.percentile(v, 95)) for label, v in all_steps.items()}
