@@ -291,3 +291,18 @@ def test_threads_and_serial_solve_the_same_candidates(behavior: Behavior) -> Non
     assert len(costs[0]) >= 3
     for other in costs[1:]:
         np.testing.assert_allclose(other, costs[0], rtol=1e-9)
+
+
+def test_the_settings_travel_with_the_config_into_a_navigator() -> None:
+    from heyrobot import Navigator, scenarios
+    from heyrobot.errors import ConfigError
+    from heyrobot.mpc import MPCConfig, TopologyPlanner, TopologySettings
+
+    settings = TopologySettings(n_guided=2, workers=1)
+    config = MPCConfig(planner="tmpc", topology=settings)
+    with Navigator(scenarios.make("corridor", seed=0, humans=2), mpc=config) as nav:
+        nav.step()
+        solver = nav._solver  # the planner the navigator built from its config
+        assert isinstance(solver, TopologyPlanner) and solver.settings == settings
+    with pytest.raises(ConfigError, match="TopologySettings"):
+        MPCConfig(planner="tmpc", topology={"n_guided": 2})  # type: ignore[arg-type]

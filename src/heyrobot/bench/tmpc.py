@@ -296,18 +296,12 @@ def _episode_navigator(
     seed: int,
     max_time: float,
 ) -> EpisodeFigures:
-    """One episode of a standard scenario through the :class:`~heyrobot.Navigator`.
-
-    ``settings`` (a :class:`~heyrobot.mpc.TopologySettings`) other than the defaults the
-    Navigator builds its T-MPC with (``--guided``, the one-thread rows) replace the
-    Navigator's planner by one built with them, for the same cost and cost bounds.
-    """
+    """One episode of a standard scenario through the :class:`~heyrobot.Navigator`, with
+    the T-MPC's ``settings`` (``--guided``, the one-thread rows) in its config."""
     from dataclasses import replace
 
     from heyrobot.llm import offline_client
-    from heyrobot.mpc import TopologyPlanner, TopologySettings
     from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
-    from heyrobot.navigator._worker import close_planner
     from heyrobot.scenarios import make
 
     robot = make(scenario, seed=seed, humans=humans, max_time=max_time)
@@ -318,22 +312,11 @@ def _episode_navigator(
         limits=sim.limits,
         robot_radius=sim.robot_radius,
         human_radius=sim.human_radius,
+        topology=settings,
     )
-    custom = planner == "tmpc" and settings != TopologySettings()
-    if custom:
-        mpc = replace(mpc, planner="single")  # a cheap first build, replaced below
     clock = NavigatorConfig(clock="simulated", latency=FixedLatency(seconds=0.0))
     navigator = Navigator(robot, llm=offline_client(), mpc=mpc, config=clock, seed=seed)
     try:
-        if custom:
-            built = TopologyPlanner(
-                replace(mpc, planner="tmpc"),
-                navigator.behavior.spec,
-                settings=settings,
-                cost_limits=navigator.cost_limits,
-            )
-            close_planner(navigator._solver)
-            navigator._solver = built
         episode = navigator.run()
     finally:
         navigator.close()
