@@ -63,6 +63,7 @@ from heyrobot.costs._templates import SAFE_DISTANCE_SCALE as SAFE_DISTANCE_SCALE
 from heyrobot.costs._templates import LibraryTerm as LibraryTerm
 from heyrobot.costs._templates import ReferenceCost as ReferenceCost
 from heyrobot.costs._templates import library_term as library_term
+from heyrobot.costs._weighted import BlendedCost, WeightedCost
 
 __all__ = [
     "BUILTIN_PARAMS",
@@ -73,12 +74,14 @@ __all__ = [
     "MIN_MANDATORY_RATING",
     "TEMPLATE_NAMES",
     "Behavior",
+    "BlendedCost",
     "CompiledCost",
     "ContextLayout",
     "CostLimits",
     "CostSpec",
     "ParamSpec",
     "TermSpec",
+    "WeightedCost",
     "builtin_param",
     "compile_cost",
     "custom_term",

@@ -17,7 +17,7 @@ import numpy as np
 from heyrobot._typing import FloatArray
 
 if TYPE_CHECKING:
-    from heyrobot.costs import Behavior, CompiledCost, CostSpec
+    from heyrobot.costs import CompiledCost, CostSpec, WeightedCost
     from heyrobot.mpc._config import MPCConfig
     from heyrobot.mpc._context import MPCContext
     from heyrobot.mpc._path import Polyline
@@ -107,7 +107,7 @@ class Planner(Protocol):
         ...
 
     def solve(
-        self, state: FloatArray | RobotState, context: MPCContext, behavior: Behavior
+        self, state: FloatArray | RobotState, context: MPCContext, behavior: WeightedCost
     ) -> Plan:
         """Plan from ``state`` for this tick's ``context`` under ``behavior``."""
         ...

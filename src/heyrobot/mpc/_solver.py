@@ -31,7 +31,7 @@ from heyrobot.mpc._problem import NU, NX, ParameterLayout, build_problem
 from heyrobot.state import Command, RobotState
 
 if TYPE_CHECKING:
-    from heyrobot.costs import Behavior, CompiledCost, CostLimits, CostSpec
+    from heyrobot.costs import CompiledCost, CostLimits, CostSpec, WeightedCost
 
 __all__ = ["MPCSolver"]
 
@@ -133,7 +133,7 @@ class MPCSolver:
         self._active_count = -1
         self._v_hs[:, :, 2] = _TRIVIAL_B
         self._hs_trivial = True
-        self._behavior: Behavior | None = None
+        self._behavior: WeightedCost | None = None
         self._polyline: Polyline | None = None
         self._path_points: FloatArray | None = None
         self._prev_z: FloatArray | None = None
@@ -274,7 +274,7 @@ class MPCSolver:
         self._blind_speed = math.nan
 
     def solve(
-        self, state: FloatArray | RobotState, context: MPCContext, behavior: Behavior
+        self, state: FloatArray | RobotState, context: MPCContext, behavior: WeightedCost
     ) -> Plan:
         """Plan from ``state`` for this tick's ``context`` under ``behavior``.
 
@@ -414,7 +414,7 @@ class MPCSolver:
         )
 
     # ---- per-tick packing -----------------------------------------------------------
-    def _apply_behavior(self, behavior: Behavior) -> None:
+    def _apply_behavior(self, behavior: WeightedCost) -> None:
         if behavior is self._behavior:
             return
         try:

@@ -54,7 +54,7 @@ from heyrobot.mpc._solver import MPCSolver
 from heyrobot.state import RobotState
 
 if TYPE_CHECKING:
-    from heyrobot.costs import Behavior, CompiledCost, CostLimits, CostSpec
+    from heyrobot.costs import CompiledCost, CostLimits, CostSpec, WeightedCost
 
 __all__ = [
     "CandidateResult",
@@ -285,7 +285,7 @@ class TopologyPlanner:
 
     # ---- one tick -------------------------------------------------------------------------
     def solve(
-        self, state: FloatArray | RobotState, context: MPCContext, behavior: Behavior
+        self, state: FloatArray | RobotState, context: MPCContext, behavior: WeightedCost
     ) -> Plan:
         """Plan from ``state``: every candidate in parallel, the best optimal one executed.
 
@@ -398,7 +398,7 @@ class TopologyPlanner:
         )
 
     def _blind_brake(
-        self, x0: FloatArray, context: MPCContext, behavior: Behavior, start: float
+        self, x0: FloatArray, context: MPCContext, behavior: WeightedCost, start: float
     ) -> Plan:
         """A state that cannot be planned from: no guidance, the unguided solver's stop."""
         plan = self._unguided.solve(x0, context, behavior)  # checks the behaviour, brakes
@@ -454,7 +454,7 @@ class TopologyPlanner:
         return clear
 
     def _candidates(
-        self, x0: FloatArray, context: MPCContext, behavior: Behavior
+        self, x0: FloatArray, context: MPCContext, behavior: WeightedCost
     ) -> list[GuidanceCandidate]:
         cfg = self._config
         lim = cfg.limits
@@ -484,7 +484,7 @@ class TopologyPlanner:
         self,
         x0: FloatArray,
         context: MPCContext,
-        behavior: Behavior,
+        behavior: WeightedCost,
         prepare: Callable[[], list[tuple[MPCSolver, MPCContext]]],
     ) -> list[Plan]:
         """Solve the unguided MPC and the guided ones ``prepare`` returns.

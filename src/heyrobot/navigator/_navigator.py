@@ -16,7 +16,7 @@ import numpy as np
 
 from heyrobot._switch import Priority
 from heyrobot._validate import is_int, is_number
-from heyrobot.costs import Behavior, CostLimits, CostSpec
+from heyrobot.costs import Behavior, CostLimits, CostSpec, WeightedCost
 from heyrobot.errors import ConfigError, RobotError
 from heyrobot.navigator._blend import Blend
 from heyrobot.navigator._config import NavigatorConfig
@@ -406,7 +406,7 @@ class Navigator:
         for pending in self._queue.due(now):
             self._swap(pending, now)
 
-    def _effective(self, now: float) -> Behavior:
+    def _effective(self, now: float) -> WeightedCost:
         """The behaviour the solver uses at ``now``: the target, or a blend towards it."""
         blend = self._blend
         if blend is None:
@@ -675,7 +675,7 @@ class Navigator:
         record: TickRecord,
         obs: Observation,
         plan: Plan,
-        behavior: Behavior,
+        behavior: WeightedCost,
         context: MPCContext | None,
     ) -> None:
         predictions = np.zeros((0, 0, 2)) if context is None else np.swapaxes(context.humans, 0, 1)

@@ -20,7 +20,7 @@ import numpy as np
 from heyrobot._typing import FloatArray
 
 if TYPE_CHECKING:
-    from heyrobot.costs import Behavior
+    from heyrobot.costs import WeightedCost
     from heyrobot.mpc import MPCContext, Plan, TopologyChoice
     from heyrobot.navigator._records import QueryRecord, TickRecord
     from heyrobot.robots import Observation
@@ -62,7 +62,7 @@ class TickFrame:
     """The observation the tick planned from (people with their track ids)."""
     plan: Plan
     """The plan the tick chose (its states are the drawn MPC plan)."""
-    behavior: Behavior
+    behavior: WeightedCost
     """The behaviour the solver used (blended weights while blending)."""
     weights: dict[str, float]
     """Weight per cost term in effect this tick."""

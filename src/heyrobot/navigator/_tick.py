@@ -12,14 +12,12 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
-from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from heyrobot._typing import FloatArray
-from heyrobot.costs import Behavior
-from heyrobot.navigator._blend import BlendedBehavior
+from heyrobot.costs import Behavior, BlendedCost, WeightedCost
 from heyrobot.navigator._faults import brake_plan
 from heyrobot.robots import Observation
 
@@ -73,7 +71,7 @@ class DistanceKeeper:
         self._held = 0.0
         self._free = 0.0
         self._short: list[float] = []
-        self._cache: tuple[Behavior, float, Behavior] | None = None
+        self._cache: tuple[WeightedCost, float, WeightedCost] | None = None
         self.unmet: str | None = None
 
     def reset(self) -> None:
@@ -84,7 +82,7 @@ class DistanceKeeper:
         self._cache = None
         self.unmet = None
 
-    def apply(self, obs: Observation, behavior: Behavior) -> Behavior:
+    def apply(self, obs: Observation, behavior: WeightedCost) -> WeightedCost:
         """The behaviour to plan with: ``behavior``, with ``d_safe`` relaxed if need be."""
         requested = behavior.params.get("d_safe")
         if requested is None or not math.isfinite(requested) or requested <= 0.0:
@@ -131,18 +129,20 @@ class DistanceKeeper:
         cached = self._cache
         if cached is not None and cached[0] is behavior and cached[1] == value:
             return cached[2]
-        relaxed_behavior = BlendedBehavior(
-            spec=behavior.spec,
-            ratings=behavior.ratings,
-            params={**behavior.params, "d_safe": value},
-            limits=behavior.limits,
-            blended_weights=MappingProxyType(dict(behavior.weights)),
+        if isinstance(behavior, BlendedCost):
+            target = behavior.target
+        elif isinstance(behavior, Behavior):
+            target = behavior
+        else:  # another kind of cost: planned as given
+            return behavior
+        relaxed_behavior = BlendedCost.of(
+            target, weights=behavior.weights, params={**behavior.params, "d_safe": value}
         )
         self._cache = (behavior, value, relaxed_behavior)
         return relaxed_behavior
 
 
-def uses_followed(behavior: Behavior) -> bool:
+def uses_followed(behavior: WeightedCost) -> bool:
     """Whether a behaviour's cost refers to the followed person (the ``followed_*`` symbols,
     e.g. the ``follow_standoff`` term)."""
     return "followed_" in behavior.spec.to_source()
@@ -202,7 +202,7 @@ class TickPlan:
 
     plan: Plan
     """The plan (the solver's, or a brake on a faulty observation)."""
-    behavior: Behavior
+    behavior: WeightedCost
     """The behaviour planned with (the one in effect, with a distance request relaxed)."""
     context: MPCContext | None
     """The MPC context built for the tick (``None`` when braking on a fault)."""
@@ -254,7 +254,7 @@ class TickPlanner:
     def plan(
         self,
         obs: Observation,
-        behavior: Behavior,
+        behavior: WeightedCost,
         solver: Planner,
         *,
         faults: tuple[str, ...] = (),
@@ -320,7 +320,7 @@ class TickPlanner:
         seeds[0] = here
         return seeds
 
-    def _uses_followed(self, behavior: Behavior) -> bool:
+    def _uses_followed(self, behavior: WeightedCost) -> bool:
         key = behavior.spec.structure_key()
         known = self._follows.get(key)
         if known is None:
@@ -330,7 +330,7 @@ class TickPlanner:
             self._follows[key] = known
         return known
 
-    def _update_followed(self, obs: Observation, behavior: Behavior, now: float) -> int | None:
+    def _update_followed(self, obs: Observation, behavior: WeightedCost, now: float) -> int | None:
         """The index in ``obs.humans`` of the followed person (choosing one if needed)."""
         if not self._uses_followed(behavior):
             self._followed_id = None

@@ -34,7 +34,7 @@ from heyrobot.errors import CostSpecError
 from heyrobot.mpc import Polyline
 
 if TYPE_CHECKING:
-    from heyrobot.costs import Behavior
+    from heyrobot.costs import WeightedCost
     from heyrobot.mpc import MPCContext, Plan
 
 __all__ = ["DEFAULT_SLOTS", "PlanTermEvaluator", "PlanTerms"]
@@ -122,13 +122,13 @@ class PlanTermEvaluator:
         self._costs: OrderedDict[tuple[Any, ...], CompiledCost | None] = OrderedDict()
         self._functions: dict[tuple[int, int], _PlanFunction] = {}
         self._path: tuple[FloatArray, Polyline] | None = None
-        self._last: tuple[Behavior, tuple[CompiledCost, FloatArray, FloatArray] | None] | None = (
-            None
-        )
+        self._last: (
+            tuple[WeightedCost, tuple[CompiledCost, FloatArray, FloatArray] | None] | None
+        ) = None
         self.failures = 0
         """Costs that could not be compiled here (their ticks log no term values)."""
 
-    def compiled(self, behavior: Behavior, n_people: int = 0) -> CompiledCost | None:
+    def compiled(self, behavior: WeightedCost, n_people: int = 0) -> CompiledCost | None:
         """The behaviour's compiled cost, built once per cost structure and kept.
 
         Args:
@@ -168,7 +168,7 @@ class PlanTermEvaluator:
         return cost
 
     def evaluate(
-        self, plan: Plan, behavior: Behavior, context: MPCContext | None
+        self, plan: Plan, behavior: WeightedCost, context: MPCContext | None
     ) -> PlanTerms | None:
         """Sum every term of ``behavior`` over ``plan`` under ``context``.
 
@@ -220,7 +220,7 @@ class PlanTermEvaluator:
         )
 
     def _prepare(
-        self, behavior: Behavior, n_people: int
+        self, behavior: WeightedCost, n_people: int
     ) -> tuple[CompiledCost, FloatArray, FloatArray] | None:
         """The compiled cost, weight and parameter vectors (kept for the last behaviour:
         the same object is in effect for many ticks)."""
