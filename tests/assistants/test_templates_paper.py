@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+from typing import Any
 
 import pytest
 
@@ -20,7 +21,7 @@ from heyrobot.experiments import battery, run_assistants
 from heyrobot.llm import ScriptedClient, StubClient
 
 
-def _context(assistant: CostGenerationAssistant) -> dict[str, object]:
+def _context(assistant: CostGenerationAssistant) -> dict[str, Any]:
     text = assistant.messages("Keep clear of the people.", Behavior.default("path"))[0].text
     block = re.findall(r"```context\n(.*?)\n```", text, re.S)[-1]
     data = json.loads(block)
@@ -47,17 +48,17 @@ def test_the_context_offers_only_the_chosen_templates() -> None:
     stub = StubClient()
     full = _context(CostGenerationAssistant(stub))
     paper = _context(CostGenerationAssistant(stub, templates="paper"))
-    names = {t["name"] for t in full["templates"]}  # type: ignore[attr-defined,index]
+    names = {t["name"] for t in full["templates"]}
     assert {"closest_human_distance", "inverse_human_distance", "safe_distance"} <= names
-    offered = [t["name"] for t in paper["templates"]]  # type: ignore[attr-defined,index]
+    offered = [t["name"] for t in paper["templates"]]
     assert tuple(offered) == PAPER_TEMPLATES
-    builtins = [p["name"] for p in paper["builtin_params"]]  # type: ignore[attr-defined,index]
+    builtins = [p["name"] for p in paper["builtin_params"]]
     assert builtins == ["v_ref"]  # d_safe belongs to the safe_distance template
 
 
 def _answer(term: TermSpec) -> CostGenerationAnswer:
     mandatory = tuple(
-        TermSpec(name=name, template=name, expr=None, description=name)  # type: ignore[arg-type]
+        TermSpec(name=name, template=name, expr=None, description=name)
         for name in ("velocity", "acceleration", "angular_velocity")
     )
     return CostGenerationAnswer(

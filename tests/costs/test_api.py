@@ -42,11 +42,11 @@ def test_every_public_argument_is_documented(name: str, function: object) -> Non
 
 def test_options_are_keyword_only() -> None:
     with pytest.raises(TypeError):
-        costs.compile_cost(costs.reference_spec("goal"), 6)  # type: ignore[misc]
+        costs.compile_cost(costs.reference_spec("goal"), 6)  # type: ignore[call-arg]
     with pytest.raises(TypeError):
         costs.compile_cost(costs.reference_spec("goal"), n_human=6)  # type: ignore[call-arg]
     with pytest.raises(TypeError):
-        costs.CostLimits((0.0, 1.0))  # type: ignore[misc]
+        costs.CostLimits((0.0, 1.0))  # type: ignore[call-arg]
 
 
 def test_blank_expr_next_to_a_template_counts_as_null() -> None:

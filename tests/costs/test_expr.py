@@ -76,7 +76,7 @@ def test_mx_symbols_give_mx(sx: dict[str, ca.SX]) -> None:
     with pytest.raises(CostSpecError, match="all casadi SX or all casadi MX"):
         compile_expression("x", {"x": ca.SX.sym("x"), "y": ca.MX.sym("y")})
     with pytest.raises(CostSpecError, match="must be a casadi SX or MX"):
-        compile_expression("x", {"x": 1.0})  # type: ignore[dict-item]
+        compile_expression("x", {"x": 1.0})
 
 
 def test_a_non_scalar_result_is_rejected() -> None:
@@ -177,7 +177,7 @@ REJECTED = [
     ("if_else(x<1or y>2, 1, 2)", "directly followed by 'o'"),
     ("x \\ + 1", "the backslash at line 1, column 3"),
     ("'\\N{DIGIT ONE}'", "backslash"),
-    (b"x", "must be a string"),  # type: ignore[list-item]
+    (b"x", "must be a string"),
     (None, "must be a string"),
     (42, "must be a string"),
 ]

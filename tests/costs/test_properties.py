@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import time
+from typing import get_args
 
 import casadi as ca
 import numpy as np
@@ -17,6 +18,7 @@ from heyrobot.costs import (
     CompiledCost,
     CostSpec,
     ParamSpec,
+    TemplateName,
     TermSpec,
     compile_cost,
     compile_expression,
@@ -24,6 +26,10 @@ from heyrobot.costs import (
     weights_from_ratings,
 )
 from heyrobot.errors import CostSpecError
+
+# The template names with their Literal type (TEMPLATE_NAMES is typed as plain strings).
+TEMPLATES: tuple[TemplateName, ...] = get_args(TemplateName)
+assert TEMPLATES == TEMPLATE_NAMES
 
 SYMBOLS = (
     "x", "y", "theta", "v", "a", "omega", "goal_x", "goal_y", "path_x", "path_heading",
@@ -128,7 +134,6 @@ def test_random_syntax_trees_give_an_expression_or_costspecerror(tree: ast.expr)
         source = ast.unparse(ast.fix_missing_locations(ast.Expression(body=tree)))
     except Exception:  # some random trees cannot be rendered: not an input we can receive
         assume(False)
-        return
     before = dict(SX)
     start = time.perf_counter()
     try:
@@ -178,7 +183,7 @@ def _expressions() -> st.SearchStrategy[str]:
 
 @st.composite
 def specs(draw: st.DrawFn) -> CostSpec:
-    templates = draw(st.lists(st.sampled_from(TEMPLATE_NAMES), max_size=4, unique=True))
+    templates = draw(st.lists(st.sampled_from(TEMPLATES), max_size=4, unique=True))
     terms = [
         TermSpec(name=t, template=t, expr=None, description=f"the {t} template")
         for t in templates
@@ -308,7 +313,7 @@ def hostile_specs(draw: st.DrawFn) -> CostSpec:
         if draw(st.booleans()):
             terms.append(
                 TermSpec(name=draw(names).replace("w_", "w"), template=draw(
-                    st.sampled_from(TEMPLATE_NAMES)), expr=None, description="")
+                    st.sampled_from(TEMPLATES)), expr=None, description="")
             )
         else:
             expr = draw(st.one_of(st.lists(TOKENS, min_size=1, max_size=30).map("".join),

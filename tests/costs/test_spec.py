@@ -94,7 +94,7 @@ def test_json_round_trip() -> None:
 def test_models_are_frozen() -> None:
     spec = _custom_spec()
     with pytest.raises(pydantic.ValidationError):
-        spec.terms = ()  # type: ignore[misc]
+        spec.terms = ()
 
 
 def test_to_source_renders_one_line_per_param_and_term() -> None:

@@ -40,7 +40,7 @@ def test_library_lists_every_template_in_order() -> None:
         library_term("speed")
 
 
-def test_every_template_matches_hand_computed_values(point) -> None:  # type: ignore[no-untyped-def]
+def test_every_template_matches_hand_computed_values(point) -> None:
     compiled = compile_cost(_all_terms_spec())
     ctx = compiled.layout.pack(path_point=point.path_point, goal=point.goal, humans=point.humans)
     values = compiled.term_breakdown(point.x, point.u, ctx, {"v_ref": 2.5, "d_safe": 1.5})
@@ -71,7 +71,7 @@ def test_safe_distance_penalises_only_when_closer_than_d_safe() -> None:
         assert value["safe_distance"] == pytest.approx(expected, abs=1e-4), distance
 
 
-def test_closest_human_picks_the_nearest_active_slot(point) -> None:  # type: ignore[no-untyped-def]
+def test_closest_human_picks_the_nearest_active_slot(point) -> None:
     compiled = compile_cost(reference_spec("hf"))
     layout = compiled.layout
     # A farther human first, nearer second, and a parked (inactive) slot that is "closer".
@@ -122,7 +122,7 @@ def test_contour_and_lag_split_the_error_along_the_path() -> None:
     assert values["lag"] == pytest.approx(4.0)
 
 
-def test_stage_cost_is_the_rating_weighted_sum(point) -> None:  # type: ignore[no-untyped-def]
+def test_stage_cost_is_the_rating_weighted_sum(point) -> None:
     behavior = Behavior.default("path").with_ratings({"contour": 10, "lag": 0})
     # ratings 10, 0, 5, 5, 5: mean 5 -> weights 2, 0, 1, 1, 1
     assert behavior.weights == {
@@ -155,7 +155,7 @@ def test_reference_specs_are_the_papers_costs() -> None:
         reference_spec("dance")
 
 
-def _gradient(compiled, x, u, ctx, params=None):  # type: ignore[no-untyped-def]
+def _gradient(compiled, x, u, ctx, params=None):
     xs = ca.SX.sym("x", 4)
     us = ca.SX.sym("u", 2)
     values = compiled.term_values(
@@ -166,7 +166,7 @@ def _gradient(compiled, x, u, ctx, params=None):  # type: ignore[no-untyped-def]
     return {name: rows[i] for i, name in enumerate(compiled.term_names)}
 
 
-def test_gradients_match_the_analytic_derivatives(point) -> None:  # type: ignore[no-untyped-def]
+def test_gradients_match_the_analytic_derivatives(point) -> None:
     compiled = compile_cost(_all_terms_spec())
     ctx = compiled.layout.pack(path_point=point.path_point, goal=point.goal, humans=point.humans)
     grads = _gradient(compiled, point.x, point.u, ctx, {"v_ref": 2.5, "d_safe": 1.5})

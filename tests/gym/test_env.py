@@ -10,6 +10,8 @@ import pytest
 
 gymnasium = pytest.importorskip("gymnasium", reason="the gym tests need heyrobot[gym]")
 
+from gymnasium import Env  # noqa: E402
+from gymnasium.spaces import Box  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import heyrobot.gym as hg  # noqa: E402
@@ -27,7 +29,7 @@ EXPECTED_WARNINGS = (
 )
 
 
-def _check(env: gymnasium.Env) -> None:
+def _check(env: Env) -> None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env)  # also builds and renders an env in every declared render mode
@@ -142,7 +144,7 @@ def test_unseeded_resets_continue_a_reproducible_stream() -> None:
 
 
 def test_sync_vector_env_steps_and_autoresets() -> None:
-    def make() -> gymnasium.Env:
+    def make() -> Env:
         # A 1 s time limit: the sub-environments truncate and reset during the run.
         return gymnasium.make("heyrobot/Corridor-v0", scenario_options={"max_time": 1.0})
 
@@ -168,6 +170,7 @@ def test_sync_vector_env_steps_and_autoresets() -> None:
 def test_action_space_is_the_actuator_limits() -> None:
     env = HeyRobotEnv("corridor")
     limits = env.robot.config.limits
+    assert isinstance(env.action_space, Box)
     assert env.action_space.low.tolist() == [limits.a_min, -limits.omega_max]
     assert env.action_space.high.tolist() == [limits.a_max, limits.omega_max]
     assert env.action_space.dtype == np.float32

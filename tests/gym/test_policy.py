@@ -2,18 +2,23 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 import pytest
 
 gymnasium = pytest.importorskip("gymnasium", reason="the gym tests need heyrobot[gym]")
 
+from gymnasium import Env  # noqa: E402
+
 from heyrobot.errors import ConfigError  # noqa: E402
 from heyrobot.gym import HeyRobotEnv, MPCPolicy  # noqa: E402
 from heyrobot.robots import Observation  # noqa: E402
+from heyrobot.robots.sim import SimRobot  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def corridor() -> tuple[gymnasium.Env, MPCPolicy]:
+def corridor() -> Iterator[tuple[Env, MPCPolicy]]:
     env = gymnasium.make("heyrobot/Corridor-v0")
     policy = MPCPolicy(env)
     yield env, policy
@@ -22,7 +27,7 @@ def corridor() -> tuple[gymnasium.Env, MPCPolicy]:
 
 
 def test_an_mpc_episode_on_the_corridor_makes_progress_without_fault(
-    corridor: tuple[gymnasium.Env, MPCPolicy],
+    corridor: tuple[Env, MPCPolicy],
 ) -> None:
     env, policy = corridor
     obs, info = env.reset(seed=1)
@@ -36,7 +41,7 @@ def test_an_mpc_episode_on_the_corridor_makes_progress_without_fault(
     assert policy.last_plan is not None and policy.last_plan.status == "optimal"
 
 
-def test_actions_are_in_the_action_space(corridor: tuple[gymnasium.Env, MPCPolicy]) -> None:
+def test_actions_are_in_the_action_space(corridor: tuple[Env, MPCPolicy]) -> None:
     env, policy = corridor
     env.reset(seed=4)
     action = policy.act()
@@ -44,20 +49,22 @@ def test_actions_are_in_the_action_space(corridor: tuple[gymnasium.Env, MPCPolic
     assert action[0] > 0.0  # at rest at the start of the path: it accelerates
 
 
-def test_a_new_episode_restarts_the_plan(corridor: tuple[gymnasium.Env, MPCPolicy]) -> None:
+def test_a_new_episode_restarts_the_plan(corridor: tuple[Env, MPCPolicy]) -> None:
     env, policy = corridor
     env.reset(seed=2)
     for _ in range(5):
         env.step(policy())
     first_plan = policy.last_plan
     env.reset(seed=2)  # the clock goes back to 0: no warm start from the old episode
-    explicit = policy.act(env.unwrapped.observation)
-    assert isinstance(env.unwrapped.observation, Observation)
+    base = env.unwrapped
+    assert isinstance(base, HeyRobotEnv)
+    explicit = policy.act(base.observation)
+    assert isinstance(base.observation, Observation)
     assert policy.last_plan is not first_plan
     assert env.action_space.contains(explicit)
 
 
-def test_ask_changes_the_behaviour(corridor: tuple[gymnasium.Env, MPCPolicy]) -> None:
+def test_ask_changes_the_behaviour(corridor: tuple[Env, MPCPolicy]) -> None:
     env, policy = corridor
     env.reset(seed=3)
     before = policy.behavior
@@ -90,7 +97,9 @@ def test_the_policy_drives_as_the_navigator_does(scenario: str) -> None:
     with Navigator(scenarios.make(scenario, seed=0)) as nav:
         for _ in range(25):
             nav.step()
-        expected = nav.robot.state
+        robot = nav.robot
+        assert isinstance(robot, SimRobot)
+        expected = robot.state
     env = HeyRobotEnv(scenario)
     with MPCPolicy(env) as policy:
         if scenario == "follow":

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -26,7 +27,7 @@ def test_weights_are_validated() -> None:
         with pytest.raises(ConfigError, match="RewardWeights.progress"):
             RewardWeights(progress=bad)  # type: ignore[arg-type]
     with pytest.raises(TypeError):
-        RewardWeights(1.0)  # type: ignore[misc]  # keyword-only
+        RewardWeights(1.0)  # type: ignore[call-arg]  # keyword-only
     weights = RewardWeights()
     with pytest.raises(dataclasses.FrozenInstanceError):
         weights.progress = 2.0  # type: ignore[misc]
@@ -86,7 +87,7 @@ def test_effort_term() -> None:
     env.close()
 
 
-def _walk_into(env: HeyRobotEnv, speed: float) -> list[dict[str, object]]:
+def _walk_into(env: HeyRobotEnv, speed: float) -> list[dict[str, Any]]:
     """Run until the person has passed the robot; the infos of every step."""
     env.reset(seed=0)
     infos = []

@@ -75,7 +75,7 @@ class Server:
         return reply
 
     def body(self, index: int = -1) -> dict[str, Any]:
-        return json.loads(self.requests[index].content)  # type: ignore[no-any-return]
+        return json.loads(self.requests[index].content)
 
 
 def ok(answer: dict[str, Any]) -> httpx.Response:

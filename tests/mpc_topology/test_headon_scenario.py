@@ -3,12 +3,14 @@ does not make way, the topology-guided MPC gets past (closed loop through the Na
 
 from __future__ import annotations
 
+from typing import Literal
+
 from heyrobot import scenarios
 from heyrobot.mpc import MPCConfig
 from heyrobot.navigator import Episode, Navigator
 
 
-def _drive(planner: str) -> Episode:
+def _drive(planner: Literal["single", "tmpc"]) -> Episode:
     robot = scenarios.make("headon", seed=0)
     with Navigator(robot, mpc=MPCConfig(planner=planner), seed=0) as nav:
         return nav.run()

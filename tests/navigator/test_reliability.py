@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import threading
 import time
@@ -20,15 +21,17 @@ from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
 from heyrobot.robots import Command, HumanState, Observation, RobotState
 
 
-class _SlowOn:
-    """The stub, but every call about a query containing ``word`` waits ``delay_s``."""
+class _HeldOn:
+    """The stub, but every call about a query containing ``word`` is held until ``release``.
 
-    def __init__(self, word: str, delay_s: float) -> None:
+    No wall-clock race: the held query cannot finish before the navigator abandons it.
+    """
+
+    def __init__(self, word: str) -> None:
         self.inner = StubClient()
         self.word = word
-        self.delay_s = delay_s
-        self.slow_started = 0
-        self.slow_finished = 0
+        self.held = 0
+        self.release = threading.Event()
         self._lock = threading.Lock()
 
     @property
@@ -38,40 +41,49 @@ class _SlowOn:
     def complete(self, messages: Sequence[Message], response_model: type[Any]) -> Any:
         if any(self.word in m.text for m in messages[-1:]):
             with self._lock:
-                self.slow_started += 1
-            time.sleep(self.delay_s)
-            with self._lock:
-                self.slow_finished += 1
+                self.held += 1
+            self.release.wait(60)  # bounded: a broken test fails instead of hanging
         return self.inner.complete(messages, response_model)
 
-    def wait_quiet(self, timeout: float) -> None:
-        """Wait until every slow call has finished and none started for a while."""
-        deadline = time.monotonic() + timeout
-        quiet_since = time.monotonic()
-        while time.monotonic() < deadline:
-            with self._lock:
-                busy = self.slow_started != self.slow_finished
-            if busy:
-                quiet_since = time.monotonic()
-            elif time.monotonic() - quiet_since > 2 * self.delay_s:
+
+def _wait_until_processed(caplog: pytest.LogCaptureFixture, query: str, timeout: float) -> None:
+    """Wait for the worker's log line that it is done with ``query`` (discarded or ready)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for record in list(caplog.records):
+            message = record.getMessage()
+            if message.startswith(f"query {query!r}") and (
+                "discarded" in message or "ready" in message
+            ):
                 return
-            time.sleep(0.02)
-        raise AssertionError("the slow calls did not finish")
+        time.sleep(0.02)
+    raise AssertionError(f"the worker did not finish {query!r} within {timeout} s")
 
 
-def test_an_abandoned_query_is_never_the_base_of_the_next_one() -> None:
+def test_an_abandoned_query_is_never_the_base_of_the_next_one(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
     # The first query (a new cost structure) outlives wait_timeout_s and is abandoned. When
     # it finishes later, its result must be discarded: the next query (a re-weighting) is
     # built on the behaviour in effect, and the run must not die of a structure mismatch.
-    llm = _SlowOn("Follow", delay_s=0.5)
-    config = NavigatorConfig(latency=FixedLatency(seconds=0.1), wait_timeout_s=0.2)
+    # The timeout only has to outlast the stub answering the re-weighting, even on a
+    # loaded machine: the abandoned query is held, whatever the timeout.
+    caplog.set_level(logging.INFO, logger="heyrobot.navigator")
+    llm = _HeldOn("Follow")
+    config = NavigatorConfig(latency=FixedLatency(seconds=0.1), wait_timeout_s=2.0)
     with Navigator(scenarios.make("corridor", seed=1), llm=llm, config=config, seed=1) as nav:
         start_key = nav.behavior.spec.structure_key()
         abandoned = nav.schedule("Follow the closest human.", at=0.2)
-        nav.run(max_time=1.0)
+        try:
+            nav.run(max_time=1.0)
+        finally:
+            llm.release.set()
+        assert llm.held >= 1
         with pytest.raises(ReconfigurationError, match="abandoned"):
             abandoned.result(timeout=5)
-        llm.wait_quiet(timeout=20)  # the abandoned query finishes in the background
+        # The abandoned query finishes in the background (its assistants, then the build
+        # of its planner); the single worker thread is free once it is done with it.
+        _wait_until_processed(caplog, "Follow the closest human.", timeout=120)
         later = nav.ask("Drive faster.")
         episode = nav.run(max_time=2.0)
         later.result(timeout=10)

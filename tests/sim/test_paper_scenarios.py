@@ -9,7 +9,7 @@ import pytest
 
 from heyrobot.errors import ConfigError, ScenarioError
 from heyrobot.robots import Command, TaskContext
-from heyrobot.robots.sim import CrowdGroup, Scene, SimConfig
+from heyrobot.robots.sim import CrowdGroup, Scene, SimConfig, SimRobot
 from heyrobot.scenarios import (
     PAPER_LIMITS,
     FinishRobot,
@@ -86,7 +86,12 @@ def test_paper_corridor_times_out_after_30_s() -> None:
         steps += 1
     assert robot.truncated and not robot.success and robot.time == pytest.approx(30.0)
     robot.reset()
-    assert not robot.done and not robot.truncated
+    assert _done_and_truncated(robot) == (False, False)
+
+
+def _done_and_truncated(robot: SimRobot) -> tuple[bool, bool]:
+    # Read afresh: a type checker keeps the flags narrowed by the asserts above across reset().
+    return robot.done, robot.truncated
 
 
 def test_paper_follow_geometry_and_the_person() -> None:

@@ -50,7 +50,7 @@ def test_png_round_trip(shape: tuple[int, ...]) -> None:
 
 def test_png_rejects_bad_images() -> None:
     with pytest.raises(ConfigError, match="uint8"):
-        encode_png(np.zeros((4, 4, 3), dtype=float))  # type: ignore[arg-type]
+        encode_png(np.zeros((4, 4, 3), dtype=float))
     with pytest.raises(ConfigError, match="shape"):
         encode_png(np.zeros((4, 4, 2), dtype=np.uint8))
 
@@ -121,7 +121,11 @@ def test_top_view_plot(tmp_path: Path) -> None:
     trail = np.array([[obs.robot.x, obs.robot.y], [obs.robot.x + 1.0, obs.robot.y]])
     ax = plot_top_view(robot, robot_trail=trail, human_trails={0: trail + 1.0})
     out = tmp_path / "follow.png"
-    ax.figure.savefig(out)
+    from matplotlib.figure import Figure
+
+    figure = ax.figure
+    assert isinstance(figure, Figure)
+    figure.savefig(out)
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert ax.get_title(loc="left").startswith("follow")
 

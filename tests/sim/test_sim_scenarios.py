@@ -6,6 +6,7 @@ import dataclasses
 import inspect
 import subprocess
 import sys
+from typing import Any
 
 import pytest
 
@@ -48,7 +49,7 @@ def test_unknown_option_lists_the_valid_ones() -> None:
         ("open_crowd", {"humans": "many"}),
     ],
 )
-def test_invalid_option_values_raise_scenario_error(name: str, options: dict[str, object]) -> None:
+def test_invalid_option_values_raise_scenario_error(name: str, options: dict[str, Any]) -> None:
     with pytest.raises(ScenarioError):
         make(name, **options)
 

@@ -86,7 +86,8 @@ def test_a_silent_tracker_is_a_fault_in_every_observation_and_keeps_the_person(
         assert wait_for(lambda: source.datagrams >= 3)
         obs = robot.step(Command.zero())
         assert obs.faults == ()
-        assert [(h.id, h.x) for h in obs.humans] == [(1, pytest.approx(1.5, abs=0.05))]
+        assert [h.id for h in obs.humans] == [1]
+        assert obs.humans[0].x == pytest.approx(1.5, abs=0.05)
         tracker.stop.set()  # the tracker falls silent
         tracker.thread.join()
         silent_since = tracker.last_sent

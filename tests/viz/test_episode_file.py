@@ -202,8 +202,10 @@ def test_the_kept_format_1_file_still_loads() -> None:
     assert back.ticks[12].state.x == pytest.approx(3.197097724485494, abs=0)
     query = back.queries[0]
     assert (query.text, query.status, query.version) == ("Drive carefully.", "applied", 1)
-    assert query.applied_at == pytest.approx(1.7) and query.outcome.route == "update"
-    assert saved_metrics(DATA / "episode_v1.npz")["collisions"] == 0
+    assert query.applied_at == pytest.approx(1.7)
+    assert query.outcome is not None and query.outcome.route == "update"
+    metrics = saved_metrics(DATA / "episode_v1.npz")
+    assert metrics is not None and metrics["collisions"] == 0
 
 
 def _rewrite(source: Path, target: Path, *, header=None, members=None) -> None:

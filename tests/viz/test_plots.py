@@ -93,8 +93,10 @@ def test_tracks_are_broken_where_a_person_leaves_or_jumps() -> None:
 def test_each_episode_has_its_colour_legend_entry_and_query_markers() -> None:
     episode = reentry_episode()
     traces = [trace_of_episode(episode, "calm"), trace_of_episode(episode, "quick")]
-    assert traces[0].asked == [(pytest.approx(0.2), 0.0, "1")]
-    assert traces[0].applied == [(pytest.approx(0.5), 0.0, "1")]
+    ((asked_at, *asked_rest),) = traces[0].asked
+    assert asked_at == pytest.approx(0.2) and asked_rest == [0.0, "1"]
+    ((applied_at, *applied_rest),) = traces[0].applied
+    assert applied_at == pytest.approx(0.5) and applied_rest == [0.0, "1"]
     ax = Figure().add_subplot()
     draw_traces(ax, traces, walls=episode.walls, path=episode.path)
     handles, labels = ax.get_legend_handles_labels()
@@ -108,7 +110,8 @@ def test_each_episode_has_its_colour_legend_entry_and_query_markers() -> None:
     walls = [
         line
         for line in ax.lines
-        if len(line.get_xdata()) == 2 and list(line.get_ydata()) in ([-2.0, -2.0], [2.0, 2.0])
+        if len(np.asarray(line.get_xdata())) == 2
+        and np.asarray(line.get_ydata()).tolist() in ([-2.0, -2.0], [2.0, 2.0])
     ]
     assert len(walls) == 2
 
@@ -153,9 +156,10 @@ def test_sim_top_view_breaks_a_trail_at_a_jump() -> None:
     drawn = [
         line
         for line in ax.lines
-        if len(line.get_xdata()) in (2, 3) and line.get_xdata()[0] in (1.0, 25.0)
+        if len(np.asarray(line.get_xdata())) in (2, 3)
+        and np.asarray(line.get_xdata())[0] in (1.0, 25.0)
     ]
-    assert sorted(len(line.get_xdata()) for line in drawn) == [2, 3]
+    assert sorted(len(np.asarray(line.get_xdata())) for line in drawn) == [2, 3]
 
 
 def test_navigation_writes_a_trajectory_figure_per_instruction(tmp_path: Path) -> None:

@@ -122,7 +122,7 @@ def test_tick_never_blocks_and_drops_the_oldest_when_full(tmp_path: Path) -> Non
         release.wait(10)
         handled.append(payload)  # type: ignore[arg-type]
 
-    recorder._handle = slow  # the logging thread stalls (a viewer that does not keep up)
+    recorder._handle = slow  # type: ignore[method-assign]  # the logging thread stalls (a viewer that does not keep up)
     started = time.perf_counter()
     for k in range(50):
         recorder._put("data", k)
@@ -136,7 +136,7 @@ def test_tick_never_blocks_and_drops_the_oldest_when_full(tmp_path: Path) -> Non
 
 def test_a_frame_that_cannot_be_logged_is_counted_not_raised(tmp_path: Path) -> None:
     recorder = RerunRecorder(save=tmp_path / "x.rrd")
-    recorder.tick(object())  # not a TickFrame: the logging thread fails on it
+    recorder.tick(object())  # type: ignore[arg-type]  # not a TickFrame: the thread fails on it
     recorder.close()
     assert recorder.errors == 1
 

@@ -47,6 +47,7 @@ async def _screenshots(url: str, profile: str, deadline: float):
     """Start Chromium on ``url`` and yield screenshots (PNG bytes) every few seconds."""
     import httpx
 
+    assert CHROMIUM is not None
     args = [
         CHROMIUM,
         "--headless=new",
@@ -74,21 +75,23 @@ async def _screenshots(url: str, profile: str, deadline: float):
         pages = httpx.get(f"http://127.0.0.1:{port}/json/list", timeout=10).json()
         target = next(p["webSocketDebuggerUrl"] for p in pages if p["type"] == "page")
         ws = await tornado_websocket.websocket_connect(target, max_message_size=64 << 20)
-        n = 0
-        while time.monotonic() < deadline:
-            await asyncio.sleep(3.0)
-            n += 1
-            ws.write_message(
-                json.dumps(
-                    {"id": n, "method": "Page.captureScreenshot", "params": {"format": "png"}}
+        try:
+            n = 0
+            while time.monotonic() < deadline:
+                await asyncio.sleep(3.0)
+                n += 1
+                ws.write_message(
+                    json.dumps(
+                        {"id": n, "method": "Page.captureScreenshot", "params": {"format": "png"}}
+                    )
                 )
-            )
-            while True:
-                message = json.loads(await ws.read_message())
-                if message.get("id") == n:
-                    break
-            yield base64.b64decode(message["result"]["data"])
-        ws.close()
+                while True:
+                    message = json.loads(await ws.read_message())
+                    if message.get("id") == n:
+                        break
+                yield base64.b64decode(message["result"]["data"])
+        finally:  # also when the caller stops early
+            ws.close()
     finally:
         browser.terminate()
         try:
@@ -101,11 +104,13 @@ async def _screenshots(url: str, profile: str, deadline: float):
 def _robot_pixels(png: bytes) -> int:
     picture = PILImage.open(io.BytesIO(png)).convert("RGB")
     r, g, b = ROBOT_COLOR
-    return sum(
-        count
-        for count, (pr, pg, pb) in (picture.getcolors(1 << 24) or [])
-        if abs(pr - r) < 25 and abs(pg - g) < 25 and abs(pb - b) < 25
-    )
+    pixels = 0
+    for count, color in picture.getcolors(1 << 24) or []:
+        assert isinstance(color, tuple)  # an RGB picture's colours are (r, g, b)
+        pr, pg, pb = color
+        if abs(pr - r) < 25 and abs(pg - g) < 25 and abs(pb - b) < 25:
+            pixels += count
+    return pixels
 
 
 @pytest.mark.slow
@@ -118,6 +123,7 @@ def test_the_served_web_viewer_shows_the_run(tmp_path: Path) -> None:
         stderr=subprocess.PIPE,
         text=True,
     )
+    assert server.stdin is not None and server.stdout is not None and server.stderr is not None
     try:
         url = server.stdout.readline().strip()
         assert url.startswith("http://127.0.0.1:"), server.stderr.read()[-2000:]
@@ -150,3 +156,5 @@ def test_the_served_web_viewer_shows_the_run(tmp_path: Path) -> None:
         except subprocess.TimeoutExpired:
             server.kill()
             server.wait()
+        server.stdout.close()
+        server.stderr.close()
