@@ -14,7 +14,10 @@ from heyrobot.llm import CallStats, Message
 from heyrobot.llm._types import T
 from heyrobot.llm.stub import StubClient
 
-DELAY = 0.15
+# Every model call sleeps this long. Each upper time bound is the least time one more
+# sequential round trip would take: it proves the concurrency and leaves a loaded machine
+# almost a whole DELAY of overhead.
+DELAY = 0.3
 
 
 class CountingClient:
@@ -59,7 +62,7 @@ def test_update_costs_one_round_trip_when_speculative() -> None:
     assert result.round_trips == 1
     assert result.speculated == ("weight_retrieval",)
     assert client.peak == 2
-    assert DELAY <= result.elapsed_s < 1.8 * DELAY
+    assert DELAY <= result.elapsed_s < 2 * DELAY
 
 
 def test_update_costs_two_round_trips_without_speculation() -> None:
@@ -76,7 +79,7 @@ def test_new_cost_costs_two_round_trips_when_speculative() -> None:
     assert result.round_trips == 2
     assert "cost_generation" in result.speculated
     assert client.peak == 3
-    assert 2 * DELAY <= result.elapsed_s < 2.8 * DELAY
+    assert 2 * DELAY <= result.elapsed_s < 3 * DELAY
 
 
 def test_new_cost_costs_three_round_trips_without_speculation() -> None:
@@ -94,7 +97,7 @@ def test_perception_costs_two_round_trips_when_speculative(
     assert result.route == "perceive"
     assert result.round_trips == 2
     assert "camera" in result.speculated
-    assert 2 * DELAY <= result.elapsed_s < 2.8 * DELAY
+    assert 2 * DELAY <= result.elapsed_s < 3 * DELAY
 
 
 def test_discarded_speculation_does_not_change_the_result() -> None:

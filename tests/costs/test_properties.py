@@ -349,4 +349,4 @@ def test_hostile_specs_compile_or_raise_costspecerror(spec: CostSpec, n_humans: 
         _check_finite_at_samples(compiled)
         for low, high in compiled.param_bounds:
             assert -1e4 <= low <= high <= 1e4
-    assert time.perf_counter() - start < 1.0
+    assert time.perf_counter() - start < 5.0  # a hang guard (a CasADi build), not a benchmark

@@ -54,7 +54,7 @@ def test_a_header_claiming_a_huge_image_is_refused_before_inflating() -> None:
     started = time.perf_counter()
     with pytest.raises(ImageError, match="pixels"):
         decode_png(_png(100_000, 100_000, zlib.compress(b"\0" * 1000)))
-    assert time.perf_counter() - started < 0.5
+    assert time.perf_counter() - started < 2.0  # inflating 10^10 pixels would take minutes
 
 
 def test_a_decompression_bomb_inflates_only_what_the_header_announces() -> None:

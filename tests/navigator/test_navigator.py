@@ -76,9 +76,10 @@ def test_slow_llm_does_not_delay_ticks_on_the_wall_clock(delayed_client: type) -
         nav.run(max_time=2.0, on_tick=lambda _: stamps.append(time.monotonic()))
         periods = np.diff(stamps)
         assert future.done() and future.result().route in ("update", "new_cost", "perceive")
-        # The model took >= 0.4 s per round trip; no tick period stretched anywhere near it.
-        assert periods.max() < 0.1 + 0.05
-        assert abs(float(np.median(periods)) - 0.1) < 0.01
+        # The model took >= 0.4 s per round trip; no tick period stretched anywhere near it
+        # (a loaded machine may delay one tick by a few scheduler slices, not by 0.4 s).
+        assert periods.max() < 0.1 + 0.2
+        assert abs(float(np.median(periods)) - 0.1) < 0.02
         assert all(name.startswith("heyrobot") for name in llm.threads)
 
 

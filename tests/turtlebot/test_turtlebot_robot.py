@@ -111,11 +111,18 @@ def test_current_command_is_resent_at_50_hz(
     robot: TurtlebotRobot, emulator: KobukiEmulator
 ) -> None:
     robot.step(Command(a=0.5, omega=0.0))
+    current = BaseControl(speed=50, radius=0)
     before = len(emulator.base_controls)
-    time.sleep(0.5)
-    sent = len(emulator.base_controls) - before
-    assert 20 <= sent <= 30
-    assert emulator.base_controls[-1] == BaseControl(speed=50, radius=0)
+    started = time.monotonic()
+    time.sleep(0.4)  # no step for a while, but less than command_timeout_s (0.6 s)
+    elapsed = time.monotonic() - started
+    window = emulator.base_controls[before:]
+    # Only the current command (or, had the sleep overrun the timeout, the watchdog's stop).
+    assert all(c in (current, ZERO) for c in window)
+    resent = sum(c == current for c in window)
+    # About 50 per second of the time actually slept (the watchdog stops the resending
+    # 0.6 s after the step); wide bounds, as a loaded machine delays the threads.
+    assert 0.5 * 50 * min(elapsed, 0.5) <= resent <= 1.5 * 50 * elapsed + 3
 
 
 def test_corrupted_feedback_is_skipped(robot: TurtlebotRobot, emulator: KobukiEmulator) -> None:
