@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
@@ -88,6 +89,7 @@ def test_chat_takes_requests_while_the_simulation_runs(tmp_path: Path) -> None:
     def pump() -> None:
         for line in iter(stdout.readline, ""):
             lines.put(line)
+        stdout.close()  # at the end of the output: this thread owns the stream
 
     reader = threading.Thread(target=pump, daemon=True)
     reader.start()
@@ -128,4 +130,8 @@ def test_chat_takes_requests_while_the_simulation_runs(tmp_path: Path) -> None:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+        with contextlib.suppress(OSError):
+            proc.stdin.close()
+        assert proc.stderr is not None
+        proc.stderr.close()
     assert any("v_ref 2.5 ->" in line for line in seen)

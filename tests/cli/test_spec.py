@@ -3,6 +3,7 @@ names ``heyrobot cost --help`` lists are exactly those the command accepts."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import queue
@@ -140,6 +141,7 @@ def _lines(proc: subprocess.Popen[str]) -> queue.Queue[str]:
     def pump() -> None:
         for line in iter(stdout.readline, ""):
             lines.put(line)
+        stdout.close()  # at the end of the output: this thread owns the stream
 
     threading.Thread(target=pump, daemon=True).start()
     return lines
@@ -196,6 +198,10 @@ def test_chat_starts_with_a_spec_file(tmp_path: Path) -> None:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+        with contextlib.suppress(OSError):
+            proc.stdin.close()
+        assert proc.stderr is not None
+        proc.stderr.close()
 
 
 def test_chat_refuses_a_bad_spec_file_before_the_robot_starts(
