@@ -13,17 +13,17 @@ import pytest
 _SCRIPT = """
 import json, sys
 from heyrobot.bench.loop import _phase, hostile_answer_server
-phase, planner = sys.argv[1], sys.argv[2]
+phase, planner, seconds = sys.argv[1], sys.argv[2], float(sys.argv[3])
 with hostile_answer_server() as url:
-    result = _phase(phase, planner=planner, seconds=3.0, seed=1, base_url=url)
+    result = _phase(phase, planner=planner, seconds=seconds, seed=1, base_url=url)
 print(json.dumps(result))
 """
 
 
-def _measure(phase: str, planner: str) -> dict[str, float]:
+def _measure(phase: str, planner: str, seconds: float = 3.0) -> dict[str, float]:
     # A subprocess with a timeout: a parser that backtracks would hang it, not the suite.
     done = subprocess.run(
-        [sys.executable, "-c", _SCRIPT, phase, planner],
+        [sys.executable, "-c", _SCRIPT, phase, planner, str(seconds)],
         capture_output=True,
         text=True,
         timeout=120,
@@ -42,6 +42,8 @@ def test_the_worst_answer_does_not_stall_the_loop() -> None:
 
 @pytest.mark.parametrize("planner", ["single", "tmpc"])
 def test_rebuilding_solvers_does_not_stall_the_loop(planner: str) -> None:
-    result = _measure("rebuilds", planner)
+    # 5 s of wall time: a loaded machine gives the worker (which yields to the control
+    # thread while it builds) little CPU, and at least one rebuild must land in the window.
+    result = _measure("rebuilds", planner, seconds=5.0)
     assert result["ticks"] >= 25 and result["applied"] >= 1
     assert result["max_s"] < 0.6
