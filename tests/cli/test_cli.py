@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
@@ -83,10 +84,14 @@ def test_chat_takes_requests_while_the_simulation_runs(tmp_path: Path) -> None:
     )
     assert proc.stdin is not None and proc.stdout is not None
     lines: queue.Queue[str] = queue.Queue()
-    reader = threading.Thread(
-        target=lambda: [lines.put(line) for line in iter(proc.stdout.readline, "")],  # type: ignore[union-attr]
-        daemon=True,
-    )
+    stdout = proc.stdout
+
+    def pump() -> None:
+        for line in iter(stdout.readline, ""):
+            lines.put(line)
+        stdout.close()  # at the end of the output: this thread owns the stream
+
+    reader = threading.Thread(target=pump, daemon=True)
     reader.start()
     seen: list[str] = []
 
@@ -125,4 +130,8 @@ def test_chat_takes_requests_while_the_simulation_runs(tmp_path: Path) -> None:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+        with contextlib.suppress(OSError):
+            proc.stdin.close()
+        assert proc.stderr is not None
+        proc.stderr.close()
     assert any("v_ref 2.5 ->" in line for line in seen)
