@@ -22,8 +22,14 @@ def main() -> None:
             ),
         ),
         params=(
-            ParamSpec(name="d_keep", value=1.5, min=0.5, max=3.0, unit="m",
-                      description="distance to keep from people"),
+            ParamSpec(
+                name="d_keep",
+                value=1.5,
+                min=0.5,
+                max=3.0,
+                unit="m",
+                description="distance to keep from people",
+            ),
         ),
     )
     behavior = Behavior.from_spec(spec, ratings={"standoff": 8})

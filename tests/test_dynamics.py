@@ -40,8 +40,15 @@ def test_inputs_and_speed_saturate() -> None:
 
 
 @settings(max_examples=200, deadline=None)
-@given(finite, finite, finite, st.floats(0, 3), st.floats(-6, 6), st.floats(-3, 3),
-       st.floats(0.01, 0.5))
+@given(
+    finite,
+    finite,
+    finite,
+    st.floats(0, 3),
+    st.floats(-6, 6),
+    st.floats(-3, 3),
+    st.floats(0.01, 0.5),
+)
 def test_scalar_path_equals_the_vectorised_one(
     x: float, y: float, th: float, v: float, a: float, w: float, dt: float
 ) -> None:

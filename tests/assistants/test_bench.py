@@ -20,8 +20,14 @@ def test_benchmark_routes_and_round_trips(
     assert bench.run(parser.parse_args(["--repeats", "1", "--json", str(out)])) == 0
     assert "round trips" in capsys.readouterr().out
     payload = json.loads(out.read_text())
-    expected_trips = {("update", True): 1, ("new_cost", True): 2, ("perceive", True): 2,
-                      ("update", False): 2, ("new_cost", False): 3, ("perceive", False): 3}
+    expected_trips = {
+        ("update", True): 1,
+        ("new_cost", True): 2,
+        ("perceive", True): 2,
+        ("update", False): 2,
+        ("new_cost", False): 3,
+        ("perceive", False): 3,
+    }
     for row in payload["routes"]:
         assert row["correct_route"] == row["queries"]
         assert row["round_trips_median"] == expected_trips[row["route"], row["speculative"]]

@@ -100,8 +100,11 @@ def test_pipeline_over_the_openai_wire(
     names = {r["response_format"]["json_schema"]["name"] for r in server.requests}
     assert "CapabilityAnswer" in names and "WeightAnswer" in names
     if route == "perceive":
-        camera = [r for r in server.requests
-                  if r["response_format"]["json_schema"]["name"] == "CameraAnswer"]
+        camera = [
+            r
+            for r in server.requests
+            if r["response_format"]["json_schema"]["name"] == "CameraAnswer"
+        ]
         parts = camera[0]["messages"][0]["content"]
         assert parts[1]["image_url"]["url"].startswith("data:image/png;base64,")
     assert all(c.prompt_tokens == 100 for c in client.calls)

@@ -60,9 +60,7 @@ GOAL_COST = CostGenerationAnswer(
             description="Keep d_safe from humans.",
         ),
     ),
-    params=(
-        ParamSpec(name="d_safe", value=1.0, min=0.0, max=3.0, unit="m", description="Safe."),
-    ),
+    params=(ParamSpec(name="d_safe", value=1.0, min=0.0, max=3.0, unit="m", description="Safe."),),
 )
 
 
@@ -110,25 +108,33 @@ def test_out_of_bounds_parameter_is_clamped_not_rejected() -> None:
     ("bad", "complaint"),
     [
         (
-            WeightAnswer(reason="x", ratings=ratings(contour=5, lag=5, velocity=5,
-                                                     acceleration=12, angular_velocity=5),
-                         params=()),
+            WeightAnswer(
+                reason="x",
+                ratings=ratings(contour=5, lag=5, velocity=5, acceleration=12, angular_velocity=5),
+                params=(),
+            ),
             "outside 0..10",
         ),
         (
-            WeightAnswer(reason="x", ratings=ratings(contour=5, lag=5, speed=5, acceleration=5,
-                                                     angular_velocity=5), params=()),
+            WeightAnswer(
+                reason="x",
+                ratings=ratings(contour=5, lag=5, speed=5, acceleration=5, angular_velocity=5),
+                params=(),
+            ),
             "unknown term 'speed'",
         ),
         (
-            WeightAnswer(reason="x", ratings=ratings(contour=5, lag=5, velocity=5,
-                                                     acceleration=5), params=()),
+            WeightAnswer(
+                reason="x", ratings=ratings(contour=5, lag=5, velocity=5, acceleration=5), params=()
+            ),
             "no rating for angular_velocity",
         ),
         (
-            WeightAnswer(reason="x", ratings=ratings(contour=5, lag=5, velocity=5,
-                                                     acceleration=5, angular_velocity=5),
-                         params=(ParamValue(name="vref", value=1.0),)),
+            WeightAnswer(
+                reason="x",
+                ratings=ratings(contour=5, lag=5, velocity=5, acceleration=5, angular_velocity=5),
+                params=(ParamValue(name="vref", value=1.0),),
+            ),
             "unknown parameter 'vref'",
         ),
         ('{"reason": "x", "ratings": "lots"}', "ratings"),
@@ -254,8 +260,9 @@ def test_perceive_route_sends_the_image_and_uses_the_description() -> None:
 
 
 def test_transport_errors_propagate_as_cause() -> None:
-    client = ScriptedClient({CapabilityAnswer: [LLMConnectionError("down")],
-                             WeightAnswer: [path_weights()]})
+    client = ScriptedClient(
+        {CapabilityAnswer: [LLMConnectionError("down")], WeightAnswer: [path_weights()]}
+    )
     with pytest.raises(ReconfigurationError) as info:
         Pipeline(client).process("Be faster.", Behavior.default())
     assert isinstance(info.value.__cause__, LLMConnectionError)

@@ -46,9 +46,9 @@ class CountingClient:
                 self.active -= 1
 
 
-def run(query: str, *, speculative: bool, image: bytes | None = None) -> tuple[
-    Reconfiguration, CountingClient
-]:
+def run(
+    query: str, *, speculative: bool, image: bytes | None = None
+) -> tuple[Reconfiguration, CountingClient]:
     client = CountingClient(DELAY)
     source = (lambda: image) if image is not None else None
     with Pipeline(client, speculative=speculative, image_source=source) as pipeline:

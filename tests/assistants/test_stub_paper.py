@@ -26,11 +26,21 @@ C = {
 }
 # The paper: J_path satisfies C2, J_goal C1, J_hf C3, none C4, and C5 perceives.
 EXPECTED_ROUTE = {
-    ("C1", "path"): "new_cost", ("C1", "goal"): "update", ("C1", "hf"): "new_cost",
-    ("C2", "path"): "update", ("C2", "goal"): "new_cost", ("C2", "hf"): "new_cost",
-    ("C3", "path"): "new_cost", ("C3", "goal"): "new_cost", ("C3", "hf"): "update",
-    ("C4", "path"): "new_cost", ("C4", "goal"): "new_cost", ("C4", "hf"): "new_cost",
-    ("C5", "path"): "perceive", ("C5", "goal"): "perceive", ("C5", "hf"): "perceive",
+    ("C1", "path"): "new_cost",
+    ("C1", "goal"): "update",
+    ("C1", "hf"): "new_cost",
+    ("C2", "path"): "update",
+    ("C2", "goal"): "new_cost",
+    ("C2", "hf"): "new_cost",
+    ("C3", "path"): "new_cost",
+    ("C3", "goal"): "new_cost",
+    ("C3", "hf"): "update",
+    ("C4", "path"): "new_cost",
+    ("C4", "goal"): "new_cost",
+    ("C4", "hf"): "new_cost",
+    ("C5", "path"): "perceive",
+    ("C5", "goal"): "perceive",
+    ("C5", "hf"): "perceive",
 }
 
 

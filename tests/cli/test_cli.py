@@ -18,15 +18,27 @@ def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith("OPENAI_")}
     return subprocess.run(
         [sys.executable, "-m", "heyrobot.cli", *args],
-        cwd=cwd, env=env, capture_output=True, text=True, timeout=300,
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
 
 
 def test_demo_runs_offline_and_prints_summaries_and_metrics(tmp_path: Path) -> None:
     out = tmp_path / "episode.json"
     result = _cli(
-        "demo", "--query", "Drive carefully.", "--at", "1", "--max-time", "8",
-        "--json", str(out), cwd=tmp_path,
+        "demo",
+        "--query",
+        "Drive carefully.",
+        "--at",
+        "1",
+        "--max-time",
+        "8",
+        "--json",
+        str(out),
+        cwd=tmp_path,
     )
     assert result.returncode == 0, result.stderr[-3000:]
     assert "'Drive carefully.' -> update" in result.stdout
@@ -79,8 +91,13 @@ def test_chat_takes_requests_while_the_simulation_runs(tmp_path: Path) -> None:
     env = {k: v for k, v in os.environ.items() if not k.startswith("OPENAI_")}
     proc = subprocess.Popen(
         [sys.executable, "-m", "heyrobot.cli", "chat", "--seed", "2"],
-        cwd=tmp_path, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True, bufsize=1,
+        cwd=tmp_path,
+        env=env,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        bufsize=1,
     )
     assert proc.stdin is not None and proc.stdout is not None
     lines: queue.Queue[str] = queue.Queue()

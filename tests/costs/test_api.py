@@ -21,8 +21,9 @@ def _public_callables() -> list[tuple[str, object]]:
             for attr, member in vars(obj).items():
                 if attr.startswith("_"):
                     continue
-                function = member.__func__ if isinstance(member, (classmethod, staticmethod)) \
-                    else member
+                function = (
+                    member.__func__ if isinstance(member, (classmethod, staticmethod)) else member
+                )
                 if inspect.isfunction(function):
                     found.append((f"{name}.{attr}", function))
     return found

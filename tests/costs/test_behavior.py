@@ -19,7 +19,11 @@ from heyrobot.errors import CostSpecError
 def test_default_path_is_j_path() -> None:
     behavior = Behavior.default()
     assert [t.name for t in behavior.spec.terms] == [
-        "contour", "lag", "velocity", "acceleration", "angular_velocity"
+        "contour",
+        "lag",
+        "velocity",
+        "acceleration",
+        "angular_velocity",
     ]
     assert dict(behavior.ratings) == dict.fromkeys(behavior.ratings, 5)
     assert behavior.params == {"v_ref": 2.5}

@@ -233,7 +233,10 @@ def test_unknown_name_lists_the_known_symbols(sx: dict[str, ca.SX]) -> None:
 
 def test_expression_names_and_canonical_form() -> None:
     assert expression_names("x + sqrt(y) * x + if_else(v < d_safe, 1, 0)") == (
-        "x", "y", "v", "d_safe"
+        "x",
+        "y",
+        "v",
+        "d_safe",
     )
     assert canonical_expression("(x  +\n y)**2  # comment") == "(x + y) ** 2"
     assert canonical_expression("x ** -2") == "x ** (-2)"

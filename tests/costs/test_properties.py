@@ -32,9 +32,24 @@ TEMPLATES: tuple[TemplateName, ...] = get_args(TemplateName)
 assert TEMPLATES == TEMPLATE_NAMES
 
 SYMBOLS = (
-    "x", "y", "theta", "v", "a", "omega", "goal_x", "goal_y", "path_x", "path_heading",
-    "human_x_0", "human_active_1", "closest_human_dx", "closest_human_dist",
-    "closest_human_dist_sq", "goal_dist", "contour_error", "k_gain",
+    "x",
+    "y",
+    "theta",
+    "v",
+    "a",
+    "omega",
+    "goal_x",
+    "goal_y",
+    "path_x",
+    "path_heading",
+    "human_x_0",
+    "human_active_1",
+    "closest_human_dx",
+    "closest_human_dist",
+    "closest_human_dist_sq",
+    "goal_dist",
+    "contour_error",
+    "k_gain",
 )
 SX = {name: ca.SX.sym(name) for name in SYMBOLS}
 
@@ -42,10 +57,58 @@ SX = {name: ca.SX.sym(name) for name in SYMBOLS}
 # Random text and random syntax trees.
 
 TOKENS = st.sampled_from(
-    [*SYMBOLS, *FUNCTIONS, "(", ")", ",", "+", "-", "*", "/", "**", "<", ">=", "==", " and ",
-     " or ", " not ", ".", "[", "]", "'s'", "1", "0", "2.5", "1e400", "9", " if ", " else ",
-     "lambda", ":", "__import__", "os", "\n", " ", "#", "*", "**", "=", ";", "nan", "inf", "é",
-     "\x00", "{", "}", "@", "%", "~", "1j", "True", "..."]
+    [
+        *SYMBOLS,
+        *FUNCTIONS,
+        "(",
+        ")",
+        ",",
+        "+",
+        "-",
+        "*",
+        "/",
+        "**",
+        "<",
+        ">=",
+        "==",
+        " and ",
+        " or ",
+        " not ",
+        ".",
+        "[",
+        "]",
+        "'s'",
+        "1",
+        "0",
+        "2.5",
+        "1e400",
+        "9",
+        " if ",
+        " else ",
+        "lambda",
+        ":",
+        "__import__",
+        "os",
+        "\n",
+        " ",
+        "#",
+        "*",
+        "**",
+        "=",
+        ";",
+        "nan",
+        "inf",
+        "é",
+        "\x00",
+        "{",
+        "}",
+        "@",
+        "%",
+        "~",
+        "1j",
+        "True",
+        "...",
+    ]
 )
 
 
@@ -87,11 +150,14 @@ def _extend(children: st.SearchStrategy[ast.expr]) -> st.SearchStrategy[ast.expr
     return st.one_of(
         st.builds(
             lambda op, left, right: ast.BinOp(left=left, op=op(), right=right),
-            st.sampled_from(BINOPS), children, children,
+            st.sampled_from(BINOPS),
+            children,
+            children,
         ),
         st.builds(
             lambda op, operand: ast.UnaryOp(op=op(), operand=operand),
-            st.sampled_from([ast.USub, ast.UAdd, ast.Not, ast.Invert]), children,
+            st.sampled_from([ast.USub, ast.UAdd, ast.Not, ast.Invert]),
+            children,
         ),
         st.builds(
             lambda name, args: ast.Call(
@@ -104,22 +170,29 @@ def _extend(children: st.SearchStrategy[ast.expr]) -> st.SearchStrategy[ast.expr
             lambda ops, left, rest: ast.Compare(
                 left=left, ops=[op() for op in ops], comparators=rest[: len(ops)] or [left]
             ),
-            st.lists(st.sampled_from(CMPOPS), min_size=1, max_size=2), children,
+            st.lists(st.sampled_from(CMPOPS), min_size=1, max_size=2),
+            children,
             st.lists(children, min_size=2, max_size=2),
         ),
         st.builds(
             lambda values: ast.BoolOp(op=ast.And(), values=values),
             st.lists(children, min_size=2, max_size=3),
         ),
-        st.builds(lambda body, test, orelse: ast.IfExp(test=test, body=body, orelse=orelse),
-                  children, children, children),
+        st.builds(
+            lambda body, test, orelse: ast.IfExp(test=test, body=body, orelse=orelse),
+            children,
+            children,
+            children,
+        ),
         st.builds(lambda value: ast.Attribute(value=value, attr="real", ctx=ast.Load()), children),
         st.builds(
             lambda value, index: ast.Subscript(value=value, slice=index, ctx=ast.Load()),
-            children, children,
+            children,
+            children,
         ),
-        st.builds(lambda elts: ast.Tuple(elts=elts, ctx=ast.Load()), st.lists(children,
-                                                                             max_size=3)),
+        st.builds(
+            lambda elts: ast.Tuple(elts=elts, ctx=ast.Load()), st.lists(children, max_size=3)
+        ),
     )
 
 
@@ -168,8 +241,9 @@ def _expressions() -> st.SearchStrategy[str]:
             st.tuples(child, st.sampled_from(["2", "3", "4", "-1", "0.5"])).map(
                 lambda t: f"({t[0]})**{t[1]}"
             ),
-            st.tuples(st.sampled_from(["sqrt", "exp", "log", "tanh", "sin", "cos", "fabs"]),
-                      child).map(lambda t: f"{t[0]}({t[1]})"),
+            st.tuples(
+                st.sampled_from(["sqrt", "exp", "log", "tanh", "sin", "cos", "fabs"]), child
+            ).map(lambda t: f"{t[0]}({t[1]})"),
             st.tuples(st.sampled_from(["atan2", "fmin", "fmax"]), child, child).map(
                 lambda t: f"{t[0]}({t[1]}, {t[2]})"
             ),
@@ -185,22 +259,23 @@ def _expressions() -> st.SearchStrategy[str]:
 def specs(draw: st.DrawFn) -> CostSpec:
     templates = draw(st.lists(st.sampled_from(TEMPLATES), max_size=4, unique=True))
     terms = [
-        TermSpec(name=t, template=t, expr=None, description=f"the {t} template")
-        for t in templates
+        TermSpec(name=t, template=t, expr=None, description=f"the {t} template") for t in templates
     ]
     for i, expr in enumerate(draw(st.lists(_expressions(), max_size=3))):
         if draw(st.booleans()):
             expr = f"({expr})**2 + a**2"  # depends on the input and is non-negative
-        terms.append(
-            TermSpec(name=f"custom_{i}", template=None, expr=expr, description="random")
-        )
+        terms.append(TermSpec(name=f"custom_{i}", template=None, expr=expr, description="random"))
     params = []
     if draw(st.booleans()):
         low = draw(st.floats(-5, 5))
         params.append(
             ParamSpec(
-                name="k_gain", value=draw(st.floats(-10, 10)), min=low,
-                max=low + draw(st.floats(0, 5)), unit="-", description="a gain",
+                name="k_gain",
+                value=draw(st.floats(-10, 10)),
+                min=low,
+                max=low + draw(st.floats(0, 5)),
+                unit="-",
+                description="a gain",
             )
         )
     return CostSpec(terms=tuple(terms), params=tuple(params))
@@ -238,8 +313,7 @@ def test_random_specs_compile_to_finite_differentiable_costs_or_are_rejected(
     assert set(compiled.term_names) >= {"velocity", "acceleration", "angular_velocity"}
     _check_finite_at_samples(compiled)
     # Rendering and reading back gives the same values.
-    back = compile_cost(parse_source(compiled.spec.to_source(), keep_templates=False),
-                        n_humans=3)
+    back = compile_cost(parse_source(compiled.spec.to_source(), keep_templates=False), n_humans=3)
     assert back.term_names == compiled.term_names
     assert back.spec.structure_key() == compiled.spec.structure_key()
     sample = compiled.validation_sample()
@@ -270,9 +344,10 @@ def test_weights_average_to_one_and_keep_proportions(ratings: dict[str, int]) ->
         raise AssertionError("all-zero ratings must be rejected")
     weights = weights_from_ratings(ratings)
     assert set(weights) == set(ratings)
-    assert np.mean(list(weights.values())) == np.float64(1.0) or abs(
-        np.mean(list(weights.values())) - 1.0
-    ) < 1e-12
+    assert (
+        np.mean(list(weights.values())) == np.float64(1.0)
+        or abs(np.mean(list(weights.values())) - 1.0) < 1e-12
+    )
     for a in ratings:
         assert (weights[a] == 0.0) == (ratings[a] == 0)
         for b in ratings:
@@ -293,8 +368,12 @@ def test_weights_do_not_change_when_all_ratings_scale(ratings: dict[str, int], k
 
 
 @settings(max_examples=100, deadline=None)
-@given(st.dictionaries(st.text(max_size=5), st.one_of(st.integers(), st.floats(), st.text(),
-                                                        st.booleans(), st.none())))
+@given(
+    st.dictionaries(
+        st.text(max_size=5),
+        st.one_of(st.integers(), st.floats(), st.text(), st.booleans(), st.none()),
+    )
+)
 def test_weights_from_arbitrary_input_raise_only_costspecerror(ratings: dict[str, object]) -> None:
     try:
         weights = weights_from_ratings(ratings)  # type: ignore[arg-type]
@@ -312,24 +391,36 @@ def hostile_specs(draw: st.DrawFn) -> CostSpec:
     for _ in range(draw(st.integers(0, 5))):
         if draw(st.booleans()):
             terms.append(
-                TermSpec(name=draw(names).replace("w_", "w"), template=draw(
-                    st.sampled_from(TEMPLATES)), expr=None, description="")
+                TermSpec(
+                    name=draw(names).replace("w_", "w"),
+                    template=draw(st.sampled_from(TEMPLATES)),
+                    expr=None,
+                    description="",
+                )
             )
         else:
-            expr = draw(st.one_of(st.lists(TOKENS, min_size=1, max_size=30).map("".join),
-                                  _expressions()))
+            expr = draw(
+                st.one_of(st.lists(TOKENS, min_size=1, max_size=30).map("".join), _expressions())
+            )
             if not expr.strip():
                 expr = "x"
             terms.append(
-                TermSpec(name=draw(names).replace("w_", "w"), template=None, expr=expr,
-                         description="")
+                TermSpec(
+                    name=draw(names).replace("w_", "w"), template=None, expr=expr, description=""
+                )
             )
     params = []
     for _ in range(draw(st.integers(0, 3))):
         low = draw(st.floats(-1e12, 1e12))
         params.append(
-            ParamSpec(name=draw(names).replace("w_", "w"), value=draw(st.floats(-1e12, 1e12)),
-                      min=low, max=low + draw(st.floats(0, 1e12)), unit="", description="")
+            ParamSpec(
+                name=draw(names).replace("w_", "w"),
+                value=draw(st.floats(-1e12, 1e12)),
+                min=low,
+                max=low + draw(st.floats(0, 1e12)),
+                unit="",
+                description="",
+            )
         )
     return CostSpec(terms=tuple(terms), params=tuple(params))
 

@@ -115,9 +115,7 @@ def test_to_source_renders_one_line_per_param_and_term() -> None:
 def test_to_source_round_trip_gives_the_same_values() -> None:
     for spec in [*reference_specs().values(), _custom_spec()]:
         source = spec.to_source()
-        assert parse_source(source) == spec.model_copy(
-            update={"terms": parse_source(source).terms}
-        )
+        assert parse_source(source) == spec.model_copy(update={"terms": parse_source(source).terms})
         back = parse_source(source, keep_templates=False)
         assert all(term.expr is not None for term in back.terms)
         assert back.to_source() != ""
@@ -164,9 +162,7 @@ def test_structure_key_ignores_values_and_descriptions() -> None:
     )
     assert respaced.structure_key() == spec.structure_key()
     changed = spec.model_copy(
-        update={
-            "terms": (*spec.terms[:2], spec.terms[2].model_copy(update={"expr": "v**2"}))
-        }
+        update={"terms": (*spec.terms[:2], spec.terms[2].model_copy(update={"expr": "v**2"}))}
     )
     assert changed.structure_key() != spec.structure_key()
     renamed = spec.model_copy(

@@ -126,7 +126,11 @@ def test_stage_cost_is_the_rating_weighted_sum(point) -> None:
     behavior = Behavior.default("path").with_ratings({"contour": 10, "lag": 0})
     # ratings 10, 0, 5, 5, 5: mean 5 -> weights 2, 0, 1, 1, 1
     assert behavior.weights == {
-        "contour": 2.0, "lag": 0.0, "velocity": 1.0, "acceleration": 1.0, "angular_velocity": 1.0
+        "contour": 2.0,
+        "lag": 0.0,
+        "velocity": 1.0,
+        "acceleration": 1.0,
+        "angular_velocity": 1.0,
     }
     compiled = compile_cost(behavior.spec)
     ctx = compiled.layout.pack(path_point=point.path_point)
@@ -174,8 +178,9 @@ def test_gradients_match_the_analytic_derivatives(point) -> None:
     x, y, _, v = point.x
     a, omega = point.u
     e_c = np.sin(h) * (x - px) - np.cos(h) * (y - py)
-    np.testing.assert_allclose(grads["contour"], [2 * e_c * np.sin(h), -2 * e_c * np.cos(h),
-                                                  0, 0, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(
+        grads["contour"], [2 * e_c * np.sin(h), -2 * e_c * np.cos(h), 0, 0, 0, 0], atol=1e-12
+    )
     gx, gy = point.goal
     np.testing.assert_allclose(grads["goal"], [-2 * (gx - x), -2 * (gy - y), 0, 0, 0, 0])
     np.testing.assert_allclose(grads["velocity"], [0, 0, 0, 2 * (v - 2.5), 0, 0])
@@ -188,8 +193,7 @@ def test_gradients_match_the_analytic_derivatives(point) -> None:
     d2 = (hx - x) ** 2 + (hy - y) ** 2
     factor = 1.0 / (d2 + INVERSE_DISTANCE_EPS) ** 2
     np.testing.assert_allclose(
-        grads["inverse_human_distance"], [2 * (hx - x) * factor, 2 * (hy - y) * factor, 0, 0,
-                                          0, 0]
+        grads["inverse_human_distance"], [2 * (hx - x) * factor, 2 * (hy - y) * factor, 0, 0, 0, 0]
     )
     # safe distance: gap g = d - 0.6; d/dx ((d_safe - g) / s)^2 = -2 (d_safe - g) / s^2 dd/dx
     d = np.sqrt(d2)

@@ -24,7 +24,11 @@ def test_battery_has_the_papers_prompts() -> None:
     assert expected["C4@J_goal"] == "new_cost" and expected["C5@J_hf"] == "perceive"
     assert [c.start for c in cases if c.code == "W2"] == ["sd"]
     assert [c.code for c in battery(only=["g5", "CAM"])] == [
-        "G5", "CAM-corridor", "CAM-crowded_corridor", "CAM-crowded_open"]
+        "G5",
+        "CAM-corridor",
+        "CAM-crowded_corridor",
+        "CAM-crowded_open",
+    ]
     with pytest.raises(ConfigError, match="unknown prompt"):
         battery(only=["X9"])
 
@@ -47,9 +51,12 @@ def test_criteria_reject_the_wrong_structure() -> None:
     constant = CostSpec(
         terms=(
             TermSpec(name="goal", template="goal", expr=None, description="Reach the goal."),
-            TermSpec(name="keep_away", template=None,
-                     expr="if_else(closest_human_dist < 1.0, (1.0 - closest_human_dist)**2, 0)",
-                     description="Keep 1 m from people."),
+            TermSpec(
+                name="keep_away",
+                template=None,
+                expr="if_else(closest_human_dist < 1.0, (1.0 - closest_human_dist)**2, 0)",
+                description="Keep 1 m from people.",
+            ),
         ),
         params=(),
     )
@@ -61,8 +68,14 @@ def test_criteria_reject_the_wrong_structure() -> None:
 def test_stub_passes_a_few_cases_and_times_are_recorded() -> None:
     result = run_assistants(cases=battery(only=["C4", "G5", "W2", "W5"]), trials=2)
     rates = {c.case.key: c.success_rate for c in result.cases}
-    assert rates == {"C4@J_path": 1.0, "C4@J_goal": 1.0, "C4@J_hf": 1.0, "G5": 1.0,
-                     "W2": 1.0, "W5": 1.0}
+    assert rates == {
+        "C4@J_path": 1.0,
+        "C4@J_goal": 1.0,
+        "C4@J_hf": 1.0,
+        "G5": 1.0,
+        "W2": 1.0,
+        "W5": 1.0,
+    }
     times = result.times()
     assert set(times) == {"capability", "cost_generation", "weight_retrieval"}
     assert times["capability"][2] == 6 and times["cost_generation"][0] > 0
@@ -77,8 +90,9 @@ def test_a_wrong_route_and_an_error_count_as_failures() -> None:
     result = run_assistants(cases=battery(only=["C4"])[:1], trials=2, llm=client)
     assert result.cases[0].success_rate == 0.0
     assert result.cases[0].answers() == {"update": 2}
-    broken = run_assistants(cases=battery(only=["C4"])[:1], trials=1,
-                            llm=ScriptedClient({CapabilityAnswer: []}))
+    broken = run_assistants(
+        cases=battery(only=["C4"])[:1], trials=1, llm=ScriptedClient({CapabilityAnswer: []})
+    )
     trial = broken.cases[0].trials[0]
     assert trial.success is False and trial.answer.startswith("error")
 
@@ -87,5 +101,10 @@ def test_camera_cases_report_ratings() -> None:
     result = run_assistants(cases=battery(only=["CAM"])[:1], trials=1)
     trial = result.cases[0].trials[0]
     assert trial.success is None and set(trial.ratings) == {
-        "contour", "lag", "velocity", "acceleration", "angular_velocity"}
+        "contour",
+        "lag",
+        "velocity",
+        "acceleration",
+        "angular_velocity",
+    }
     assert "| corridor |" in result.camera_table()

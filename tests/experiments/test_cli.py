@@ -20,8 +20,20 @@ def parse(argv: list[str]) -> argparse.Namespace:
 def test_navigation_one_row_writes_every_file(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    args = parse(["reproduce", "navigation", "--only", "b", "--seed", "4", "--max-time", "3",
-                  "--out", str(tmp_path)])
+    args = parse(
+        [
+            "reproduce",
+            "navigation",
+            "--only",
+            "b",
+            "--seed",
+            "4",
+            "--max-time",
+            "3",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert args.run(args) == 0
     out, err = capsys.readouterr()
     assert "| b) Drive quickly. |" in out and "## Ours / paper" in out
@@ -31,25 +43,63 @@ def test_navigation_one_row_writes_every_file(
     rows = data["runs"]
     assert [(r["label"], r["seed"], r["scenario"]) for r in rows] == [("b", 4, "paper_corridor")]
     assert data["setup"]["mpc"]["horizon"] == 30 and data["setup"]["protocol"] == "paper"
-    assert set(data["summaries"]["b"]) >= {"collision_rate", "success_rate", "min_distance",
-                                           "mean_speed", "duration"}
+    assert set(data["summaries"]["b"]) >= {
+        "collision_rate",
+        "success_rate",
+        "min_distance",
+        "mean_speed",
+        "duration",
+    }
     assert (tmp_path / "navigation_bars.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_navigation_variants_from_the_command_line() -> None:
-    args = parse(["reproduce", "navigation", "--scenario", "corridor", "--planner", "single",
-                  "--protocol", "incremental"])
+    args = parse(
+        [
+            "reproduce",
+            "navigation",
+            "--scenario",
+            "corridor",
+            "--planner",
+            "single",
+            "--protocol",
+            "incremental",
+        ]
+    )
     assert (args.scenario, args.planner, args.protocol, args.templates) == (
-        "corridor", "single", "incremental", "full")
+        "corridor",
+        "single",
+        "incremental",
+        "full",
+    )
     defaults = parse(["reproduce", "navigation"])
-    assert (defaults.scenario, defaults.planner, defaults.protocol, defaults.runs,
-            defaults.max_time) == ("paper_corridor", "tmpc", "paper", 10, 30.0)
+    assert (
+        defaults.scenario,
+        defaults.planner,
+        defaults.protocol,
+        defaults.runs,
+        defaults.max_time,
+    ) == ("paper_corridor", "tmpc", "paper", 10, 30.0)
 
 
 def test_assistants_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     target = tmp_path / "a.json"
-    args = parse(["reproduce", "assistants", "--trials", "1", "--only", "W1", "--only", "G5",
-                  "--templates", "paper", "--json", str(target)])
+    args = parse(
+        [
+            "reproduce",
+            "assistants",
+            "--trials",
+            "1",
+            "--only",
+            "W1",
+            "--only",
+            "G5",
+            "--templates",
+            "paper",
+            "--json",
+            str(target),
+        ]
+    )
     assert args.run(args) == 0
     out = capsys.readouterr().out
     assert "| W1 | Be faster. |" in out and "templates paper" in out
@@ -68,8 +118,20 @@ def test_workers_and_scheduler_are_exclusive(capsys: pytest.CaptureFixture[str])
 def test_tasks_one_seed_writes_the_figure(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    args = parse(["reproduce", "tasks", "--seed", "1", "--max-time", "3", "--variant", "paper",
-                  "--out", str(tmp_path)])
+    args = parse(
+        [
+            "reproduce",
+            "tasks",
+            "--seed",
+            "1",
+            "--max-time",
+            "3",
+            "--variant",
+            "paper",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert args.run(args) == 0
     out = capsys.readouterr().out
     assert "| paper | Follow the reference path. | 1 | new_cost |" in out

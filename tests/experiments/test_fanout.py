@@ -26,14 +26,22 @@ SHORT = (("length", 14.0), ("path_length", 10.0), ("humans", 3))
 
 
 def small_sweep() -> list[EpisodeJob]:
-    setup = NavigationSetup(runs=2, labels=("a", "b"), scenario="corridor", options=SHORT,
-                            max_time=4.0, mpc=None, protocol="incremental")
+    setup = NavigationSetup(
+        runs=2,
+        labels=("a", "b"),
+        scenario="corridor",
+        options=SHORT,
+        max_time=4.0,
+        mpc=None,
+        protocol="incremental",
+    )
     return navigation_jobs(setup)
 
 
 def test_the_same_job_gives_identical_results() -> None:
-    job = EpisodeJob(label="b", seed=3, query="Drive quickly.", options=SHORT, max_time=3.0,
-                     trajectory=True)
+    job = EpisodeJob(
+        label="b", seed=3, query="Drive quickly.", options=SHORT, max_time=3.0, trajectory=True
+    )
     first, second = run_episode(job), run_episode(job)
     assert first.same_as(second)
     assert first.metrics == second.metrics
@@ -44,8 +52,15 @@ def test_the_same_job_gives_identical_results() -> None:
 
 
 def test_a_modelled_latency_delays_the_instruction() -> None:
-    job = EpisodeJob(label="b", seed=3, query="Drive quickly.", query_at=0.5, latency_s=1.5,
-                     options=SHORT, max_time=3.0)
+    job = EpisodeJob(
+        label="b",
+        seed=3,
+        query="Drive quickly.",
+        query_at=0.5,
+        latency_s=1.5,
+        options=SHORT,
+        max_time=3.0,
+    )
     result = run_episode(job)
     assert result.applied_at == pytest.approx(2.0)
     assert result.row()["latency_s"] == 1.5
@@ -74,7 +89,10 @@ def test_dask_local_cluster_results_equal_the_serial_ones() -> None:
     jobs = small_sweep()
     serial = fan_out(run_episode, jobs, executor=SerialExecutor())
     with distributed.LocalCluster(
-        processes=True, n_workers=2, threads_per_worker=1, dashboard_address=None,
+        processes=True,
+        n_workers=2,
+        threads_per_worker=1,
+        dashboard_address=None,
         host="127.0.0.1",
     ) as cluster:
         with open_executor(scheduler=cluster.scheduler_address) as executor:
@@ -107,7 +125,12 @@ def test_fan_out_keeps_job_order_when_jobs_finish_out_of_order() -> None:
     progress = Progress(5)
     with ThreadPoolExecutor(max_workers=5) as pool:
         assert fan_out(_slow_square, list(range(5)), executor=pool, progress=progress) == [
-            0, 1, 4, 9, 16]
+            0,
+            1,
+            4,
+            9,
+            16,
+        ]
     assert progress.done == 5
 
 
@@ -185,9 +208,16 @@ def test_a_bad_dask_address_or_too_many_workers_is_a_config_error() -> None:
 def test_a_paper_protocol_job_reruns_identically() -> None:
     from heyrobot.experiments import paper_mpc_config
 
-    job = EpisodeJob(label="f", scenario="paper_corridor", seed=2, max_time=2.0,
-                     query="Follow the reference path. Keep well clear of everyone.",
-                     protocol="paper", mpc=paper_mpc_config("single"), templates="paper")
+    job = EpisodeJob(
+        label="f",
+        scenario="paper_corridor",
+        seed=2,
+        max_time=2.0,
+        query="Follow the reference path. Keep well clear of everyone.",
+        protocol="paper",
+        mpc=paper_mpc_config("single"),
+        templates="paper",
+    )
     first, second = run_episode(job), run_episode(job)
     assert first.same_as(second) and first.route == "new_cost" and first.applied_at == 0.0
     assert first.row()["templates"] == "paper" and first.row()["planner"] == "single"

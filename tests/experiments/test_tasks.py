@@ -64,11 +64,14 @@ def test_both_tasks_take_their_routes(short_tasks: TasksResult) -> None:
 
 def test_files_and_figures(short_tasks: TasksResult, tmp_path: Path) -> None:
     written = short_tasks.write(tmp_path)
-    assert [p.name for p in written] == [
-        "tasks.md", "tasks.json", "tasks.png", "tasks_crowded.png"]
+    assert [p.name for p in written] == ["tasks.md", "tasks.json", "tasks.png", "tasks_crowded.png"]
     for name in ("tasks.png", "tasks_crowded.png"):
         assert (tmp_path / name).read_bytes().startswith(b"\x89PNG\r\n\x1a\n")
     data = json.loads((tmp_path / "tasks.json").read_text())
     assert [(r["label"], r["variant"]) for r in data["runs"]] == [
-        ("path", "paper"), ("human", "paper"), ("path", "crowded"), ("human", "crowded")]
+        ("path", "paper"),
+        ("human", "paper"),
+        ("path", "crowded"),
+        ("human", "crowded"),
+    ]
     assert data["rows"][1]["query"] == "Follow the closest human."

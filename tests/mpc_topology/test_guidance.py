@@ -25,8 +25,8 @@ PATH = Polyline.from_points(np.array([[0.0, 0.0], [40.0, 0.0]]))
 
 def _moving(start: list[tuple[float, float]], velocity: tuple[float, float]) -> np.ndarray:
     t = DT * np.arange(N + 1)
-    out: np.ndarray = np.asarray(start, dtype=float)[None] + np.asarray(velocity)[None, None] * (
-        t[:, None, None]
+    out: np.ndarray = (
+        np.asarray(start, dtype=float)[None] + np.asarray(velocity)[None, None] * (t[:, None, None])
     )
     return out
 
@@ -100,8 +100,16 @@ def test_walls_remove_the_class_through_them() -> None:
     hs[:, 0] = (0.0, 1.0, 1.6)
     hs[:, 1] = (0.0, -1.0, 3.0)
     cands = guidance_candidates(
-        x0, PATH, 0.0, humans, np.full(1, 0.85), dt=DT, v_nominal=1.5, a_max=1.0,
-        halfspaces=hs, wall_clearance=0.35,
+        x0,
+        PATH,
+        0.0,
+        humans,
+        np.full(1, 0.85),
+        dt=DT,
+        v_nominal=1.5,
+        a_max=1.0,
+        halfspaces=hs,
+        wall_clearance=0.35,
     )
     assert [c.sides for c in cands] == [(-1,)]
     assert cands[0].positions[:, 1].max() <= 1.6 - 0.35 + 1e-9
@@ -156,9 +164,7 @@ def test_every_guidance_keeps_clear_and_in_its_class(
     humans = start[None] + vel[None] * t[:, None, None]
     x0 = np.array([0.0, y0, 0.0, v0])
     clear = np.full(len(people), 0.75)
-    cands = guidance_candidates(
-        x0, PATH, 0.0, humans, clear, dt=DT, v_nominal=2.0, a_max=1.0
-    )
+    cands = guidance_candidates(x0, PATH, 0.0, humans, clear, dt=DT, v_nominal=2.0, a_max=1.0)
     labels = [c.label for c in cands]
     assert len(labels) == len(set(labels))
     for c in cands:

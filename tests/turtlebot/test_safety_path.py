@@ -205,7 +205,7 @@ def test_a_control_loop_caught_in_a_gil_hog_carries_on_afterwards() -> None:
 
 
 def test_an_answer_that_arrived_during_a_stall_is_read_after_the_deadline() -> None:
-    from heyrobot.robots.turtlebot._driver import _Channel
+    from heyrobot.robots.turtlebot._driver_link import _Channel
 
     ours, theirs = socket.socketpair()
     with ours, theirs:

@@ -97,9 +97,7 @@ class WeightRetrievalAssistant(AssistantBase):
             AssistantError: If no valid answer came within the retries.
             LLMError: If the model could not be reached or refused.
         """
-        return self.ask(
-            query, behavior, history=history, source=source, new_terms=new_terms
-        ).value
+        return self.ask(query, behavior, history=history, source=source, new_terms=new_terms).value
 
     def ask(
         self,
@@ -149,8 +147,11 @@ def apply_weights(answer: WeightAnswer, behavior: Behavior) -> RetrievedWeights:
             )
         else:
             ratings[item.term] = item.rating
-    missing = [name for name in terms if name not in ratings and not any(
-        r.term == name for r in answer.ratings)]
+    missing = [
+        name
+        for name in terms
+        if name not in ratings and not any(r.term == name for r in answer.ratings)
+    ]
     if missing:
         problems.append(f"no rating for {', '.join(missing)}")
     if ratings and len(ratings) == len(terms) and not any(ratings.values()):

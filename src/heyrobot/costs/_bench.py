@@ -33,9 +33,10 @@ def benchmark_compile_cost(*, n_humans: int = 6, repeats: int = 20) -> str:
     Returns:
         A small table, one line per spec, in milliseconds.
     """
-    specs = {**{f"J_{name}": reference_spec(name) for name in ("path", "goal", "hf", "hmax",
-                                                               "sd")},
-             "J_sd + custom (6 terms)": _six_term_spec()}
+    specs = {
+        **{f"J_{name}": reference_spec(name) for name in ("path", "goal", "hf", "hmax", "sd")},
+        "J_sd + custom (6 terms)": _six_term_spec(),
+    }
     lines = [
         f"compile_cost, K={n_humans} human slots, {repeats} runs each (ms; wall clock and "
         "CPU time of this process)",
