@@ -293,6 +293,9 @@ def run_episode(job: EpisodeJob) -> EpisodeResult:
         latency=FixedLatency(seconds=job.latency_s),
         # An instruction given before the robot sets off is not blended in.
         blend_time_s=0.0 if before_start else NavigatorConfig().blend_time_s,
+        # The paper's protocol keeps a distance request as asked, as the authors' robot did;
+        # the library's default relaxes one the scene cannot meet (docs/safety.md).
+        relax_distance=job.protocol != "paper",
     )
     behavior = None
     route: str | None = None

@@ -101,6 +101,11 @@ class NavigatorConfig:
     wait_timeout_s: float = 600.0
     """Simulated clock only: how long a tick waits (in wall time) for a query being processed
     before the query is abandoned with a :class:`~heyrobot.errors.ReconfigurationError`."""
+    relax_distance: bool = True
+    """Relax a distance request (``d_safe``) the scene cannot meet while the robot is held
+    up, and restore it when there is room (docs/safety.md); ``False`` keeps the request as
+    asked (the robot may then stall, as the paper's did). Either way
+    :attr:`Navigator.unmet` reports a request that is not met."""
 
     def __post_init__(self) -> None:
         if self.clock not in ("auto", "simulated", "wall"):
@@ -110,6 +115,8 @@ class NavigatorConfig:
                 "latency must be MeasuredLatency(), FixedLatency(seconds=...) or "
                 f"RoundTripLatency(...), got {self.latency!r}"
             )
+        if not isinstance(self.relax_distance, bool):
+            raise ConfigError(f"relax_distance must be a bool, got {self.relax_distance!r}")
         _non_negative(self.blend_time_s, "blend_time_s")
         _non_negative(self.wait_timeout_s, "wait_timeout_s")
         if not is_int(self.max_retries):

@@ -162,7 +162,9 @@ class Navigator:
             mpc, start_behavior.spec, cost_limits=self._cost_limits
         )
         self._behavior = start_behavior
-        self._tick = TickPlanner(mpc, self._predictor, float(robot.dt))
+        self._tick = TickPlanner(
+            mpc, self._predictor, float(robot.dt), relax_distance=self._config.relax_distance
+        )
         self._version = 0
         self._blend: Blend | None = None
         self._ticks: list[TickRecord] = []

@@ -59,7 +59,9 @@ class DistanceKeeper:
         rate: float = 0.15,
         floor: float = 0.5,
         window_s: float = 3.0,
+        relax: bool = True,
     ) -> None:
+        self._relax = relax
         self._period = period
         self._robot_radius = robot_radius
         self._hold_s = hold_s
@@ -107,7 +109,7 @@ class DistanceKeeper:
             self._free += step
             self._held = max(0.0, self._held - step)
         floor = min(self._floor, self._requested)
-        if self._held >= self._hold_s:
+        if self._relax and self._held >= self._hold_s:
             self._effective = max(floor, self._effective - self._rate * step)
         elif self._free >= self._hold_s:
             self._effective = min(self._requested, self._effective + self._rate * step)
@@ -220,12 +222,21 @@ class TickPlanner:
         mpc: The MPC configuration (horizon, time step, corridor settings).
         predictor: Predicts the people over the horizon.
         period: The control period [s] (the distance keeper's clock).
+        relax_distance: Whether the distance keeper may relax a request the scene cannot
+            meet (it reports it either way).
     """
 
-    def __init__(self, mpc: MPCConfig, predictor: HumanPredictor, period: float) -> None:
+    def __init__(
+        self,
+        mpc: MPCConfig,
+        predictor: HumanPredictor,
+        period: float,
+        *,
+        relax_distance: bool = True,
+    ) -> None:
         self._mpc = mpc
         self._predictor = predictor
-        self._keeper = DistanceKeeper(float(period), mpc.robot_radius)
+        self._keeper = DistanceKeeper(float(period), mpc.robot_radius, relax=relax_distance)
         self._followed_id: Any = None
         self._follows: dict[str, bool] = {}
         self._last_plan: Plan | None = None
