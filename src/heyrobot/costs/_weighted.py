@@ -79,7 +79,13 @@ class BlendedCost:
         weights: Mapping[str, float] | None = None,
         params: Mapping[str, float] | None = None,
     ) -> BlendedCost:
-        """``target`` with some weights or parameter values replaced (read-only copies)."""
+        """``target`` with some weights or parameter values replaced (read-only copies).
+
+        Args:
+            target: The behaviour the cost belongs to.
+            weights: Weight per term (default: the target's).
+            params: Value per parameter (default: the target's).
+        """
         return cls(
             target=target,
             weights=MappingProxyType(dict(target.weights if weights is None else weights)),
