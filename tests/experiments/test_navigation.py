@@ -84,6 +84,8 @@ def test_the_default_is_the_papers_setup() -> None:
     # the authors' clearance from people is fixed, not growing with the speed
     assert (mpc.human_deviation_speed, mpc.human_deviation_acceleration) == (0.0, 0.0)
     assert mpc.stop_clearance(3.0) == 0.0
+    # the authors' T-MPC runs the cheapest feasible candidate
+    assert mpc.topology is not None and mpc.topology.avoid_dead_ends is False
     assert paper_mpc_config("single").planner == "single"
     with pytest.raises(ConfigError, match="planner"):
         paper_mpc_config("dwa")  # type: ignore[arg-type]

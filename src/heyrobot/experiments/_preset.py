@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import Literal
 
 from heyrobot.errors import ConfigError
-from heyrobot.mpc import MPCConfig
+from heyrobot.mpc import MPCConfig, TopologySettings
 from heyrobot.scenarios import PAPER_LIMITS, PAPER_ROBOT_RADIUS
 
 __all__ = ["PAPER_HUMAN_INFLATION", "PAPER_HUMAN_RADIUS", "paper_mpc_config"]
@@ -39,7 +39,8 @@ def paper_mpc_config(
     the walls get the same 0.1 m.) Where ``MPCConfig`` has a speed-dependent clearance from
     people (``human_deviation_speed``, ``human_deviation_acceleration``), the preset turns
     both off: the authors' planner keeps the fixed clearance only. The terminal stop of
-    passive motion safety (docs/safety.md) is not a setting and stays.
+    passive motion safety (docs/safety.md) is not a setting and stays. The T-MPC executes
+    the cheapest feasible candidate, as the authors' does (``avoid_dead_ends=False``).
 
     Args:
         planner: ``"tmpc"`` (the paper's topology-guided MPC) or ``"single"``.
@@ -64,4 +65,7 @@ def paper_mpc_config(
         # the robot's speed (the terminal stop of passive safety stays: no setting lifts it).
         human_deviation_speed=0.0,
         human_deviation_acceleration=0.0,
+        # The authors' T-MPC executes the cheapest feasible candidate; ranking unguided plans
+        # that head into a squeeze last is this library's addition (docs/safety.md).
+        topology=TopologySettings(avoid_dead_ends=False),
     )
