@@ -96,8 +96,7 @@ _SUBPACKAGES = frozenset(
 def __getattr__(name: str) -> Any:
     """Load the heavier parts of the public surface, and subpackages, on first use."""
     if name in _SUBPACKAGES:
-        # safe: a fixed set of our own subpackage names
-        return importlib.import_module(f"heyrobot.{name}")
+        return importlib.import_module(f"heyrobot.{name}")  # safe: a fixed set of our names
     where = _LAZY.get(name)
     if where is None:
         raise AttributeError(f"module 'heyrobot' has no attribute {name!r}")

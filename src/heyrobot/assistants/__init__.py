@@ -9,7 +9,7 @@
 - :func:`guess_route` is the cheap local router the pipeline speculates with: the route a
   query probably takes, from :func:`interpret_query` (a small rule-based reading of the
   request, :class:`QueryFeatures`) and the roles of the current cost's terms, with no
-  language model. The offline model (``heyrobot.llm.stub``) answers with the same rules.
+  language model. The offline stub backend answers with the same rules.
 
 Each assistant owns its prompt (``prompts/<name>.md``), its response model and its
 validation; invalid answers are retried with the problem fed back to the model.

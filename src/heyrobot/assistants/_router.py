@@ -225,7 +225,7 @@ def guess_route(query: str, cost: Mapping[str, Any] | None) -> Route:
 
     The :class:`~heyrobot.assistants.Pipeline` uses it to start, while the Capability
     assistant is still deciding, the assistants the route will probably need; the offline
-    model (``heyrobot.llm.stub``) answers the Capability assistant with it.
+    model (the offline stub backend) answers the Capability assistant with it.
 
     Args:
         query: The user's request.

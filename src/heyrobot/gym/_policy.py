@@ -3,23 +3,22 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
 from types import TracebackType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
 from heyrobot.gym._env import HeyRobotEnv
 from heyrobot.navigator._faults import observation_faults
+from heyrobot.navigator._setup import initial_behavior, scene_limits
 from heyrobot.navigator._tick import TickPlanner
-from heyrobot.robots import Observation
+from heyrobot.robots import Observation, robot_metadata
 
 if TYPE_CHECKING:
     from heyrobot.assistants import Pipeline, Reconfiguration
-    from heyrobot.costs import Behavior, CostLimits
+    from heyrobot.costs import Behavior
     from heyrobot.llm import LLMClient
     from heyrobot.mpc import MPCConfig, Plan, Planner
     from heyrobot.perception import HumanPredictor
@@ -27,30 +26,6 @@ if TYPE_CHECKING:
 __all__ = ["MPCPolicy"]
 
 logger = logging.getLogger(__name__)
-
-
-def _initial_behavior(env: HeyRobotEnv, limits: CostLimits) -> Behavior:
-    """The task's behaviour, as the Navigator picks it: follow, path or goal."""
-    from heyrobot.costs import Behavior, follow_spec
-
-    task = env.robot.scene.task
-    if task.follow_id is not None:
-        return Behavior.from_spec(follow_spec(limits=limits), limits=limits)
-    if len(task.path) < 2 and task.goal is not None:
-        return Behavior.default("goal", limits=limits)
-    return Behavior.default("path", limits=limits)
-
-
-def _scene_points(env: HeyRobotEnv) -> FloatArray:
-    scene = env.robot.scene
-    points = [np.asarray(scene.start[:2], dtype=float).reshape(1, 2)]
-    if len(scene.all_segments):
-        points.append(scene.all_segments.reshape(-1, 2))
-    if len(scene.task.path):
-        points.append(scene.task.path)
-    if scene.task.goal is not None:
-        points.append(np.asarray(scene.task.goal, dtype=float).reshape(1, 2))
-    return np.concatenate(points)
 
 
 class MPCPolicy:
@@ -124,11 +99,13 @@ class MPCPolicy:
             raise ConfigError(f"mpc must be an MPCConfig, got {type(mpc).__name__}")
         self._mpc = mpc
         limits = CostLimits.from_unicycle(mpc.limits, clearance=mpc.robot_radius + mpc.human_radius)
-        around: Callable[..., CostLimits] | None = getattr(limits, "with_workspace_around", None)
-        if callable(around):  # validate costs over the scene, not a default square
-            limits = around(_scene_points(base), margin=5.0)
+        # The same workspace and starting behaviour as the Navigator's (the sim declares its
+        # whole world in its metadata).
+        limits = scene_limits(limits, None, robot_metadata(base.robot).extent)
         self._limits = limits
-        start = behavior if behavior is not None else _initial_behavior(base, limits)
+        start = (
+            behavior if behavior is not None else initial_behavior(base.robot.scene.task, limits)
+        )
         if not isinstance(start, Behavior):
             raise ConfigError(f"behavior must be a Behavior, got {type(start).__name__}")
         self._behavior = start

@@ -28,13 +28,7 @@ from heyrobot.navigator._faults import (
 )
 from heyrobot.navigator._recorder import QueryEvent, Recorder, SceneInfo, TickFrame
 from heyrobot.navigator._records import Episode, QueryRecord, TickRecord
-from heyrobot.navigator._setup import (
-    WORKSPACE_MARGIN_M,
-    done_flag,
-    initial_behavior,
-    scene_points,
-    success_flag,
-)
+from heyrobot.navigator._setup import initial_behavior, scene_limits, task_flag
 from heyrobot.navigator._tick import TickPlanner
 from heyrobot.navigator._worker import Pending, ReconfigurationQueue, close_planner
 from heyrobot.perception import ConstantVelocityPredictor, HumanPredictor
@@ -146,15 +140,11 @@ class Navigator:
         self._faults: tuple[str, ...] = ()
         self._reported_faults: set[str] = set()
         self._observe(first)
-        # Costs are validated over the region the robot can reach in this scene, not a fixed
-        # box: a cost undefined anywhere in it is refused before it can reach the solver.
-        points = scene_points(self._obs, self._metadata.extent)
-        if len(points):
-            self._cost_limits = self._cost_limits.with_workspace_around(
-                points, margin=WORKSPACE_MARGIN_M
-            )
+        self._cost_limits = scene_limits(self._cost_limits, self._obs, self._metadata.extent)
         start_behavior = (
-            behavior if behavior is not None else initial_behavior(self._obs, self._cost_limits)
+            behavior
+            if behavior is not None
+            else initial_behavior(self._obs.task, self._cost_limits)
         )
         if not isinstance(start_behavior, Behavior):
             raise ConfigError(f"behavior must be a Behavior, got {start_behavior!r}")
@@ -572,7 +562,7 @@ class Navigator:
                 and neither ``max_time`` nor ``until`` is given).
         """
         self._check_open()
-        is_done = done_flag(self._robot, self._metadata)
+        is_done = task_flag(self._robot, self._metadata, "done")
         if max_time is None and until is None and is_done is None:
             raise ConfigError("give max_time or until: this robot cannot tell when it is done")
         if max_time is not None and not (math.isfinite(max_time) and max_time >= 0):
@@ -616,7 +606,7 @@ class Navigator:
 
     def episode(self) -> Episode:
         """The records since the last reset as an :class:`Episode`."""
-        succeeded = success_flag(self._robot, self._metadata)
+        succeeded = task_flag(self._robot, self._metadata, "success")
         queries = self._queue.records
         return Episode(
             ticks=tuple(self._ticks),
