@@ -17,7 +17,7 @@ PUBLIC_MODULES = {
     "heyrobot.assistants": 24,
     "heyrobot.costs": 28,
     "heyrobot.dynamics": 2,
-    "heyrobot.errors": 21,
+    "heyrobot.errors": 22,
     "heyrobot.experiments": 26,
     "heyrobot.gym": 8,
     "heyrobot.images": 4,

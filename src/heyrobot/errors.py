@@ -9,7 +9,8 @@ also derives from it (a bad cost specification *is* a ``ValueError``)::
     ├── CostSpecError(ValueError)        a cost specification or expression was rejected
     ├── SolverError                      the MPC was misused (shapes, names) or failed to build
     ├── RobotError                       a robot backend failed
-    │   └── RobotLinkError               the link to a real robot was lost
+    │   ├── RobotLinkError               the link to a real robot was lost
+    │   └── CdrError(ValueError)         a ROS 2 message could not be encoded or parsed
     ├── ScenarioError(ValueError)        unknown scenario or bad scenario option
     ├── PromptError                      a prompt template is missing or has a missing placeholder
     ├── ImageError(ValueError)           an image could not be read (not a PNG, too large, corrupt)
@@ -34,6 +35,7 @@ from __future__ import annotations
 
 __all__ = [
     "AssistantError",
+    "CdrError",
     "ConfigError",
     "CostSpecError",
     "HeyRobotError",
@@ -91,6 +93,11 @@ class RobotError(HeyRobotError):
 
 class RobotLinkError(RobotError):
     """The link to a real robot was lost (no feedback within the configured time)."""
+
+
+class CdrError(RobotError, ValueError):
+    """A ROS 2 message (CDR) could not be encoded, or a peer's bytes could not be parsed
+    within the bounds (size, sequence and string lengths, encoding)."""
 
 
 class ScenarioError(HeyRobotError, ValueError):
