@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
 
-__all__ = ["BOX_ROWS", "obstacle_segments", "safe_flight_corridor"]
+__all__ = ["BOX_ROWS", "corridor_polygon", "obstacle_segments", "safe_flight_corridor"]
 
 
 BOX_ROWS = 4
@@ -215,3 +215,36 @@ def safe_flight_corridor(
     box[:, 2, 2] = c[:, 1] + half
     box[:, 3, 2] = half - c[:, 1]
     return out
+
+
+def corridor_polygon(halfspaces: FloatArray, center: FloatArray, span: float = 12.0) -> FloatArray:
+    """The free-space polygon ``a . p <= b`` of one stage, clipped to a square around ``center``.
+
+    Returns the closed polygon's vertices ``(k, 2)`` (empty when the region is empty).
+    """
+    cx, cy = float(center[0]), float(center[1])
+    poly = [
+        (cx - span, cy - span),
+        (cx + span, cy - span),
+        (cx + span, cy + span),
+        (cx - span, cy + span),
+    ]
+    for ax, ay, b in np.asarray(halfspaces, dtype=float):
+        if not (math.isfinite(ax) and math.isfinite(ay) and math.isfinite(b)):
+            continue
+        if abs(ax) + abs(ay) < 1e-12:
+            continue
+        out: list[tuple[float, float]] = []
+        for i, p in enumerate(poly):
+            q = poly[(i + 1) % len(poly)]
+            fp = ax * p[0] + ay * p[1] - b
+            fq = ax * q[0] + ay * q[1] - b
+            if fp <= 0:
+                out.append(p)
+            if (fp <= 0) != (fq <= 0):
+                s = fp / (fp - fq)
+                out.append((p[0] + s * (q[0] - p[0]), p[1] + s * (q[1] - p[1])))
+        poly = out
+        if not poly:
+            return np.zeros((0, 2))
+    return np.array(poly + poly[:1], dtype=float)

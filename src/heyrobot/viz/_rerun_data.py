@@ -2,7 +2,8 @@
 
 The navigator's frames and query events become the frozen records here (:class:`_Tick`,
 :class:`_Scene`, :class:`_Query`) on the logging thread; :func:`closest_gap` and
-:func:`corridor_polygon` are the plain geometry of the view. Nothing here imports Rerun.
+:func:`corridor_polygon` (from :mod:`heyrobot.mpc.corridor`) are the plain geometry of the
+view. Nothing here imports Rerun.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from heyrobot._typing import FloatArray
+from heyrobot.mpc.corridor import corridor_polygon as corridor_polygon
 
 if TYPE_CHECKING:
     from heyrobot.navigator import QueryRecord, TickFrame
@@ -167,36 +169,3 @@ def closest_gap(
         nearest = a + t[:, None] * d
         best = min(best, float(np.min(np.hypot(*(nearest - p).T))) - robot_radius)
     return best
-
-
-def corridor_polygon(halfspaces: FloatArray, center: FloatArray, span: float = 12.0) -> FloatArray:
-    """The free-space polygon ``a . p <= b`` of one stage, clipped to a square around ``center``.
-
-    Returns the closed polygon's vertices ``(k, 2)`` (empty when the region is empty).
-    """
-    cx, cy = float(center[0]), float(center[1])
-    poly = [
-        (cx - span, cy - span),
-        (cx + span, cy - span),
-        (cx + span, cy + span),
-        (cx - span, cy + span),
-    ]
-    for ax, ay, b in np.asarray(halfspaces, dtype=float):
-        if not (math.isfinite(ax) and math.isfinite(ay) and math.isfinite(b)):
-            continue
-        if abs(ax) + abs(ay) < 1e-12:
-            continue
-        out: list[tuple[float, float]] = []
-        for i, p in enumerate(poly):
-            q = poly[(i + 1) % len(poly)]
-            fp = ax * p[0] + ay * p[1] - b
-            fq = ax * q[0] + ay * q[1] - b
-            if fp <= 0:
-                out.append(p)
-            if (fp <= 0) != (fq <= 0):
-                s = fp / (fp - fq)
-                out.append((p[0] + s * (q[0] - p[0]), p[1] + s * (q[1] - p[1])))
-        poly = out
-        if not poly:
-            return np.zeros((0, 2))
-    return np.array(poly + poly[:1], dtype=float)
