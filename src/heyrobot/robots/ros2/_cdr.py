@@ -18,7 +18,6 @@ import struct
 import typing
 from collections.abc import Callable
 from dataclasses import dataclass, fields
-from functools import cache
 from typing import Any, TypeVar
 
 import numpy as np
@@ -42,6 +41,23 @@ _CDR_BE = b"\x00\x00"
 _CDR_LE = b"\x00\x01"
 
 M = TypeVar("M", bound=Message)
+_T = TypeVar("_T")
+
+
+def _per_class(fn: Callable[[type[Message]], _T]) -> Callable[[type[Message]], _T]:
+    """Compute once per message class (the classes are few and live forever)."""
+    memo: dict[type[Message], _T] = {}
+
+    def cached(cls: type[Message]) -> _T:
+        try:
+            return memo[cls]
+        except KeyError:
+            value = memo[cls] = fn(cls)
+            return value
+
+    cached.__doc__ = fn.__doc__
+    cached.__name__ = fn.__name__
+    return cached
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -66,7 +82,7 @@ class FieldSpec:
     """A primitive, a nested message class, a sequence or a fixed-size array."""
 
 
-@cache
+@_per_class
 def field_specs(cls: type[Message]) -> tuple[FieldSpec, ...]:
     """The fields of a message class, in wire order, read from its annotations."""
     hints = typing.get_type_hints(cls, include_extras=True)
@@ -106,7 +122,7 @@ def _nested(kind: Prim | type[Message] | Seq | Arr) -> type[Message] | None:
     return inner if isinstance(inner, type) else None
 
 
-@cache
+@_per_class
 def schema_text(cls: type[Message]) -> str:
     """The ``ros2msg`` text of ``cls``: its fields, then each nested type once after a
     line of ``=`` and ``MSG: pkg/Name``, as rosbag2 writes MCAP schemas."""
@@ -131,7 +147,7 @@ def schema_text(cls: type[Message]) -> str:
 
 
 # ---- plain structs: all fields (recursively) numbers of one size ------------------------------
-@cache
+@_per_class
 def _plain(cls: type[Message]) -> tuple[str, int, int] | None:
     """``(struct codes, size, alignment)`` when every field, recursively, is a number of one
     size (then the struct packs in one call); else ``None``."""
@@ -314,7 +330,6 @@ class _Reader:
             raise CdrError(f"string is not UTF-8: {exc}") from exc
 
 
-@cache
 def _min_size(kind: Prim | type[Message] | Seq | Arr) -> int:
     """The fewest bytes one value of ``kind`` takes (a string: its 4-byte length + NUL)."""
     if isinstance(kind, Prim):
@@ -323,7 +338,13 @@ def _min_size(kind: Prim | type[Message] | Seq | Arr) -> int:
         return kind.of.size * kind.length
     if isinstance(kind, Seq):
         return 4
-    return sum(_min_size(s.kind) for s in field_specs(kind))
+    return _message_min_size(kind)
+
+
+@_per_class
+def _message_min_size(cls: type[Message]) -> int:
+    """The fewest bytes a ``cls`` message takes."""
+    return sum(_min_size(s.kind) for s in field_specs(cls))
 
 
 def _get_message(reader: _Reader, cls: type[M]) -> M:
@@ -395,6 +416,3 @@ def decode(cls: type[M], data: bytes | memoryview, limits: DecodeLimits | None =
     except (struct.error, ValueError, TypeError) as exc:
         raise CdrError(f"malformed {cls.__name__}: {exc}") from exc
 
-
-Decoder = Callable[[bytes], Message]
-"""A function that parses one message's bytes."""

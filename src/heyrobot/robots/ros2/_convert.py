@@ -280,18 +280,20 @@ class PoseArrayTracker:
         current: dict[int, tuple[float, float, float, float]] = {}
         out: list[HumanState] = []
         for i, (px, py) in enumerate(points):
-            track = matched.get(i)
             vx = vy = 0.0
-            if track is None:
+            if i not in matched:
                 track = self._next
                 self._next += 1
             elif dt is not None and dt > 1e-3:
+                track = matched[i]
                 lx, ly, lvx, lvy = self._last[track]
                 a = self._alpha
                 vx = a * (px - lx) / dt + (1 - a) * lvx
                 vy = a * (py - ly) / dt + (1 - a) * lvy
                 if max(abs(vx), abs(vy)) > MAX_SPEED:
                     vx = vy = 0.0
+            else:
+                track = matched[i]
             current[track] = (px, py, vx, vy)
             out.append(HumanState(id=track, x=px, y=py, vx=vx, vy=vy, radius=radius))
         self._last = current

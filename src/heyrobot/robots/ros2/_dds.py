@@ -22,11 +22,10 @@ import os
 import threading
 import time
 from collections.abc import Callable
-from functools import cache
 from typing import Any
 
 from heyrobot.errors import ConfigError, MissingExtraError, RobotError
-from heyrobot.robots.ros2._cdr import field_specs
+from heyrobot.robots.ros2._cdr import _per_class, field_specs
 from heyrobot.robots.ros2._msgs import BOOL, F32, F64, I8, I32, STRING, U8, U32, Arr, Message, Seq
 from heyrobot.robots.ros2._transport import QosProfile, dds_topic_name, dds_type_name
 
@@ -151,7 +150,7 @@ def _deserialize(cls: Any, data: bytes, has_header: bool = True, use_version_2: 
     return _Raw(bytes(data))
 
 
-@cache
+@_per_class
 def dds_type(cls: type[Message]) -> Any:
     """The Cyclone DDS type of a message class: ROS 2's type name and fields, whose
     serialization is the codec's (``serialize`` returns the bytes handed to the writer,
@@ -322,19 +321,22 @@ class DdsTransport:
         except Exception:
             return 0
 
+    def _is_closed(self) -> bool:
+        return self.closed
+
     def _run(self) -> None:
         duration = self._dds.util.duration(seconds=_WAIT_S)
         while not self.closed:
             try:
                 self._waitset.wait(duration)
             except Exception:  # pragma: no cover - the waitset is gone: closing
-                if self.closed:
+                if self._is_closed():
                     return
                 time.sleep(_WAIT_S)
             with self._lock:
                 readers = list(self._readers)
             for reader, condition, on_data, topic in readers:
-                if self.closed:
+                if self._is_closed():
                     return
                 try:
                     samples = reader.take(N=_TAKE_BATCH, condition=condition)

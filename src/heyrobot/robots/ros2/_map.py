@@ -106,7 +106,7 @@ def grid_segments(
     )
     yaw = map_yaw(grid)
     c, s = math.cos(yaw), math.sin(yaw)
-    world = np.empty_like(local)
+    world: FloatArray = np.empty_like(local)
     world[..., 0] = o.position.x + c * local[..., 0] - s * local[..., 1]
     world[..., 1] = o.position.y + s * local[..., 0] + c * local[..., 1]
     return world
