@@ -66,7 +66,7 @@ from heyrobot.robots.ros2._transport import DEFAULT_QOS, LATCHED_QOS, QosProfile
 if TYPE_CHECKING:
     from heyrobot.navigator import Episode, QueryEvent, QueryRecord, SceneInfo, TickFrame
 
-__all__ = ["McapRecorder", "McapWriter", "episode_to_mcap"]
+__all__ = ["McapRecorder", "McapWriter", "check_mcap", "episode_to_mcap"]
 
 logger = logging.getLogger(__name__)
 
@@ -90,6 +90,18 @@ def _qos_yaml(qos: QosProfile) -> str:
             }
         ]
     )  # JSON is YAML
+
+
+def check_mcap() -> None:
+    """Check that MCAP files can be written here (before a long run that ends with one).
+
+    Raises:
+        MissingExtraError: If the ``mcap`` package is not installed.
+    """
+    try:
+        import mcap.writer  # noqa: F401
+    except ImportError as exc:
+        raise MissingExtraError('MCAP recordings need mcap: pip install "heyrobot[ros2]"') from exc
 
 
 class McapWriter:

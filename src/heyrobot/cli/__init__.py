@@ -1,4 +1,5 @@
-"""The ``heyrobot`` command line: ``cost``, ``demo``, ``chat``, ``bench`` and ``reproduce``.
+"""The ``heyrobot`` command line: ``cost``, ``demo``, ``chat``, ``bench``, ``reproduce``,
+``replay`` and ``ros2``.
 
 Each subcommand lives in its own module and imports its heavy dependencies only when it
 runs, so ``heyrobot --help`` is quick.
@@ -40,6 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     from heyrobot.cli._cost import register as register_cost
     from heyrobot.cli._demo import register as register_demo
     from heyrobot.cli._reproduce import register as register_reproduce
+    from heyrobot.cli._ros2 import register as register_ros2
     from heyrobot.cli._viz import register as register_replay
 
     parser = argparse.ArgumentParser(
@@ -61,6 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
     register_bench(commands)
     register_reproduce(commands)
     register_replay(commands)
+    register_ros2(commands)
     return parser
 
 

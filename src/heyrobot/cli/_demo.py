@@ -27,6 +27,7 @@ from heyrobot.cli._args import (
     usage_errors,
 )
 from heyrobot.cli._llm import add_llm_options, open_llm, waiting_notice
+from heyrobot.cli._ros2 import add_mcap_option, check_mcap_option, write_mcap
 from heyrobot.cli._viz import add_recorder_options, recorder_from, serve_until_interrupted
 from heyrobot.errors import ConfigError, HeyRobotError
 
@@ -130,6 +131,7 @@ def register(commands: Any) -> None:
         help="save the episode for `heyrobot replay` (checked before the run)",
     )
     add_recorder_options(demo)
+    add_mcap_option(demo, "the episode")
     demo.set_defaults(run=run_demo, parser=demo)
 
     chat: argparse.ArgumentParser = commands.add_parser(
@@ -229,6 +231,7 @@ def run_demo(args: argparse.Namespace) -> int:
 
     with usage_errors(args):
         plan = _plan(args)
+    check_mcap_option(args)
 
     if args.robot == "kobuki-emulator":
         return _demo_kobuki(args, plan)
@@ -398,6 +401,7 @@ def _write_outputs(args: argparse.Namespace, episode: Episode, *, title: str) ->
 
         plot_episode(episode, args.plot, title=title)
         print(f"plot written to {args.plot}")
+    write_mcap(args, episode)
     if getattr(args, "episode", None):
         episode.save(args.episode)
         print(f"episode saved to {args.episode} (heyrobot replay {args.episode} --gif OUT.gif)")

@@ -63,6 +63,8 @@ def serve_until_interrupted(recorder: Any) -> Iterator[None]:
 
 def register(commands: Any) -> None:
     """Add the ``replay`` subcommand."""
+    from heyrobot.cli._ros2 import add_mcap_option
+
     parser: argparse.ArgumentParser = commands.add_parser(
         "replay",
         help="replay a saved episode in the Rerun viewer or as an animation",
@@ -78,6 +80,7 @@ def register(commands: Any) -> None:
     out.add_argument(
         "--mp4", type=output_file, metavar="OUT.mp4", help="write an MP4 (needs ffmpeg)"
     )
+    add_mcap_option(parser, "the episode")
     parser.add_argument(
         "--fps", type=float_in(0.5, 60.0), default=10.0, help="animation frames per second (10)"
     )
@@ -92,6 +95,13 @@ def register(commands: Any) -> None:
 
 def run_replay(args: argparse.Namespace) -> int:
     """Replay ``args.file``."""
+    from heyrobot.cli._ros2 import replay_to_mcap
+
+    wrote_mcap = replay_to_mcap(args)
+    if wrote_mcap and not (
+        args.rerun or args.rerun_save or args.rerun_serve or args.gif or args.mp4
+    ):
+        return 0
     from heyrobot.viz import replay
 
     if not (args.rerun or args.rerun_save or args.rerun_serve or args.gif or args.mp4):
@@ -99,7 +109,7 @@ def run_replay(args: argparse.Namespace) -> int:
             from heyrobot.errors import ConfigError
 
             raise ConfigError(
-                "say where to replay: --rerun, --rerun-save, --rerun-serve, --gif or --mp4"
+                "say where to replay: --rerun, --rerun-save, --rerun-serve, --gif, --mp4 or --mcap"
             )
     recorder = recorder_from(args)
     with serve_until_interrupted(recorder):

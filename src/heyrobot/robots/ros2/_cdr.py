@@ -415,4 +415,3 @@ def decode(cls: type[M], data: bytes | memoryview, limits: DecodeLimits | None =
         raise
     except (struct.error, ValueError, TypeError) as exc:
         raise CdrError(f"malformed {cls.__name__}: {exc}") from exc
-

@@ -198,8 +198,6 @@ _SCALARS = {
 }
 _ALIASES = {"controller_frequency": "control_rate_hz", "enable_stamped_cmd_vel": "cmd_vel_stamped"}
 _LIMITS = ("v_min", "v_max", "a_min", "a_max", "omega_max")
-_NODE_KEYS = ("llm", "planner", "domain_id", "mcap")
-"""Parameters of the node itself (not of the backend), returned apart by :func:`load_params`."""
 
 
 def _typed(name: str, value: Any, kind: type) -> Any:
@@ -210,14 +208,13 @@ def _typed(name: str, value: Any, kind: type) -> Any:
     return value
 
 
-def settings_from_params(params: dict[str, Any]) -> tuple[Ros2Settings, dict[str, Any]]:
-    """Settings from a ``ros__parameters`` mapping; also the node's own parameters.
+def settings_from_params(params: dict[str, Any]) -> Ros2Settings:
+    """Settings from a ``ros__parameters`` mapping.
 
     Raises:
         ConfigError: For an unknown parameter, a wrong type or a value out of range.
     """
     kwargs: dict[str, Any] = {}
-    node: dict[str, Any] = {}
     for raw_key, value in params.items():
         key = _ALIASES.get(str(raw_key), str(raw_key))
         if key in _SCALARS:
@@ -245,12 +242,10 @@ def settings_from_params(params: dict[str, Any]) -> tuple[Ros2Settings, dict[str
                 kwargs["limits"] = UnicycleLimits(**merged)
             except (TypeError, ValueError) as exc:
                 raise ConfigError(f"parameter limits: {exc}") from exc
-        elif key in _NODE_KEYS:
-            node[key] = value
         else:
-            known = sorted([*_SCALARS, *_ALIASES, "topics", "limits", *_NODE_KEYS])
+            known = sorted([*_SCALARS, *_ALIASES, "topics", "limits"])
             raise ConfigError(f"unknown parameter {raw_key!r}; known: {', '.join(known)}")
-    return Ros2Settings(**kwargs), node
+    return Ros2Settings(**kwargs)
 
 
 def _loader() -> Any:
@@ -272,14 +267,12 @@ def _loader() -> Any:
     return yaml, NoAliasLoader
 
 
-def load_params(
-    path: str | Path, *, node_name: str = "heyrobot"
-) -> tuple[Ros2Settings, dict[str, Any]]:
+def load_params(path: str | Path, *, node_name: str = "heyrobot") -> Ros2Settings:
     """Read a Nav2-style parameter file: ``<node_name>: ros__parameters: {...}``.
 
-    A file whose top level is the parameters themselves is accepted too. Returns the
-    backend's settings and the node's own parameters (``llm``, ``planner``, ``domain_id``,
-    ``mcap``).
+    A file whose top level is the parameters themselves is accepted too. ``topics`` and
+    ``limits`` are nested mappings; Nav2's ``controller_frequency`` and
+    ``enable_stamped_cmd_vel`` are accepted for ``control_rate_hz`` and ``cmd_vel_stamped``.
 
     Raises:
         ConfigError: If the file is too large, not YAML, or holds an unknown or invalid
