@@ -379,7 +379,8 @@ def markers_out(
         markers.append(Marker(header=h, ns=_NS, id=next_id, lifetime=_LIFETIME, **fields))  # type: ignore[arg-type]
         next_id += 1
 
-    for track in np.asarray(predictions, dtype=float).reshape(-1, *np.shape(predictions)[-2:]):
+    tracks = np.asarray(predictions, dtype=float)
+    for track in tracks.reshape(-1, *tracks.shape[-2:]) if tracks.size else ():
         points = tuple(
             Point(x=x, y=y) for x, y in track.tolist() if math.isfinite(x) and math.isfinite(y)
         )

@@ -548,16 +548,16 @@ class Ros2Robot:
         if odom_age > s.odom_timeout_s:
             why = self.last_rejection.get(s.topics.odom)
             faults.append(
-                f"no odometry on {s.topics.odom} for {min(odom_age, 1e6):.2f} s "
-                f"(timeout {s.odom_timeout_s:g} s)" + (f"; refused: {why}" if why else "")
+                f"no odometry on {s.topics.odom} for more than {s.odom_timeout_s:g} s"
+                + (f" (the last one was refused: {why})" if why else "")
             )
         humans: tuple[HumanState, ...] = ()
         if people is not None:
             age = now - people.received
             if age > s.people_timeout_s:
                 faults.append(
-                    f"people feed on {s.topics.people} silent for {age:.2f} s "
-                    f"(timeout {s.people_timeout_s:g} s)"
+                    f"the people feed on {s.topics.people} is silent for more than "
+                    f"{s.people_timeout_s:g} s"
                 )
             humans = (
                 tuple(
