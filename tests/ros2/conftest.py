@@ -51,3 +51,90 @@ def dds_env(domain_id: int) -> dict[str, str]:
 def sim_base_script() -> list[str]:
     """The command that starts the test ROS 2 base (tests/ros2/sim_base.py)."""
     return [sys.executable, str(HERE / "sim_base.py")]
+
+
+class FakeBase:
+    """A unicycle base behind ROS 2 topics on any transport: it integrates ``/cmd_vel`` and
+    publishes ``/odom`` (and ``/people`` when given people) every ``period_s`` on a thread,
+    until :meth:`silence` or :meth:`close`. For the unit tests; the end-to-end test's base
+    is a process of its own (sim_base.py)."""
+
+    def __init__(self, transport, *, period_s: float = 0.02, frame: str = "odom") -> None:
+        import math
+        import threading
+
+        from heyrobot.robots.ros2 import DEFAULT_QOS, SENSOR_QOS, decode
+        from heyrobot.robots.ros2 import _msgs as m
+
+        self.transport = transport
+        self.frame = frame
+        self.state = [0.0, 0.0, 0.0]
+        self.cmd = (0.0, 0.0)
+        self.commands: list[tuple[float, float]] = []
+        self.people: list | None = None
+        self._odom = transport.writer("/odom", m.Odometry, DEFAULT_QOS)
+        self._people = transport.writer("/people", m.People, SENSOR_QOS)
+        self._period = period_s
+        self._stop = threading.Event()
+        self._silent = threading.Event()
+
+        def on_cmd(payload: bytes) -> None:
+            twist = decode(m.Twist, payload)
+            self.cmd = (twist.linear.x, twist.angular.z)
+            self.commands.append(self.cmd)
+
+        transport.reader("/cmd_vel", m.Twist, SENSOR_QOS, on_cmd)
+        self._math = math
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def publish_once(self) -> None:
+        import time
+
+        from heyrobot.robots import RobotState
+        from heyrobot.robots.ros2 import encode
+        from heyrobot.robots.ros2 import _msgs as m
+        from heyrobot.robots.ros2._convert import header, odometry_out
+
+        x, y, th = self.state
+        v, w = self.cmd
+        state = RobotState(x=x, y=y, theta=th, v=v, omega=w)
+        self._odom.write(encode(odometry_out(state, self.frame, "base_link", time.time())))
+        if self.people is not None:
+            people = m.People(header=header(self.frame, time.time()), people=tuple(self.people))
+            self._people.write(encode(people))
+
+    def _run(self) -> None:
+        while not self._stop.wait(self._period):
+            v, w = self.cmd
+            dt = self._period
+            self.state[2] += w * dt
+            self.state[0] += v * self._math.cos(self.state[2]) * dt
+            self.state[1] += v * self._math.sin(self.state[2]) * dt
+            if not self._silent.is_set():
+                self.publish_once()
+
+    def silence(self) -> None:
+        """Stop publishing (the base process died, say)."""
+        self._silent.set()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+
+
+@pytest.fixture
+def memory_base():
+    """``(bus, base)``: a :class:`FakeBase` on an in-memory bus (no DDS)."""
+    from heyrobot.robots.ros2 import MemoryBus
+
+    bus = MemoryBus()
+    base = FakeBase(bus.transport())
+    yield bus, base
+    base.close()
+
+
+@pytest.fixture
+def fake_base_type() -> type[FakeBase]:
+    """The :class:`FakeBase` class (to put one on a DDS transport)."""
+    return FakeBase
