@@ -92,8 +92,8 @@ class FakeBase:
         import time
 
         from heyrobot.robots import RobotState
-        from heyrobot.robots.ros2 import encode
         from heyrobot.robots.ros2 import _msgs as m
+        from heyrobot.robots.ros2 import encode
         from heyrobot.robots.ros2._convert import header, odometry_out
 
         x, y, th = self.state

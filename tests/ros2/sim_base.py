@@ -12,7 +12,6 @@ Run: ``python sim_base.py --domain N --scenario goal --seconds 60`` (``CYCLONEDD
 the environment). Stops on SIGTERM or SIGINT, or after ``--seconds``.
 """
 
-
 import argparse
 import json
 import math
@@ -134,9 +133,18 @@ class OccupancyGrid(IdlStruct, typename="nav_msgs::msg::dds_::OccupancyGrid_"):
 
 
 XCDR1 = Policy.DataRepresentation(use_cdrv0_representation=True)
-RELIABLE = Qos(Policy.Reliability.Reliable(0), Policy.Durability.Volatile, Policy.History.KeepLast(10), XCDR1)
-BEST_EFFORT = Qos(Policy.Reliability.BestEffort, Policy.Durability.Volatile, Policy.History.KeepLast(5), XCDR1)
-LATCHED = Qos(Policy.Reliability.Reliable(0), Policy.Durability.TransientLocal, Policy.History.KeepLast(1), XCDR1)
+RELIABLE = Qos(
+    Policy.Reliability.Reliable(0), Policy.Durability.Volatile, Policy.History.KeepLast(10), XCDR1
+)
+BEST_EFFORT = Qos(
+    Policy.Reliability.BestEffort, Policy.Durability.Volatile, Policy.History.KeepLast(5), XCDR1
+)
+LATCHED = Qos(
+    Policy.Reliability.Reliable(0),
+    Policy.Durability.TransientLocal,
+    Policy.History.KeepLast(1),
+    XCDR1,
+)
 
 
 def stamp() -> Time:
@@ -152,7 +160,9 @@ def ident() -> Quaternion:
     return Quaternion(0.0, 0.0, 0.0, 1.0)
 
 
-def occupancy(walls: np.ndarray, extent: tuple[float, float, float, float], res: float) -> OccupancyGrid:
+def occupancy(
+    walls: np.ndarray, extent: tuple[float, float, float, float], res: float
+) -> OccupancyGrid:
     x0, y0, x1, y1 = extent[0] - 1.0, extent[1] - 1.0, extent[2] + 1.0, extent[3] + 1.0
     width, height = int(math.ceil((x1 - x0) / res)), int(math.ceil((y1 - y0) / res))
     grid = np.zeros((height, width), dtype=np.int8)
@@ -224,7 +234,9 @@ def main() -> int:
                 header=header("odom"),
                 child_frame_id="base_link",
                 pose=PoseWithCovariance(Pose(Point(r.x, r.y, 0.0), q), cov),
-                twist=TwistWithCovariance(Twist(Vector3(r.v, 0.0, 0.0), Vector3(0.0, 0.0, r.omega)), cov),
+                twist=TwistWithCovariance(
+                    Twist(Vector3(r.v, 0.0, 0.0), Vector3(0.0, 0.0, r.omega)), cov
+                ),
             )
         )
         humans = () if args.no_people else obs.humans
@@ -238,7 +250,10 @@ def main() -> int:
             )
         )
         gap = min(
-            (math.hypot(h.x - r.x, h.y - r.y) - h.radius - sim.config.robot_radius for h in obs.humans),
+            (
+                math.hypot(h.x - r.x, h.y - r.y) - h.radius - sim.config.robot_radius
+                for h in obs.humans
+            ),
             default=math.inf,
         )
         line = {

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from heyrobot.errors import ConfigError
-from heyrobot.robots.ros2 import load_params
 from heyrobot.robots.ros2 import _msgs as m
+from heyrobot.robots.ros2 import load_params
 from heyrobot.robots.ros2._convert import quaternion
 from heyrobot.robots.ros2._map import SegmentIndex, grid_segments
 

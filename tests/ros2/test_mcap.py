@@ -135,4 +135,6 @@ def test_demo_and_replay_write_mcap_without_cyclonedds(tmp_path) -> None:
     assert done.returncode == 0, done.stderr
     assert "ROS 2 messages written to" in done.stdout
     assert main(["replay", str(saved), "--mcap", str(replayed)]) == 0
-    assert {k: len(v) for k, v in _read(out).items()} == {k: len(v) for k, v in _read(replayed).items()}
+    assert {k: len(v) for k, v in _read(out).items()} == {
+        k: len(v) for k, v in _read(replayed).items()
+    }

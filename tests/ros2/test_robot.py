@@ -153,7 +153,9 @@ def test_garbage_costs_one_counted_rejection_and_the_reader_lives_on(memory_base
         writer = bus.transport().writer("/goal_pose", m.PoseStamped, DEFAULT_QOS)
         for junk in (b"", b"\x00\x01\x00\x00\xff\xff\xff\xff", b"\x00\x07\x00\x00" + b"\x00" * 80):
             writer.write(junk)
-        nan_goal = m.PoseStamped(header=header("odom", 0), pose=m.Pose(position=m.Point(x=math.nan)))
+        nan_goal = m.PoseStamped(
+            header=header("odom", 0), pose=m.Pose(position=m.Point(x=math.nan))
+        )
         writer.write(encode(nan_goal))
         assert robot.rejections["/goal_pose"] == 4
         _goal(bus, 2.0, 0.0)
@@ -233,7 +235,10 @@ def test_people_as_a_pose_array_get_ids_and_velocities(memory_base) -> None:
         robot.reset()
         ids = []
         for k in range(4):
-            poses = (m.Pose(position=m.Point(x=1.0 + 0.1 * k, y=2.0)), m.Pose(position=m.Point(x=-3.0)))
+            poses = (
+                m.Pose(position=m.Point(x=1.0 + 0.1 * k, y=2.0)),
+                m.Pose(position=m.Point(x=-3.0)),
+            )
             writer.write(encode(m.PoseArray(header=header("odom", 0), poses=poses)))
             obs = robot.step(Command.zero())
             ids.append(tuple(h.id for h in obs.humans))

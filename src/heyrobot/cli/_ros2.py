@@ -127,6 +127,7 @@ def run_ros2(args: argparse.Namespace) -> int:
         domain = args.domain_id if args.domain_id is not None else domain_from_env()
         llm = open_llm(args)
     check_mcap_option(args)
+    from heyrobot.costs import Behavior, CostLimits
     from heyrobot.mpc import MPCConfig
     from heyrobot.navigator import Navigator, NavigatorConfig
 
@@ -155,8 +156,16 @@ def run_ros2(args: argparse.Namespace) -> int:
         node = Ros2Node(robot, record=recorder, report=_say)
         try:
             mpc = MPCConfig(limits=settings.limits, planner=args.planner)
+            limits = CostLimits.from_unicycle(
+                settings.limits, clearance=mpc.robot_radius + mpc.human_radius
+            )
             nav = Navigator(
-                robot, llm=llm, mpc=mpc, config=NavigatorConfig(clock="wall"), recorder=node
+                robot,
+                llm=llm,
+                mpc=mpc,
+                config=NavigatorConfig(clock="wall"),
+                recorder=node,
+                behavior=Behavior.default(settings.behavior, limits=limits),
             )
         except BaseException:
             node.close()

@@ -601,17 +601,18 @@ class Ros2Robot:
     def _task_for_observation(
         self, state: RobotState, task: TaskContext | None, kind: str
     ) -> TaskContext:
-        """The task as ``Observation.task`` reports it: the goal (or path), and a goal at the
-        robot's position while it holds. The one place the task reaches the controller."""
+        """The task as ``Observation.task`` reports it: the goal, or the path and its end as
+        the goal (a goal alone is followed along the straight line from the robot to it);
+        once the goal is within ``goal_tolerance_m``, or without a task, a goal at the
+        robot's position (it holds). The one place the task reaches the controller."""
         if task is not None and task.goal is not None and kind in ("goal", "path"):
             gx, gy = task.goal
-            if math.hypot(gx - state.x, gy - state.y) <= self._settings.goal_tolerance_m:
-                with self._lock:
-                    if self._task is task:
-                        self._task_kind, self._task = "reached", None
-                logger.info("goal (%.2f, %.2f) reached", gx, gy)
-            else:
+            if math.hypot(gx - state.x, gy - state.y) > self._settings.goal_tolerance_m:
                 return task
+            with self._lock:
+                if self._task is task:
+                    self._task_kind, self._task = "reached", None
+            logger.info("goal (%.2f, %.2f) reached", gx, gy)
         if self._held is None:
             self._held = (state.x, state.y)
         return TaskContext(goal=self._held)

@@ -81,6 +81,9 @@ class Ros2Settings:
     """The robot's body frame (``child_frame_id`` of the ``/tf`` in recordings)."""
     people_type: PeopleType = "people_msgs/msg/People"
     """The message type on :attr:`Ros2Topics.people`."""
+    behavior: Literal["path", "goal"] = "path"
+    """The cost the node starts with: ``"path"`` follows the path (or the straight line to
+    the goal) at the reference speed; ``"goal"`` heads for the goal. Requests change it."""
     cmd_vel_stamped: bool = False
     """Publish ``geometry_msgs/TwistStamped`` instead of ``Twist`` (Nav2 Jazzy's
     ``enable_stamped_cmd_vel``)."""
@@ -163,6 +166,8 @@ class Ros2Settings:
                 "people_type must be people_msgs/msg/People or geometry_msgs/msg/PoseArray, "
                 f"got {self.people_type!r}"
             )
+        if self.behavior not in ("path", "goal"):
+            raise ConfigError(f"behavior must be 'path' or 'goal', got {self.behavior!r}")
         if not isinstance(self.limits, UnicycleLimits):
             raise ConfigError(f"limits must be UnicycleLimits, got {self.limits!r}")
         if not isinstance(self.topics, Ros2Topics):
@@ -178,6 +183,7 @@ _SCALARS = {
     "fixed_frame": str,
     "base_frame": str,
     "people_type": str,
+    "behavior": str,
     "cmd_vel_stamped": bool,
     "control_rate_hz": float,
     "odom_timeout_s": float,
