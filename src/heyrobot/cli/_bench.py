@@ -10,7 +10,7 @@ from heyrobot.cli._args import float_in, usage_errors
 
 def register(commands: Any) -> None:
     """Add the ``bench`` subcommand and its benchmarks."""
-    from heyrobot.bench import assistants, loop, mpc, safety, sim, tmpc
+    from heyrobot.bench import assistants, loop, mpc, ros2, safety, sim, tmpc
 
     parser: argparse.ArgumentParser = commands.add_parser(
         "bench", help="run a benchmark on this machine and print the figures"
@@ -35,6 +35,11 @@ def register(commands: Any) -> None:
             "safety",
             safety,
             "contacts the robot causes: scenarios x behaviours (a hostile cost too) x planners",
+        ),
+        (
+            "ros2",
+            ros2,
+            "ROS 2 bridge: cost per tick, odometry-to-command latency across processes, maps",
         ),
     ):
         sub = benches.add_parser(name, help=text, description=text)

@@ -15,6 +15,7 @@ The navigator is typed here only for the checker: this module imports nothing fr
 
 from __future__ import annotations
 
+import collections
 import json
 import logging
 import math
@@ -139,6 +140,10 @@ class Ros2Node:
         self._faulted = False
         self.publish_errors = 0
         """Frames the publisher thread failed to publish (each logged)."""
+        self.tick_times_s: collections.deque[float] = collections.deque(maxlen=10_000)
+        """Time of each :meth:`tick` on the control thread [s] (the last 10 000)."""
+        self.publish_times_s: collections.deque[float] = collections.deque(maxlen=10_000)
+        """Time the publisher thread took per frame: plan, markers, status [s]."""
         self._thread = threading.Thread(
             target=self._publisher, name="heyrobot-ros2-publisher", daemon=True
         )
@@ -194,7 +199,9 @@ class Ros2Node:
             self._record.start(scene)
 
     def tick(self, frame: TickFrame) -> None:
-        """Hand the frame to the publisher thread; report a fault when braking starts."""
+        """Hand the frame to the publisher thread (which publishes it once the next command
+        is out); report a fault when braking starts."""
+        started = time.perf_counter()
         with self._lock:
             self._pending = frame
         self._wake.set()
@@ -204,6 +211,7 @@ class Ros2Node:
         elif not faults and self._faulted:
             self._report(f"faults cleared at t={frame.record.time:.2f} s")
         self._faulted = bool(faults)
+        self.tick_times_s.append(time.perf_counter() - started)
         if self._record is not None:
             self._record.tick(frame)
 
@@ -244,8 +252,13 @@ class Ros2Node:
                 frame, self._pending = self._pending, None
             if frame is None:
                 continue
+            # Publish once the next command is out: the encoding then runs while the control
+            # loop waits for its period, not while it plans.
+            self._robot.wait_for_step(self._robot.steps, timeout=self._robot.dt)
             try:
+                started = time.perf_counter()
                 self._publish(frame)
+                self.publish_times_s.append(time.perf_counter() - started)
             except Exception:
                 self.publish_errors += 1
                 if self.publish_errors in (1, 10, 100):

@@ -3,6 +3,7 @@ commands out), behind :class:`~heyrobot.robots.RobotInterface`."""
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import logging
 import math
@@ -70,6 +71,9 @@ IMAGE_SHAPE = (240, 320, 3)
 WINDUP_M_S = 0.25
 """The commanded speed stays within this of the measured one [m/s] (a blocked base does not
 wind the command up)."""
+FRESH_S = 0.002
+"""An odometry message this recent [s] is answered at once; otherwise a tick waits for the
+next one (from ``0.9 dt`` to ``1.25 dt`` after the previous tick)."""
 _ZERO_REPEATS = 3
 """Zero-velocity messages sent on close (reliable, but a late joiner may miss one)."""
 
@@ -93,9 +97,10 @@ class Ros2Robot:
     their own.
 
     ``step`` is paced: it publishes the command at once, then waits for the period and for
-    the next odometry message (it ticks on a fresh odometry message from ``0.9 dt`` after
+    the next odometry message (it ticks on the first odometry message from ``0.9 dt`` after
     the previous tick on, at ``1.25 dt`` at the latest), so a command answers the newest
-    odometry. A controller must not sleep on top of it (``metadata.self_paced``).
+    odometry within the planning time. A controller must not sleep on top of it
+    (``metadata.self_paced``).
 
     Safety: while odometry is older than ``odom_timeout_s``, or the people feed, once live,
     is silent for ``people_timeout_s``, the observation carries that fault and zero velocity
@@ -167,6 +172,15 @@ class Ros2Robot:
         self._limits = DecodeLimits(max_bytes=s.max_message_bytes, max_sequence=100_000)
         self.published: list[tuple[float, float, float]] = []
         """The last velocity commands sent ``(monotonic time, v, omega)`` (at most 1000)."""
+        self.reaction_times_s: collections.deque[float] = collections.deque(maxlen=10_000)
+        """From receiving the odometry an observation carried to publishing the command that
+        answers it [s]: the controller's planning plus the bridge (the last 10 000)."""
+        self._observed_odometry = math.nan
+        self._commanded = threading.Condition()
+        self._steps = 0
+        self.bridge_times_s: collections.deque[float] = collections.deque(maxlen=10_000)
+        """The bridge's own time in each :meth:`step` [s]: the command out and the
+        observation in, without the wait for the period (the last 10 000)."""
         t = s.topics
         try:
             self._cmd: Writer = transport.writer(
@@ -214,8 +228,12 @@ class Ros2Robot:
 
     @property
     def metadata(self) -> RobotMetadata:
-        """Wall clock, self-paced, the configured limits, no camera, no task end."""
-        return RobotMetadata(clock="wall", self_paced=True, limits=self._settings.limits)
+        """Wall clock, self-paced, the configured limits, no camera, no task end; the
+        workspace a square of ``workspace_half_m`` about the fixed frame's origin."""
+        h = self._settings.workspace_half_m
+        return RobotMetadata(
+            clock="wall", self_paced=True, limits=self._settings.limits, extent=(-h, -h, h, h)
+        )
 
     def reset(self, *, seed: int | None = None) -> Observation:
         """Stop, wait for odometry (``connect_timeout_s``) and return the first observation.
@@ -262,6 +280,7 @@ class Ros2Robot:
                 is published first).
         """
         with _backend_errors("step"):
+            started = time.perf_counter()
             self._check_open()
             a, omega = float(command.a), float(command.omega)
             if not (math.isfinite(a) and math.isfinite(omega)):
@@ -279,9 +298,19 @@ class Ros2Robot:
                 omega = min(max(omega, -lim.omega_max), lim.omega_max)
             self._v_cmd = v
             self._send(v, omega)
+            if math.isfinite(self._observed_odometry):
+                self.reaction_times_s.append(time.monotonic() - self._observed_odometry)
+                self._observed_odometry = math.nan
+            with self._commanded:
+                self._steps += 1
+                self._commanded.notify_all()
             self._last_step = time.monotonic()
+            sent = time.perf_counter()
             self._wait_for_tick()
-            return self._observe()
+            waited = time.perf_counter()
+            observation = self._observe()
+            self.bridge_times_s.append(sent - started + time.perf_counter() - waited)
+            return observation
 
     def capture_image(self) -> NDArray[np.uint8]:
         """A black placeholder image of shape :data:`IMAGE_SHAPE` (no camera topic yet)."""
@@ -332,6 +361,18 @@ class Ros2Robot:
         """Wall segments of the current map (0 without a map)."""
         index = self._segments
         return 0 if index is None else len(index)
+
+    @property
+    def steps(self) -> int:
+        """Commands sent by :meth:`step` so far."""
+        return self._steps
+
+    def wait_for_step(self, after: int, timeout: float) -> bool:
+        """Wait until :attr:`steps` exceeds ``after`` (or ``timeout`` seconds): a thread that
+        would compete with the control loop for the interpreter waits for the next command
+        to be out first. Whether it is."""
+        with self._commanded:
+            return self._commanded.wait_for(lambda: self._steps > after, timeout)
 
     @property
     def last_command(self) -> tuple[float, float]:
@@ -516,8 +557,9 @@ class Ros2Robot:
             del self.published[:500]
 
     def _wait_for_tick(self) -> None:
-        """Until ``0.9 dt`` after the previous tick; then until an odometry message no older
-        than ``0.1 dt`` is there, or ``1.25 dt`` has passed."""
+        """Until ``0.9 dt`` after the previous tick; then until an odometry message that
+        arrived within :data:`FRESH_S` is there (the tick locks onto the odometry stream),
+        or ``1.25 dt`` has passed."""
         dt = self._dt
         early = self._last_tick + 0.9 * dt
         late = self._last_tick + 1.25 * dt
@@ -530,7 +572,7 @@ class Ros2Robot:
             while True:
                 now = time.monotonic()
                 odom = self._odometry
-                if (odom is not None and now - odom.received <= 0.1 * dt) or now >= late:
+                if (odom is not None and now - odom.received <= FRESH_S) or now >= late:
                     break
                 self._fresh_odometry.wait(late - now)
         self._last_tick = time.monotonic()
@@ -543,6 +585,7 @@ class Ros2Robot:
             odom, people, task, kind = self._odometry, self._people, self._task, self._task_kind
         if odom is not None:
             self._state = odom.value
+            self._observed_odometry = odom.received
         state = self._state
         odom_age = math.inf if odom is None else now - odom.received
         if odom_age > s.odom_timeout_s:

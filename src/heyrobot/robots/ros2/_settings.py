@@ -99,6 +99,9 @@ class Ros2Settings:
     """If no ``step`` comes for this long, a watchdog publishes zero velocity [s]."""
     connect_timeout_s: float = 10.0
     """How long ``reset`` waits for the first odometry [s]."""
+    workspace_half_m: float = 100.0
+    """The robot works within this distance of the fixed frame's origin, along x and y [m]:
+    requested costs are checked to be defined over that square."""
     person_radius: float = 0.3
     """Radius of a tracked person's disc [m] (the people messages carry none)."""
     goal_tolerance_m: float = 0.25
@@ -131,6 +134,7 @@ class Ros2Settings:
             "command_timeout_s",
             "connect_timeout_s",
             "person_radius",
+            "workspace_half_m",
             "goal_tolerance_m",
             "obstacle_radius_m",
         )
@@ -191,6 +195,7 @@ _SCALARS = {
     "command_timeout_s": float,
     "connect_timeout_s": float,
     "person_radius": float,
+    "workspace_half_m": float,
     "goal_tolerance_m": float,
     "occupied_threshold": int,
     "unknown_is_obstacle": bool,
