@@ -26,7 +26,9 @@ PUBLIC_MODULES = {
     "heyrobot.mpc": 16,
     "heyrobot.navigator": 15,
     "heyrobot.perception": 2,
+    "heyrobot.recording": 4,
     "heyrobot.robots": 8,
+    "heyrobot.robots.ros2": 11,
     "heyrobot.robots.sim": 20,
     "heyrobot.robots.tracking": 14,
     "heyrobot.robots.turtlebot": 5,
@@ -97,7 +99,7 @@ def test_every_exported_name_is_documented() -> None:
 def test_the_surface_has_the_documented_size() -> None:
     sizes = {name: len(importlib.import_module(name).__all__) for name in PUBLIC_MODULES}
     assert sizes == PUBLIC_MODULES
-    assert sum(sizes.values()) == 279
+    assert sum(sizes.values()) == 295
 
 
 def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:
