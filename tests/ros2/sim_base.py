@@ -1,3 +1,6 @@
+# cyclonedds types its IDL annotations (array[float64, 36], sequence[str]) through a mypy
+# plugin of its own, which this repository does not load:
+# mypy: disable-error-code="type-arg,valid-type,arg-type"
 """A ROS 2 base for the end-to-end tests: heyrobot's simulator behind ROS 2 topics.
 
 Its own process and DDS participant, written with cyclonedds alone: the message types are

@@ -159,6 +159,7 @@ def test_heyrobot_ros2_drives_a_ros2_base_in_another_process(
         to_goal = _until(reached, 60)
         assert to_goal is not None, f"{status[-1][1]}\n{node_out.text()[-1500:]}"
         leg1 = base_out.states()
+        assert status[-1][1]["map_segments"] > 0  # the base's latched /map, turned into walls
         pose = status[-1][1]["pose"]
         assert math.hypot(pose[0] - 2.5, pose[1] - 5.5) <= 0.25 + 0.25  # tolerance + braking
         assert not any(s["collision"] for s in leg1)

@@ -93,7 +93,7 @@ def test_an_episode_reads_back_with_rosbags(run, tmp_path) -> None:
     store = get_typestore(Stores.ROS2_JAZZY)
     with AnyReader([path], default_typestore=store) as reader:
         kinds = {c.topic: c.msgtype for c in reader.connections}
-        qos = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
+        qos = {c.topic: getattr(c.ext, "offered_qos_profiles", []) for c in reader.connections}
         messages = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()]
     assert len(messages) == count
     assert kinds["/cmd_vel"] == "geometry_msgs/msg/Twist"

@@ -174,7 +174,9 @@ def test_a_path_is_the_task_and_an_empty_path_cancels_it(memory_base) -> None:
         writer.write(encode(m.Path(header=header("odom", 0), poses=poses)))
         obs = robot.step(Command.zero())
         assert robot.task_kind == "path"
-        np.testing.assert_allclose(obs.task.path, [[1, 0.5], [2, 1], [3, 1.5]])  # duplicate gone
+        np.testing.assert_allclose(
+            obs.task.path, np.array([[1, 0.5], [2, 1], [3, 1.5]])
+        )  # duplicate gone
         assert obs.task.goal == (3.0, 1.5)
         writer.write(encode(m.Path(header=header("odom", 0))))
         robot.step(Command.zero())
