@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from heyrobot.bench.sim import pursuit_command
+from heyrobot.cli._bench.sim import pursuit_command
 from heyrobot.robots.sim import SimRobot, encode_png, plot_top_view
 from heyrobot.scenarios import make, names
 

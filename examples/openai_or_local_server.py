@@ -9,7 +9,7 @@ import os
 import sys
 
 from heyrobot import Navigator, scenarios
-from heyrobot.llm import from_spec
+from heyrobot.llm_spec import from_spec
 
 
 def main() -> int:

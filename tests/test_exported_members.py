@@ -14,16 +14,19 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "heyrobot"
 
 PUBLIC_MODULES = {
     "heyrobot": 16,
-    "heyrobot.assistants": 24,
+    "heyrobot.assistants": 26,
+    "heyrobot.control": 10,
     "heyrobot.costs": 28,
     "heyrobot.dynamics": 2,
+    "heyrobot.episodes": 7,
     "heyrobot.errors": 21,
     "heyrobot.experiments": 26,
     "heyrobot.gym": 8,
     "heyrobot.images": 4,
-    "heyrobot.llm": 15,
+    "heyrobot.llm": 13,
+    "heyrobot.llm_spec": 2,
     "heyrobot.metrics": 16,
-    "heyrobot.mpc": 16,
+    "heyrobot.mpc": 18,
     "heyrobot.navigator": 15,
     "heyrobot.perception": 2,
     "heyrobot.robots": 8,
@@ -97,7 +100,7 @@ def test_every_exported_name_is_documented() -> None:
 def test_the_surface_has_the_documented_size() -> None:
     sizes = {name: len(importlib.import_module(name).__all__) for name in PUBLIC_MODULES}
     assert sizes == PUBLIC_MODULES
-    assert sum(sizes.values()) == 279
+    assert sum(sizes.values()) == 300
 
 
 def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:
@@ -106,7 +109,7 @@ def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:
 
     code = (
         "import heyrobot\n"
-        "print(type(heyrobot.llm.from_spec('stub')).__name__, heyrobot.mpc.MPCConfig.__name__)"
+        "print(type(heyrobot.llm_spec.from_spec('stub')).__name__, heyrobot.mpc.MPCConfig.__name__)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["StubClient", "MPCConfig"]

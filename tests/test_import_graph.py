@@ -35,16 +35,17 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 ROOT = SRC / "heyrobot"
 MAX_LINES = 800
 
-STUB = "heyrobot.llm.stub"
+STUB = "heyrobot.assistants.offline"
 STUB_ALLOWED = {
     "src/heyrobot/__init__.py",  # the top-level lazy export of the public name StubClient
-    "src/heyrobot/llm/__init__.py",  # the llm package's own lazy export of StubClient
-    "src/heyrobot/llm/_default.py",  # heyrobot.llm.offline_client(), the default offline model
+    "src/heyrobot/assistants/__init__.py",  # the assistants' own lazy export of StubClient
+    # heyrobot.assistants.offline_client(), the default offline model
+    "src/heyrobot/assistants/_offline_default.py",
 }
 """Production modules allowed to import the stub (besides the stub package itself)."""
 STUB_KNOWN_USERS: set[str] = set()
 """Production modules allowed to import the stub: none (a default offline client comes from
-``heyrobot.llm.offline_client()``)."""
+``heyrobot.assistants.offline_client()``)."""
 KNOWN_LONG_FILES: set[str] = set()
 """Source files over :data:`MAX_LINES` lines: none (split a file before it grows past it)."""
 KNOWN_CYCLES: set[frozenset[str]] = set()
@@ -137,8 +138,8 @@ def _targets(module: str, node: ast.Import | ast.ImportFrom) -> set[str]:
 
 
 def _read() -> tuple[list[Edge], list[Edge]]:
-    """The import edges, and the imports of the name ``StubClient`` from ``heyrobot.llm``
-    (as edges to the stub, since that name loads it)."""
+    """The import edges, and the imports of the name ``StubClient`` from
+    ``heyrobot.assistants`` (as edges to the stub, since that name loads it)."""
     edges: list[Edge] = []
     stub_names: list[Edge] = []
     for module, path in MODULES.items():
@@ -149,7 +150,7 @@ def _read() -> tuple[list[Edge], list[Edge]]:
                 edges.append(Edge(module, target, kind, rel, node.lineno))
             if (
                 isinstance(node, ast.ImportFrom)
-                and node.module == "heyrobot.llm"
+                and node.module in ("heyrobot", "heyrobot.assistants")
                 and any(a.name == "StubClient" for a in node.names)
             ):
                 stub_names.append(Edge(module, STUB, kind, rel, node.lineno))
@@ -214,8 +215,8 @@ def test_the_parser_sees_the_tree() -> None:
         for e in EDGES
     )
     assert any(
-        e.source == "heyrobot.llm.stub._answers"
-        and e.target == "heyrobot.assistants"
+        e.source == "heyrobot.assistants.offline._answers"
+        and e.target == "heyrobot.assistants._router"
         and e.kind == "runtime"
         for e in EDGES
     )
@@ -235,9 +236,57 @@ def test_production_code_does_not_import_the_stub() -> None:
 
 
 def test_the_router_is_part_of_the_assistants_not_the_stub() -> None:
-    # The stub builds on the assistants' router; the assistants never import the stub.
-    assert not [e for e in EDGES if _in(e.source, "heyrobot.assistants") and _in(e.target, STUB)]
-    assert any(_in(e.source, STUB) and e.target == "heyrobot.assistants" for e in EDGES)
+    # The stub builds on the assistants' router; the assistants never import the stub
+    # (but for the lazy export and offline_client(), which load it on first use).
+    assert not [
+        e
+        for e in EDGES
+        if _in(e.source, "heyrobot.assistants")
+        and not _in(e.source, STUB)
+        and e.path not in STUB_ALLOWED
+        and _in(e.target, STUB)
+    ]
+    assert any(_in(e.source, STUB) and e.target == "heyrobot.assistants._router" for e in EDGES)
+
+
+def test_the_llm_package_is_transport_only() -> None:
+    # heyrobot.llm knows messages, clients and prompts; nothing above it, not even lazily.
+    above = ("heyrobot.assistants", "heyrobot.costs", "heyrobot.mpc", "heyrobot.navigator")
+    wrong = [
+        f"{e.path}:{e.line} -> {e.target}"
+        for e in EDGES
+        if _in(e.source, "heyrobot.llm") and any(_in(e.target, p) for p in above)
+    ]
+    assert not wrong, wrong
+
+
+def _private_owner(module: str) -> str | None:
+    """The package that owns ``module`` when it is private (``heyrobot.mpc._safety`` ->
+    ``heyrobot.mpc``), or ``None`` for a public module."""
+    parts = module.split(".")
+    for i, part in enumerate(parts):
+        if part.startswith("_") and not part.startswith("__"):
+            return ".".join(parts[:i])
+    return None
+
+
+def test_no_package_imports_another_packages_private_module() -> None:
+    # A private module (a name starting with "_") is used only inside the package that owns
+    # it; other packages go through that package's public names. heyrobot's own top-level
+    # private helpers (heyrobot._validate, heyrobot._typing, ...) are shared by all.
+    wrong = sorted(
+        f"{e.path}:{e.line} imports {e.target}"
+        for e in EDGES
+        if (owner := _private_owner(e.target)) is not None and not _in(e.source, owner)
+    )
+    assert not wrong, "\n".join(wrong)
+
+
+def test_the_private_module_rule_sees_a_violation() -> None:
+    assert _private_owner("heyrobot.mpc._safety") == "heyrobot.mpc"
+    assert _private_owner("heyrobot._validate") == "heyrobot"
+    assert _private_owner("heyrobot.mpc") is None
+    assert not _in("heyrobot.control._faults", "heyrobot.mpc")
 
 
 def test_no_source_file_is_over_800_lines() -> None:
@@ -250,13 +299,13 @@ def test_no_source_file_is_over_800_lines() -> None:
     gone = KNOWN_LONG_FILES - set(long)
     assert not new, f"source files over {MAX_LINES} lines: {new}"
     assert not gone, f"no longer over {MAX_LINES} lines; remove from KNOWN_LONG_FILES: {gone}"
-    assert not any(p.startswith("src/heyrobot/llm/stub") for p in long)
+    assert not any(p.startswith("src/heyrobot/assistants/offline") for p in long)
 
 
 @pytest.mark.parametrize("packages", [("heyrobot.llm", "heyrobot.assistants")])
 def test_no_import_cycle_in_llm_and_assistants(packages: tuple[str, ...]) -> None:
     nodes = {m for m in MODULES if any(_in(m, p) for p in packages)}
-    assert "heyrobot.llm.stub._client" in nodes and "heyrobot.assistants._router" in nodes
+    assert "heyrobot.assistants.offline._client" in nodes and "heyrobot.assistants._router" in nodes
     assert _cycles(nodes) == set()
 
 
@@ -289,9 +338,9 @@ def test_the_cycle_finder_finds_a_cycle() -> None:
 
 
 def test_relative_imports_and_submodules_resolve() -> None:
-    source = "from . import _router\nfrom ..llm import stub"
+    source = "from . import _router\nfrom ..llm import _types"
     statements = [s for s in ast.parse(source).body if isinstance(s, ast.ImportFrom)]
     assert len(statements) == 2
     first, second = (_targets("heyrobot.assistants._pipeline", s) for s in statements)
     assert first == {"heyrobot.assistants._router"}  # its own package is no edge
-    assert second == {"heyrobot.llm", "heyrobot.llm.stub"}
+    assert second == {"heyrobot.llm", "heyrobot.llm._types"}

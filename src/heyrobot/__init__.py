@@ -26,8 +26,9 @@ from heyrobot.errors import CostSpecError, HeyRobotError
 
 if TYPE_CHECKING:
     from heyrobot import scenarios
+    from heyrobot.assistants import StubClient
     from heyrobot.costs import Behavior, CostSpec, ParamSpec, TermSpec
-    from heyrobot.llm import OpenAIClient, StubClient
+    from heyrobot.llm import OpenAIClient
     from heyrobot.mpc import MPCConfig, MPCSolver
     from heyrobot.navigator import Episode, Navigator, NavigatorConfig
     from heyrobot.robots.sim import SimRobot
@@ -60,7 +61,7 @@ _LAZY = {
     "ParamSpec": "heyrobot.costs",
     "TermSpec": "heyrobot.costs",
     "OpenAIClient": "heyrobot.llm",
-    "StubClient": "heyrobot.llm",
+    "StubClient": "heyrobot.assistants",
     "MPCConfig": "heyrobot.mpc",
     "MPCSolver": "heyrobot.mpc",
     "Episode": "heyrobot.navigator",
@@ -73,13 +74,16 @@ _LAZY = {
 _SUBPACKAGES = frozenset(
     {
         "assistants",
+        "control",
         "costs",
         "dynamics",
+        "episodes",
         "errors",
         "experiments",
         "gym",
         "images",
         "llm",
+        "llm_spec",
         "metrics",
         "mpc",
         "navigator",
@@ -90,7 +94,7 @@ _SUBPACKAGES = frozenset(
         "viz",
     }
 )
-"""Subpackages reachable as attributes (``heyrobot.llm.from_spec``) without importing them."""
+"""Subpackages reachable as attributes (``heyrobot.llm_spec.from_spec``) without importing them."""
 
 
 def __getattr__(name: str) -> Any:

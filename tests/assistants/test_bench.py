@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from heyrobot.bench import assistants as bench
+from heyrobot.cli._bench import assistants as bench
 
 
 def test_benchmark_routes_and_round_trips(

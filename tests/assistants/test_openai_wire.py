@@ -21,10 +21,10 @@ from heyrobot.assistants import (
     Pipeline,
     WeightAnswer,
 )
+from heyrobot.assistants.offline import StubClient
 from heyrobot.costs import Behavior
 from heyrobot.llm import Message
 from heyrobot.llm.openai import OpenAIClient
-from heyrobot.llm.stub import StubClient
 
 MODELS: dict[str, type[BaseModel]] = {
     m.__name__: m for m in (CapabilityAnswer, CostGenerationAnswer, CameraAnswer, WeightAnswer)

@@ -8,10 +8,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from heyrobot.assistants import Pipeline
+from heyrobot.assistants.offline import StubClient, interpret_query
 from heyrobot.costs import Behavior
 from heyrobot.errors import ReconfigurationError
 from heyrobot.llm import list_prompts, load_prompt
-from heyrobot.llm.stub import StubClient, interpret_query
 
 WORDS = (
     "go goal path follow human closest not don't too fast slow smooth 1.5m 80 cm 0.5 m/s "

@@ -9,10 +9,10 @@ from collections.abc import Sequence
 import pytest
 
 from heyrobot.assistants import Pipeline, Reconfiguration
+from heyrobot.assistants.offline import StubClient
 from heyrobot.costs import Behavior
 from heyrobot.llm import CallStats, Message
 from heyrobot.llm._types import T
-from heyrobot.llm.stub import StubClient
 
 # Every model call sleeps this long. Each upper time bound is the least time one more
 # sequential round trip would take: it proves the concurrency and leaves a loaded machine

@@ -11,9 +11,10 @@ import pytest
 from pydantic import BaseModel
 
 from heyrobot.assistants import CapabilityAnswer, WeightAnswer
+from heyrobot.assistants.offline import StubClient, analyse_image, decode_png, interpret_query
 from heyrobot.errors import ConfigError, LLMRefusal
-from heyrobot.llm import LLMClient, Message, from_spec
-from heyrobot.llm.stub import StubClient, analyse_image, decode_png, interpret_query
+from heyrobot.llm import LLMClient, Message
+from heyrobot.llm_spec import from_spec
 
 
 def context_message(context: dict[str, object]) -> Message:

@@ -12,8 +12,8 @@ from heyrobot.assistants import (
     Pipeline,
     WeightRetrievalAssistant,
 )
+from heyrobot.assistants.offline import StubClient
 from heyrobot.costs import Behavior, compile_cost
-from heyrobot.llm.stub import StubClient
 
 Ref = Callable[[str], Behavior]
 

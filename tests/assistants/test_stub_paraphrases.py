@@ -13,8 +13,8 @@ from collections.abc import Callable, Mapping
 import pytest
 
 from heyrobot.assistants import Pipeline
+from heyrobot.assistants.offline import StubClient
 from heyrobot.costs import Behavior
-from heyrobot.llm.stub import StubClient
 
 Expect = Mapping[str, object]
 

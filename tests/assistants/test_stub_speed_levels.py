@@ -3,9 +3,8 @@ is fast again, and "drive slowly" after "drive quickly" is slow."""
 
 from __future__ import annotations
 
-from heyrobot.assistants import Pipeline
+from heyrobot.assistants import Pipeline, StubClient
 from heyrobot.costs import Behavior
-from heyrobot.llm import StubClient
 
 
 def _v(behavior: Behavior) -> float:

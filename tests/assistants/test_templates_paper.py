@@ -13,12 +13,13 @@ from heyrobot.assistants import (
     CostGenerationAnswer,
     CostGenerationAssistant,
     Pipeline,
+    StubClient,
     offered_templates,
 )
 from heyrobot.costs import Behavior, ParamSpec, TermSpec, reference_spec
 from heyrobot.errors import AssistantError, ConfigError
 from heyrobot.experiments import battery, run_assistants
-from heyrobot.llm import ScriptedClient, StubClient
+from heyrobot.llm import ScriptedClient
 
 
 def _context(assistant: CostGenerationAssistant) -> dict[str, Any]:

@@ -20,10 +20,10 @@ from typing import Any
 
 import pytest
 
-import heyrobot.bench.assistants
-import heyrobot.bench.mpc
-import heyrobot.bench.sim
-import heyrobot.bench.tmpc
+import heyrobot.cli._bench.assistants
+import heyrobot.cli._bench.mpc
+import heyrobot.cli._bench.sim
+import heyrobot.cli._bench.tmpc
 import heyrobot.cli._cost
 import heyrobot.cli._demo
 import heyrobot.experiments
@@ -46,10 +46,10 @@ def no_work(monkeypatch: pytest.MonkeyPatch) -> None:
     for module, name in (
         (heyrobot.cli._demo, "_make_navigator"),
         (heyrobot.cli._demo, "_demo_kobuki"),
-        (heyrobot.bench.mpc, "run_benchmark"),
-        (heyrobot.bench.tmpc, "run_benchmark"),
-        (heyrobot.bench.sim, "measure"),
-        (heyrobot.bench.assistants, "run_benchmark"),
+        (heyrobot.cli._bench.mpc, "run_benchmark"),
+        (heyrobot.cli._bench.tmpc, "run_benchmark"),
+        (heyrobot.cli._bench.sim, "measure"),
+        (heyrobot.cli._bench.assistants, "run_benchmark"),
         (heyrobot.experiments, "run_navigation"),
         (heyrobot.experiments, "run_tasks"),
         (heyrobot.experiments, "run_assistants"),

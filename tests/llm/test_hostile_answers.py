@@ -19,8 +19,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydantic import BaseModel, field_validator
 
+from heyrobot.assistants import StubClient
 from heyrobot.errors import HeyRobotError, LLMError, LLMInvalidResponse
-from heyrobot.llm import Message, ScriptedClient, StubClient, _schema, parse_answer
+from heyrobot.llm import Message, ScriptedClient, _schema, parse_answer
 
 # Read with defaults, so that the module also imports on code that predates the limits.
 MAX_ANSWER_CHARS: int = getattr(_schema, "MAX_ANSWER_CHARS", 64 * 1024)

@@ -12,7 +12,8 @@ from typing import Literal
 import pytest
 from pydantic import BaseModel
 
-from heyrobot.llm import Message, from_spec
+from heyrobot.llm import Message
+from heyrobot.llm_spec import from_spec
 
 SPEC = os.environ.get("HEYROBOT_TEST_LLM", "")
 

@@ -23,7 +23,8 @@ from heyrobot.errors import (
     LLMRefusal,
     LLMTimeout,
 )
-from heyrobot.llm import Message, OpenAIClient, from_spec
+from heyrobot.llm import Message, OpenAIClient
+from heyrobot.llm_spec import from_spec
 
 ChatAnswer = Callable[..., dict[str, Any]]
 USER = [Message(role="user", text="follow the closest human")]

@@ -17,7 +17,7 @@ import pytest
 
 _ISOLATED = """
 import json, sys, time
-from heyrobot.llm.stub import interpret_query
+from heyrobot.assistants.offline import interpret_query
 
 results = []
 for query in json.load(sys.stdin):

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from heyrobot.errors import ConfigError
-from heyrobot.llm import Message, OpenAIClient, from_spec, image_mime_type
+from heyrobot.llm import Message, OpenAIClient, image_mime_type
+from heyrobot.llm_spec import from_spec
 
 
 def test_image_mime_types_are_sniffed(png: bytes, jpeg: bytes) -> None:
@@ -82,7 +83,7 @@ def test_spec_options_reach_the_client() -> None:
 
 
 def test_spec_stub_builds_the_offline_client() -> None:
-    from heyrobot.llm.stub import StubClient
+    from heyrobot.assistants.offline import StubClient
 
     assert isinstance(from_spec("stub"), StubClient)
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from heyrobot.bench import mpc as bench
+from heyrobot.cli._bench import mpc as bench
 
 
 def test_scenario_is_deterministic_and_mixes_head_on_and_crossing() -> None:

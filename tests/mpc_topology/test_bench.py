@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from heyrobot.bench import tmpc
+from heyrobot.cli._bench import tmpc
 
 
 def test_bench_tmpc_writes_the_table_and_json(

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pytest
 
-from heyrobot.bench.tmpc import headon_episode
+from heyrobot.cli._bench.tmpc import headon_episode
 from heyrobot.costs import Behavior, reference_spec
 from heyrobot.errors import ConfigError, SolverError
 from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver, TopologySettings

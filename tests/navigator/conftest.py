@@ -9,9 +9,9 @@ from typing import Any
 
 import pytest
 
+from heyrobot.assistants.offline import StubClient
 from heyrobot.errors import LLMConnectionError
 from heyrobot.llm import CallStats, Message
-from heyrobot.llm.stub import StubClient
 
 
 class DelayedClient:

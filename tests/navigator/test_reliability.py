@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from heyrobot import scenarios
+from heyrobot.assistants.offline import StubClient
 from heyrobot.errors import ConfigError, ReconfigurationError, RobotError
 from heyrobot.llm import CallStats, Message
-from heyrobot.llm.stub import StubClient
 from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
 from heyrobot.robots import Command, HumanState, Observation, RobotState
 

@@ -12,7 +12,7 @@ import pytest
 
 _SCRIPT = """
 import json, sys
-from heyrobot.bench.loop import _phase, hostile_answer_server
+from heyrobot.cli._bench.loop import _phase, hostile_answer_server
 phase, planner, seconds = sys.argv[1], sys.argv[2], float(sys.argv[3])
 with hostile_answer_server() as url:
     result = _phase(phase, planner=planner, seconds=seconds, seed=1, base_url=url)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from heyrobot.bench import safety
+from heyrobot.cli._bench import safety
 
 
 def test_bench_safety_writes_the_keys(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

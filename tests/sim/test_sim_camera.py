@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from heyrobot.bench import sim as bench_sim
+from heyrobot.cli._bench import sim as bench_sim
 from heyrobot.errors import ConfigError
 from heyrobot.robots import Command
 from heyrobot.robots.sim import CameraConfig, encode_png, plot_top_view

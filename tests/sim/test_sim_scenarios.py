@@ -101,7 +101,8 @@ def test_register_a_custom_scenario() -> None:
 
 def test_importing_the_simulator_does_not_import_matplotlib() -> None:
     code = (
-        "import sys, heyrobot.scenarios, heyrobot.metrics, heyrobot.testing, heyrobot.bench.sim;"
+        "import sys, heyrobot.scenarios, heyrobot.metrics, heyrobot.testing;"
+        "import heyrobot.cli._bench.sim;"
         "print('matplotlib' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -13,10 +13,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from heyrobot.episodes import _records as records
+from heyrobot.episodes._records import QueryOutcome, saved_metrics
 from heyrobot.errors import ConfigError
 from heyrobot.navigator import Episode, QueryRecord, TickRecord
-from heyrobot.navigator import _records as records
-from heyrobot.navigator._records import QueryOutcome, saved_metrics
 from heyrobot.robots import Command, RobotState
 
 DATA = Path(__file__).parent / "data"

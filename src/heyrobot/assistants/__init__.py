@@ -9,11 +9,17 @@
 - :func:`guess_route` is the cheap local router the pipeline speculates with: the route a
   query probably takes, from :func:`interpret_query` (a small rule-based reading of the
   request, :class:`QueryFeatures`) and the roles of the current cost's terms, with no
-  language model. The offline stub backend answers with the same rules.
+  language model. The offline model (:mod:`heyrobot.assistants.offline`, the ``"stub"``
+  backend; :func:`offline_client`) answers with the same rules.
 
 Each assistant owns its prompt (``prompts/<name>.md``), its response model and its
 validation; invalid answers are retried with the problem fed back to the model.
 """
+
+from __future__ import annotations
+
+import typing
+from typing import Any
 
 from heyrobot.assistants._base import DEFAULT_MAX_RETRIES as DEFAULT_MAX_RETRIES
 from heyrobot.assistants._base import AnswerRejected as AnswerRejected
@@ -37,6 +43,7 @@ from heyrobot.assistants._models import (
     Route,
     WeightAnswer,
 )
+from heyrobot.assistants._offline_default import offline_client
 from heyrobot.assistants._pipeline import (
     MAX_QUERY_CHARS,
     Pipeline,
@@ -51,6 +58,9 @@ from heyrobot.assistants._weight_retrieval import (
     WeightRetrievalAssistant,
 )
 from heyrobot.assistants._weight_retrieval import apply_weights as apply_weights
+
+if typing.TYPE_CHECKING:  # loaded lazily, by __getattr__ below
+    from heyrobot.assistants.offline import StubClient
 
 __all__ = [
     "MAX_QUERY_CHARS",
@@ -70,11 +80,23 @@ __all__ = [
     "RetrievedWeights",
     "Route",
     "RouteGuess",
+    "StubClient",
     "TemplateSet",
     "WeightAnswer",
     "WeightRetrievalAssistant",
     "guess_route",
     "interpret_query",
+    "offline_client",
     "route_query",
     "summarize_change",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    # The offline model is loaded on first use (it is built on the modules above).
+    if name == "StubClient":
+        from heyrobot.assistants.offline import StubClient
+
+        globals()["StubClient"] = StubClient
+        return StubClient
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

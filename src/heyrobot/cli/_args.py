@@ -193,14 +193,14 @@ def workers(text: str) -> int:
 
 
 def llm_spec(text: str) -> str:
-    """An argparse type: a language-model spec that :func:`heyrobot.llm.from_spec` accepts.
+    """An argparse type: a language-model spec that :func:`heyrobot.llm_spec.from_spec` accepts.
 
     The client is built (no request is sent) and closed again, so a typo in the model or the
     base URL is reported before the run.
     """
     if len(text) > _MAX_TEXT_CHARS:
         _fail(f"the LLM spec has {len(text)} characters; expected e.g. 'openai:gpt-4o-mini'")
-    from heyrobot.llm import from_spec
+    from heyrobot.llm_spec import from_spec
 
     try:
         client = from_spec(text)

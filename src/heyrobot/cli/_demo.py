@@ -411,7 +411,7 @@ def _median(values: Any) -> float:
 
 def _demo_kobuki(args: argparse.Namespace, plan: list[tuple[Request, float]]) -> int:
     """Drive the Turtlebot driver against an emulated Kobuki base, in real time."""
-    from heyrobot.llm import from_spec
+    from heyrobot.llm_spec import from_spec
     from heyrobot.mpc import MPCConfig
     from heyrobot.navigator import Navigator, NavigatorConfig
     from heyrobot.robots import HumanState, TaskContext

@@ -65,7 +65,7 @@ def open_llm(args: argparse.Namespace, *, check: bool = True) -> Any:
         HeyRobotError: One line saying what is wrong (missing key, refused connection,
             refused key, a model the server does not serve).
     """
-    from heyrobot.llm import from_spec
+    from heyrobot.llm_spec import from_spec
 
     spec = args.llm.strip()
     if spec == "stub":

@@ -39,6 +39,7 @@ from heyrobot.costs._spec import (
     parse_source,
 )
 from heyrobot.costs._spec import TemplateName as TemplateName
+from heyrobot.costs._symbols import FOLLOWED_NAMES as FOLLOWED_NAMES
 from heyrobot.costs._symbols import INPUT_NAMES as INPUT_NAMES
 from heyrobot.costs._symbols import STATE_NAMES as STATE_NAMES
 from heyrobot.costs._symbols import (

@@ -742,7 +742,7 @@ def run_assistants(
     Args:
         cases: The cases (default: the whole :func:`battery`).
         trials: Trials per case.
-        llm: Language-model spec for :func:`heyrobot.llm.from_spec`, or a client.
+        llm: Language-model spec for :func:`heyrobot.llm_spec.from_spec`, or a client.
         progress: Updated after every trial.
         templates: Templates offered to cost generation: ``"full"`` (the library) or
             ``"paper"`` (the paper's base terms; G3-G6 must then be written as expressions).
@@ -750,7 +750,7 @@ def run_assistants(
     Raises:
         ConfigError: For a bad ``trials``, ``llm`` or ``templates``.
     """
-    from heyrobot.llm import from_spec
+    from heyrobot.llm_spec import from_spec
 
     if not is_int(trials) or trials < 1:
         raise ConfigError(f"trials must be a positive integer, got {trials!r}")

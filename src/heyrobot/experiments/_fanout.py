@@ -89,7 +89,7 @@ class EpisodeJob:
     max_time: float = 60.0
     """Robot-time limit of the episode [s] (the episode also ends when the task is done)."""
     llm: str = "stub"
-    """Language-model spec for :func:`heyrobot.llm.from_spec`."""
+    """Language-model spec for :func:`heyrobot.llm_spec.from_spec`."""
     trajectory: bool = False
     """Also return the robot's states and the people's positions per tick."""
     mpc: MPCConfig | None = None
@@ -280,7 +280,7 @@ def run_episode(job: EpisodeJob) -> EpisodeResult:
     from heyrobot import scenarios
     from heyrobot.assistants import Pipeline
     from heyrobot.costs import CostLimits
-    from heyrobot.llm import from_spec
+    from heyrobot.llm_spec import from_spec
     from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
 
     started = time.perf_counter()

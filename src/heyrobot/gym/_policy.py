@@ -9,11 +9,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from heyrobot.control import TickPlanner, initial_behavior, observation_faults, scene_limits
 from heyrobot.errors import ConfigError
 from heyrobot.gym._env import HeyRobotEnv
-from heyrobot.navigator._faults import observation_faults
-from heyrobot.navigator._setup import initial_behavior, scene_limits
-from heyrobot.navigator._tick import TickPlanner
 from heyrobot.robots import Observation, robot_metadata
 
 if TYPE_CHECKING:
@@ -38,7 +36,7 @@ class MPCPolicy:
     :attr:`HeyRobotEnv.observation` (``env.unwrapped.observation``).
 
     :meth:`ask` changes the behaviour with a request in plain words through the assistants
-    (:class:`~heyrobot.assistants.Pipeline`; the offline :class:`~heyrobot.llm.StubClient`
+    (:class:`~heyrobot.assistants.Pipeline`; the offline :class:`~heyrobot.assistants.StubClient`
     by default). It runs synchronously: the new behaviour is used from the next action.
 
     Actions are in the environment's own units (``a`` [m/s^2], ``omega`` [rad/s]): step the
@@ -235,8 +233,7 @@ class MPCPolicy:
 
     def _assistants(self) -> Pipeline:
         if self._pipeline is None:
-            from heyrobot.assistants import Pipeline
-            from heyrobot.llm import offline_client
+            from heyrobot.assistants import Pipeline, offline_client
 
             self._pipeline = Pipeline(
                 self._llm if self._llm is not None else offline_client(),

@@ -12,6 +12,7 @@ from heyrobot.mpc._path import Polyline
 from heyrobot.mpc._plan import Plan, PlanStatus
 from heyrobot.mpc._planner import GuidedWarmStart, Planner, WarmStart
 from heyrobot.mpc._ranking import CandidateResult, TopologyChoice
+from heyrobot.mpc._safety import brake_inputs, rollout
 from heyrobot.mpc._solver import MPCSolver
 from heyrobot.mpc.corridor import safe_flight_corridor
 from heyrobot.mpc.topology import TopologyPlanner, make_planner
@@ -31,6 +32,8 @@ __all__ = [
     "TopologyPlanner",
     "TopologySettings",
     "WarmStart",
+    "brake_inputs",
     "make_planner",
+    "rollout",
     "safe_flight_corridor",
 ]

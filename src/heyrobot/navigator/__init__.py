@@ -1,5 +1,6 @@
 """The navigator: the facade that ties robot, MPC and assistants together."""
 
+from heyrobot.episodes import Episode, QueryRecord, QueryStatus, TickRecord
 from heyrobot.navigator._config import (
     Clock,
     FixedLatency,
@@ -10,7 +11,6 @@ from heyrobot.navigator._config import (
 )
 from heyrobot.navigator._navigator import Navigator
 from heyrobot.navigator._recorder import QueryEvent, Recorder, SceneInfo, TickFrame
-from heyrobot.navigator._records import Episode, QueryRecord, QueryStatus, TickRecord
 
 __all__ = [
     "Clock",

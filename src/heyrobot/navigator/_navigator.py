@@ -16,20 +16,20 @@ import numpy as np
 
 from heyrobot._switch import Priority
 from heyrobot._validate import is_int, is_number
-from heyrobot.costs import Behavior, CostLimits, CostSpec, WeightedCost
-from heyrobot.errors import ConfigError, RobotError
-from heyrobot.navigator._blend import Blend
-from heyrobot.navigator._config import NavigatorConfig
-from heyrobot.navigator._faults import (
-    human_arrays,
-    initial_time,
+from heyrobot.control import (
+    Blend,
+    TickPlanner,
+    initial_behavior,
     observation_faults,
-    robot_call,
+    scene_limits,
+    task_flag,
 )
+from heyrobot.costs import Behavior, CostLimits, CostSpec, WeightedCost
+from heyrobot.episodes import Episode, QueryRecord, TickRecord
+from heyrobot.errors import ConfigError, RobotError
+from heyrobot.navigator._calls import human_arrays, initial_time, robot_call
+from heyrobot.navigator._config import NavigatorConfig
 from heyrobot.navigator._recorder import QueryEvent, Recorder, SceneInfo, TickFrame
-from heyrobot.navigator._records import Episode, QueryRecord, TickRecord
-from heyrobot.navigator._setup import initial_behavior, scene_limits, task_flag
-from heyrobot.navigator._tick import TickPlanner
 from heyrobot.navigator._worker import Pending, ReconfigurationQueue, close_planner
 from heyrobot.perception import ConstantVelocityPredictor, HumanPredictor
 from heyrobot.robots import Observation, RobotInterface, robot_metadata
@@ -65,7 +65,7 @@ class Navigator:
 
     Args:
         robot: The robot to drive (it is reset here and closed by :meth:`close`).
-        llm: The language model; ``None`` uses the offline :class:`~heyrobot.llm.StubClient`.
+        llm: The language model; ``None`` uses the offline :class:`~heyrobot.assistants.StubClient`.
         mpc: The MPC configuration; by default :class:`~heyrobot.mpc.MPCConfig` with the
             robot's actuator limits when the robot exposes them.
         config: How the loops run (clock, latency model, blending).
@@ -96,8 +96,7 @@ class Navigator:
         prompt_dir: str | None = None,
         recorder: Recorder | None = None,
     ) -> None:
-        from heyrobot.assistants import Pipeline
-        from heyrobot.llm import offline_client
+        from heyrobot.assistants import Pipeline, offline_client
         from heyrobot.mpc import MPCConfig, make_planner
 
         if not isinstance(robot, RobotInterface):

@@ -21,8 +21,8 @@ from heyrobot._typing import FloatArray
 
 if TYPE_CHECKING:
     from heyrobot.costs import WeightedCost
+    from heyrobot.episodes import QueryRecord, TickRecord
     from heyrobot.mpc import MPCContext, Plan, TopologyChoice
-    from heyrobot.navigator._records import QueryRecord, TickRecord
     from heyrobot.robots import Observation
 
 __all__ = ["QueryEvent", "Recorder", "SceneInfo", "TickFrame"]

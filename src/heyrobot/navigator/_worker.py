@@ -31,10 +31,10 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from heyrobot._switch import Priority, lowered
 from heyrobot.costs import Behavior, CostLimits, CostSpec
+from heyrobot.episodes import QueryRecord
 from heyrobot.errors import ConfigError, HeyRobotError, ReconfigurationError
 from heyrobot.navigator._config import NavigatorConfig
 from heyrobot.navigator._recorder import QueryEvent
-from heyrobot.navigator._records import QueryRecord
 
 if TYPE_CHECKING:
     from heyrobot.assistants import Pipeline, Reconfiguration

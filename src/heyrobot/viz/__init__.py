@@ -18,7 +18,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from heyrobot.navigator._records import saved_metrics
+    from heyrobot.episodes import saved_metrics
     from heyrobot.viz._animate import animate_episode
     from heyrobot.viz._bench import RecorderBench, bench_recorder
     from heyrobot.viz._replay import replay
@@ -43,7 +43,7 @@ _LAZY = {
     "animate_episode": "heyrobot.viz._animate",
     "bench_recorder": "heyrobot.viz._bench",
     "RecorderBench": "heyrobot.viz._bench",
-    "saved_metrics": "heyrobot.navigator._records",
+    "saved_metrics": "heyrobot.episodes",
 }
 
 

@@ -18,8 +18,7 @@ import numpy as np
 from heyrobot.errors import ConfigError
 
 if TYPE_CHECKING:
-    from heyrobot.navigator import QueryRecord, SceneInfo, TickFrame
-    from heyrobot.navigator._recorder import QueryEvent
+    from heyrobot.navigator import QueryEvent, QueryRecord, SceneInfo, TickFrame
 
 __all__ = ["RecorderBench", "bench_recorder"]
 

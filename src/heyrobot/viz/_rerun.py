@@ -51,8 +51,7 @@ from heyrobot.viz._rerun_entities import person_color as person_color
 from heyrobot.viz._rerun_layout import _blueprint as _blueprint
 
 if TYPE_CHECKING:
-    from heyrobot.navigator import Episode, QueryRecord, SceneInfo, TickFrame
-    from heyrobot.navigator._recorder import QueryEvent
+    from heyrobot.navigator import Episode, QueryEvent, QueryRecord, SceneInfo, TickFrame
 
 __all__ = ["RerunRecorder", "make_recorder", "require_rerun"]
 

@@ -28,8 +28,7 @@ import casadi as ca
 import numpy as np
 
 from heyrobot._typing import FloatArray
-from heyrobot.costs import CompiledCost, compile_cost
-from heyrobot.costs._symbols import FOLLOWED_NAMES
+from heyrobot.costs import FOLLOWED_NAMES, CompiledCost, compile_cost
 from heyrobot.errors import CostSpecError
 from heyrobot.mpc import Polyline
 

@@ -25,8 +25,8 @@ Its reading of a request is the project's local one,
 from __future__ import annotations
 
 from heyrobot.assistants import QueryFeatures, guess_route, interpret_query
-from heyrobot.llm.stub._client import StubClient
-from heyrobot.llm.stub._scene import SceneStats, analyse_image, decode_png, describe_scene
+from heyrobot.assistants.offline._client import StubClient
+from heyrobot.assistants.offline._scene import SceneStats, analyse_image, decode_png, describe_scene
 
 Features = QueryFeatures
 """The features a query expresses (:class:`heyrobot.assistants.QueryFeatures`)."""

@@ -6,14 +6,20 @@ import json
 import re
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
 
+from heyrobot.assistants.offline._answers import (
+    answer_capability,
+    answer_cost_generation,
+    answer_weights,
+)
+from heyrobot.assistants.offline._scene import answer_camera
 from heyrobot.errors import ConfigError, HeyRobotError, LLMError, LLMInvalidResponse, LLMRefusal
-from heyrobot.llm._types import CallLog, CallStats, Message, T
-from heyrobot.llm.stub._answers import answer_capability, answer_cost_generation, answer_weights
-from heyrobot.llm.stub._scene import answer_camera
+from heyrobot.llm import CallLog, CallStats, Message
+
+T = TypeVar("T", bound=BaseModel)
 
 __all__ = ["StubClient"]
 
@@ -31,7 +37,7 @@ class StubClient:
         ConfigError: If ``delay_s`` is negative.
 
     Example:
-        >>> from heyrobot.llm.stub import interpret_query
+        >>> from heyrobot.assistants.offline import interpret_query
         >>> interpret_query("Don't go so fast.").speed < 0
         True
     """

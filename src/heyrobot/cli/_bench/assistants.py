@@ -18,14 +18,16 @@ import sys
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from typing import TypeVar
 
 import numpy as np
+from pydantic import BaseModel
 
 from heyrobot.assistants import Pipeline, Route
 from heyrobot.costs import Behavior
 from heyrobot.errors import ConfigError
-from heyrobot.llm import CallStats, LLMClient, Message, from_spec
-from heyrobot.llm._types import T
+from heyrobot.llm import CallStats, LLMClient, Message
+from heyrobot.llm_spec import from_spec
 
 __all__ = [
     "QUERIES",
@@ -35,6 +37,8 @@ __all__ = [
     "run",
     "run_benchmark",
 ]
+
+T = TypeVar("T", bound=BaseModel)
 
 QUERIES: dict[Route, tuple[str, ...]] = {
     "update": (

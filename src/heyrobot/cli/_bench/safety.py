@@ -128,7 +128,7 @@ def run_cell(cell: SafetyCell) -> dict[str, Any]:
         ConfigError: For an unknown scenario, behaviour or planner.
     """
     from heyrobot import scenarios
-    from heyrobot.llm import offline_client
+    from heyrobot.assistants import offline_client
     from heyrobot.mpc import MPCConfig
     from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
 

@@ -1,50 +1,19 @@
-"""Observation checks, and the braking plan the navigator sends when it cannot trust one."""
+"""Observation checks, and the braking plan sent instead of a plan when one cannot be trusted."""
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from heyrobot._typing import FloatArray
-from heyrobot._validate import is_number
-from heyrobot.errors import HeyRobotError, RobotError
 from heyrobot.robots import Command, Observation
 
 if TYPE_CHECKING:
     from heyrobot.mpc import MPCConfig, Plan
 
-__all__ = ["brake_plan", "human_arrays", "initial_time", "observation_faults", "robot_call"]
-
-_R = TypeVar("_R")
-
-
-def robot_call(what: str, call: Callable[..., _R], *args: Any, **kwargs: Any) -> _R:
-    """Call a robot backend; anything but a HeyRobotError is wrapped in RobotError."""
-    try:
-        return call(*args, **kwargs)
-    except HeyRobotError:
-        raise
-    except Exception as exc:
-        raise RobotError(f"the robot's {what}() failed: {type(exc).__name__}: {exc}") from exc
-
-
-def initial_time(obs: Observation) -> float:
-    t = getattr(obs, "time", math.nan)
-    if is_number(t) and math.isfinite(t):
-        return float(t)
-    return 0.0
-
-
-def human_arrays(obs: Observation) -> tuple[FloatArray, FloatArray]:
-    if not obs.humans:
-        return np.zeros((0, 2)), np.zeros(0)
-    humans = np.array([(h.x, h.y) for h in obs.humans], dtype=float)
-    radii = np.array([h.radius for h in obs.humans], dtype=float)
-    return humans, radii
+__all__ = ["brake_plan", "observation_faults"]
 
 
 def observation_faults(obs: Observation) -> list[str]:
@@ -76,8 +45,7 @@ def observation_faults(obs: Observation) -> list[str]:
 def brake_plan(cfg: MPCConfig, obs: Observation, faults: tuple[str, ...]) -> Plan:
     """A straight stop at maximum deceleration, without the solver."""
     from heyrobot.dynamics import UnicycleModel
-    from heyrobot.mpc import Plan
-    from heyrobot.mpc._safety import brake_inputs, rollout
+    from heyrobot.mpc import Plan, brake_inputs, rollout
 
     start = time.perf_counter()
     model = UnicycleModel(limits=cfg.limits)

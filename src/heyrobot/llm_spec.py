@@ -1,11 +1,18 @@
-"""Backend spec strings: one line of configuration that names a language-model client."""
+"""A language model named by a spec string: one line of configuration (``--llm``,
+``HEYROBOT_LLM``, an experiment's job) that names a client.
+
+It sits above both the transport layer (:mod:`heyrobot.llm`) and the assistants, whose
+offline model (:mod:`heyrobot.assistants.offline`) is the ``"stub"`` backend. To add a
+backend, write its client (an :class:`~heyrobot.llm.LLMClient`) and give its scheme a branch
+in :func:`from_spec` (see ``docs/extending.md``).
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
 from heyrobot.errors import ConfigError
-from heyrobot.llm._types import LLMClient
+from heyrobot.llm import LLMClient
 
 __all__ = ["SPEC_FORMS", "from_spec"]
 
@@ -32,7 +39,7 @@ def from_spec(spec: str, **options: Any) -> LLMClient:
 
     Forms:
 
-    * ``"stub"``: the offline, deterministic :class:`~heyrobot.llm.stub.StubClient`.
+    * ``"stub"``: the offline, deterministic :class:`~heyrobot.assistants.offline.StubClient`.
     * ``"openai:MODEL"``: :class:`~heyrobot.llm.OpenAIClient` for ``MODEL``; the base URL comes
       from ``OPENAI_BASE_URL`` or defaults to OpenAI's public endpoint.
     * ``"openai:MODEL@BASE_URL"``: the same against any OpenAI-compatible server, e.g.
@@ -63,7 +70,7 @@ def from_spec(spec: str, **options: Any) -> LLMClient:
             raise ConfigError(
                 f"the 'stub' backend takes no options, got {', '.join(sorted(options))}"
             )
-        from heyrobot.llm._default import offline_client
+        from heyrobot.assistants import offline_client
 
         return offline_client()
     backend, sep, rest = text.partition(":")

@@ -17,8 +17,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from heyrobot._typing import FloatArray
+from heyrobot.control._faults import brake_plan
 from heyrobot.costs import Behavior, BlendedCost, WeightedCost
-from heyrobot.navigator._faults import brake_plan
 from heyrobot.robots import Observation
 
 if TYPE_CHECKING:

@@ -18,7 +18,7 @@ clock, the offline default model, no queries): per tick it predicts the people a
 velocity, builds the safe flight corridor around the previous plan with the wall clearance
 of the MPC configuration, solves and applies the first command. The head-on worlds are not
 robots; their loop plans each tick with the Navigator's own
-:class:`~heyrobot.navigator._tick.TickPlanner` (the same predictions, corridor and path
+:class:`~heyrobot.control.TickPlanner` (the same predictions, corridor and path
 window) and moves the robot with the unicycle model. Reported per
 planner and scenario: success rate (task reached within the time limit), collisions (contact
 events), mean duration [s], minimum disc-to-disc distance to a person [m], and the per-step
@@ -150,7 +150,7 @@ def headon_episode(
 ) -> EpisodeFigures:
     """One closed-loop episode of a head-on scenario (see :data:`HEADON`).
 
-    Each tick is planned by a :class:`~heyrobot.navigator._tick.TickPlanner`, as the
+    Each tick is planned by a :class:`~heyrobot.control.TickPlanner`, as the
     Navigator plans: constant-velocity predictions, the safe flight corridor (with
     ``config.wall_clearance``) around the previous plan, the path.
 
@@ -166,8 +166,8 @@ def headon_episode(
     Returns:
         The figures; ``success`` means the robot got to 1 m before the path's end.
     """
+    from heyrobot.control import TickPlanner
     from heyrobot.dynamics import UnicycleModel
-    from heyrobot.navigator._tick import TickPlanner
     from heyrobot.perception import ConstantVelocityPredictor
 
     world = HeadOnGroupWorld(**HEADON[scenario])  # type: ignore[arg-type]
@@ -300,7 +300,7 @@ def _episode_navigator(
     the T-MPC's ``settings`` (``--guided``, the one-thread rows) in its config."""
     from dataclasses import replace
 
-    from heyrobot.llm import offline_client
+    from heyrobot.assistants import offline_client
     from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
     from heyrobot.scenarios import make
 

@@ -45,9 +45,9 @@ _REBUILD_QUERIES = (
 
 def worst_answer_text() -> str:
     """The worst answer text for the parser: a fence and spaces, up to the size limit."""
-    from heyrobot.llm import _schema
+    from heyrobot.llm import MAX_ANSWER_CHARS
 
-    limit = int(getattr(_schema, "MAX_ANSWER_CHARS", 64 * 1024))
+    limit = int(MAX_ANSWER_CHARS)
     return "```" + " " * (limit - 3)
 
 

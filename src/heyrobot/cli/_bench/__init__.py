@@ -1,4 +1,8 @@
-"""``heyrobot bench ...``: benchmarks that print numbers (and optionally write JSON)."""
+"""``heyrobot bench ...``: benchmarks that print numbers (and optionally write JSON).
+
+Each module here is one benchmark with ``add_arguments`` and ``run``; :func:`register` adds
+them to the command line. They are commands, not library API.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +14,7 @@ from heyrobot.cli._args import float_in, usage_errors
 
 def register(commands: Any) -> None:
     """Add the ``bench`` subcommand and its benchmarks."""
-    from heyrobot.bench import assistants, loop, mpc, safety, sim, tmpc
+    from heyrobot.cli._bench import assistants, loop, mpc, safety, sim, tmpc
 
     parser: argparse.ArgumentParser = commands.add_parser(
         "bench", help="run a benchmark on this machine and print the figures"

@@ -1,1 +1,0 @@
-"""Benchmarks behind ``heyrobot bench``: each module offers ``add_arguments`` and ``run``."""

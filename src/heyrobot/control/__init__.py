@@ -1,0 +1,30 @@
+"""The per-tick control code the :class:`~heyrobot.navigator.Navigator` and the gym
+``MPCPolicy`` both sit on.
+
+- :class:`TickPlanner`: one tick's planning (the followed person, a distance request the
+  scene cannot meet, predictions, the safe flight corridor, the planner call, or a brake on a
+  faulty observation);
+- :func:`observation_faults` and :func:`brake_plan`: what makes an observation untrustworthy
+  and the stop sent instead of a plan;
+- :class:`Blend`: a change of weights or parameters spread over time;
+- :func:`initial_behavior` and :func:`scene_limits`: the starting behaviour of a task and the
+  workspace costs are checked over.
+"""
+
+from heyrobot.control._blend import Blend
+from heyrobot.control._faults import brake_plan, observation_faults
+from heyrobot.control._setup import WORKSPACE_MARGIN_M, initial_behavior, scene_limits, task_flag
+from heyrobot.control._tick import DistanceKeeper, TickPlan, TickPlanner
+
+__all__ = [
+    "WORKSPACE_MARGIN_M",
+    "Blend",
+    "DistanceKeeper",
+    "TickPlan",
+    "TickPlanner",
+    "brake_plan",
+    "initial_behavior",
+    "observation_faults",
+    "scene_limits",
+    "task_flag",
+]
