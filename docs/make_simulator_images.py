@@ -29,7 +29,7 @@ def run(robot: SimRobot, seconds: float) -> tuple[np.ndarray, dict[int, np.ndarr
     for _ in range(round(seconds / robot.dt)):
         for person in obs.humans:
             trails.setdefault(person.id, []).append((person.x, person.y))
-        obs = robot.step(pursuit_command(obs))
+        obs = robot.step(pursuit_command(obs, robot.scene.task))
         robot_trail.append((obs.robot.x, obs.robot.y))
     return np.array(robot_trail), {k: np.array(v) for k, v in trails.items()}
 
@@ -58,12 +58,12 @@ def main(out: Path) -> None:
     crowded = make("corridor", seed=0, humans=16)
     crowded.reset()
     for _ in range(20):
-        crowded.step(pursuit_command(crowded.observe(), speed=0.5))
+        crowded.step(pursuit_command(crowded.observe(), crowded.scene.task, speed=0.5))
     save_camera(crowded, out / "camera_corridor_crowded.png")
     open_space = make("open_crowd", seed=0, humans=30)
     obs = open_space.reset()
     for _ in range(25):
-        obs = open_space.step(pursuit_command(obs, speed=1.0))
+        obs = open_space.step(pursuit_command(obs, open_space.scene.task, speed=1.0))
     save_camera(open_space, out / "camera_open_crowd_dense.png")
     print("wrote the camera views: empty corridor, crowded corridor, open crowd")  # noqa: T201
 

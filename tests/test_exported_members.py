@@ -15,25 +15,31 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "heyrobot"
 PUBLIC_MODULES = {
     "heyrobot": 16,
     "heyrobot.assistants": 26,
-    "heyrobot.control": 10,
-    "heyrobot.costs": 28,
+    "heyrobot.assistants.offline": 8,
+    "heyrobot.cli": 3,
+    "heyrobot.control": 11,
+    "heyrobot.costs": 39,
     "heyrobot.dynamics": 2,
-    "heyrobot.episodes": 7,
+    "heyrobot.episodes": 8,
     "heyrobot.errors": 21,
-    "heyrobot.experiments": 26,
+    "heyrobot.experiments": 32,
     "heyrobot.gym": 8,
     "heyrobot.images": 4,
-    "heyrobot.llm": 13,
+    "heyrobot.llm": 20,
     "heyrobot.llm_spec": 2,
-    "heyrobot.metrics": 16,
-    "heyrobot.mpc": 18,
+    "heyrobot.metrics": 21,
+    "heyrobot.mpc": 22,
+    "heyrobot.mpc.corridor": 3,
     "heyrobot.navigator": 15,
     "heyrobot.perception": 2,
+    "heyrobot.plotting": 11,
     "heyrobot.robots": 8,
     "heyrobot.robots.sim": 20,
-    "heyrobot.robots.tracking": 14,
+    "heyrobot.robots.tracking": 17,
     "heyrobot.robots.turtlebot": 5,
     "heyrobot.scenarios": 21,
+    "heyrobot.state": 2,
+    "heyrobot.task": 5,
     "heyrobot.testing": 10,
     "heyrobot.viz": 8,
 }
@@ -100,7 +106,7 @@ def test_every_exported_name_is_documented() -> None:
 def test_the_surface_has_the_documented_size() -> None:
     sizes = {name: len(importlib.import_module(name).__all__) for name in PUBLIC_MODULES}
     assert sizes == PUBLIC_MODULES
-    assert sum(sizes.values()) == 300
+    assert sum(sizes.values()) == 370
 
 
 def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:
@@ -113,3 +119,86 @@ def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["StubClient", "MPCConfig"]
+
+
+def _public_module_names() -> list[str]:
+    """Every module under src/heyrobot none of whose path components is private (``_x``)."""
+    names = []
+    for path in sorted(SRC.rglob("*.py")):
+        parts = list(path.relative_to(SRC.parent).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        if any(p.startswith("_") for p in parts) or "prompts" in parts:
+            continue
+        names.append(".".join(parts))
+    return names
+
+
+SHARED_HELPERS = ("heyrobot._typing", "heyrobot._validate", "heyrobot._switch")
+"""heyrobot's top-level private helpers (type aliases, number checks), used by every part:
+a public module importing one of them exposes no feature."""
+
+
+def _exported_somewhere() -> set[int]:
+    """The ids of every object some public module exports."""
+    ids: set[int] = set()
+    for name in PUBLIC_MODULES:
+        module = importlib.import_module(name)
+        ids.update(id(getattr(module, member)) for member in module.__all__)
+    return ids
+
+
+def _leaks(module: object, name: str, public: set[int]) -> bool:
+    """Whether ``module``'s attribute ``name`` is part of heyrobot that it exposes without
+    exporting: a class, function or constant defined in this module, or one imported from a
+    private heyrobot module (``heyrobot.mpc._guided``) that no public module exports.
+    Standard-library and third-party names (``np``, ``Any``), submodules, the shared helpers
+    and names other public modules export (``ConfigError``) do not count."""
+    value = getattr(module, name)
+    if inspect.ismodule(value) or id(value) in public:
+        return False
+    source = getattr(module, "__file__", None)
+    if source is None:  # pragma: no cover - every heyrobot module has a file
+        return False
+    tree = ast.parse(Path(source).read_text(encoding="utf-8"))
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == name for t in node.targets
+        ):
+            return True
+        if isinstance(node, ast.AnnAssign) and getattr(node.target, "id", None) == name:
+            return True
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and node.name == name:
+            return True
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("heyrobot"):
+            if any((alias.asname or alias.name) == name for alias in node.names):
+                return node.module not in SHARED_HELPERS
+    return False
+
+
+def test_every_module_is_private_or_pinned() -> None:
+    # httpx's rule: a module is private (a path component starting with "_") or public with
+    # an __all__ this file pins (its size in PUBLIC_MODULES).
+    public = _public_module_names()
+    unpinned = sorted(set(public) - set(PUBLIC_MODULES))
+    gone = sorted(set(PUBLIC_MODULES) - set(public))
+    assert not unpinned, f"public modules without a pinned __all__: {unpinned}"
+    assert not gone, f"pinned modules that are not public modules any more: {gone}"
+
+
+@pytest.mark.parametrize("name", sorted(PUBLIC_MODULES))
+def test_a_public_module_leaks_nothing(name: str) -> None:
+    # Every public name a module binds to heyrobot's own code is exported; an import it only
+    # uses (a class from another module, a helper) is private or absent.
+    module = importlib.import_module(name)
+    exported = set(module.__all__)
+    public = _exported_somewhere()
+    leaked = sorted(
+        member
+        for member in vars(module)
+        if not member.startswith("_")
+        and member not in exported
+        and member not in {"annotations", "TYPE_CHECKING"}
+        and _leaks(module, member, public)
+    )
+    assert not leaked, f"{name} has public names outside __all__: {leaked}"

@@ -17,7 +17,7 @@ def test_the_simulator_declares_a_simulated_clock_limits_a_camera_and_done() -> 
     robot = scenarios.make("corridor", seed=0)
     meta = robot_metadata(robot)
     assert meta.clock == "simulated" and not meta.self_paced
-    assert meta.camera and meta.reports_done
+    assert meta.camera and meta.check is not None and meta.task == robot.scene.task
     assert meta.limits == robot.model.limits
     check_metadata(robot)
 
@@ -26,9 +26,22 @@ class _Bare:
     dt = 0.1
 
 
+class _BadCheck:
+    def done(self, observation, task):
+        return "not yet"
+
+    def succeeded(self, observation, task):
+        return False
+
+
 class _Liar:
     dt = 0.1
-    metadata = RobotMetadata(reports_done=True)
+    metadata = RobotMetadata(check=_BadCheck())
+
+    def reset(self, *, seed=None):
+        from heyrobot.robots import Observation, RobotState
+
+        return Observation(time=0.0, robot=RobotState(x=0.0, y=0.0, theta=0.0, v=0.0))
 
 
 class _Wrong:
@@ -38,7 +51,7 @@ class _Wrong:
 
 def test_a_backend_without_metadata_gets_the_conservative_defaults() -> None:
     assert robot_metadata(_Bare()) == RobotMetadata(
-        clock="wall", self_paced=False, limits=None, camera=False, reports_done=False
+        clock="wall", self_paced=False, limits=None, camera=False, task=None, check=None
     )
 
 

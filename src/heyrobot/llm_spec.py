@@ -92,6 +92,6 @@ def from_spec(spec: str, **options: Any) -> LLMClient:
         raise _bad(spec, f"the base URL {base_url!r} is not a URL")
     if "base_url" in options or "model" in options:
         raise ConfigError("put the model and base URL into the spec, not into the options")
-    from heyrobot.llm.openai import OpenAIClient
+    from heyrobot.llm import OpenAIClient
 
     return OpenAIClient(model, base_url=base_url, **options)

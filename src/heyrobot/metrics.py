@@ -55,6 +55,7 @@ from heyrobot.errors import ConfigError
 
 __all__ = [
     "ALL_COLUMNS",
+    "CONTACT_CLOSING_THRESHOLD",
     "CONTACT_SPEED_THRESHOLD",
     "FAULT_CLOSING_THRESHOLD",
     "INTIMATE_DISTANCE",
@@ -62,14 +63,18 @@ __all__ = [
     "PERSONAL_DISTANCE",
     "SAFETY_COLUMNS",
     "Column",
+    "ContactKind",
     "EpisodeMetrics",
     "MetricsSummary",
     "Stat",
     "aggregate",
     "classify_contact",
+    "closing_speed",
     "contacts_at_fault",
     "episode_metrics",
+    "format_row",
     "format_table",
+    "reached_target",
 ]
 
 

@@ -28,7 +28,6 @@ from heyrobot.robots import (
     RobotInterface,
     RobotMetadata,
     RobotState,
-    TaskContext,
     robot_metadata,
 )
 
@@ -134,8 +133,6 @@ def check_observation(observation: object) -> None:
             name,
             f"obstacles must be an array (M, 2, 2), got {getattr(obstacles, 'shape', obstacles)!r}",
         )
-    if not isinstance(observation.task, TaskContext):
-        raise _fail(name, f"task must be a TaskContext, got {type(observation.task).__name__}")
     if not isinstance(observation.collision, bool):
         raise _fail(name, f"collision must be a bool, got {observation.collision!r}")
     if observation.stopped is not None and not isinstance(observation.stopped, str):
@@ -245,8 +242,9 @@ def check_close(robot: RobotInterface) -> None:
 def check_metadata(robot: RobotInterface) -> None:
     """What the backend declares (:class:`~heyrobot.robots.RobotMetadata`) holds.
 
-    ``done``/``success`` exist as booleans when ``reports_done``; a ``limits`` declaration is
-    consistent (``a_min < 0 < a_max``, ``v_min < v_max``, ``omega_max > 0``).
+    A declared task check answers ``done`` and ``succeeded`` with booleans for the first
+    observation and the declared task; a ``limits`` declaration is consistent
+    (``a_min < 0 < a_max``, ``v_min < v_max``, ``omega_max > 0``).
 
     Raises:
         RobotContractError: If the metadata is malformed or a declaration does not hold.
@@ -257,13 +255,22 @@ def check_metadata(robot: RobotInterface) -> None:
         raise _fail("check_metadata", str(exc)) from exc
     if not isinstance(metadata, RobotMetadata):  # pragma: no cover - robot_metadata's contract
         raise _fail("check_metadata", "robot_metadata did not return RobotMetadata")
-    if metadata.reports_done:
-        for name in ("done", "success"):
-            value = getattr(robot, name, None)
+    if metadata.check is not None:
+        from heyrobot.task import Task
+
+        task = metadata.task if metadata.task is not None else Task()
+        observation = robot.reset(seed=0)
+        for name in ("done", "succeeded"):
+            try:
+                value = getattr(metadata.check, name)(observation, task)
+            except Exception as exc:
+                raise _fail(
+                    "check_metadata", f"the declared check's {name}() raised {exc!r}"
+                ) from exc
             if not isinstance(value, bool):
                 raise _fail(
                     "check_metadata",
-                    f"reports_done is declared but {name} is {value!r}, not a bool",
+                    f"the declared check's {name}() returned {value!r}, not a bool",
                 )
     lim = metadata.limits
     if lim is not None and not (

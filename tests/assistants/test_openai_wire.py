@@ -24,7 +24,7 @@ from heyrobot.assistants import (
 from heyrobot.assistants.offline import StubClient
 from heyrobot.costs import Behavior
 from heyrobot.llm import Message
-from heyrobot.llm.openai import OpenAIClient
+from heyrobot.llm._openai import OpenAIClient
 
 MODELS: dict[str, type[BaseModel]] = {
     m.__name__: m for m in (CapabilityAnswer, CostGenerationAnswer, CameraAnswer, WeightAnswer)

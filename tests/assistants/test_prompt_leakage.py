@@ -19,7 +19,8 @@ from importlib import resources
 
 import pytest
 
-from heyrobot.experiments import BASE_QUERY, INSTRUCTIONS, TASKS, battery
+from heyrobot.experiments import INSTRUCTIONS, TASKS, battery
+from heyrobot.experiments._navigation import BASE_QUERY
 
 _SUFFIXES = ("ingly", "ing", "edly", "ly", "ed", "est", "er", "es", "s")
 

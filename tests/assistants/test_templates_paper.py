@@ -14,8 +14,8 @@ from heyrobot.assistants import (
     CostGenerationAssistant,
     Pipeline,
     StubClient,
-    offered_templates,
 )
+from heyrobot.assistants._cost_generation import offered_templates
 from heyrobot.costs import Behavior, ParamSpec, TermSpec, reference_spec
 from heyrobot.errors import AssistantError, ConfigError
 from heyrobot.experiments import battery, run_assistants

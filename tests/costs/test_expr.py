@@ -9,11 +9,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from heyrobot.costs import (
+from heyrobot.costs import compile_expression
+from heyrobot.costs._expr import (
     MAX_DEPTH,
     MAX_SOURCE_LENGTH,
     canonical_expression,
-    compile_expression,
     expression_names,
 )
 from heyrobot.errors import CostSpecError

@@ -2,13 +2,8 @@
 
 from __future__ import annotations
 
-from heyrobot.costs import (
-    FUNCTIONS,
-    benchmark_compile_cost,
-    language_reference,
-    library_terms,
-    symbol_reference,
-)
+from heyrobot.costs import FUNCTIONS, language_reference, library_terms, symbol_reference
+from heyrobot.costs._bench import benchmark_compile_cost
 
 
 def test_language_reference_lists_everything() -> None:

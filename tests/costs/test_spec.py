@@ -47,10 +47,13 @@ def _custom_spec() -> CostSpec:
 
 def test_the_exported_surface_is_a_subset_of_what_the_package_offers() -> None:
     # Sorting, documentation and size of __all__: tests/test_exported_members.py. Names left
-    # out of __all__ (compiler limits, internals) stay importable from the package.
+    # out of __all__ (compiler limits, internals) live in the private modules only.
+    from heyrobot.costs import _expr
+
     public = {name for name in dir(costs) if not name.startswith("_")}
     assert set(costs.__all__) <= public
-    assert {"MAX_NODES", "compile_expression", "normalize_spec"} <= public - set(costs.__all__)
+    assert {"compile_expression", "normalize_spec"} <= set(costs.__all__)
+    assert "MAX_NODES" not in public and _expr.MAX_NODES > 0
 
 
 def test_term_needs_exactly_one_of_template_and_expr() -> None:

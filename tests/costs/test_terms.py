@@ -11,7 +11,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from heyrobot.costs import (
-    INVERSE_DISTANCE_EPS,
     TEMPLATE_NAMES,
     Behavior,
     CostLimits,
@@ -21,13 +20,15 @@ from heyrobot.costs import (
     library_terms,
     reference_spec,
     reference_specs,
+    template_term,
 )
+from heyrobot.costs._library import INVERSE_DISTANCE_EPS
 from heyrobot.errors import CostSpecError
 
 
 def _all_terms_spec() -> CostSpec:
     return CostSpec(
-        terms=tuple(term.spec() for term in library_terms()),
+        terms=tuple(template_term(term.template) for term in library_terms()),
         params=(),
     )
 
@@ -227,3 +228,18 @@ def test_closest_human_is_the_nearest_active_one(
 
 
 _HF = compile_cost(reference_spec("hf"))
+
+
+def test_the_registry_is_the_one_source_of_each_template() -> None:
+    # Each template carries its formula, role and the symbols it uses; the router reads the
+    # role from here, the compiler and to_source the formula.
+    from heyrobot.assistants import guess_route  # noqa: F401 - the router imports the registry
+    from heyrobot.costs import template_role
+
+    for term in library_terms():
+        assert template_role(term.template) == term.role
+        assert term.symbols and set(term.params) <= set(term.symbols)
+        assert library_term(term.template).formula == term.formula
+    assert template_role("no_such_template") is None
+    assert library_term("safe_distance").role == "safe"
+    assert "d_safe" in library_term("safe_distance").symbols

@@ -9,8 +9,8 @@ import pytest
 from heyrobot.assistants import CapabilityAnswer
 from heyrobot.costs import CostSpec, TermSpec, compile_cost, reference_spec
 from heyrobot.errors import ConfigError
-from heyrobot.experiments import battery, cost_structure, run_assistants
-from heyrobot.experiments._assistants import _generation_verdict
+from heyrobot.experiments import battery, run_assistants
+from heyrobot.experiments._assistants import _generation_verdict, cost_structure
 from heyrobot.llm import ScriptedClient
 
 

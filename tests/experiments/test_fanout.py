@@ -14,12 +14,11 @@ from heyrobot.experiments import (
     EpisodeJob,
     NavigationSetup,
     Progress,
-    SerialExecutor,
-    fan_out,
     navigation_jobs,
     open_executor,
     run_episode,
 )
+from heyrobot.experiments._fanout import SerialExecutor, fan_out
 
 # A short corridor: 10 m of path, three people, a few seconds of robot time.
 SHORT = (("length", 14.0), ("path_length", 10.0), ("humans", 3))
@@ -215,7 +214,7 @@ def test_a_paper_protocol_job_reruns_identically() -> None:
         max_time=2.0,
         query="Follow the reference path. Keep well clear of everyone.",
         protocol="paper",
-        mpc=paper_mpc_config("single"),
+        mpc=paper_mpc_config(),
         templates="paper",
     )
     first, second = run_episode(job), run_episode(job)

@@ -13,7 +13,6 @@ import pytest
 
 from heyrobot.errors import ConfigError
 from heyrobot.experiments import (
-    BASE_QUERY,
     INSTRUCTIONS,
     PAPER_NAVIGATION_TABLE,
     EpisodeJob,
@@ -22,8 +21,11 @@ from heyrobot.experiments import (
     NavigationSetup,
     navigation_jobs,
     paper_mpc_config,
+    paper_planner,
     run_navigation,
 )
+from heyrobot.experiments._navigation import BASE_QUERY
+from heyrobot.mpc import PlannerKind, TopologyPlanner, TopologySettings
 
 SHORT = (("length", 14.0), ("path_length", 10.0), ("humans", 3))
 
@@ -66,7 +68,7 @@ def test_jobs_cover_every_row_and_seed() -> None:
         ("f", 9),
     ]
     assert all(j.query_at == 0.0 and j.scenario == "paper_corridor" for j in jobs)
-    assert all(j.protocol == "paper" and j.planner == "tmpc" for j in jobs)
+    assert all(j.protocol == "paper" and j.planner_name == "tmpc" for j in jobs)
     assert len(navigation_jobs(NavigationSetup())) == 60
 
 
@@ -75,7 +77,7 @@ def test_the_default_is_the_papers_setup() -> None:
     assert setup.scenario == "paper_corridor" and setup.max_time == 30.0 and setup.runs == 10
     assert setup.protocol == "paper" and setup.templates == "full"
     mpc = setup.mpc
-    assert mpc == paper_mpc_config() and mpc is not None and mpc.planner == "tmpc"
+    assert mpc == paper_mpc_config() and mpc is not None and setup.planner_line.startswith("tmpc")
     assert (mpc.horizon, mpc.dt, mpc.robot_radius) == (30, 0.2, 0.325)
     lim = mpc.limits
     assert (lim.a_min, lim.a_max, lim.omega_max, lim.v_min, lim.v_max) == (-2, 2, 0.8, 0, 3)
@@ -85,10 +87,11 @@ def test_the_default_is_the_papers_setup() -> None:
     assert (mpc.human_deviation_speed, mpc.human_deviation_acceleration) == (0.0, 0.0)
     assert mpc.stop_clearance(3.0) == 0.0
     # the authors' T-MPC runs the cheapest feasible candidate
-    assert mpc.topology is not None and mpc.topology.avoid_dead_ends is False
-    assert paper_mpc_config("single").planner == "single"
-    with pytest.raises(ConfigError, match="planner"):
-        paper_mpc_config("dwa")  # type: ignore[arg-type]
+    planner = setup.planner
+    assert isinstance(planner, PlannerKind) and planner.planner is TopologyPlanner
+    settings = dict(planner.options)["settings"]
+    assert isinstance(settings, TopologySettings) and settings.avoid_dead_ends is False
+    assert planner == paper_planner()  # a value: equal after a trip to a worker process
 
 
 def test_paper_templates_need_the_paper_protocol() -> None:

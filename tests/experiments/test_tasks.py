@@ -9,15 +9,8 @@ import numpy as np
 import pytest
 
 from heyrobot.errors import ConfigError
-from heyrobot.experiments import (
-    TASK_VARIANTS,
-    TASKS,
-    TasksResult,
-    TasksSetup,
-    path_deviation,
-    run_tasks,
-    task_jobs,
-)
+from heyrobot.experiments import TASK_VARIANTS, TASKS, TasksResult, TasksSetup, run_tasks, task_jobs
+from heyrobot.experiments._tasks import path_deviation
 
 
 def test_path_deviation_known_answers() -> None:

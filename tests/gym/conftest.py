@@ -7,8 +7,8 @@ from collections.abc import Iterator
 import pytest
 
 from heyrobot import scenarios
-from heyrobot.robots import TaskContext
 from heyrobot.robots.sim import Scene, box
+from heyrobot.task import Task
 
 try:  # the "human" render mode must never open a window during the tests
     import matplotlib
@@ -26,7 +26,7 @@ def _build_hall(_options: object) -> Scene:
         name=HALL,
         walls=box((4.0, 0.0), (12.0, 6.0)),
         start=(0.0, 0.0, 0.0),
-        task=TaskContext(goal=(8.0, 0.0)),
+        task=Task(goal=(8.0, 0.0)),
         success="goal",
     )
 

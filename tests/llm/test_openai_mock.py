@@ -27,7 +27,8 @@ from heyrobot.errors import (
     LLMTimeout,
     LLMTruncated,
 )
-from heyrobot.llm import LLMClient, Message, OpenAIClient, parse_retry_after, strict_json_schema
+from heyrobot.llm import LLMClient, Message, OpenAIClient, strict_json_schema
+from heyrobot.llm._openai import parse_retry_after
 
 BASE = "http://llm.test/v1"
 KEY = "sk-test-SECRET-1234567890"

@@ -88,8 +88,8 @@ def test_a_cost_undefined_past_x_16_gives_bounded_failed_plans(
         spec = CostSpec(terms=(template_term("goal"),
                                custom_term("wall", "sqrt(16 - x)", "a wall at x = 16")),
                         params=())
-        cfg = MPCConfig(horizon=N, n_humans=2, n_halfspaces=4, solver={primary!r},
-                        fallback_solver={fallback!r})
+        cfg = MPCConfig(horizon=N, n_humans=2, n_halfspaces=4, nlp_solver={primary!r},
+                        fallback_nlp_solver={fallback!r})
         solver = MPCSolver(cfg, spec)
         behavior = Behavior.from_spec(spec)
         ctx = MPCContext.empty(N, goal=(30.0, 0.0))
@@ -212,8 +212,8 @@ def test_wall_time_cap_reaches_ipopt_and_stops_the_cascade() -> None:
         horizon=N,
         n_humans=2,
         n_halfspaces=4,
-        solver="ipopt",
-        fallback_solver=None,
+        nlp_solver="ipopt",
+        fallback_nlp_solver=None,
         max_wall_time=1e-9,
     )
     plan = MPCSolver(tiny, behavior.spec).solve(np.zeros(4), ctx, behavior)
@@ -270,7 +270,9 @@ def test_the_stage_cost_check_is_finite_for_a_valid_cost(
     goal_solver: MPCSolver, goal_behavior: Behavior
 ) -> None:
     # The solver starts fatrop normally when the cost is defined (no false alarms).
-    cfg = MPCConfig(horizon=N, n_humans=2, n_halfspaces=4, solver="fatrop", fallback_solver=None)
+    cfg = MPCConfig(
+        horizon=N, n_humans=2, n_halfspaces=4, nlp_solver="fatrop", fallback_nlp_solver=None
+    )
     solver = MPCSolver(cfg, goal_behavior.spec)
     plan = solver.solve(np.zeros(4), MPCContext.empty(N, goal=(5.0, 1.0)), goal_behavior)
     assert plan.status == "optimal" and plan.solver == "fatrop"

@@ -26,6 +26,7 @@ from heyrobot.mpc import (
     Planner,
     TopologyPlanner,
     TopologySettings,
+    TopologyWarmStart,
     WarmStart,
 )
 
@@ -64,9 +65,9 @@ def test_both_planners_implement_the_protocol() -> None:
             warm = planner.warm_start()
             assert isinstance(warm, WarmStart) and warm.horizon == N
             assert warm.trajectory is not None and warm.trajectory.shape == (N + 1, 7)
-        assert single.warm_start().guided is None
-        guided = tmpc.warm_start().guided
-        assert guided is not None and len(guided) == 1
+        assert not isinstance(single.warm_start(), TopologyWarmStart)
+        tmpc_warm = tmpc.warm_start()
+        assert isinstance(tmpc_warm, TopologyWarmStart) and len(tmpc_warm.guided) == 1
         assert not isinstance(object(), Planner)
     finally:
         single.close()
@@ -204,8 +205,8 @@ def test_the_mpc_package_has_no_import_cycle_and_no_robot_imports() -> None:
     for node in sorted(graph):
         if node not in state:
             visit(node, [])
-    assert "heyrobot.mpc._solver" in graph["heyrobot.mpc.topology"]
-    assert "heyrobot.mpc.topology" not in graph["heyrobot.mpc._solver"]
+    assert "heyrobot.mpc._solver" in graph["heyrobot.mpc._topology"]
+    assert "heyrobot.mpc._topology" not in graph["heyrobot.mpc._solver"]
 
 
 def test_importing_the_mpc_loads_no_robot_backend() -> None:

@@ -114,7 +114,8 @@ def test_failed_solve_falls_back_to_the_shifted_plan_or_brakes(
 ) -> None:
     # fatrop capped at one iteration cannot converge: every solve fails numerically.
     weak = MPCSolver(
-        replace(CONFIG, solver="fatrop", fallback_solver=None, max_iter=1), path_behavior.spec
+        replace(CONFIG, nlp_solver="fatrop", fallback_nlp_solver=None, max_iter=1),
+        path_behavior.spec,
     )
     path = np.array([[0.0, 0.0], [20.0, 0.0]])
     context = MPCContext(humans=NO_HUMANS, path=path)
@@ -185,13 +186,12 @@ def test_misuse_raises_solver_errors(path_solver: MPCSolver, path_behavior: Beha
 
 
 def test_config_validation() -> None:
-    assert MPCConfig(planner="tmpc").planner == "tmpc"
-    with pytest.raises(ConfigError, match="tmpc"):
-        MPCConfig(planner="hybrid")  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="planner"):
+        MPCConfig(planner="tmpc")  # type: ignore[call-arg]  # the planner is a value now
     with pytest.raises(ConfigError, match="horizon"):
         MPCConfig(horizon=1)
     with pytest.raises(ConfigError, match="solver"):
-        MPCConfig(solver="osqp")  # type: ignore[arg-type]
+        MPCConfig(nlp_solver="osqp")  # type: ignore[arg-type]
 
 
 def test_rebuild_keeps_warm_start_and_reports_build_time(
@@ -205,7 +205,7 @@ def test_rebuild_keeps_warm_start_and_reports_build_time(
     behavior = Behavior.from_spec(spec)
     plan = new.solve(np.zeros(4), context, behavior)
     assert plan.status == "optimal"
-    assert plan.solver == new.config.solver  # warm: the primary solver ran directly
+    assert plan.solver == new.config.nlp_solver  # warm: the primary solver ran directly
 
 
 def test_repeated_infeasible_ticks_run_the_fallback_every_third_tick(

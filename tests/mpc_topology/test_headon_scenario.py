@@ -6,13 +6,15 @@ from __future__ import annotations
 from typing import Literal
 
 from heyrobot import scenarios
-from heyrobot.mpc import MPCConfig
+from heyrobot.mpc import MPCSolver, PlannerFactory, TopologyPlanner
 from heyrobot.navigator import Episode, Navigator
 
 
 def _drive(planner: Literal["single", "tmpc"]) -> Episode:
     robot = scenarios.make("headon", seed=0)
-    with Navigator(robot, mpc=MPCConfig(planner=planner), seed=0) as nav:
+    kinds: dict[str, PlannerFactory] = {"single": MPCSolver, "tmpc": TopologyPlanner}
+    kind = kinds[planner]
+    with Navigator(robot, planner=kind, seed=0) as nav:
         return nav.run()
 
 

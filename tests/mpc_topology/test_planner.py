@@ -1,12 +1,13 @@
 """TopologyPlanner: selection, the head-on group, the failure contract and the API.
 
-``heyrobot.mpc.topology`` is imported inside the tests, not at collection: importing it
+``heyrobot.mpc._topology`` is imported inside the tests, not at collection: importing it
 makes ``topology`` an attribute of ``heyrobot.mpc``, which the export test of that package
 would see as an undeclared public name.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterator
 from typing import TYPE_CHECKING
@@ -21,7 +22,7 @@ from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver, TopologySettings
 from heyrobot.mpc._guidance import passing_sides
 
 if TYPE_CHECKING:
-    from heyrobot.mpc.topology import TopologyPlanner
+    from heyrobot.mpc._topology import TopologyPlanner
 
 CONFIG = MPCConfig(n_humans=6)
 N = CONFIG.horizon
@@ -36,7 +37,7 @@ def behavior() -> Behavior:
 
 @pytest.fixture(scope="module")
 def planner(behavior: Behavior) -> Iterator[TopologyPlanner]:
-    from heyrobot.mpc.topology import TopologyPlanner
+    from heyrobot.mpc._topology import TopologyPlanner
 
     settings = TopologySettings(n_guided=4, consistency_bonus=0.0, avoid_dead_ends=False)
     tmpc = TopologyPlanner(CONFIG, behavior.spec, settings=settings)
@@ -87,7 +88,7 @@ def test_the_chosen_plan_is_the_cheapest_optimal_candidate(
 
 
 def test_the_class_of_the_last_tick_gets_the_bonus(behavior: Behavior) -> None:
-    from heyrobot.mpc.topology import TopologyPlanner
+    from heyrobot.mpc._topology import TopologyPlanner
 
     settings = TopologySettings(n_guided=2, consistency_bonus=0.5)
     planner = TopologyPlanner(CONFIG, behavior.spec, settings=settings)
@@ -113,7 +114,7 @@ def test_tmpc_passes_the_group_that_traps_the_single_mpc(
 ) -> None:
     # Five people abreast, shoulder to shoulder, walk head-on at 1 m/s in a 6 m corridor,
     # followed by three more; they do not make way.
-    from heyrobot.mpc.topology import TopologyPlanner
+    from heyrobot.mpc._topology import TopologyPlanner
 
     single.reset_warm_start()
     stuck = headon_episode(single, CONFIG, behavior, max_time=25.0)
@@ -161,7 +162,7 @@ def test_misuse_raises_solver_errors(planner: TopologyPlanner, behavior: Behavio
 
 
 def test_drop_in_surface_and_factory(planner: TopologyPlanner, behavior: Behavior) -> None:
-    from heyrobot.mpc.topology import TopologyPlanner, make_planner
+    from heyrobot.mpc import TopologyPlanner, make_planner
 
     assert planner.config is CONFIG
     assert planner.build_time_s > 0.0
@@ -182,15 +183,24 @@ def test_drop_in_surface_and_factory(planner: TopologyPlanner, behavior: Behavio
     single = make_planner(CONFIG, behavior.spec)
     assert type(single) is MPCSolver
     settings = TopologySettings(n_guided=1, workers=1)
-    tmpc = make_planner(CONFIG, behavior.spec, planner="tmpc", settings=settings)
+    # A factory (a partial of the class) is built once; a prototype is rebuilt.
+    tmpc = make_planner(
+        CONFIG, behavior.spec, planner=functools.partial(TopologyPlanner, settings=settings)
+    )
     try:
         assert isinstance(tmpc, TopologyPlanner) and tmpc.workers == 1
         tmpc.copy_warm_start_from(single)
+        again = make_planner(CONFIG, sd.spec, planner=tmpc)
+        try:
+            assert isinstance(again, TopologyPlanner) and again is not tmpc
+            assert again.settings == settings
+        finally:
+            again.close()
     finally:
         assert isinstance(tmpc, TopologyPlanner)
         tmpc.close()
     with pytest.raises(ConfigError, match="planner"):
-        make_planner(CONFIG, behavior.spec, planner="global")
+        make_planner(CONFIG, behavior.spec, planner="global")  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize(
@@ -206,7 +216,7 @@ def test_drop_in_surface_and_factory(planner: TopologyPlanner, behavior: Behavio
     ],
 )
 def test_bad_options_raise_config_errors(behavior: Behavior, option: str, value: object) -> None:
-    from heyrobot.mpc.topology import TopologyPlanner
+    from heyrobot.mpc._topology import TopologyPlanner
 
     with pytest.raises(ConfigError, match=option):
         TopologySettings(**{option: value})  # type: ignore[arg-type]
@@ -216,7 +226,7 @@ def test_bad_options_raise_config_errors(behavior: Behavior, option: str, value:
 
 
 def test_keyword_shorthand_and_unknown_options(behavior: Behavior) -> None:
-    from heyrobot.mpc.topology import TopologyPlanner
+    from heyrobot.mpc._topology import TopologyPlanner
 
     base = TopologySettings(n_guided=3, avoid_dead_ends=False)
     tmpc = TopologyPlanner(CONFIG, behavior.spec, settings=base, n_guided=1, workers=1)
@@ -243,7 +253,7 @@ def _abreast_group() -> MPCContext:
 def test_a_plan_into_a_squeeze_is_ranked_last_by_default(
     planner: TopologyPlanner, behavior: Behavior
 ) -> None:
-    from heyrobot.mpc.topology import TopologyPlanner
+    from heyrobot.mpc._topology import TopologyPlanner
 
     x = np.array([0.87, 0.0, 0.0, 1.53])
     context = _abreast_group()
@@ -270,7 +280,7 @@ def test_a_plan_into_a_squeeze_is_ranked_last_by_default(
 
 
 def test_threads_and_serial_solve_the_same_candidates(behavior: Behavior) -> None:
-    from heyrobot.mpc.topology import TopologyPlanner
+    from heyrobot.mpc._topology import TopologyPlanner
 
     context = _two_people()
     x = np.array([0.0, 0.0, 0.0, 1.5])
@@ -293,16 +303,28 @@ def test_threads_and_serial_solve_the_same_candidates(behavior: Behavior) -> Non
         np.testing.assert_allclose(other, costs[0], rtol=1e-9)
 
 
-def test_the_settings_travel_with_the_config_into_a_navigator() -> None:
+def test_a_planner_handed_in_brings_its_settings_into_a_navigator() -> None:
     from heyrobot import Navigator, scenarios
     from heyrobot.errors import ConfigError
     from heyrobot.mpc import MPCConfig, TopologyPlanner, TopologySettings
 
     settings = TopologySettings(n_guided=2, workers=1)
-    config = MPCConfig(planner="tmpc", topology=settings)
-    with Navigator(scenarios.make("corridor", seed=0, humans=2), mpc=config) as nav:
-        nav.step()
-        solver = nav._solver  # the planner the navigator built from its config
-        assert isinstance(solver, TopologyPlanner) and solver.settings == settings
-    with pytest.raises(ConfigError, match="TopologySettings"):
-        MPCConfig(planner="tmpc", topology={"n_guided": 2})  # type: ignore[arg-type]
+    config = MPCConfig()
+    prototype = TopologyPlanner(config, settings=settings)
+    try:
+        with Navigator(scenarios.make("corridor", seed=0, humans=2), planner=prototype) as nav:
+            nav.step()
+            driving = nav.planner  # built from the prototype, for the navigator's cost
+            assert isinstance(driving, TopologyPlanner) and driving.settings == settings
+            assert driving is not prototype and nav.mpc_config is config
+        # The prototype is not closed with the navigator: it can serve another one.
+        with Navigator(scenarios.make("corridor", seed=1, humans=2), planner=prototype) as nav:
+            assert nav.step().status in ("optimal", "fallback")
+    finally:
+        prototype.close()
+    with pytest.raises(ConfigError, match="differs"):
+        Navigator(
+            scenarios.make("corridor", seed=0),
+            planner=TopologyPlanner(config, settings=settings),
+            mpc=MPCConfig(horizon=10),
+        )

@@ -100,13 +100,13 @@ def test_failing_llm_leaves_behaviour_unchanged_and_fails_future(failing_client:
 
 def test_new_cost_is_built_off_the_control_thread(monkeypatch: pytest.MonkeyPatch) -> None:
     builders: list[str] = []
-    original = mpc_module.make_planner
+    original = mpc_module.MPCSolver.__init__
 
-    def recording_make_planner(*args: object, **kwargs: object) -> object:
+    def recording_init(self: object, *args: object, **kwargs: object) -> None:
         builders.append(threading.current_thread().name)
-        return original(*args, **kwargs)  # type: ignore[arg-type]
+        original(self, *args, **kwargs)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(mpc_module, "make_planner", recording_make_planner)
+    monkeypatch.setattr(mpc_module.MPCSolver, "__init__", recording_init)
     config = NavigatorConfig(latency=FixedLatency(seconds=0.2))
     with corridor_navigator(config=config) as nav:
         control = threading.current_thread().name
@@ -189,10 +189,10 @@ def test_episode_metrics_and_json_dump() -> None:
 
 
 def test_topology_guided_planner_drives_the_same_loop() -> None:
-    from heyrobot.mpc import MPCConfig
+    from heyrobot.mpc import TopologyPlanner
 
     config = NavigatorConfig(latency=FixedLatency(seconds=0.2))
-    with corridor_navigator(mpc=MPCConfig(planner="tmpc"), config=config) as nav:
+    with corridor_navigator(planner=TopologyPlanner, config=config) as nav:
         future = nav.schedule("Follow the closest human.", at=0.5)
         episode = nav.run(max_time=3.0)
         assert future.result(timeout=10).structure_changed

@@ -198,7 +198,8 @@ class _FaultyRobot:
 )
 def test_a_faulty_observation_brakes_the_robot_and_the_loop_survives(corrupt: str) -> None:
     robot = _FaultyRobot(corrupt)
-    with Navigator(robot, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
+    task = robot.inner.scene.task
+    with Navigator(robot, task=task, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
         episode = nav.run(max_time=2.0)
         ticks = episode.ticks
         assert len(ticks) == 20  # max_time still ends the run with a faulty clock
@@ -217,7 +218,8 @@ def test_a_faulty_observation_brakes_the_robot_and_the_loop_survives(corrupt: st
 
 def test_a_faulty_clock_cannot_hold_back_scheduled_queries() -> None:
     robot = _FaultyRobot("nan_clock", start=1, stop=1000)
-    with Navigator(robot, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
+    task = robot.inner.scene.task
+    with Navigator(robot, task=task, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
         future = nav.schedule("Drive carefully.", at=0.5)
         nav.run(max_time=1.5)
         assert future.done()
@@ -226,7 +228,8 @@ def test_a_faulty_clock_cannot_hold_back_scheduled_queries() -> None:
 
 def test_an_exception_from_the_robot_backend_becomes_a_robot_error() -> None:
     robot = _FaultyRobot("raises")
-    with Navigator(robot, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
+    task = robot.inner.scene.task
+    with Navigator(robot, task=task, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
         with pytest.raises(RobotError, match="serial device vanished") as info:
             nav.run(max_time=2.0)
         assert isinstance(info.value.__cause__, OSError)
@@ -234,7 +237,8 @@ def test_an_exception_from_the_robot_backend_becomes_a_robot_error() -> None:
 
 def test_a_state_of_the_wrong_type_is_a_fault_not_a_crash() -> None:
     robot = _FaultyRobot("nan_pose")
-    with Navigator(robot, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
+    task = robot.inner.scene.task
+    with Navigator(robot, task=task, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
         nav.run(max_time=0.6)
         assert nav.faults and "not finite" in nav.faults[0]
         assert isinstance(nav.observation.robot, RobotState)

@@ -53,13 +53,13 @@ def test_a_new_cost_set_by_hand_is_built_on_the_worker_and_later_queries_build_o
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     builders: list[str] = []
-    original = mpc_module.make_planner
+    original = mpc_module.MPCSolver.__init__
 
-    def recording_make_planner(*args: object, **kwargs: object) -> object:
+    def recording_init(self: object, *args: object, **kwargs: object) -> None:
         builders.append(threading.current_thread().name)
-        return original(*args, **kwargs)  # type: ignore[arg-type]
+        original(self, *args, **kwargs)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(mpc_module, "make_planner", recording_make_planner)
+    monkeypatch.setattr(mpc_module.MPCSolver, "__init__", recording_init)
     spec = CostSpec(
         terms=(template_term("contour"), template_term("lag"), template_term("safe_distance")),
         params=(),

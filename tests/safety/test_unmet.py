@@ -38,7 +38,7 @@ def test_without_relaxing_the_request_is_kept_as_asked_and_still_reported() -> N
     with Navigator(robot, config=config, seed=0) as nav:
         nav.ask("Keep at least 1.5 m from pedestrians.")
         nav.step()
-        solver = nav._solver
+        solver = nav.planner
         assert isinstance(solver, MPCSolver)
         original = solver.solve
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from heyrobot.errors import ConfigError, ScenarioError
-from heyrobot.robots import Command, TaskContext
+from heyrobot.robots import Command
 from heyrobot.robots.sim import CrowdGroup, Scene, SimConfig, SimRobot
 from heyrobot.scenarios import (
     PAPER_LIMITS,
@@ -18,6 +18,7 @@ from heyrobot.scenarios import (
     make,
     resolve_options,
 )
+from heyrobot.task import Task
 
 
 def test_paper_corridor_geometry_and_limits() -> None:
@@ -103,7 +104,7 @@ def test_paper_follow_geometry_and_the_person() -> None:
     assert 12.0 <= person.x <= 14.0 and -5.0 <= person.y <= -2.0
     goal = robot.human_goals[0]
     assert 12.0 <= goal[0] <= 14.0 and goal[1] >= 45.0  # walks up the side hallway
-    assert obs.task.follow_id == 0 and len(obs.task.path) >= 2
+    assert robot.scene.task.follow_id == 0 and len(robot.scene.task.path) >= 2
     walls = robot.scene.walls
     # the junction: the main hallway's walls stop at x = 10 and resume at x = 16
     assert walls.shape == (16, 2, 2)
@@ -116,7 +117,7 @@ def test_paper_follow_geometry_and_the_person() -> None:
 def test_finish_point_rule() -> None:
     scene = Scene(
         walls=np.zeros((0, 2, 2)),
-        task=TaskContext(path=np.array([[0.0, 0.0], [20.0, 0.0]])),
+        task=Task(path=np.array([[0.0, 0.0], [20.0, 0.0]])),
         crowd=(),
     )
     robot = FinishRobot(

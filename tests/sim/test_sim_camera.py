@@ -147,7 +147,7 @@ def test_pursuit_command_drives_along_the_path() -> None:
     robot = make("corridor", seed=0, humans=0)
     obs = robot.reset()
     while not robot.done:
-        obs = robot.step(bench_sim.pursuit_command(obs))
+        obs = robot.step(bench_sim.pursuit_command(obs, robot.scene.task))
         assert abs(obs.robot.y) < 0.1
     # About 34 m at 1.5 m/s plus the start-up: 23 s.
     assert robot.success and 22.5 < robot.time < 24.5

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from heyrobot.errors import ConfigError, RobotError
-from heyrobot.robots import Command, RobotInterface, TaskContext
+from heyrobot.robots import Command, RobotInterface
 from heyrobot.robots.sim import (
     CrowdGroup,
     ObservationNoise,
@@ -20,6 +20,7 @@ from heyrobot.robots.sim import (
     polygon,
 )
 from heyrobot.scenarios import make, names
+from heyrobot.task import Task
 from heyrobot.testing import check_robot
 
 
@@ -91,7 +92,7 @@ def test_robot_follows_the_shared_unicycle_model_with_limits() -> None:
 def test_corridor_matches_the_paper() -> None:
     robot = make("corridor", seed=0)
     obs = robot.reset()
-    path = obs.task.path
+    path = robot.scene.task.path
     length = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
     assert length == pytest.approx(35.0)
     assert np.allclose(path[:, 1], 0.0)
@@ -207,7 +208,7 @@ def test_wandering_pedestrians_reach_their_goals() -> None:
 def test_the_person_to_follow_walks_its_route_and_stops() -> None:
     robot = make("follow", seed=1, humans=0)
     obs = robot.reset()
-    assert obs.task.follow_id == 0
+    assert robot.scene.task.follow_id == 0
     for _ in range(450):
         obs = robot.step(Command.zero())
     leader = next(h for h in obs.humans if h.id == 0)
@@ -263,7 +264,7 @@ def test_invalid_configuration_raises_config_error() -> None:
     with pytest.raises(ConfigError, match="dt"):
         SimConfig(dt=0.0)
     with pytest.raises(ConfigError, match="path_end"):
-        Scene(success="path_end", task=TaskContext())
+        Scene(success="path_end", task=Task())
     with pytest.raises(ConfigError, match=">= 0"):
         ObservationNoise(human_position_std=-1.0)
 

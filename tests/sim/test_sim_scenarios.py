@@ -11,9 +11,10 @@ import pytest
 
 import heyrobot.scenarios as scenarios
 from heyrobot.errors import ScenarioError
-from heyrobot.robots import Command, TaskContext
+from heyrobot.robots import Command
 from heyrobot.robots.sim import CrowdGroup, RegionFlow, Scene, polygon
 from heyrobot.scenarios import ScenarioOptions, make, names, options_of, register
+from heyrobot.task import Task
 
 
 def test_builtin_scenarios_are_registered() -> None:
@@ -78,7 +79,7 @@ def test_register_a_custom_scenario() -> None:
             name="square",
             walls=polygon([(0, 0), (s, 0), (s, s), (0, s)]),
             start=(1.0, 1.0, 0.0),
-            task=TaskContext(goal=(s - 1.0, s - 1.0)),
+            task=Task(goal=(s - 1.0, s - 1.0)),
             crowd=(
                 CrowdGroup(flow=RegionFlow(bounds=(1.0, s - 1, 1.0, s - 1)), count=opts.humans),
             ),
@@ -89,7 +90,7 @@ def test_register_a_custom_scenario() -> None:
     try:
         robot = make("test_square", seed=1, side=10.0, humans=3)
         obs = robot.reset()
-        assert obs.task.goal == (9.0, 9.0) and len(obs.humans) == 3
+        assert robot.scene.task.goal == (9.0, 9.0) and len(obs.humans) == 3
         robot.step(Command.zero())
         with pytest.raises(ScenarioError, match="already registered"):
             register("test_square", build, options=SquareOptions)

@@ -21,7 +21,8 @@ import json
 import sys
 import threading
 
-from heyrobot.robots.turtlebot import BaseControl, KobukiEmulator
+from heyrobot.robots.turtlebot import KobukiEmulator
+from heyrobot.robots.turtlebot._protocol import BaseControl
 
 
 def main() -> None:

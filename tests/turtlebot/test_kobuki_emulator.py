@@ -8,8 +8,9 @@ import time
 import pytest
 import serial
 
-from heyrobot.robots.turtlebot import TICKS_PER_METER, KobukiEmulator, PacketFinder, frame
+from heyrobot.robots.turtlebot import KobukiEmulator, frame
 from heyrobot.robots.turtlebot import _protocol as p
+from heyrobot.robots.turtlebot._protocol import TICKS_PER_METER, PacketFinder
 
 
 def read_feedback(port: serial.Serial, seconds: float) -> tuple[list[bytes], PacketFinder]:

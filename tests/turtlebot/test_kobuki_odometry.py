@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from heyrobot.robots.turtlebot import TICKS_PER_METER, Odometry, encoder_delta, wrap_angle
-from heyrobot.robots.turtlebot._protocol import BasicSensorData, InertialSensorData
+from heyrobot.robots.turtlebot._odometry import Odometry, encoder_delta, wrap_angle
+from heyrobot.robots.turtlebot._protocol import TICKS_PER_METER, BasicSensorData, InertialSensorData
 
 
 def basic(t_ms: int, left: int, right: int) -> BasicSensorData:

@@ -10,9 +10,9 @@ import threading
 import time
 
 from heyrobot.navigator import Navigator
-from heyrobot.robots import TaskContext
 from heyrobot.robots.tracking import UdpJsonHumanSource
 from heyrobot.robots.turtlebot import KobukiEmulator, emulated_turtlebot
+from heyrobot.task import Task
 
 PERSON = (2.2, 0.0)
 
@@ -41,10 +41,10 @@ def test_the_robot_brakes_when_tracking_goes_stale_instead_of_driving_onto_a_per
             with emulated_turtlebot(
                 humans=source,
                 emulator=KobukiEmulator(),
-                task=TaskContext(goal=PERSON),  # the person stands on the goal
                 feedback_timeout_s=1.0,
             ) as robot:
-                with Navigator(robot) as nav:
+                # the person stands on the goal
+                with Navigator(robot, task=Task(goal=PERSON)) as nav:
                     episode = nav.run(max_time=5.0)
         finally:
             stop.set()

@@ -20,7 +20,8 @@ import heyrobot.robots.turtlebot._robot as robot_module
 from heyrobot.errors import RobotError, RobotLinkError
 from heyrobot.robots import Command, HumanState
 from heyrobot.robots.tracking import TrackerConfig, UdpJsonHumanSource
-from heyrobot.robots.turtlebot import BaseControl, KobukiEmulator, TurtlebotRobot
+from heyrobot.robots.turtlebot import KobukiEmulator, TurtlebotRobot
+from heyrobot.robots.turtlebot._protocol import BaseControl
 
 ZERO = BaseControl(speed=0, radius=0)
 DEEP = b'{"humans": ' + b"[" * 5000 + b"]" * 5000 + b"}"

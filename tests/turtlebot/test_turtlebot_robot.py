@@ -13,18 +13,18 @@ import serial
 
 from heyrobot.errors import ConfigError, MissingExtraError, RobotError, RobotLinkError
 from heyrobot.navigator import Navigator
-from heyrobot.robots import Command, HumanState, RobotInterface, TaskContext
+from heyrobot.robots import Command, HumanState, RobotInterface
 from heyrobot.robots.turtlebot import (
-    IMAGE_SHAPE,
     KOBUKI_LIMITS,
-    BaseControl,
     KobukiEmulator,
     TurtlebotRobot,
-    base_control_speed_radius,
     emulated_turtlebot,
     frame,
 )
 from heyrobot.robots.turtlebot import _protocol as p
+from heyrobot.robots.turtlebot._protocol import BaseControl, base_control_speed_radius
+from heyrobot.robots.turtlebot._robot import IMAGE_SHAPE
+from heyrobot.task import Task
 from heyrobot.testing import check_robot
 
 ZERO = BaseControl(speed=0, radius=0)
@@ -289,15 +289,12 @@ def test_emulator_validates_incoming_packets(emulator: KobukiEmulator) -> None:
 
 def test_emulated_turtlebot_factory_with_walking_humans() -> None:
     walker = HumanState(id=7, x=3.0, y=0.0, vx=-0.5, vy=0.0)
-    task = TaskContext(goal=(4.0, 0.0))
     wall = [[[0.0, 3.0], [5.0, 3.0]]]
-    with emulated_turtlebot(
-        humans=[walker], task=task, initial_pose=(1.0, 2.0, 0.5), obstacles=wall
-    ) as robot:
+    with emulated_turtlebot(humans=[walker], initial_pose=(1.0, 2.0, 0.5), obstacles=wall) as robot:
         first = robot.reset()
         assert first.obstacles.tolist() == wall
         assert (first.robot.x, first.robot.y, first.robot.theta) == (1.0, 2.0, 0.5)
-        assert first.task.goal == (4.0, 0.0)
+        assert robot.metadata.task is None  # a real base brings no task of its own
         drive(robot, 4, a=0.5)
         obs = robot.step(Command.zero())
         assert [h.id for h in obs.humans] == [7]
@@ -318,9 +315,7 @@ def test_feedback_controller_reaches_a_goal_through_the_emulator() -> None:
     emulator = KobukiEmulator()
     # Link loss is tested elsewhere; here a generous feedback timeout keeps a loaded machine
     # from turning a scheduling hiccup into a lost link.
-    with emulated_turtlebot(
-        task=TaskContext(goal=goal), emulator=emulator, feedback_timeout_s=1.0
-    ) as robot:
+    with emulated_turtlebot(emulator=emulator, feedback_timeout_s=1.0) as robot:
         obs = robot.reset()
         for _ in range(60):
             dx, dy = goal[0] - obs.robot.x, goal[1] - obs.robot.y
@@ -378,10 +373,8 @@ def test_navigator_reaches_a_goal_on_the_emulated_base() -> None:
     goal = (1.8, 0.4)
     person = HumanState(id=1, x=0.9, y=1.6, vx=0.0, vy=0.0)
     emulator = KobukiEmulator()
-    with emulated_turtlebot(
-        task=TaskContext(goal=goal), emulator=emulator, humans=[person], feedback_timeout_s=1.0
-    ) as robot:
-        navigator = Navigator(robot)
+    with emulated_turtlebot(emulator=emulator, humans=[person], feedback_timeout_s=1.0) as robot:
+        navigator = Navigator(robot, task=Task(goal=goal))
         assert navigator.mpc_config.limits == KOBUKI_LIMITS
         episode = navigator.run(
             max_time=7.0,

@@ -22,7 +22,8 @@ def test_protocol_and_emulator_import_without_pyserial() -> None:
 
     code = (
         "import sys; sys.modules['serial'] = None\n"
-        "from heyrobot.robots.turtlebot import KobukiEmulator, encode_velocity\n"
+        "from heyrobot.robots.turtlebot import KobukiEmulator\n"
+        "from heyrobot.robots.turtlebot._protocol import encode_velocity\n"
         "with KobukiEmulator() as emu:\n"
         "    assert emu.port.startswith('/dev/')\n"
         "assert encode_velocity(0.1, 0.0).hex() == 'aa5506010464000000' + '67'\n"

@@ -39,13 +39,13 @@ def column(chunks: list, name: str) -> list:
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory: pytest.TempPathFactory):
     from heyrobot import Navigator, scenarios
-    from heyrobot.mpc import MPCConfig
+    from heyrobot.mpc import MPCConfig, TopologyPlanner
 
     path = tmp_path_factory.mktemp("rrd") / "run.rrd"
     recorder = RerunRecorder(save=path)
     robot = scenarios.make("corridor", seed=1, length=14.0, path_length=10.0, humans=3)
-    mpc = MPCConfig(limits=robot.model.limits, planner="tmpc")
-    with Navigator(robot, seed=1, recorder=recorder, mpc=mpc) as nav:
+    mpc = MPCConfig(limits=robot.model.limits)
+    with Navigator(robot, seed=1, recorder=recorder, mpc=mpc, planner=TopologyPlanner) as nav:
         nav.schedule("Drive carefully.", at=0.3)
         nav.schedule("What do you see in front of you?", at=0.6)
         episode = nav.run(max_time=4.0)

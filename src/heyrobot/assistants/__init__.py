@@ -21,9 +21,6 @@ from __future__ import annotations
 import typing
 from typing import Any
 
-from heyrobot.assistants._base import DEFAULT_MAX_RETRIES as DEFAULT_MAX_RETRIES
-from heyrobot.assistants._base import AnswerRejected as AnswerRejected
-from heyrobot.assistants._base import Asked as Asked
 from heyrobot.assistants._camera import CameraAssistant
 from heyrobot.assistants._capability import CapabilityAssistant
 from heyrobot.assistants._cost_generation import (
@@ -32,8 +29,6 @@ from heyrobot.assistants._cost_generation import (
     GeneratedCost,
     TemplateSet,
 )
-from heyrobot.assistants._cost_generation import compile_cached as compile_cached
-from heyrobot.assistants._cost_generation import offered_templates as offered_templates
 from heyrobot.assistants._models import (
     CameraAnswer,
     CapabilityAnswer,
@@ -52,12 +47,10 @@ from heyrobot.assistants._pipeline import (
 )
 from heyrobot.assistants._query import QueryFeatures, interpret_query
 from heyrobot.assistants._router import RouteGuess, guess_route, route_query
-from heyrobot.assistants._weight_retrieval import QuerySource as QuerySource
 from heyrobot.assistants._weight_retrieval import (
     RetrievedWeights,
     WeightRetrievalAssistant,
 )
-from heyrobot.assistants._weight_retrieval import apply_weights as apply_weights
 
 if typing.TYPE_CHECKING:  # loaded lazily, by __getattr__ below
     from heyrobot.assistants.offline import StubClient

@@ -17,6 +17,7 @@ from typing import Any
 
 from heyrobot.assistants._models import Route
 from heyrobot.assistants._query import QueryFeatures, interpret_query
+from heyrobot.costs import template_role
 
 __all__ = ["CostRoles", "RouteGuess", "cost_roles", "guess_route", "route_query"]
 
@@ -31,24 +32,11 @@ class RouteGuess:
     """One sentence, in the words of a Capability answer."""
 
 
-_TEMPLATE_ROLES = {
-    "contour": "path",
-    "lag": "path",
-    "goal": "goal",
-    "velocity": "velocity",
-    "acceleration": "acceleration",
-    "angular_velocity": "angular_velocity",
-    "closest_human_distance": "attract",
-    "inverse_human_distance": "repel",
-    "safe_distance": "safe",
-    "follow_standoff": "attract",
-}
-
-
 def _term_role(term: Mapping[str, Any], param_roles: Mapping[str, str]) -> str:
     template = term.get("template")
-    if isinstance(template, str) and template in _TEMPLATE_ROLES:
-        return _TEMPLATE_ROLES[template]
+    role = template_role(template) if isinstance(template, str) else None
+    if role is not None:
+        return role
     expr = str(term.get("expr") or "")
     name = str(term.get("name") or "").lower()
     idents = set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", expr))

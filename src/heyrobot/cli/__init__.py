@@ -18,12 +18,12 @@ import sys
 import traceback
 from collections.abc import Callable, Sequence
 
-from heyrobot.cli._args import one_line
+from heyrobot.cli._args import one_line as _one_line
 from heyrobot.errors import HeyRobotError
 
 __all__ = ["DEBUG_ENV", "build_parser", "main"]
 
-Runner = Callable[[argparse.Namespace], int]
+_Runner = Callable[[argparse.Namespace], int]
 
 DEBUG_ENV = "HEYROBOT_DEBUG"
 """Environment variable that, set to 1, has errors printed with their traceback."""
@@ -108,7 +108,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for handler in root.handlers:
             if handler not in before:  # only the handler made here, never a host's own
                 handler.addFilter(once)
-        run: Runner = args.run
+        run: _Runner = args.run
         return int(run(args))
     except SystemExit as exc:  # argparse's usage errors and --help
         return _exit_status(exc)
@@ -130,13 +130,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (HeyRobotError, OSError) as exc:
         if debug:
             traceback.print_exc()
-        _say(one_line(exc))
+        _say(_one_line(exc))
         return 1
     except Exception as exc:  # the last resort: one line, never a raw traceback
         if debug:
             traceback.print_exc()
         _say(
-            f"unexpected {type(exc).__name__}: {one_line(exc, 500)} "
+            f"unexpected {type(exc).__name__}: {_one_line(exc, 500)} "
             f"(rerun with --debug or {DEBUG_ENV}=1 for the traceback)"
         )
         return 1

@@ -26,10 +26,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 
-from heyrobot.errors import HeyRobotError
+from heyrobot.errors import ConfigError, HeyRobotError
 
 if TYPE_CHECKING:
     from heyrobot.costs import CostSpec
+    from heyrobot.mpc import PlannerFactory
 
 __all__ = [
     "MAX_JSON_DEPTH",
@@ -581,3 +582,21 @@ def usage_errors(args: argparse.Namespace) -> Iterator[None]:
         if not isinstance(parser, argparse.ArgumentParser):
             raise
         parser.error(one_line(exc))
+
+
+PLANNER_CHOICES = ("single", "tmpc")
+"""The planners ``--planner`` names: the single MPC and the topology-guided one."""
+
+
+def planner_factory(name: str) -> PlannerFactory:
+    """The planner ``--planner NAME`` stands for, as a value to hand to the Navigator: the
+    command line's one table from names to the planners heyrobot ships."""
+    from heyrobot.mpc import MPCSolver, TopologyPlanner
+
+    table: dict[str, PlannerFactory] = {"single": MPCSolver, "tmpc": TopologyPlanner}
+    try:
+        return table[name]
+    except KeyError:
+        raise ConfigError(
+            f"unknown planner {name!r}; choose from {', '.join(PLANNER_CHOICES)}"
+        ) from None

@@ -15,10 +15,12 @@ from heyrobot.cli._args import (
     MAX_ROBOT_TIME_S,
     MAX_SEED,
     MAX_SPEC_BYTES,
+    PLANNER_CHOICES,
     NamedSpec,
     named_spec_file,
     non_negative_float,
     output_file,
+    planner_factory,
     plot_file,
     request_text,
     robot_time,
@@ -169,7 +171,7 @@ def _common(parser: argparse.ArgumentParser) -> None:
     add_llm_options(parser)
     parser.add_argument(
         "--planner",
-        choices=("single", "tmpc"),
+        choices=PLANNER_CHOICES,
         default="single",
         help="one MPC, or the topology-guided MPC (several homotopy classes in parallel)",
     )
@@ -182,11 +184,12 @@ def _make_navigator(args: argparse.Namespace, *, clock: str, recorder: Any = Non
 
     robot = scenarios.make(args.scenario, seed=args.seed)
     config = NavigatorConfig(clock="wall" if clock == "wall" else "simulated")
-    mpc = MPCConfig(limits=robot.model.limits, planner=args.planner)
+    mpc = MPCConfig(limits=robot.model.limits)
     return Navigator(
         robot,
         llm=open_llm(args),
         mpc=mpc,
+        planner=planner_factory(args.planner),
         config=config,
         seed=args.seed,
         recorder=recorder,
@@ -414,20 +417,25 @@ def _demo_kobuki(args: argparse.Namespace, plan: list[tuple[Request, float]]) ->
     from heyrobot.llm_spec import from_spec
     from heyrobot.mpc import MPCConfig
     from heyrobot.navigator import Navigator, NavigatorConfig
-    from heyrobot.robots import HumanState, TaskContext
+    from heyrobot.robots import HumanState
     from heyrobot.robots.turtlebot import KobukiEmulator, emulated_turtlebot
+    from heyrobot.task import Task
 
     max_time = _max_time(args)
     people = [
         HumanState(id=1, x=6.0, y=0.4, vx=-0.4, vy=0.0),
         HumanState(id=2, x=3.0, y=-1.5, vx=0.0, vy=0.2),
     ]
-    task = TaskContext(goal=(6.0, 0.0))
+    task = Task(goal=(6.0, 0.0))
     emulator = KobukiEmulator()
-    with emulated_turtlebot(humans=people, task=task, emulator=emulator) as robot:
-        mpc = MPCConfig(limits=robot.limits, planner=args.planner)
+    with emulated_turtlebot(humans=people, emulator=emulator) as robot:
         nav = Navigator(
-            robot, llm=from_spec(args.llm), mpc=mpc, config=NavigatorConfig(clock="wall")
+            robot,
+            task=task,
+            llm=from_spec(args.llm),
+            mpc=MPCConfig(limits=robot.limits),
+            planner=planner_factory(args.planner),
+            config=NavigatorConfig(clock="wall"),
         )
         with nav:
             _check_specs(args, nav, [request for request, _ in plan])

@@ -189,6 +189,15 @@ def _out(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _paper_planner(name: str) -> Any:
+    """``--planner``: the authors' T-MPC (``tmpc``) or the single MPC, both on the authors'
+    problem (:func:`~heyrobot.experiments.paper_mpc_config`)."""
+    from heyrobot.experiments import paper_planner
+    from heyrobot.mpc import MPCSolver
+
+    return paper_planner() if name == "tmpc" else MPCSolver
+
+
 def _planner(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--planner",
@@ -279,7 +288,8 @@ def run_navigation(args: argparse.Namespace) -> int:
             scenario=args.scenario,
             max_time=args.max_time,
             llm=args.llm,
-            mpc=paper_mpc_config(args.planner),
+            mpc=paper_mpc_config(),
+            planner=_paper_planner(args.planner),
             protocol=args.protocol,
             templates=args.templates,
         )
@@ -327,7 +337,8 @@ def run_tasks(args: argparse.Namespace) -> int:
             variants=variants,
             max_time=args.max_time,
             llm=args.llm,
-            mpc=paper_mpc_config(args.planner),
+            mpc=paper_mpc_config(),
+            planner=_paper_planner(args.planner),
             protocol=args.protocol,
             templates=args.templates,
         )

@@ -6,25 +6,28 @@
   faulty observation);
 - :func:`observation_faults` and :func:`brake_plan`: what makes an observation untrustworthy
   and the stop sent instead of a plan;
-- :class:`Blend`: a change of weights or parameters spread over time;
+- :class:`ActiveBehavior`: the behaviour in effect and its planner, and the one way a new
+  behaviour is swapped in (a new planner at once, new weights blended, :class:`Blend`);
 - :func:`initial_behavior` and :func:`scene_limits`: the starting behaviour of a task and the
   workspace costs are checked over.
 """
 
+from heyrobot.control._active import ActiveBehavior, close_quietly
 from heyrobot.control._blend import Blend
 from heyrobot.control._faults import brake_plan, observation_faults
-from heyrobot.control._setup import WORKSPACE_MARGIN_M, initial_behavior, scene_limits, task_flag
+from heyrobot.control._setup import WORKSPACE_MARGIN_M, initial_behavior, scene_limits
 from heyrobot.control._tick import DistanceKeeper, TickPlan, TickPlanner
 
 __all__ = [
     "WORKSPACE_MARGIN_M",
+    "ActiveBehavior",
     "Blend",
     "DistanceKeeper",
     "TickPlan",
     "TickPlanner",
     "brake_plan",
+    "close_quietly",
     "initial_behavior",
     "observation_faults",
     "scene_limits",
-    "task_flag",
 ]

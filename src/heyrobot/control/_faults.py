@@ -42,8 +42,12 @@ def observation_faults(obs: Observation) -> list[str]:
     return faults
 
 
-def brake_plan(cfg: MPCConfig, obs: Observation, faults: tuple[str, ...]) -> Plan:
-    """A straight stop at maximum deceleration, without the solver."""
+def brake_plan(
+    cfg: MPCConfig, obs: Observation, reasons: tuple[str, ...], *, fault: bool = True
+) -> Plan:
+    """A straight stop at maximum deceleration, without the solver; ``reasons`` (the
+    observation's faults, or with ``fault=False`` why there is nothing to plan) go into the
+    plan's message."""
     from heyrobot.dynamics import UnicycleModel
     from heyrobot.mpc import Plan, brake_inputs, rollout
 
@@ -67,6 +71,8 @@ def brake_plan(cfg: MPCConfig, obs: Observation, faults: tuple[str, ...]) -> Pla
         cost=math.nan,
         iterations=0,
         solve_time_s=time.perf_counter() - start,
-        message="braking (observation fault: " + "; ".join(faults) + ")",
+        message=("braking (observation fault: " if fault else "braking (")
+        + "; ".join(reasons)
+        + ")",
         solver="brake",
     )

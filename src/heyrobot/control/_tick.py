@@ -20,6 +20,7 @@ from heyrobot._typing import FloatArray
 from heyrobot.control._faults import brake_plan
 from heyrobot.costs import Behavior, BlendedCost, WeightedCost
 from heyrobot.robots import Observation
+from heyrobot.task import Task
 
 if TYPE_CHECKING:
     from heyrobot.mpc import MPCConfig, MPCContext, Plan, Planner
@@ -150,12 +151,14 @@ def uses_followed(behavior: WeightedCost) -> bool:
     return "followed_" in behavior.spec.to_source()
 
 
-def followed_person(obs: Observation, current: Any) -> tuple[int | None, Any]:
+def followed_person(
+    obs: Observation, current: Any, task: Task | None = None
+) -> tuple[int | None, Any]:
     """Who to follow in ``obs``: ``(index in obs.humans, track id)``, ``(None, None)`` if
     nobody can be.
 
     The person followed so far (``current``, a track id) while tracked; else the task's
-    :attr:`~heyrobot.robots.TaskContext.follow_id` if tracked; else the person closest to the
+    :attr:`~heyrobot.task.Task.follow_id` if tracked; else the person closest to the
     robot now. The navigator (and the gym policy) call this every tick with the id it
     returned, so the person is chosen once and kept.
     """
@@ -164,7 +167,7 @@ def followed_person(obs: Observation, current: Any) -> tuple[int | None, Any]:
         return ids.index(current), current
     if not obs.humans:
         return None, None
-    wanted = obs.task.follow_id
+    wanted = None if task is None else task.follow_id
     if wanted is not None and wanted in ids:
         return ids.index(wanted), wanted
     best: tuple[float, int] | None = None
@@ -179,6 +182,9 @@ def followed_person(obs: Observation, current: Any) -> tuple[int | None, Any]:
         return None, None
     return best[1], ids[best[1]]
 
+
+NO_TASK = "no task: holding position"
+"""Why a tick brakes when its task asks for nothing (no path, goal or person to follow)."""
 
 _NEAR_M = 0.3
 """Someone within the distance in effect plus this [m] counts as holding the robot up."""
@@ -240,6 +246,7 @@ class TickPlanner:
         self._followed_id: Any = None
         self._follows: dict[str, bool] = {}
         self._last_plan: Plan | None = None
+        self._planner_failure: str | None = None
 
     @property
     def followed_id(self) -> Any:
@@ -266,35 +273,49 @@ class TickPlanner:
         self,
         obs: Observation,
         behavior: WeightedCost,
-        solver: Planner,
+        planner: Planner,
         *,
+        task: Task,
         faults: tuple[str, ...] = (),
         now: float | None = None,
     ) -> TickPlan:
         """Plan the tick: brake on ``faults``, else solve ``behavior`` from ``obs``.
 
+        A task with nothing to do (no path, goal or person to follow: ``task.kind`` is
+        ``"none"``) brakes to a stop too, without a fault: the robot holds its position until
+        it is given a task.
+
         Args:
             obs: The latest observation.
             behavior: The behaviour in effect.
-            solver: The planner to solve with.
+            planner: The planner to solve with.
+            task: The task in effect (its path, goal and person to follow).
             faults: Why the observation cannot be trusted (braking without the solver).
             now: The tick's time for log lines (default ``obs.time``).
         """
         when = obs.time if now is None else now
-        if faults:
-            followed = self._update_followed(obs, behavior, when)
-            plan = brake_plan(self._mpc, obs, faults)
+        if faults or task.kind == "none":
+            followed = self._update_followed(obs, behavior, when, task)
+            plan = brake_plan(self._mpc, obs, faults or (NO_TASK,), fault=bool(faults))
             self._last_plan = plan
             return TickPlan(plan=plan, behavior=behavior, context=None, followed=followed)
         planned = self._keeper.apply(obs, behavior)
-        followed = self._update_followed(obs, planned, when)
-        context = self.context(obs, followed)
-        plan = solver.solve(obs.robot, context, planned)
+        followed = self._update_followed(obs, planned, when, task)
+        context = self.context(obs, task, followed)
+        try:
+            plan = planner.solve(obs.robot, context, planned)
+        except Exception as exc:  # a planner that breaks the protocol must not stop the robot
+            reason = f"the planner raised {type(exc).__name__}: {exc}"
+            if reason != self._planner_failure:
+                self._planner_failure = reason
+                logger.warning("t=%.2f s: %s; braking", when, reason, exc_info=True)
+            plan = brake_plan(self._mpc, obs, (reason,), fault=False)
         self._last_plan = plan
         return TickPlan(plan=plan, behavior=planned, context=context, followed=followed)
 
-    def context(self, obs: Observation, followed: int | None = None) -> MPCContext:
-        """The MPC context of ``obs``: predictions, radii, corridor, path, goal, followed."""
+    def context(self, obs: Observation, task: Task, followed: int | None = None) -> MPCContext:
+        """The MPC context of ``obs`` and ``task``: predictions, radii, corridor, path,
+        goal, followed."""
         from heyrobot.mpc import MPCContext, safe_flight_corridor
 
         cfg = self._mpc
@@ -309,13 +330,13 @@ class TickPlanner:
                 n_halfspaces=cfg.n_halfspaces,
                 clearance=cfg.wall_clearance,
             )
-        path = obs.task.path if len(obs.task.path) >= 2 else None
+        path = task.path if len(task.path) >= 2 else None
         return MPCContext(
             humans=predictions,
             human_radii=radii,
             halfspaces=halfspaces,
             path=path,
-            goal=obs.task.goal,
+            goal=task.goal,
             followed=followed,
         )
 
@@ -341,13 +362,15 @@ class TickPlanner:
             self._follows[key] = known
         return known
 
-    def _update_followed(self, obs: Observation, behavior: WeightedCost, now: float) -> int | None:
+    def _update_followed(
+        self, obs: Observation, behavior: WeightedCost, now: float, task: Task
+    ) -> int | None:
         """The index in ``obs.humans`` of the followed person (choosing one if needed)."""
         if not self._uses_followed(behavior):
             self._followed_id = None
             return None
         lost = self._followed_id
-        index, self._followed_id = followed_person(obs, lost)
+        index, self._followed_id = followed_person(obs, lost, task)
         if self._followed_id != lost and self._followed_id is not None:
             if lost is None:
                 logger.info("t=%.2f s: following person %s", now, self._followed_id)

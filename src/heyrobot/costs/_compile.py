@@ -14,8 +14,9 @@ from numpy.typing import NDArray
 
 from heyrobot._typing import FloatArray
 from heyrobot.costs._expr import FUNCTIONS, _compile, canonical_expression, expression_names
+from heyrobot.costs._library import BUILTIN_PARAMS, TemplateName, library_term, library_terms
 from heyrobot.costs._limits import DEFAULT_LIMITS, CostLimits, is_number
-from heyrobot.costs._spec import CostSpec, ParamSpec, TemplateName, TermSpec
+from heyrobot.costs._spec import CostSpec, ParamSpec, TermSpec
 from heyrobot.costs._symbols import (
     INPUT_NAMES,
     STATE_NAMES,
@@ -23,13 +24,7 @@ from heyrobot.costs._symbols import (
     build_symbols,
     symbol_reference,
 )
-from heyrobot.costs._templates import (
-    BUILTIN_PARAMS,
-    MANDATORY_TEMPLATES,
-    builtin_param,
-    library_term,
-    library_terms,
-)
+from heyrobot.costs._templates import MANDATORY_TEMPLATES, builtin_param, template_term
 from heyrobot.errors import CostSpecError
 
 __all__ = ["CompiledCost", "ValidationSample", "compile_cost", "normalize_spec"]
@@ -125,7 +120,7 @@ def normalize_spec(
                 "acceleration and angular_velocity templates are always part of the cost); "
                 "rename your term"
             )
-        terms.append(library_term(template).spec())
+        terms.append(template_term(template))
     if len(terms) > limits.max_terms:
         raise CostSpecError(
             f"the cost has {len(terms)} terms, more than the limit of {limits.max_terms}: "

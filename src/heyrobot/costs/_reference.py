@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 from heyrobot.costs._expr import FUNCTIONS, MAX_DEPTH, MAX_EXPONENT, MAX_NODES, MAX_SOURCE_LENGTH
+from heyrobot.costs._library import library_terms
 from heyrobot.costs._symbols import symbol_reference
-from heyrobot.costs._templates import MANDATORY_TEMPLATES, library_terms
+from heyrobot.costs._templates import MANDATORY_TEMPLATES
 
 __all__ = ["language_reference"]
 

@@ -11,39 +11,15 @@ import hashlib
 import json
 import math
 import re
-from typing import Literal
 
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from heyrobot.costs._expr import canonical_expression
+from heyrobot.costs._library import TEMPLATE_NAMES, TemplateName, library_term
 from heyrobot.errors import CostSpecError
 
-__all__ = [
-    "TEMPLATE_NAMES",
-    "CostSpec",
-    "ParamSpec",
-    "TemplateName",
-    "TermSpec",
-    "parse_source",
-]
-
-TemplateName = Literal[
-    "contour",
-    "lag",
-    "goal",
-    "velocity",
-    "acceleration",
-    "angular_velocity",
-    "closest_human_distance",
-    "inverse_human_distance",
-    "safe_distance",
-    "follow_standoff",
-]
-"""Names of the library terms a :class:`TermSpec` may use as ``template``."""
-
-TEMPLATE_NAMES: tuple[str, ...] = TemplateName.__args__  # type: ignore[attr-defined]
-"""The library term names, in documentation order."""
+__all__ = ["CostSpec", "ParamSpec", "TermSpec", "parse_source"]
 
 _IDENTIFIER = re.compile(r"[a-z][a-z0-9_]{0,39}\Z")
 _MAX_DESCRIPTION = 300
@@ -268,8 +244,6 @@ class CostSpec(_Frozen):
         expression is valid cost-language source (library templates show their formula).
         :func:`parse_source` reads the format back.
         """
-        from heyrobot.costs._templates import library_term
-
         lines = [
             "# Stage cost: J = sum of w_<term> * (<term expression>), at every MPC stage.",
         ]

@@ -1,176 +1,35 @@
-"""The library of cost terms (the paper's J_c, J_l, J_g, J_v, J_a, J_omega, J_hf, J_hmax, J_sd,
-and a following term with a social standoff).
+"""Cost specifications made from the template registry (:mod:`heyrobot.costs._library`): a
+template's term, a custom term, the built-in parameters with their bounds, and the paper's
+reference costs (J_path, J_goal, J_hf, J_hmax, J_sd) and following at a social standoff.
 
-Every library term is written in the cost language itself, so a template and a custom term
-compile through the same allowlisted compiler, and ``CostSpec.to_source()`` can show the
-formula of a template as valid source. The built-in parameters ``v_ref``, ``d_safe`` and
-``d_follow`` take their bounds from :class:`~heyrobot.costs.CostLimits`.
+The built-in parameters ``v_ref``, ``d_safe`` and ``d_follow`` take their bounds from
+:class:`~heyrobot.costs.CostLimits`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
-from typing import Literal, get_args
+from typing import Literal
 
 from heyrobot.costs._expr import expression_names
+from heyrobot.costs._library import BUILTIN_PARAMS, TemplateName, library_term
 from heyrobot.costs._limits import DEFAULT_LIMITS, CostLimits
-from heyrobot.costs._spec import TEMPLATE_NAMES, CostSpec, ParamSpec, TemplateName, TermSpec
+from heyrobot.costs._spec import CostSpec, ParamSpec, TermSpec
 from heyrobot.errors import CostSpecError
 
 __all__ = [
-    "BUILTIN_PARAMS",
-    "FOLLOW_STANDOFF_SCALE",
-    "INVERSE_DISTANCE_EPS",
     "MANDATORY_TEMPLATES",
-    "SAFE_DISTANCE_SCALE",
-    "LibraryTerm",
     "ReferenceCost",
     "builtin_param",
     "custom_term",
     "follow_spec",
-    "library_term",
-    "library_terms",
     "reference_spec",
     "reference_specs",
     "template_term",
 ]
 
-INVERSE_DISTANCE_EPS = 0.1
-"""``eps`` [m^2] of the ``inverse_human_distance`` term ``1 / (dist^2 + eps)``."""
-
-SAFE_DISTANCE_SCALE = 0.3
-"""Length [m] in which the ``safe_distance`` shortfall is measured: a 0.3 m intrusion into the
-safe distance costs as much as a 1 m/s speed error, so the term can hold its own against the
-path and speed terms at ordinary ratings."""
-
-FOLLOW_STANDOFF_SCALE = 0.3
-"""Length [m] in which the ``follow_standoff`` error ``e`` is measured, like the safe
-distance's: the term is ``2 (sqrt(1 + (e / 0.3)^2) - 1)`` (pseudo-Huber), about ``(e / 0.3)^2``
-near the standoff (0.3 m off costs as much as a 1 m/s speed error) and ``2 |e| / 0.3`` far
-from it, so a person far ahead pulls with a bounded force instead of one growing with the
-square of the distance."""
-
-BuiltinParam = Literal["v_ref", "d_safe", "d_follow"]
-BUILTIN_PARAMS: tuple[str, ...] = get_args(BuiltinParam)
-"""Parameters whose bounds come from :class:`CostLimits`, never from a specification."""
-
 MANDATORY_TEMPLATES: tuple[TemplateName, ...] = ("velocity", "acceleration", "angular_velocity")
 """Templates every cost contains (added by ``compile_cost`` when missing)."""
-
-
-@dataclass(frozen=True, kw_only=True)
-class LibraryTerm:
-    """A term of the library: its name, formula in the cost language and meaning."""
-
-    template: TemplateName
-    """The template name used in :attr:`TermSpec.template`."""
-    formula: str
-    """The term in the cost language (what ``to_source`` shows)."""
-    description: str
-    """One sentence for people and language models."""
-    params: tuple[str, ...]
-    """Built-in parameters the formula uses (declared automatically when missing)."""
-
-    def spec(self, *, name: str | None = None, description: str | None = None) -> TermSpec:
-        """A :class:`TermSpec` using this template.
-
-        Args:
-            name: The term name (default: the template name).
-            description: The description (default: the library's).
-        """
-        return TermSpec(
-            name=name or self.template,
-            template=self.template,
-            expr=None,
-            description=description or self.description,
-        )
-
-
-def _term(template: TemplateName, formula: str, description: str) -> LibraryTerm:
-    names = expression_names(formula)
-    params = tuple(name for name in names if name in BUILTIN_PARAMS)
-    return LibraryTerm(template=template, formula=formula, description=description, params=params)
-
-
-_LIBRARY: Mapping[str, LibraryTerm] = {
-    term.template: term
-    for term in (
-        _term(
-            "contour",
-            "(sin(path_heading) * (x - path_x) - cos(path_heading) * (y - path_y))**2",
-            "Squared contour error: lateral distance to the reference path (stay on the path).",
-        ),
-        _term(
-            "lag",
-            "(cos(path_heading) * (x - path_x) + sin(path_heading) * (y - path_y))**2",
-            "Squared lag error: distance along the path to the reference point (keep up).",
-        ),
-        _term(
-            "goal",
-            "(goal_x - x)**2 + (goal_y - y)**2",
-            "Squared distance to the goal position (drive to the goal).",
-        ),
-        _term(
-            "velocity",
-            "(v - v_ref)**2",
-            "Squared deviation of the speed from the reference speed v_ref.",
-        ),
-        _term("acceleration", "a**2", "Squared linear acceleration (smooth speed changes)."),
-        _term("angular_velocity", "omega**2", "Squared angular speed (smooth turning)."),
-        _term(
-            "closest_human_distance",
-            "closest_human_dx**2 + closest_human_dy**2",
-            "Squared distance to the closest human (follow the closest human).",
-        ),
-        _term(
-            "inverse_human_distance",
-            f"1 / (closest_human_dx**2 + closest_human_dy**2 + {INVERSE_DISTANCE_EPS!r})",
-            "Inverse squared distance to the closest human (keep as far as possible).",
-        ),
-        _term(
-            "safe_distance",
-            "if_else(closest_human_gap < d_safe, ((d_safe - closest_human_gap) / "
-            f"{SAFE_DISTANCE_SCALE!r})**2, 0)",
-            "Squared shortfall, in units of 0.3 m, when the free space to the closest human is "
-            "less than d_safe (keep a safe distance).",
-        ),
-        _term(
-            "follow_standoff",
-            "followed_active * 2 * (sqrt(1 + ((followed_gap - d_follow) / "
-            f"{FOLLOW_STANDOFF_SCALE!r})**2) - 1)",
-            "Error of the free space to the followed person from the standoff d_follow, in "
-            "units of 0.3 m: squared near the standoff, growing linearly far from it (follow a "
-            "person at a social distance; the person is chosen once and kept).",
-        ),
-    )
-}
-
-if tuple(_LIBRARY) != TEMPLATE_NAMES:  # pragma: no cover - a developer error, caught by tests
-    raise RuntimeError("the template library and TemplateName disagree")
-
-
-def library_terms() -> tuple[LibraryTerm, ...]:
-    """All library terms, in documentation order."""
-    return tuple(_LIBRARY.values())
-
-
-def library_term(template: str) -> LibraryTerm:
-    """The library term called ``template``.
-
-    Args:
-        template: A template name (see ``TEMPLATE_NAMES``).
-
-    Raises:
-        CostSpecError: If there is no such template.
-    """
-    try:
-        return _LIBRARY[template]
-    except (KeyError, TypeError):
-        raise CostSpecError(
-            f"unknown template {template!r}: use one of {', '.join(TEMPLATE_NAMES)} or write "
-            "a custom 'expr'"
-        ) from None
 
 
 def template_term(
@@ -188,7 +47,12 @@ def template_term(
     """
     term = library_term(template)
     try:
-        return term.spec(name=name, description=description)
+        return TermSpec(
+            name=name or term.template,
+            template=term.template,
+            expr=None,
+            description=description or term.description,
+        )
     except ValueError as exc:
         raise CostSpecError(f"invalid term for template {template!r}: {exc}") from None
 
@@ -292,7 +156,7 @@ def reference_spec(
         raise CostSpecError(
             f"unknown reference cost {name!r}: use one of {', '.join(_REFERENCE_TERMS)}"
         ) from None
-    terms = tuple(library_term(template).spec() for template in templates)
+    terms = tuple(template_term(template) for template in templates)
     params = [builtin_param("v_ref", limits=limits, value=v_ref)]
     if "safe_distance" in templates:
         params.append(builtin_param("d_safe", limits=limits, value=d_safe))
@@ -318,7 +182,7 @@ def follow_spec(
         d_follow: Standoff [m] (default ``limits.d_follow_default``).
     """
     terms = tuple(
-        library_term(t).spec()
+        template_term(t)
         for t in ("follow_standoff", "velocity", "acceleration", "angular_velocity")
     )
     params = (

@@ -17,6 +17,7 @@ from heyrobot.episodes._records import (
 )
 
 __all__ = [
+    "EPISODE_FORMAT",
     "EPISODE_FORMAT_VERSION",
     "Episode",
     "QueryOutcome",

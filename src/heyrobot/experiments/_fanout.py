@@ -27,11 +27,11 @@ from heyrobot._typing import FloatArray
 from heyrobot._validate import is_int
 from heyrobot.errors import ConfigError, HeyRobotError, MissingExtraError
 from heyrobot.metrics import EpisodeMetrics
-from heyrobot.mpc import MPCConfig
+from heyrobot.mpc import MPCConfig, PlannerFactory, planner_label
 
 if TYPE_CHECKING:
     from heyrobot.costs import Behavior
-    from heyrobot.robots import TaskContext
+    from heyrobot.task import Task
 
 __all__ = [
     "PROTOCOLS",
@@ -93,8 +93,12 @@ class EpisodeJob:
     trajectory: bool = False
     """Also return the robot's states and the people's positions per tick."""
     mpc: MPCConfig | None = None
-    """The planner; ``None`` is the navigator's default (:class:`~heyrobot.mpc.MPCConfig`
+    """The planning problem; ``None`` is the navigator's default (:class:`~heyrobot.mpc.MPCConfig`
     with the robot's limits). See :func:`~heyrobot.experiments.paper_mpc_config`."""
+    planner: PlannerFactory | None = None
+    """How the planner is built for ``mpc`` (a planner class or a ``functools.partial`` of
+    one, sent to the worker that runs the episode); ``None``: the single
+    :class:`~heyrobot.mpc.MPCSolver`. See :func:`~heyrobot.experiments.paper_planner`."""
     protocol: QueryProtocol = "incremental"
     """How the query is processed (see :data:`QueryProtocol`)."""
     templates: Literal["full", "paper"] = "full"
@@ -116,6 +120,10 @@ class EpisodeJob:
             raise ConfigError("query must be None or a non-empty request")
         if self.mpc is not None and not isinstance(self.mpc, MPCConfig):
             raise ConfigError(f"mpc must be an MPCConfig or None, got {self.mpc!r}")
+        if self.planner is not None and not callable(self.planner):
+            raise ConfigError(
+                f"planner must be a planner class or a partial of one, got {self.planner!r}"
+            )
         if self.protocol not in PROTOCOLS:
             raise ConfigError(f"protocol must be 'paper' or 'incremental', got {self.protocol!r}")
         if self.templates not in ("full", "paper"):
@@ -136,9 +144,9 @@ class EpisodeJob:
             )
 
     @property
-    def planner(self) -> str:
-        """``"single"`` or ``"tmpc"``."""
-        return self.mpc.planner if self.mpc is not None else "single"
+    def planner_name(self) -> str:
+        """The planner's short name (``"single"``, ``"tmpc"``, ...)."""
+        return "single" if self.planner is None else planner_label(self.planner)
 
     def with_trajectory(self) -> EpisodeJob:
         """A copy that also returns the trajectories."""
@@ -224,7 +232,7 @@ class EpisodeResult:
             "latency_s": self.job.latency_s,
             "max_time": self.job.max_time,
             "llm": self.job.llm,
-            "planner": self.job.planner,
+            "planner": self.job.planner_name,
             "horizon": None if self.job.mpc is None else self.job.mpc.horizon,
             "protocol": self.job.protocol,
             "templates": self.job.templates,
@@ -253,7 +261,7 @@ def seed_range(runs: int, first_seed: int) -> tuple[int, ...]:
     return tuple(range(first_seed, first_seed + runs))
 
 
-def _start_behavior(task: TaskContext, mpc: MPCConfig) -> Behavior:
+def _start_behavior(task: Task, mpc: MPCConfig) -> Behavior:
     """The task's default behaviour, as the navigator starts (path, goal or following)."""
     from heyrobot.costs import Behavior, CostLimits, reference_spec
 
@@ -323,7 +331,15 @@ def run_episode(job: EpisodeJob) -> EpisodeResult:
             behavior = start
         else:
             behavior, route, applied_at, summary = rec.behavior, rec.route, 0.0, rec.summary
-    with Navigator(robot, llm=llm, mpc=mpc, config=config, seed=job.seed, behavior=behavior) as nav:
+    with Navigator(
+        robot,
+        llm=llm,
+        mpc=mpc,
+        planner=job.planner,
+        config=config,
+        seed=job.seed,
+        behavior=behavior,
+    ) as nav:
         if job.query is not None and job.protocol == "incremental":
             nav.schedule(job.query, at=job.query_at)
         episode = nav.run(max_time=job.max_time)

@@ -94,7 +94,7 @@ def write_navigation_bars(result: NavigationResult, path: str | Path) -> list[Pa
         ax.grid(axis="y", alpha=0.3)
     axes[0, 0].legend(fontsize=8, loc="upper left")
     setup = result.setup
-    planner = "default MPC" if setup.mpc is None else setup.mpc.planner
+    planner = setup.planner_line
     fig.suptitle(
         f"Navigation metrics, mean (std as error bars): {setup.scenario}, {planner}, protocol "
         f"{setup.protocol}, {setup.runs} run(s) per row; paper: 10 runs, GPT-4o-mini",

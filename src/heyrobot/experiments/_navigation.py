@@ -372,7 +372,7 @@ class NavigationResult:
         """Setup, summaries, relations and per-run rows as JSON."""
         payload = {
             "experiment": "navigation",
-            "setup": {**asdict(self.setup), "options": dict(self.setup.options)},
+            "setup": self.setup.to_dict(),
             "wall_s": round(self.wall_s, 2),
             "summaries": {
                 label: {"instruction": _instruction(label).text or "(Default)", **_summary_dict(x)}
@@ -558,12 +558,7 @@ def _num(value: float) -> float | None:
 def _setup_line(result: NavigationResult) -> str:
     """Planner, protocol, limit and the planner's time per tick, as one paragraph."""
     setup = result.setup
-    mpc = setup.mpc
-    planner = (
-        "the navigator's default MPC"
-        if mpc is None
-        else f"{mpc.planner} (N={mpc.horizon}, dt={mpc.dt:g} s)"
-    )
+    planner = setup.planner_line
     line = (
         f"Planner {planner}, protocol {setup.protocol}, templates {setup.templates}, time "
         f"limit {setup.max_time:g} s."

@@ -1,4 +1,5 @@
-"""The authors' planner settings as an :class:`~heyrobot.mpc.MPCConfig` preset.
+"""The authors' planner settings as presets: the problem (:func:`paper_mpc_config`) and the
+planner (:func:`paper_planner`).
 
 From ``tud-amr/mpc_planner``: ``mpc_planner_jackalsimulator/config/settings.yaml`` (``N: 30``,
 ``integrator_step: 0.2``, ``control_frequency: 20``, ``robot_radius: 0.325``,
@@ -10,13 +11,10 @@ From ``tud-amr/mpc_planner``: ``mpc_planner_jackalsimulator/config/settings.yaml
 
 from __future__ import annotations
 
-from typing import Literal
-
-from heyrobot.errors import ConfigError
-from heyrobot.mpc import MPCConfig, TopologySettings
+from heyrobot.mpc import MPCConfig, PlannerKind, TopologyPlanner, TopologySettings
 from heyrobot.scenarios import PAPER_LIMITS, PAPER_ROBOT_RADIUS
 
-__all__ = ["PAPER_HUMAN_INFLATION", "PAPER_HUMAN_RADIUS", "paper_mpc_config"]
+__all__ = ["PAPER_HUMAN_INFLATION", "PAPER_HUMAN_RADIUS", "paper_mpc_config", "paper_planner"]
 
 PAPER_HUMAN_RADIUS = 0.3
 """A person's radius in the authors' metric [m] (``jackal_socialsim/scripts/metrics.py``:
@@ -27,10 +25,8 @@ PAPER_HUMAN_INFLATION = 0.1
 (``obstacle_radius: 0.4`` in the planner settings)."""
 
 
-def paper_mpc_config(
-    planner: Literal["single", "tmpc"] = "tmpc", *, n_humans: int = 8
-) -> MPCConfig:
-    """The authors' planner: horizon N = 30 of 0.2 s (6 s), their bounds and radii.
+def paper_mpc_config(*, n_humans: int = 8) -> MPCConfig:
+    """The authors' planning problem: horizon N = 30 of 0.2 s (6 s), their bounds and radii.
 
     The people's radii come from the observations (0.3 m in the paper scenarios); the 0.1 m
     by which the authors' planner inflates them is the ``safety_margin``, so the collision
@@ -39,19 +35,16 @@ def paper_mpc_config(
     the walls get the same 0.1 m.) Where ``MPCConfig`` has a speed-dependent clearance from
     people (``human_deviation_speed``, ``human_deviation_acceleration``), the preset turns
     both off: the authors' planner keeps the fixed clearance only. The terminal stop of
-    passive motion safety (docs/safety.md) is not a setting and stays. The T-MPC executes
-    the cheapest feasible candidate, as the authors' does (``avoid_dead_ends=False``).
+    passive motion safety (docs/safety.md) is not a setting and stays. Their planner is
+    :func:`paper_planner`.
 
     Args:
-        planner: ``"tmpc"`` (the paper's topology-guided MPC) or ``"single"``.
         n_humans: Human slots of the MPC (the authors use up to 12; 8 people share the
             paper corridor).
 
     Raises:
-        ConfigError: For an unknown planner or a bad slot count.
+        ConfigError: For a bad slot count.
     """
-    if planner not in ("single", "tmpc"):
-        raise ConfigError(f"planner must be 'single' or 'tmpc', got {planner!r}")
     return MPCConfig(
         horizon=30,
         dt=0.2,
@@ -60,12 +53,16 @@ def paper_mpc_config(
         human_radius=PAPER_HUMAN_RADIUS,
         safety_margin=PAPER_HUMAN_INFLATION,
         n_humans=n_humans,
-        planner=planner,
         # The authors' planner keeps a fixed clearance from people, not one that grows with
         # the robot's speed (the terminal stop of passive safety stays: no setting lifts it).
         human_deviation_speed=0.0,
         human_deviation_acceleration=0.0,
-        # The authors' T-MPC executes the cheapest feasible candidate; ranking unguided plans
-        # that head into a squeeze last is this library's addition (docs/safety.md).
-        topology=TopologySettings(avoid_dead_ends=False),
     )
+
+
+def paper_planner() -> PlannerKind:
+    """The authors' planner as a value: the topology-guided MPC executing the cheapest
+    feasible candidate, as the authors' does (``TopologySettings(avoid_dead_ends=False)``;
+    ranking unguided plans that head into a squeeze last is this library's addition,
+    docs/safety.md). Build it with ``paper_planner()(paper_mpc_config())``."""
+    return PlannerKind(TopologyPlanner, settings=TopologySettings(avoid_dead_ends=False))

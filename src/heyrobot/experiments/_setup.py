@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Literal
 
 from heyrobot.errors import ConfigError
 from heyrobot.experiments._fanout import EpisodeJob, OptionValue, QueryProtocol, seed_range
-from heyrobot.experiments._preset import paper_mpc_config
-from heyrobot.mpc import MPCConfig
+from heyrobot.experiments._preset import paper_mpc_config, paper_planner
+from heyrobot.mpc import MPCConfig, PlannerFactory, planner_label
 
 __all__ = ["ExperimentSetup"]
 
@@ -35,8 +36,11 @@ class ExperimentSetup:
     llm: str = "stub"
     """Language-model spec."""
     mpc: MPCConfig | None = paper_mpc_config()
-    """The planner (default: the authors' settings with T-MPC; ``None``: the navigator's
-    default MPC)."""
+    """The planning problem (default: the authors' settings; ``None``: the navigator's
+    default MPC configuration)."""
+    planner: PlannerFactory | None = paper_planner()
+    """The planner (default: the authors' T-MPC, :func:`paper_planner`; ``None``: the single
+    MPC)."""
     protocol: QueryProtocol = "paper"
     """``"paper"``: each run's cost is generated from scratch for its request;
     ``"incremental"``: the request is asked to the running navigator, which may only update
@@ -49,7 +53,29 @@ class ExperimentSetup:
         if not self.labels:
             raise ConfigError("give at least one label")
         # Checks protocol, templates and mpc as a job would.
-        EpisodeJob(label="a", mpc=self.mpc, protocol=self.protocol, templates=self.templates)
+        EpisodeJob(
+            label="a",
+            mpc=self.mpc,
+            planner=self.planner,
+            protocol=self.protocol,
+            templates=self.templates,
+        )
+
+    def to_dict(self) -> dict[str, object]:
+        """The setup as JSON-ready values (the planner by its label, the options as a
+        mapping)."""
+        values = dataclasses.asdict(self)
+        values["options"] = dict(self.options)
+        values["planner"] = None if self.planner is None else planner_label(self.planner)
+        return values
+
+    @property
+    def planner_line(self) -> str:
+        """The planner and its problem, for a table's heading (``tmpc (N=30, dt=0.2 s)``)."""
+        name = "single" if self.planner is None else planner_label(self.planner)
+        if self.mpc is None:
+            return f"{name} (the navigator's default configuration)"
+        return f"{name} (N={self.mpc.horizon}, dt={self.mpc.dt:g} s)"
 
     @property
     def seeds(self) -> tuple[int, ...]:
@@ -71,6 +97,7 @@ class ExperimentSetup:
             llm=self.llm,
             trajectory=True,
             mpc=self.mpc,
+            planner=self.planner,
             protocol=self.protocol,
             templates=self.templates,
         )

@@ -289,8 +289,7 @@ class TasksResult:
     def markdown(self) -> str:
         """Summary and per-run table."""
         seeds = self.setup.seeds
-        mpc = self.setup.mpc
-        planner = "the default MPC" if mpc is None else f"{mpc.planner} (N={mpc.horizon})"
+        planner = self.setup.planner_line
         return (
             "# Tasks: follow the reference path vs follow the closest human\n\n"
             f"{self.setup.scenario} (variants {', '.join(self.setup.variants)}), llm "
@@ -306,7 +305,7 @@ class TasksResult:
         """Setup, per-run end figures and rows as JSON."""
         payload = {
             "experiment": "tasks",
-            "setup": {**asdict(self.setup), "options": dict(self.setup.options)},
+            "setup": self.setup.to_dict(),
             "wall_s": round(self.wall_s, 2),
             "runs": [_finite(asdict(r)) for r in self.runs()],
             "rows": [r.row() for r in self.results],

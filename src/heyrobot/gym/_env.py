@@ -421,6 +421,7 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
             tracker=self._obs_tracker,
             target=self._target,
             max_time=self._robot.config.max_time,
+            follow_id=self._robot.scene.task.follow_id,
         )
         features = np.nan_to_num(features, nan=0.0)
         clipped: ObsType = np.clip(features, self._low, self._high).astype(np.float32)

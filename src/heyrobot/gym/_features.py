@@ -13,7 +13,8 @@ import numpy as np
 from heyrobot._typing import FloatArray
 from heyrobot._validate import is_int
 from heyrobot.errors import ConfigError
-from heyrobot.robots import Observation, RobotState, TaskContext
+from heyrobot.robots import Observation, RobotState
+from heyrobot.task import Task
 
 __all__ = ["ObservationLayout", "PathTracker", "TaskMode", "encode_observation"]
 
@@ -213,7 +214,7 @@ class PathTracker:
         return result
 
 
-def task_mode(task: TaskContext) -> TaskMode:
+def task_mode(task: Task) -> TaskMode:
     """What progress is measured against for ``task``."""
     if len(task.path) >= 2 and np.ptp(task.path, axis=0).max() > 1e-9:
         return "path"
@@ -256,6 +257,7 @@ def encode_observation(
     tracker: PathTracker | None,
     target: tuple[float, float] | None,
     max_time: float,
+    follow_id: int | None = None,
 ) -> FloatArray:
     """The feature vector (float64, unclipped) of ``obs``; see :class:`ObservationLayout`.
 
@@ -266,6 +268,7 @@ def encode_observation(
         tracker: The path tracker (``mode == "path"``); its progress is updated.
         target: The point the task ends at (path end or goal); ignored when following.
         max_time: The episode's time limit [s].
+        follow_id: Track id of the person to follow (``mode == "follow"``).
     """
     robot = obs.robot
     out = np.zeros(layout.size)
@@ -278,7 +281,7 @@ def encode_observation(
     lookahead = np.zeros((len(layout.lookahead), 2))
     goal: FloatArray | None = None
     if mode == "follow":
-        followed = [h for h in obs.humans if h.id == obs.task.follow_id]
+        followed = [h for h in obs.humans if h.id == follow_id]
         target = (followed[0].x, followed[0].y) if followed else None
     if mode == "path" and tracker is not None:
         s, lateral, reference = tracker.project(robot.x, robot.y)

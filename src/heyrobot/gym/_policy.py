@@ -9,7 +9,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from heyrobot.control import TickPlanner, initial_behavior, observation_faults, scene_limits
+from heyrobot.control import (
+    ActiveBehavior,
+    TickPlanner,
+    initial_behavior,
+    observation_faults,
+    scene_limits,
+)
 from heyrobot.errors import ConfigError
 from heyrobot.gym._env import HeyRobotEnv
 from heyrobot.robots import Observation, robot_metadata
@@ -18,7 +24,7 @@ if TYPE_CHECKING:
     from heyrobot.assistants import Pipeline, Reconfiguration
     from heyrobot.costs import Behavior
     from heyrobot.llm import LLMClient
-    from heyrobot.mpc import MPCConfig, Plan, Planner
+    from heyrobot.mpc import MPCConfig, Plan, Planner, PlannerFactory
     from heyrobot.perception import HumanPredictor
 
 __all__ = ["MPCPolicy"]
@@ -57,7 +63,10 @@ class MPCPolicy:
             reaching or following a person), as the Navigator chooses it.
         llm: The language model of :meth:`ask`; ``None`` uses the offline stub.
         predictor: Human motion prediction; constant velocity by default.
-        planner: ``"single"`` or ``"tmpc"`` (topology-guided); default ``mpc.planner``.
+        planner: The planner, as for the Navigator: a prototype
+            (:class:`~heyrobot.mpc.Planner`, rebuilt here for the policy's cost) or a
+            :class:`~heyrobot.mpc.PlannerFactory`; ``None``: the single
+            :class:`~heyrobot.mpc.MPCSolver`.
         prompt_dir: A directory whose prompt files override the packaged ones.
 
     Raises:
@@ -73,7 +82,7 @@ class MPCPolicy:
         behavior: Behavior | None = None,
         llm: LLMClient | None = None,
         predictor: HumanPredictor | None = None,
-        planner: str | None = None,
+        planner: Planner | PlannerFactory | None = None,
         prompt_dir: str | None = None,
     ) -> None:
         from heyrobot.costs import Behavior, CostLimits
@@ -87,6 +96,10 @@ class MPCPolicy:
             )
         self._env = base
         config = base.robot.config
+        from heyrobot.mpc import Planner as PlannerProtocol
+
+        if mpc is None and isinstance(planner, PlannerProtocol):
+            mpc = planner.config
         if mpc is None:
             mpc = MPCConfig(
                 limits=config.limits,
@@ -106,9 +119,12 @@ class MPCPolicy:
         )
         if not isinstance(start, Behavior):
             raise ConfigError(f"behavior must be a Behavior, got {type(start).__name__}")
-        self._behavior = start
-        self._planner_name = planner
-        self._planner: Planner = make_planner(mpc, start.spec, cost_limits=limits, planner=planner)
+        self._task = base.robot.scene.task
+        self._active = ActiveBehavior(
+            start,
+            make_planner(mpc, start.spec, cost_limits=limits, planner=planner),
+            blend_time_s=0.0,
+        )
         self._predictor: HumanPredictor = (
             predictor if predictor is not None else ConstantVelocityPredictor()
         )
@@ -123,7 +139,7 @@ class MPCPolicy:
     @property
     def behavior(self) -> Behavior:
         """The behaviour the MPC uses (changed by :meth:`ask`)."""
-        return self._behavior
+        return self._active.behavior
 
     @property
     def last_plan(self) -> Plan | None:
@@ -162,7 +178,9 @@ class MPCPolicy:
             self.reset()  # a new episode: the previous plan is no warm start
         self._last_time = obs.time
         faults = (*obs.faults, *observation_faults(obs))
-        plan = self._tick.plan(obs, self._behavior, self._planner, faults=faults).plan
+        plan = self._tick.plan(
+            obs, self._active.behavior, self._active.planner, task=self._task, faults=faults
+        ).plan
         low, high = self._env.action_bounds
         action = np.array([plan.command.a, plan.command.omega], dtype=np.float32)
         clipped: NDArray[np.float32] = np.clip(action, low, high).astype(np.float32)
@@ -170,7 +188,7 @@ class MPCPolicy:
 
     def reset(self) -> None:
         """Forget the previous plan (done by :meth:`act` when the episode's clock restarts)."""
-        self._planner.reset_warm_start()
+        self._active.planner.reset_warm_start()
         self._tick.reset()
         self._last_time = None
 
@@ -189,19 +207,14 @@ class MPCPolicy:
             ReconfigurationError: If the assistants found no valid answer.
             SolverError: If the new cost's MPC cannot be built.
         """
-        from heyrobot.mpc import make_planner
-
         self._check_open()
-        result = self._assistants().process(text, self._behavior)
+        active = self._active
+        result = self._assistants().process(text, active.behavior)
         target = result.behavior
-        if target.spec.structure_key() != self._behavior.spec.structure_key():
-            solver = make_planner(
-                self._mpc, target.spec, cost_limits=self._limits, planner=self._planner_name
-            )
-            solver.copy_warm_start_from(self._planner)
-            old, self._planner = self._planner, solver
-            old.close()
-        self._behavior = target
+        planner = None
+        if target.spec.structure_key() != active.behavior.spec.structure_key():
+            planner = active.planner.rebuild(target.spec, cost_limits=self._limits)
+        active.swap(target, planner, self._last_time or 0.0)
         logger.info("behaviour changed by %r: %s", result.query, result.summary)
         return result
 
@@ -211,7 +224,7 @@ class MPCPolicy:
         if self._closed:
             return
         self._closed = True
-        self._planner.close()
+        self._active.close()
         if self._pipeline is not None:
             self._pipeline.close()
 

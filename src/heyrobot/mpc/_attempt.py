@@ -15,7 +15,7 @@ import numpy as np
 
 from heyrobot._typing import FloatArray
 from heyrobot.dynamics import UnicycleModel
-from heyrobot.mpc._config import MPCConfig, SolverName
+from heyrobot.mpc._config import MPCConfig, NLPSolverName
 from heyrobot.mpc._problem import NU, NX, CompiledProblem
 from heyrobot.mpc._safety import brake_inputs, rollout
 
@@ -127,7 +127,7 @@ class SolverRunner:
         self._z_out_pad = np.zeros((n + 1) * (NX + NU))
         self.io = SolverIO(problem, self._z_in_pad, self._z_out_pad)
 
-    def call(self, name: SolverName, guess: FloatArray) -> tuple[float, float, float]:
+    def call(self, name: NLPSolverName, guess: FloatArray) -> tuple[float, float, float]:
         """Run one solver from ``guess``; the solution lands in the output buffer.
 
         Returns:
@@ -142,7 +142,7 @@ class SolverRunner:
         gap = float(np.max(np.abs(g[io.gap_rows])))
         return float(io.f[0]), violation, gap
 
-    def start_point(self, name: SolverName, guess: FloatArray) -> FloatArray | None:
+    def start_point(self, name: NLPSolverName, guess: FloatArray) -> FloatArray | None:
         """Where a converging solver may start: ``guess`` if the cost is twice
         differentiable there, else a straight stop from the current state if it is, else
         ``None`` (fatrop would loop for ever on a NaN Hessian; see ``_objective_check``)."""
@@ -170,7 +170,7 @@ class SolverRunner:
             return flat
         return None
 
-    def attempt(self, name: SolverName, guess: FloatArray, *, rti_steps: int) -> Attempt:
+    def attempt(self, name: NLPSolverName, guess: FloatArray, *, rti_steps: int) -> Attempt:
         """Run solver ``name`` from ``guess`` (RTI: up to ``rti_steps`` steps) and check it."""
         tol = self._config.constraint_tol
         begin = self.start_point(name, guess)

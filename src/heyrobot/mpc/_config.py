@@ -10,7 +10,7 @@ from heyrobot._validate import is_int, is_real
 from heyrobot.dynamics import UnicycleLimits
 from heyrobot.errors import ConfigError
 
-__all__ = ["MPCConfig", "SolverName", "TopologySettings"]
+__all__ = ["MPCConfig", "NLPSolverName", "TopologySettings"]
 
 _INTEGER_FIELDS = (
     "horizon",
@@ -33,15 +33,19 @@ _REAL_FIELDS = (
     "human_deviation_acceleration",
 )
 
-SolverName = Literal["rti", "fatrop", "ipopt"]
-"""Names of the NLP solvers the MPC can use."""
+NLPSolverName = Literal["rti", "fatrop", "ipopt"]
+"""Names of the NLP solvers an MPC can run on (:attr:`MPCConfig.nlp_solver`)."""
 
 
 @dataclass(frozen=True, kw_only=True)
 class MPCConfig:
-    """Problem size, robot geometry and solver choice of an :class:`~heyrobot.mpc.MPCSolver`.
+    """The problem an MPC planner solves (size, robot geometry, limits, safety) and the NLP
+    solver it runs on.
 
-    Everything here is fixed when a solver is built; changing a field needs a new solver.
+    Which planner solves it is a separate value (:class:`~heyrobot.mpc.MPCSolver`,
+    :class:`~heyrobot.mpc.TopologyPlanner` or one of your own, see
+    :func:`~heyrobot.mpc.make_planner`). Everything here is fixed when a planner is built;
+    changing a field needs a new planner.
     The defaults suit a Jackal-like base driving among pedestrians at up to 3 m/s.
     """
 
@@ -63,12 +67,13 @@ class MPCConfig:
     """Number of human slots K. Unused slots are parked far away and marked inactive."""
     n_halfspaces: int = 8
     """Number of static-obstacle halfspaces per stage (safe flight corridor rows)."""
-    solver: SolverName = "rti"
-    """Primary solver: ``"rti"`` (real-time iteration: one Gauss-Newton SQP step with hpipm
-    per tick, the fastest), ``"fatrop"`` (structure-exploiting interior point, solved to
-    convergence every tick) or ``"ipopt"`` (interior point, slowest)."""
-    fallback_solver: Literal["fatrop", "ipopt"] | None = "fatrop"
-    """Solver used to converge when the primary one fails or has no warm start (the first
+    nlp_solver: NLPSolverName = "rti"
+    """The NLP solver each tick's optimisation runs on: ``"rti"`` (real-time iteration: one
+    Gauss-Newton SQP step with hpipm per tick, the fastest), ``"fatrop"``
+    (structure-exploiting interior point, solved to convergence every tick) or ``"ipopt"``
+    (interior point, slowest)."""
+    fallback_nlp_solver: Literal["fatrop", "ipopt"] | None = "fatrop"
+    """NLP solver used to converge when the primary one fails or has no warm start (the first
     tick, after :meth:`~heyrobot.mpc.MPCSolver.reset_warm_start`). ``None`` disables it."""
     tol: float = 1e-4
     """Convergence tolerance of fatrop and ipopt."""
@@ -95,14 +100,6 @@ class MPCConfig:
     human_deviation_acceleration: float = 1.5
     """How hard a person may accelerate away from their predicted motion [m/s^2] (see
     :meth:`stop_clearance`; people in the simulator turn round at up to about 5 m/s^2)."""
-    planner: Literal["single", "tmpc"] = "single"
-    """``"single"``: one trajectory optimisation per tick (:class:`MPCSolver`). ``"tmpc"``:
-    topology-guided MPC, several optimisations from guidance trajectories of different
-    homotopy classes in parallel, the best feasible plan wins
-    (:class:`~heyrobot.mpc.TopologyPlanner`; build either with :func:`make_planner`)."""
-    topology: TopologySettings | None = None
-    """Options of the topology-guided planner (``planner="tmpc"``); ``None``: the defaults of
-    :class:`TopologySettings`. A Navigator built with this config uses them."""
 
     def __post_init__(self) -> None:
         for name in _INTEGER_FIELDS:
@@ -129,11 +126,14 @@ class MPCConfig:
             raise ConfigError(f"n_humans must be an integer >= 0, got {self.n_humans!r}")
         if self.n_halfspaces < 0:
             raise ConfigError(f"n_halfspaces must be an integer >= 0, got {self.n_halfspaces!r}")
-        if self.solver not in ("rti", "fatrop", "ipopt"):
-            raise ConfigError(f"solver must be 'rti', 'fatrop' or 'ipopt', got {self.solver!r}")
-        if self.fallback_solver not in ("fatrop", "ipopt", None):
+        if self.nlp_solver not in ("rti", "fatrop", "ipopt"):
             raise ConfigError(
-                f"fallback_solver must be 'fatrop', 'ipopt' or None, got {self.fallback_solver!r}"
+                f"nlp_solver must be 'rti', 'fatrop' or 'ipopt', got {self.nlp_solver!r}"
+            )
+        if self.fallback_nlp_solver not in ("fatrop", "ipopt", None):
+            raise ConfigError(
+                "fallback_nlp_solver must be 'fatrop', 'ipopt' or None, got "
+                f"{self.fallback_nlp_solver!r}"
             )
         if not (math.isfinite(self.tol) and self.tol > 0.0):
             raise ConfigError(f"tol must be positive, got {self.tol!r}")
@@ -157,12 +157,6 @@ class MPCConfig:
             raise ConfigError(
                 "park_distance above 200 m makes parked constraints numerically huge; "
                 f"use 10-200 m, got {self.park_distance!r}"
-            )
-        if self.planner not in ("single", "tmpc"):
-            raise ConfigError(f"planner must be 'single' or 'tmpc', got {self.planner!r}")
-        if self.topology is not None and not isinstance(self.topology, TopologySettings):
-            raise ConfigError(
-                f"topology must be TopologySettings or None, got {type(self.topology).__name__}"
             )
         for name, unit in (
             ("human_deviation_speed", "m/s"),

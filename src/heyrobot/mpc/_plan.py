@@ -1,7 +1,7 @@
 """What a planner returns, and the robot state it plans from.
 
 Shared by the single MPC (:mod:`heyrobot.mpc._solver`) and the topology-guided planner
-(:mod:`heyrobot.mpc.topology`); it imports neither.
+(:class:`~heyrobot.mpc.TopologyPlanner`); it imports neither.
 """
 
 from __future__ import annotations

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from heyrobot.costs import CompiledCost
 from heyrobot.dynamics import UnicycleModel
 from heyrobot.errors import SolverError
-from heyrobot.mpc._config import MPCConfig, SolverName
+from heyrobot.mpc._config import MPCConfig, NLPSolverName
 from heyrobot.mpc._derivatives import ConstraintRows, structured_derivatives
 from heyrobot.mpc._path import SEGMENT_WIDTH
 from heyrobot.mpc._safety import SPEED_SMOOTHING
@@ -313,7 +313,7 @@ _EXPAND_FALLBACK = False
 several times longer)."""
 
 
-def _solver_options(config: MPCConfig, name: SolverName) -> tuple[str, dict[str, Any]]:
+def _solver_options(config: MPCConfig, name: NLPSolverName) -> tuple[str, dict[str, Any]]:
     # Failures are detected from the results (non-finite values, violated constraints) and
     # handled by the fallbacks, so CasADi's evaluation warnings would only be noise.
     common: dict[str, Any] = {
@@ -466,7 +466,7 @@ def variable_bounds(config: MPCConfig) -> tuple[NDArray[np.float64], NDArray[np.
 
 
 def build_problem(
-    config: MPCConfig, cost: CompiledCost, solvers: tuple[SolverName, ...]
+    config: MPCConfig, cost: CompiledCost, solvers: tuple[NLPSolverName, ...]
 ) -> CompiledProblem:
     """Transcribe the MPC problem with Opti and build one NLP solver per requested name.
 
@@ -588,7 +588,7 @@ def build_problem(
             # One SQP step: its Hessian is clipped positive definite per stage and the step
             # is checked afterwards, so it needs no guard (a NaN fails the tick at once).
             nlp, options["jac_fg"], options["hess_lag"] = structured_problem()
-        elif name == config.solver:
+        elif name == config.nlp_solver:
             # The primary solver runs every tick: give it the problem in SX (fast to
             # evaluate); it builds its own derivatives.
             nlp = structured_problem()[0]

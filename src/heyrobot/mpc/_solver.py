@@ -14,7 +14,7 @@ from heyrobot._typing import FloatArray
 from heyrobot.dynamics import UnicycleModel
 from heyrobot.errors import CostSpecError, SolverError
 from heyrobot.mpc._attempt import COLD_RTI_ITERATIONS, WARM_RTI_ITERATIONS, Attempt, SolverRunner
-from heyrobot.mpc._config import MPCConfig, SolverName
+from heyrobot.mpc._config import MPCConfig, NLPSolverName
 from heyrobot.mpc._context import MPCContext, check_context
 from heyrobot.mpc._escape import escape_guess, relax_halfspaces
 from heyrobot.mpc._fallback import (
@@ -57,14 +57,19 @@ class MPCSolver:
 
     Args:
         config: Problem size, robot geometry and solver choice.
-        cost_spec: The cost to minimise; compiled with ``n_humans = config.n_humans``.
+        cost_spec: The cost to minimise; compiled with ``n_humans = config.n_humans``. By
+            default the paper's path-following cost (a Navigator rebuilds the planner for
+            its task's cost, see :meth:`rebuild`).
         cost_limits: Bounds of the built-in cost parameters; by default derived from
-            ``config.limits`` (``v_ref`` in ``[0, v_max]``).
+            ``config.limits`` (``v_ref`` in ``[0, v_max]``) and the radii.
 
     Raises:
         CostSpecError: If the cost does not compile.
         SolverError: If the problem cannot be built.
     """
+
+    label = "single"
+    """Short name of this kind of planner, for logs, tables and recordings."""
 
     _warm_rti_iterations = WARM_RTI_ITERATIONS
     """RTI steps a warm tick may take (see ``WARM_RTI_ITERATIONS``)."""
@@ -72,16 +77,19 @@ class MPCSolver:
     def __init__(
         self,
         config: MPCConfig,
-        cost_spec: CostSpec,
+        cost_spec: CostSpec | None = None,
         *,
         cost_limits: CostLimits | None = None,
     ) -> None:
-        from heyrobot.costs import CostLimits, compile_cost
+        from heyrobot.costs import compile_cost
 
         start = time.perf_counter()
-        limits = cost_limits if cost_limits is not None else CostLimits.from_unicycle(config.limits)
-        compiled = compile_cost(cost_spec, n_humans=config.n_humans, limits=limits)
-        self._setup(config, compiled, {cost_spec.structure_key()}, start)
+        if not isinstance(config, MPCConfig):
+            raise SolverError(f"config must be an MPCConfig, got {type(config).__name__}")
+        limits = cost_limits if cost_limits is not None else default_cost_limits(config)
+        spec = cost_spec if cost_spec is not None else default_cost_spec(limits)
+        compiled = compile_cost(spec, n_humans=config.n_humans, limits=limits)
+        self._setup(config, compiled, {spec.structure_key()}, start)
 
     @classmethod
     def from_compiled(cls, config: MPCConfig, cost: CompiledCost) -> MPCSolver:
@@ -103,13 +111,13 @@ class MPCSolver:
         self._cost_limits: CostLimits = cost.limits  # rebuild() validates with the same limits
         self._keys = keys | {cost.spec.structure_key()}
         self._model = UnicycleModel(limits=config.limits)
-        primary: SolverName = config.solver
-        fallback = config.fallback_solver
-        names: list[SolverName] = [primary]
+        primary: NLPSolverName = config.nlp_solver
+        fallback = config.fallback_nlp_solver
+        names: list[NLPSolverName] = [primary]
         if fallback is not None and fallback != primary:
             names.append(fallback)
         self._primary = primary
-        self._fallback: SolverName | None = fallback if fallback != primary else None
+        self._fallback: NLPSolverName | None = fallback if fallback != primary else None
         self._problem = build_problem(config, cost, tuple(names))
         layout = self._layout = self._problem.layout
         n = config.horizon
@@ -170,15 +178,26 @@ class MPCSolver:
         values: FloatArray = self._p.copy()
         return values
 
-    def rebuild(self, cost_spec: CostSpec) -> MPCSolver:
-        """A new solver with the same configuration for another cost.
+    @property
+    def diagnostics(self) -> None:
+        """Nothing beyond the plan (for the :class:`Planner` protocol)."""
+        return None
 
-        The new solver starts from this solver's current warm start. Building takes about
-        0.1 s and does not touch this solver, so it can run off the control thread; see
-        also :meth:`copy_warm_start_from` to refresh the warm start at swap time.
+    def rebuild(self, cost_spec: CostSpec, *, cost_limits: CostLimits | None = None) -> MPCSolver:
+        """A new solver with the same configuration for ``cost_spec``, starting from this
+        solver's current warm start.
+
+        Building takes about 0.1 s and does not touch this solver, so it can run off the
+        control thread while this one keeps solving; the caller refreshes the warm start at
+        swap time (``new.set_warm_start(old.warm_start())``).
+
+        Args:
+            cost_spec: The cost to minimise.
+            cost_limits: The limits to check it with; by default this solver's.
         """
-        solver = MPCSolver(self._config, cost_spec, cost_limits=self._cost_limits)
-        solver.copy_warm_start_from(self)
+        limits = cost_limits if cost_limits is not None else self._cost_limits
+        solver = MPCSolver(self._config, cost_spec, cost_limits=limits)
+        solver.set_warm_start(self.warm_start())
         return solver
 
     def warm_start(self) -> WarmStart:
@@ -224,11 +243,8 @@ class MPCSolver:
         self._failed_ticks = warm_start.failed_ticks
 
     def copy_warm_start_from(self, other: Planner) -> None:
-        """Take over another planner's warm start (same horizon needed, else ignored).
-
-        The same as ``set_warm_start(other.warm_start())``; from a topology-guided planner,
-        the warm start of its unguided solver is taken.
-        """
+        """Take over another planner's warm start (same horizon needed, else ignored): the
+        same as ``set_warm_start(other.warm_start())``."""
         self.set_warm_start(other.warm_start())
 
     def close(self) -> None:
@@ -632,7 +648,7 @@ class MPCSolver:
         return self._guess_flat
 
     # ---- solving --------------------------------------------------------------------
-    def _attempt_order(self) -> list[SolverName]:
+    def _attempt_order(self) -> list[NLPSolverName]:
         """Warm: the primary solver, then the fallback. After a failed tick: the converging
         fallback first, then the primary. With no warm start at all (first tick, after a
         reset) RTI is iterated first (cheap from the constant-velocity guess), then the
@@ -647,7 +663,7 @@ class MPCSolver:
             return [self._fallback, self._primary]
         return [self._primary, self._fallback]
 
-    def _attempt(self, name: SolverName, guess: FloatArray) -> Attempt:
+    def _attempt(self, name: NLPSolverName, guess: FloatArray) -> Attempt:
         steps = COLD_RTI_ITERATIONS if self._converge_next else self._warm_rti_iterations
         return self._runner.attempt(name, guess, rti_steps=steps)
 
@@ -740,3 +756,20 @@ class MPCSolver:
             progress=progress,
             solver=solver,
         )
+
+
+def default_cost_limits(config: MPCConfig) -> CostLimits:
+    """The cost limits of a planner built without any: from the robot's actuator limits,
+    with the clearance of the configured radii."""
+    from heyrobot.costs import CostLimits
+
+    return CostLimits.from_unicycle(
+        config.limits, clearance=config.robot_radius + config.human_radius
+    )
+
+
+def default_cost_spec(limits: CostLimits) -> CostSpec:
+    """The cost of a planner built without one: the paper's path following."""
+    from heyrobot.costs import reference_spec
+
+    return reference_spec("path", limits=limits)

@@ -10,34 +10,35 @@ import time
 from collections.abc import Callable
 from concurrent.futures import Future
 from types import TracebackType
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
 from heyrobot._switch import Priority
 from heyrobot._validate import is_int, is_number
 from heyrobot.control import (
-    Blend,
+    ActiveBehavior,
     TickPlanner,
+    close_quietly,
     initial_behavior,
     observation_faults,
     scene_limits,
-    task_flag,
 )
-from heyrobot.costs import Behavior, CostLimits, CostSpec, WeightedCost
+from heyrobot.costs import Behavior, CostLimits, CostSpec
 from heyrobot.episodes import Episode, QueryRecord, TickRecord
 from heyrobot.errors import ConfigError, RobotError
 from heyrobot.navigator._calls import human_arrays, initial_time, robot_call
 from heyrobot.navigator._config import NavigatorConfig
-from heyrobot.navigator._recorder import QueryEvent, Recorder, SceneInfo, TickFrame
-from heyrobot.navigator._worker import Pending, ReconfigurationQueue, close_planner
+from heyrobot.navigator._recorder import QueryEvent, Recorder, RecorderLink, SceneInfo
+from heyrobot.navigator._worker import Pending, ReconfigurationQueue
 from heyrobot.perception import ConstantVelocityPredictor, HumanPredictor
 from heyrobot.robots import Observation, RobotInterface, robot_metadata
+from heyrobot.task import Task, TaskCheck
 
 if TYPE_CHECKING:
     from heyrobot.assistants import Reconfiguration
     from heyrobot.llm import LLMClient
-    from heyrobot.mpc import MPCConfig, MPCContext, Plan, Planner
+    from heyrobot.mpc import MPCConfig, Plan, Planner, PlannerFactory
 
 __all__ = ["Navigator"]
 
@@ -65,9 +66,27 @@ class Navigator:
 
     Args:
         robot: The robot to drive (it is reset here and closed by :meth:`close`).
-        llm: The language model; ``None`` uses the offline :class:`~heyrobot.assistants.StubClient`.
-        mpc: The MPC configuration; by default :class:`~heyrobot.mpc.MPCConfig` with the
-            robot's actuator limits when the robot exposes them.
+        task: What the robot is asked to do (a path, a goal, a person to follow); by
+            default the task the robot's world comes with
+            (:attr:`~heyrobot.robots.RobotMetadata.task`, a simulated scenario's), else
+            none (the robot holds its position until :meth:`set_task`).
+        check: Tells when the task is over and whether it succeeded (a
+            :class:`~heyrobot.task.TaskCheck`, e.g. :class:`~heyrobot.task.ReachedTarget`);
+            by default the world's own (:attr:`~heyrobot.robots.RobotMetadata.check`), else
+            none (:meth:`run` then needs ``max_time`` or ``until``).
+        llm: The language model; ``None`` uses the offline
+            :class:`~heyrobot.assistants.StubClient`.
+        planner: The planner to drive with: a prototype (any
+            :class:`~heyrobot.mpc.Planner`, e.g. ``TopologyPlanner(mpc)``), from which the
+            navigator builds its own for its cost (``planner.rebuild(...)``; the one handed
+            in is neither solved with nor closed, so one prototype can serve several
+            navigators), or a :class:`~heyrobot.mpc.PlannerFactory` (a planner class or a
+            ``functools.partial`` of one), built once for the navigator's cost. Later cost
+            structures are rebuilt from the planner in effect. ``None``: the single
+            :class:`~heyrobot.mpc.MPCSolver`.
+        mpc: The MPC configuration; by default the planner's, else
+            :class:`~heyrobot.mpc.MPCConfig` with the robot's actuator limits when the robot
+            declares them.
         config: How the loops run (clock, latency model, blending).
         behavior: The starting behaviour; by default the task's (path following, goal
             reaching or following a person).
@@ -79,15 +98,19 @@ class Navigator:
             disabled with one warning and never stops the robot.
 
     Raises:
-        ConfigError: For invalid arguments.
-        SolverError: If the initial solver cannot be built.
+        ConfigError: For invalid arguments (also an ``mpc`` that differs from the
+            planner's configuration).
+        SolverError: If the initial planner cannot be built.
     """
 
     def __init__(
         self,
         robot: RobotInterface,
         *,
+        task: Task | None = None,
+        check: TaskCheck | None = None,
         llm: LLMClient | None = None,
+        planner: Planner | PlannerFactory | None = None,
         mpc: MPCConfig | None = None,
         config: NavigatorConfig | None = None,
         behavior: Behavior | None = None,
@@ -97,7 +120,7 @@ class Navigator:
         recorder: Recorder | None = None,
     ) -> None:
         from heyrobot.assistants import Pipeline, offline_client
-        from heyrobot.mpc import MPCConfig, make_planner
+        from heyrobot.mpc import MPCConfig, Planner, make_planner
 
         if not isinstance(robot, RobotInterface):
             raise ConfigError(
@@ -107,11 +130,31 @@ class Navigator:
         if not isinstance(self._config, NavigatorConfig):
             raise ConfigError(f"config must be a NavigatorConfig, got {self._config!r}")
         self._metadata = robot_metadata(robot)
+        prototype = planner if isinstance(planner, Planner) else None
+        if planner is not None and prototype is None and not callable(planner):
+            raise ConfigError(
+                "planner must implement heyrobot.mpc.Planner (solve, rebuild, warm_start, "
+                "set_warm_start, reset_warm_start, close, config, diagnostics) or be a "
+                f"planner class or factory, got {planner!r}"
+            )
+        if mpc is None and prototype is not None:
+            mpc = prototype.config
         if mpc is None:
             limits = self._metadata.limits
             mpc = MPCConfig() if limits is None else MPCConfig(limits=limits)
         if not isinstance(mpc, MPCConfig):
             raise ConfigError(f"mpc must be an MPCConfig, got {mpc!r}")
+        if prototype is not None and prototype.config != mpc:
+            raise ConfigError(
+                "mpc differs from the planner's configuration: give one of them (the "
+                "planner's config is used when mpc is omitted)"
+            )
+        self._task = self._resolve_task(task)
+        self._pending_task: Task | None = None
+        self._task_lock = threading.Lock()
+        if check is not None and not isinstance(check, TaskCheck):
+            raise ConfigError(f"check must be a TaskCheck (done, succeeded), got {check!r}")
+        self._check: TaskCheck | None = check if check is not None else self._metadata.check
         self._mpc_config = mpc
         self._robot = robot
         self._llm: LLMClient = llm if llm is not None else offline_client()
@@ -129,7 +172,7 @@ class Navigator:
                 "recorder must implement Recorder (start, tick, query, image, close), "
                 f"got {recorder!r}"
             )
-        self._recorder: Recorder | None = recorder
+        self._recorder = RecorderLink(recorder)
         self._robot_lock = threading.Lock()
         self._closed = False
         self._stop = threading.Event()
@@ -139,23 +182,22 @@ class Navigator:
         self._faults: tuple[str, ...] = ()
         self._reported_faults: set[str] = set()
         self._observe(first)
-        self._cost_limits = scene_limits(self._cost_limits, self._obs, self._metadata.extent)
+        self._cost_limits = scene_limits(
+            self._cost_limits, self._obs, self._metadata.extent, self._task
+        )
         start_behavior = (
-            behavior
-            if behavior is not None
-            else initial_behavior(self._obs.task, self._cost_limits)
+            behavior if behavior is not None else initial_behavior(self._task, self._cost_limits)
         )
         if not isinstance(start_behavior, Behavior):
             raise ConfigError(f"behavior must be a Behavior, got {start_behavior!r}")
-        self._solver: Planner = make_planner(
-            mpc, start_behavior.spec, cost_limits=self._cost_limits
+        self._active = ActiveBehavior(
+            start_behavior,
+            make_planner(mpc, start_behavior.spec, cost_limits=self._cost_limits, planner=planner),
+            blend_time_s=self._config.blend_time_s,
         )
-        self._behavior = start_behavior
         self._tick = TickPlanner(
             mpc, self._predictor, float(robot.dt), relax_distance=self._config.relax_distance
         )
-        self._version = 0
-        self._blend: Blend | None = None
         self._ticks: list[TickRecord] = []
         self._next_wall: float | None = None
         self._pipeline = Pipeline(
@@ -172,7 +214,9 @@ class Navigator:
         self._queue = ReconfigurationQueue(
             priority=self._priority,
             pipeline=self._pipeline,
-            build_planner=lambda spec: make_planner(mpc, spec, cost_limits=self._cost_limits),
+            build_planner=lambda spec: self._active.planner.rebuild(
+                spec, cost_limits=self._cost_limits
+            ),
             config=self._config,
             simulated=self._simulated,
             base=start_behavior,
@@ -181,10 +225,12 @@ class Navigator:
             validate_cost=self._validate_cost,
         )
         self._record_scene()
+        if self._task.kind == "none":
+            logger.info("no task: the robot holds its position until set_task() gives one")
         logger.info(
             "navigator ready (%s clock, solver built in %.0f ms)",
             "simulated" if self._simulated else "wall",
-            1e3 * self._solver.build_time_s,
+            1e3 * self._active.planner.build_time_s,
         )
 
     # ---- properties -----------------------------------------------------------------------
@@ -196,7 +242,17 @@ class Navigator:
     @property
     def behavior(self) -> Behavior:
         """The behaviour in effect (the target, while weights are still being blended)."""
-        return self._behavior
+        return self._active.behavior
+
+    @property
+    def task(self) -> Task:
+        """The task in effect (a :meth:`set_task` not yet picked up by a tick excluded)."""
+        return self._task
+
+    @property
+    def planner(self) -> Planner:
+        """The planner driving now (replaced when a new cost structure takes effect)."""
+        return self._active.planner
 
     @property
     def version(self) -> int:
@@ -205,7 +261,7 @@ class Navigator:
         A query (or :meth:`set_behavior`) whose result equals the behaviour in effect is
         applied without a new version.
         """
-        return self._version
+        return self._active.version
 
     @property
     def history(self) -> tuple[QueryRecord, ...]:
@@ -244,7 +300,7 @@ class Navigator:
 
         Chosen once, when a behaviour whose cost follows a person (the ``followed_*``
         symbols, e.g. the ``follow_standoff`` term) takes effect: the task's
-        :attr:`~heyrobot.robots.TaskContext.follow_id` if that person is tracked, else the
+        :attr:`~heyrobot.robots.Task.follow_id` if that person is tracked, else the
         person closest to the robot at that moment. It is kept while that id is tracked
         (a later "follow at 2 m" keeps following the same person); if the track is lost,
         the closest person is chosen again.
@@ -386,6 +442,66 @@ class Navigator:
             self._queue.schedule(text, float(at), future, manual=behavior)
         return future
 
+    def set_task(self, task: Task) -> None:
+        """Give the robot a new task (a goal clicked in RViz, a path from a global planner);
+        thread-safe, returns at once.
+
+        The task takes effect at the next tick. When what it asks for changes kind (say from
+        holding position to a goal, or from a path to following a person), the task's
+        starting behaviour is set too, through the query path (:meth:`set_behavior`,
+        recorded in :attr:`history` as ``"set by hand: task: <kind>"``); a new goal or path
+        of the same kind keeps the behaviour in effect (its speed, its distances). Costs
+        were checked over the workspace the navigator started with: a task far outside it
+        is driven to but logged once.
+
+        Raises:
+            ConfigError: If ``task`` is not a :class:`~heyrobot.task.Task` or the navigator
+                is closed.
+        """
+        self._check_open()
+        if not isinstance(task, Task):
+            raise ConfigError(f"set_task takes a heyrobot.task.Task, got {type(task).__name__}")
+        with self._task_lock:
+            previous = self._pending_task if self._pending_task is not None else self._task
+            self._pending_task = task
+        if task.kind != previous.kind:
+            self.set_behavior(initial_behavior(task, self._cost_limits), label=f"task: {task.kind}")
+
+    def _take_task(self) -> None:
+        """Control thread: pick up a task handed to :meth:`set_task`."""
+        if self._pending_task is None:
+            return
+        with self._task_lock:
+            task, self._pending_task = self._pending_task, None
+        if task is not None and task != self._task:
+            self._task = task
+            self._warn_outside_workspace(task)
+            logger.info("t=%.2f s: new task (%s)", self._now, task.kind)
+
+    def _warn_outside_workspace(self, task: Task) -> None:
+        target = task.target
+        if target is None:
+            return
+        x_min, x_max, y_min, y_max = self._cost_limits.workspace
+        if not (x_min <= target[0] <= x_max and y_min <= target[1] <= y_max):
+            logger.warning(
+                "the task's target %s lies outside the workspace costs were checked over "
+                "(x %.1f..%.1f, y %.1f..%.1f m)",
+                target,
+                x_min,
+                x_max,
+                y_min,
+                y_max,
+            )
+
+    def _resolve_task(self, task: Task | None) -> Task:
+        if task is not None:
+            if not isinstance(task, Task):
+                raise ConfigError(f"task must be a heyrobot.task.Task, got {task!r}")
+            return task
+        declared = self._metadata.task
+        return declared if declared is not None else Task()
+
     def _validate_cost(self, spec: CostSpec) -> None:
         """Worker thread: check a cost as a new solver would (raises CostSpecError)."""
         from heyrobot.costs import compile_cost
@@ -397,50 +513,23 @@ class Navigator:
         for pending in self._queue.due(now):
             self._swap(pending, now)
 
-    def _effective(self, now: float) -> WeightedCost:
-        """The behaviour the solver uses at ``now``: the target, or a blend towards it."""
-        blend = self._blend
-        if blend is None:
-            return self._behavior
-        if blend.finished(now):
-            self._blend = None
-            return self._behavior
-        return blend.at(now)
-
     def _swap(self, pending: Pending, now: float) -> None:
         result = pending.result
         if result is None:  # pragma: no cover - guarded by the caller
             return
-        target = result.behavior
+        active = self._active
         if pending.unchanged:
             # The request asked for the behaviour already in effect: nothing to swap or blend.
             if pending.solver is not None:  # pragma: no cover - never built for no change
-                close_planner(pending.solver)
-            self._queue.mark_applied(pending, now, self._version)
+                close_quietly(pending.solver)
+            self._queue.mark_applied(pending, now, active.version)
             logger.info(
-                "t=%.2f s: %r changed nothing (behaviour v%d)", now, result.query, self._version
+                "t=%.2f s: %r changed nothing (behaviour v%d)", now, result.query, active.version
             )
             return
-        if pending.solver is not None:
-            pending.solver.copy_warm_start_from(self._solver)
-            old, self._solver = self._solver, pending.solver
-            close_planner(old)
-            self._blend = None
-        elif self._config.blend_time_s > 0.0:
-            current = self._effective(now)
-            self._blend = Blend(
-                start=now,
-                duration=self._config.blend_time_s,
-                weights=dict(current.weights),
-                params=dict(current.params),
-                target=target,
-            )
-        else:
-            self._blend = None
-        self._behavior = target
-        self._version += 1
-        self._queue.mark_applied(pending, now, self._version)
-        logger.info("t=%.2f s: behaviour v%d in effect (%s)", now, self._version, result.summary)
+        active.swap(result.behavior, pending.solver, now)
+        self._queue.mark_applied(pending, now, active.version)
+        logger.info("t=%.2f s: behaviour v%d in effect (%s)", now, active.version, result.summary)
 
     # ---- control loop ---------------------------------------------------------------------
     def step(self) -> TickRecord:
@@ -466,10 +555,13 @@ class Navigator:
         # On the wall clock the worker yields the GIL while this part runs (not while the
         # robot's own step waits for the period): a solver build cannot stretch the tick.
         with self._priority.busy() if self._priority is not None else contextlib.nullcontext():
+            self._take_task()
             self._apply_due(now)
-            behavior = self._effective(now)
-            blending = self._blend is not None
-            planned = self._tick.plan(obs, behavior, self._solver, faults=faults, now=now)
+            behavior = self._active.effective(now)
+            blending = self._active.blending
+            planned = self._tick.plan(
+                obs, behavior, self._active.planner, task=self._task, faults=faults, now=now
+            )
             plan, behavior, context = planned.plan, planned.behavior, planned.context
         with self._robot_lock:
             next_obs = robot_call("step", self._robot.step, plan.command)
@@ -483,7 +575,7 @@ class Navigator:
             solve_time_s=plan.solve_time_s,
             tick_time_s=time.perf_counter() - tick_start,
             cost=plan.cost,
-            behavior_version=self._version,
+            behavior_version=self._active.version,
             blending=blending,
             humans=humans,
             human_radii=radii,
@@ -493,8 +585,7 @@ class Navigator:
             faults=faults,
         )
         self._ticks.append(record)
-        if self._recorder is not None:
-            self._record_tick(record, obs, plan, behavior, context)
+        self._recorder.tick(record, obs, plan, behavior, context, self._active.planner)
         self._observe(next_obs)
         if plan.status != "optimal":
             logger.debug("t=%.2f s: plan %s (%s)", now, plan.status, plan.message)
@@ -561,15 +652,17 @@ class Navigator:
                 and neither ``max_time`` nor ``until`` is given).
         """
         self._check_open()
-        is_done = task_flag(self._robot, self._metadata, "done")
-        if max_time is None and until is None and is_done is None:
-            raise ConfigError("give max_time or until: this robot cannot tell when it is done")
+        check = self._check
+        if max_time is None and until is None and check is None:
+            raise ConfigError(
+                "give max_time or until (or a check): nothing tells when this task is done"
+            )
         if max_time is not None and not (math.isfinite(max_time) and max_time >= 0):
             raise ConfigError(f"max_time must be a non-negative number of seconds, got {max_time}")
         end = None if max_time is None else self._now + max_time
         self._stop.clear()
         while not self._stop.is_set():
-            if is_done is not None and is_done():
+            if check is not None and check.done(self._obs, self._task):
                 break
             if until is not None and until(self._obs):
                 break
@@ -594,7 +687,7 @@ class Navigator:
         self._ticks = []
         self._next_wall = None
         self._tick.reset()
-        self._solver.reset_warm_start()
+        self._active.planner.reset_warm_start()
         self._record_scene()
         self._queue.restart_times(self._now)
         return self._obs
@@ -605,16 +698,16 @@ class Navigator:
 
     def episode(self) -> Episode:
         """The records since the last reset as an :class:`Episode`."""
-        succeeded = task_flag(self._robot, self._metadata, "success")
+        check = self._check
         queries = self._queue.records
         return Episode(
             ticks=tuple(self._ticks),
             queries=queries,
             dt=self._robot.dt,
-            path=np.array(self._obs.task.path, dtype=float),
-            goal=self._obs.task.goal,
+            path=np.array(self._task.path, dtype=float),
+            goal=self._task.goal,
             robot_radius=self._mpc_config.robot_radius,
-            success=None if succeeded is None else succeeded(),
+            success=None if check is None else check.succeeded(self._obs, self._task),
             walls=np.array(self._obs.obstacles, dtype=float),
         )
 
@@ -627,61 +720,24 @@ class Navigator:
         return self._queue.wait_idle(timeout)
 
     # ---- recorder -------------------------------------------------------------------------
-    def _call_recorder(self, method: str, *args: Any) -> None:
-        recorder = self._recorder
-        if recorder is None:
-            return
-        try:
-            getattr(recorder, method)(*args)
-        except Exception:
-            self._recorder = None
-            logger.warning(
-                "the recorder %r failed in %s(); recording is off for the rest of the run",
-                recorder,
-                method,
-                exc_info=True,
-            )
-
     def _record_scene(self) -> None:
-        if self._recorder is None:
+        if not self._recorder.active:
             return
-        obs = self._obs
+        from heyrobot.mpc import planner_label
+
         scene = SceneInfo(
-            walls=np.array(obs.obstacles, dtype=float),
-            path=np.array(obs.task.path, dtype=float),
-            goal=obs.task.goal,
+            walls=np.array(self._obs.obstacles, dtype=float),
+            path=np.array(self._task.path, dtype=float),
+            goal=self._task.goal,
             robot_radius=self._mpc_config.robot_radius,
             dt=float(self._robot.dt),
-            planner=self._mpc_config.planner,
-            cost_source=self._behavior.to_source(),
+            planner=planner_label(self._active.planner),
+            cost_source=self._active.behavior.to_source(),
         )
-        self._call_recorder("start", scene)
+        self._recorder.call("start", scene)
 
     def _record_query(self, time_s: float, record: QueryRecord, event: QueryEvent) -> None:
-        if self._recorder is not None:
-            self._call_recorder("query", time_s, record, event)
-
-    def _record_tick(
-        self,
-        record: TickRecord,
-        obs: Observation,
-        plan: Plan,
-        behavior: WeightedCost,
-        context: MPCContext | None,
-    ) -> None:
-        predictions = np.zeros((0, 0, 2)) if context is None else np.swapaxes(context.humans, 0, 1)
-        topology = getattr(self._solver, "last_choice", None) if context is not None else None
-        frame = TickFrame(
-            record=record,
-            observation=obs,
-            plan=plan,
-            behavior=behavior,
-            weights=dict(behavior.weights),
-            predictions=predictions,
-            topology=topology,
-            context=context,
-        )
-        self._call_recorder("tick", frame)
+        self._recorder.call("query", time_s, record, event)
 
     # ---- camera ---------------------------------------------------------------------------
     def _camera_png(self) -> bytes:
@@ -690,8 +746,7 @@ class Navigator:
         with self._robot_lock:
             image = robot_call("capture_image", self._robot.capture_image)
         png = encode_png(image)
-        if self._recorder is not None:
-            self._call_recorder("image", self._now, png)
+        self._recorder.call("image", self._now, png)
         return png
 
     # ---- lifecycle ------------------------------------------------------------------------
@@ -716,10 +771,9 @@ class Navigator:
         self._closed = True
         self._stop.set()
         self._queue.close()
-        close_planner(self._solver)
+        self._active.close()
         self._pipeline.close()
-        if self._recorder is not None:
-            self._call_recorder("close")
+        self._recorder.call("close")
         robot_call("close", self._robot.close)
 
     def __enter__(self) -> Navigator:
@@ -735,7 +789,7 @@ class Navigator:
 
     def __repr__(self) -> str:
         return (
-            f"Navigator(robot={type(self._robot).__name__}, version={self._version}, "
+            f"Navigator(robot={type(self._robot).__name__}, version={self._active.version}, "
             f"t={self._now:.2f}s, clock={'simulated' if self._simulated else 'wall'})"
         )
 

@@ -12,8 +12,9 @@ stops the robot.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -22,10 +23,10 @@ from heyrobot._typing import FloatArray
 if TYPE_CHECKING:
     from heyrobot.costs import WeightedCost
     from heyrobot.episodes import QueryRecord, TickRecord
-    from heyrobot.mpc import MPCContext, Plan, TopologyChoice
+    from heyrobot.mpc import MPCContext, Plan, Planner, TopologyChoice
     from heyrobot.robots import Observation
 
-__all__ = ["QueryEvent", "Recorder", "SceneInfo", "TickFrame"]
+__all__ = ["QueryEvent", "Recorder", "RecorderLink", "SceneInfo", "TickFrame"]
 
 
 QueryEvent = Literal["asked", "ready", "applied", "failed", "cancelled"]
@@ -98,3 +99,64 @@ class Recorder(Protocol):
     def close(self) -> None:
         """The navigator is closing: flush and release resources."""
         ...
+
+
+_log = logging.getLogger("heyrobot.navigator")
+
+
+class RecorderLink:
+    """The navigator's side of a :class:`Recorder`: builds what it is sent and turns it off,
+    with one warning, the first time it raises (a recorder never stops the robot)."""
+
+    def __init__(self, recorder: Recorder | None) -> None:
+        self._recorder = recorder
+
+    @property
+    def active(self) -> bool:
+        """Whether there is a recorder to send to."""
+        return self._recorder is not None
+
+    def call(self, method: str, *args: Any) -> None:
+        """Send ``method(*args)`` to the recorder; a failure turns recording off."""
+        recorder = self._recorder
+        if recorder is None:
+            return
+        try:
+            getattr(recorder, method)(*args)
+        except Exception:
+            self._recorder = None
+            _log.warning(
+                "the recorder %r failed in %s(); recording is off for the rest of the run",
+                recorder,
+                method,
+                exc_info=True,
+            )
+
+    def tick(
+        self,
+        record: TickRecord,
+        obs: Observation,
+        plan: Plan,
+        behavior: WeightedCost,
+        context: MPCContext | None,
+        planner: Planner,
+    ) -> None:
+        """Send one tick: its record, observation, plan, predictions and the T-MPC's choice."""
+        if self._recorder is None:
+            return
+        from heyrobot.mpc import TopologyChoice
+
+        predictions = np.zeros((0, 0, 2)) if context is None else np.swapaxes(context.humans, 0, 1)
+        diagnostics = planner.diagnostics if context is not None else None
+        topology = diagnostics if isinstance(diagnostics, TopologyChoice) else None
+        frame = TickFrame(
+            record=record,
+            observation=obs,
+            plan=plan,
+            behavior=behavior,
+            weights=dict(behavior.weights),
+            predictions=predictions,
+            topology=topology,
+            context=context,
+        )
+        self.call("tick", frame)

@@ -7,9 +7,10 @@ too) and are re-exported here.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from types import TracebackType
-from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Literal, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,6 +19,7 @@ from heyrobot._typing import FloatArray
 from heyrobot._validate import is_number
 from heyrobot.errors import ConfigError
 from heyrobot.state import Command, RobotState
+from heyrobot.task import Task, TaskCheck
 
 if TYPE_CHECKING:
     from heyrobot.dynamics import UnicycleLimits
@@ -26,10 +28,10 @@ __all__ = [
     "Command",
     "HumanState",
     "Observation",
+    "Robot",
     "RobotInterface",
     "RobotMetadata",
     "RobotState",
-    "TaskContext",
     "robot_metadata",
 ]
 
@@ -66,21 +68,6 @@ class HumanState:
 
 
 @dataclass(frozen=True, kw_only=True)
-class TaskContext:
-    """What the robot is asked to do in this world: a reference path and/or a goal."""
-
-    path: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
-    """Reference path as a polyline of way-points, shape ``(P, 2)``; empty when there is none."""
-    goal: tuple[float, float] | None = None
-    """Goal position [m], or ``None``."""
-    follow_id: int | None = None
-    """Track id of a person to follow, when the scenario names one."""
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "path", _frozen_array(self.path, (2,), "TaskContext.path"))
-
-
-@dataclass(frozen=True, kw_only=True)
 class Observation:
     """Everything a controller needs from one step of a robot backend."""
 
@@ -92,8 +79,6 @@ class Observation:
     """Tracked people near the robot."""
     obstacles: FloatArray = field(default_factory=lambda: np.zeros((0, 2, 2)))
     """Static obstacles near the robot as wall segments, shape ``(M, 2, 2)`` (start, end)."""
-    task: TaskContext = field(default_factory=TaskContext)
-    """The reference path and/or goal."""
     collision: bool = False
     """Whether the robot touched a person or a wall during the last step (simulators)."""
     stopped: str | None = None
@@ -115,9 +100,10 @@ class RobotMetadata:
 
     A controller reads this instead of probing the backend: which clock it runs on, whether
     :meth:`RobotInterface.step` waits for the period itself, its actuator limits, whether it
-    has a camera and whether it can tell that a task is over. A backend publishes it as a
-    ``metadata`` attribute or property; one without gets the defaults (a real robot on the
-    wall clock that paces nothing, reports no limits and cannot tell when it is done).
+    has a camera, and, for a world that comes with a task (a simulated scenario), that task
+    and how to tell it is over. A backend publishes it as a ``metadata`` attribute or
+    property (:class:`Robot` has the defaults); one without gets the defaults (a real robot
+    on the wall clock that paces nothing, reports no limits and brings no task).
     """
 
     clock: Literal["simulated", "wall"] = "wall"
@@ -130,17 +116,18 @@ class RobotMetadata:
     """The actuator limits commands are clipped to, or ``None`` if the backend does not say."""
     camera: bool = False
     """Whether ``capture_image`` returns real camera frames (not a placeholder)."""
-    reports_done: bool = False
-    """Whether the backend has ``done`` and ``success`` properties that tell when the task is
-    over and whether it was reached."""
+    task: Task | None = None
+    """The task this world comes with (a simulated scenario's path, goal or person to
+    follow), or ``None``. A controller uses it when it is given no task of its own."""
+    check: TaskCheck | None = None
+    """How this world tells that its task is over and whether it succeeded (a scenario's
+    success rule), or ``None``. A controller uses it when it is given no check of its own."""
     extent: tuple[float, float, float, float] | None = None
     """``(x_min, y_min, x_max, y_max)`` [m]: the region of the world the robot works in (a
     simulator's walls, path, goal and start), or ``None`` if unknown. A controller validates
     costs over it; without it, only over what the first observation shows."""
 
     def __post_init__(self) -> None:
-        from heyrobot.dynamics import UnicycleLimits
-
         if self.extent is not None:
             box = self.extent
             if (
@@ -156,11 +143,20 @@ class RobotMetadata:
 
         if self.clock not in ("simulated", "wall"):
             raise ConfigError(f"clock must be 'simulated' or 'wall', got {self.clock!r}")
-        for name in ("self_paced", "camera", "reports_done"):
+        for name in ("self_paced", "camera"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be a bool, got {getattr(self, name)!r}")
-        if self.limits is not None and not isinstance(self.limits, UnicycleLimits):
-            raise ConfigError(f"limits must be UnicycleLimits or None, got {self.limits!r}")
+        if self.limits is not None:
+            from heyrobot.dynamics import UnicycleLimits  # only when there are limits to check
+
+            if not isinstance(self.limits, UnicycleLimits):
+                raise ConfigError(f"limits must be UnicycleLimits or None, got {self.limits!r}")
+        if self.task is not None and not isinstance(self.task, Task):
+            raise ConfigError(f"task must be a Task or None, got {self.task!r}")
+        if self.check is not None and not isinstance(self.check, TaskCheck):
+            raise ConfigError(
+                f"check must be a TaskCheck (done, succeeded) or None, got {self.check!r}"
+            )
 
 
 def robot_metadata(robot: object) -> RobotMetadata:
@@ -187,8 +183,9 @@ class RobotInterface(Protocol):
     the hardware (and stops a real base). Backends are context managers.
 
     Optional: a ``metadata`` attribute (:class:`RobotMetadata`) that declares the clock,
-    pacing, limits, camera and whether ``done``/``success`` properties exist; read it with
-    :func:`robot_metadata`. ``heyrobot.testing.check_robot`` checks the declarations.
+    pacing, limits, camera and a world's own task; read it with :func:`robot_metadata`.
+    :class:`Robot` is a base class that writes the metadata default, the lifecycle and the
+    context manager once. ``heyrobot.testing.check_robot`` checks the contract.
     """
 
     @property
@@ -220,3 +217,75 @@ class RobotInterface(Protocol):
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None: ...
+
+
+_DEFAULT_METADATA = RobotMetadata()
+_RobotT = TypeVar("_RobotT", bound="Robot")
+
+
+class Robot(ABC):
+    """A base class for robot backends: the :class:`RobotInterface` with the lifecycle and
+    the context manager written once, as Gymnasium's ``Env`` is for environments.
+
+    A backend implements :attr:`dt`, :meth:`reset`, :meth:`step` and, if it holds hardware,
+    threads or processes, :meth:`_release`; it may override :attr:`metadata` (a class
+    attribute or a property) and :meth:`capture_image`. :meth:`close` is idempotent and
+    calls :meth:`_release` once; :meth:`_check_open` raises after it.
+    """
+
+    _closed: bool = False
+
+    @property
+    def metadata(self) -> RobotMetadata:
+        """What the backend declares about itself; here the defaults (wall clock, no
+        pacing, no limits, no camera, no task). Override it as a property or attribute."""
+        return _DEFAULT_METADATA
+
+    @property
+    @abstractmethod
+    def dt(self) -> float:
+        """Control period [s]: the time one ``step`` advances."""
+
+    @abstractmethod
+    def reset(self, *, seed: int | None = None) -> Observation:
+        """Start a new episode and return the first observation."""
+
+    @abstractmethod
+    def step(self, command: Command) -> Observation:
+        """Apply ``command`` for one control period and return the next observation."""
+
+    def capture_image(self) -> NDArray[np.uint8]:
+        """An RGB image ``(H, W, 3)`` of the robot's forward view: a black placeholder of
+        ``(240, 320, 3)`` for a backend without a camera (``metadata.camera`` is ``False``)."""
+        return np.zeros((240, 320, 3), dtype=np.uint8)
+
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` was called."""
+        return self._closed
+
+    def close(self) -> None:
+        """Stop the robot and release its resources (:meth:`_release`). Safe to call twice."""
+        if self._closed:
+            return
+        self._closed = True
+        self._release()
+
+    def _release(self) -> None:  # noqa: B027 - optional hook: a backend may hold nothing
+        """Release what the backend holds (stop the base, end threads); called once."""
+
+    def _check_open(self) -> None:
+        """Raise :class:`~heyrobot.errors.ConfigError` if the robot is closed."""
+        if self._closed:
+            raise ConfigError(f"this {type(self).__name__} is closed")
+
+    def __enter__(self: _RobotT) -> _RobotT:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()

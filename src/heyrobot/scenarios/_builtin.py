@@ -7,7 +7,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from heyrobot.errors import ScenarioError
-from heyrobot.robots import TaskContext
 from heyrobot.robots.sim import (
     CrowdGroup,
     RegionFlow,
@@ -19,6 +18,7 @@ from heyrobot.robots.sim import (
     polygon,
 )
 from heyrobot.scenarios._registry import ScenarioOptions, register
+from heyrobot.task import Task
 
 __all__ = [
     "CorridorOptions",
@@ -77,7 +77,7 @@ def build_corridor(opts: CorridorOptions) -> Scene:
         name="corridor",
         walls=_rectangle(0.0, opts.length, -half, half),
         start=(start[0], start[1], 0.0),
-        task=TaskContext(path=_straight_path(start, end), goal=end),
+        task=Task(path=_straight_path(start, end), goal=end),
         crowd=(CrowdGroup(flow=flow, count=opts.humans),),
         success="path_end",
     )
@@ -112,7 +112,7 @@ def build_open_crowd(opts: OpenCrowdOptions) -> Scene:
         name="open_crowd",
         walls=_rectangle(-half, half, -half, half),
         start=(start[0], start[1], 0.0),
-        task=TaskContext(path=_straight_path(start, end), goal=end),
+        task=Task(path=_straight_path(start, end), goal=end),
         crowd=(CrowdGroup(flow=flow, count=opts.humans),),
         success="path_end",
     )
@@ -142,7 +142,7 @@ def build_crossing(opts: CrossingOptions) -> Scene:
         name="crossing",
         walls=_rectangle(-15.0, 15.0, -12.0, 12.0),
         start=(start[0], start[1], 0.0),
-        task=TaskContext(path=_straight_path(start, end), goal=end),
+        task=Task(path=_straight_path(start, end), goal=end),
         crowd=(CrowdGroup(flow=flow, count=opts.humans),),
         success="path_end",
     )
@@ -176,7 +176,7 @@ def build_follow(opts: FollowOptions) -> Scene:
         name="follow",
         walls=_rectangle(0.0, 24.0, -8.0, 8.0),
         start=(1.0, 0.0, 0.0),
-        task=TaskContext(follow_id=0),
+        task=Task(follow_id=0),
         crowd=(CrowdGroup(flow=leader, count=1), CrowdGroup(flow=others, count=opts.humans)),
         success="follow",
     )
@@ -222,7 +222,7 @@ def build_goal(opts: GoalOptions) -> Scene:
         walls=_rectangle(0.0, 14.0, 0.0, 10.0),
         furniture=furniture,
         start=(1.0, 1.0, 0.0),
-        task=TaskContext(goal=opts.goal),
+        task=Task(goal=opts.goal),
         crowd=(CrowdGroup(flow=flow, count=opts.humans),),
         success="goal",
     )
@@ -278,7 +278,7 @@ def build_headon(opts: HeadOnOptions) -> Scene:
         name="headon",
         walls=_rectangle(-5.0, length + 5.0, -half, half),
         start=(0.0, 0.0, 0.0),
-        task=TaskContext(path=_straight_path((0.0, 0.0), (length, 0.0)), goal=(length, 0.0)),
+        task=Task(path=_straight_path((0.0, 0.0), (length, 0.0)), goal=(length, 0.0)),
         crowd=tuple(crowd),
         success="path_end",
     )

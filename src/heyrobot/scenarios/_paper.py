@@ -30,9 +30,10 @@ import numpy as np
 
 from heyrobot.dynamics import UnicycleLimits
 from heyrobot.errors import ConfigError, ScenarioError
-from heyrobot.robots import Command, Observation, TaskContext
+from heyrobot.robots import Command, Observation
 from heyrobot.robots.sim import CrowdGroup, Leg, Scene, SimConfig, SimRobot, SocialForceParams
 from heyrobot.scenarios._registry import ScenarioOptions, register
+from heyrobot.task import Task
 
 __all__ = [
     "PAPER_LIMITS",
@@ -295,7 +296,7 @@ def build_paper_corridor(opts: PaperCorridorOptions) -> Scene:
         name="paper_corridor",
         walls=walls,
         start=(0.0, 0.0, 0.0),
-        task=TaskContext(path=_roadmap()),
+        task=Task(path=_roadmap()),
         crowd=(CrowdGroup(flow=SpawnRegionFlow(regions=lanes), count=opts.humans),),
         success="none",
     )
@@ -353,7 +354,7 @@ def build_paper_follow(opts: PaperFollowOptions) -> Scene:
         name="paper_follow",
         walls=walls,
         start=(0.0, 0.0, 0.0),
-        task=TaskContext(path=_roadmap(), follow_id=0),
+        task=Task(path=_roadmap(), follow_id=0),
         crowd=tuple(crowd),
         success="none",
     )

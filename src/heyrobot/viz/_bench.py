@@ -18,6 +18,7 @@ import numpy as np
 from heyrobot.errors import ConfigError
 
 if TYPE_CHECKING:
+    from heyrobot.mpc import Planner, PlannerFactory
     from heyrobot.navigator import QueryEvent, QueryRecord, SceneInfo, TickFrame
 
 __all__ = ["RecorderBench", "bench_recorder"]
@@ -94,7 +95,7 @@ def bench_recorder(
     scenario: str = "corridor",
     seed: int = 0,
     max_time: float = 20.0,
-    planner: Literal["single", "tmpc"] = "single",
+    planner: Planner | PlannerFactory | None = None,
     clock: Literal["simulated", "wall"] = "simulated",
 ) -> RecorderBench:
     """Measure the recorder's cost on the control thread (see the module docs).
@@ -103,7 +104,8 @@ def bench_recorder(
         scenario: Scenario name.
         seed: Scenario seed.
         max_time: Robot time of each of the two runs [s].
-        planner: ``"single"`` or ``"tmpc"`` (T-MPC logs every candidate too).
+        planner: The planner (as for the Navigator; T-MPC logs every candidate too);
+            ``None``: the single MPC.
         clock: ``"simulated"`` runs as fast as the machine allows (the logging thread competes
             with the control loop all the time: the worst case); ``"wall"`` paces the loop at
             the robot's period, as on a real robot.
@@ -122,9 +124,14 @@ def bench_recorder(
 
     def run(recorder: Any) -> Any:
         robot = scenarios.make(scenario, seed=seed)
-        mpc = MPCConfig(limits=robot.model.limits, planner=planner)
+        mpc = MPCConfig(limits=robot.model.limits)
         with Navigator(
-            robot, mpc=mpc, config=NavigatorConfig(clock=clock), seed=seed, recorder=recorder
+            robot,
+            mpc=mpc,
+            planner=planner,
+            config=NavigatorConfig(clock=clock),
+            seed=seed,
+            recorder=recorder,
         ) as nav:
             nav.schedule("Drive carefully.", at=min(2.0, max_time / 2))
             return nav.run(max_time=max_time)

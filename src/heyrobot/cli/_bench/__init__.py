@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from heyrobot.cli._args import float_in, usage_errors
+from heyrobot.cli._args import float_in, planner_factory, usage_errors
 
 
 def register(commands: Any) -> None:
@@ -49,6 +49,8 @@ def register(commands: Any) -> None:
 def _run_viz_bench(args: argparse.Namespace) -> int:
     with usage_errors(args):  # a missing extra is one line and status 2
         from heyrobot.viz import bench_recorder
-    result = bench_recorder(max_time=args.max_time, planner=args.planner, clock=args.clock)
+    result = bench_recorder(
+        max_time=args.max_time, planner=planner_factory(args.planner), clock=args.clock
+    )
     print(result.format())
     return 0

@@ -128,7 +128,6 @@ def _phase(
 ) -> dict[str, Any]:
     from heyrobot import scenarios
     from heyrobot.llm import LLMClient, OpenAIClient
-    from heyrobot.mpc import MPCConfig
     from heyrobot.navigator import Navigator, NavigatorConfig
 
     llm: LLMClient | None = None
@@ -150,7 +149,11 @@ def _phase(
     outcomes = {"applied": 0, "failed": 0}
     robot = scenarios.make("corridor", seed=seed)
     config = NavigatorConfig(clock="wall", max_retries=2)
-    with Navigator(robot, llm=llm, mpc=MPCConfig(planner=planner), config=config, seed=seed) as nav:
+    from heyrobot.cli._args import planner_factory
+
+    with Navigator(
+        robot, llm=llm, planner=planner_factory(planner), config=config, seed=seed
+    ) as nav:
         done = threading.Event()
 
         def ask_in_turn() -> None:

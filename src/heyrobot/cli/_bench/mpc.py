@@ -199,7 +199,7 @@ def run_benchmark(
         horizon=horizon,
         dt=dt,
         n_humans=max(humans, 1),
-        solver=solver,  # type: ignore[arg-type]
+        nlp_solver=solver,  # type: ignore[arg-type]
     )
     behavior = Behavior.default("path")
     start = time.perf_counter()

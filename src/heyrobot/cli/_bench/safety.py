@@ -129,6 +129,7 @@ def run_cell(cell: SafetyCell) -> dict[str, Any]:
     """
     from heyrobot import scenarios
     from heyrobot.assistants import offline_client
+    from heyrobot.cli._args import planner_factory
     from heyrobot.mpc import MPCConfig
     from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
 
@@ -140,14 +141,20 @@ def run_cell(cell: SafetyCell) -> dict[str, Any]:
     robot = scenarios.make(cell.scenario, seed=cell.seed)
     sim = robot.config
     mpc = MPCConfig(
-        planner="tmpc" if cell.planner == "tmpc" else "single",
         limits=sim.limits,
         robot_radius=sim.robot_radius,
         human_radius=sim.human_radius,
         **dict(cell.mpc_options),
     )
     config = NavigatorConfig(clock="simulated", latency=FixedLatency(seconds=0.0))
-    navigator = Navigator(robot, llm=offline_client(), mpc=mpc, config=config, seed=cell.seed)
+    navigator = Navigator(
+        robot,
+        llm=offline_client(),
+        mpc=mpc,
+        planner=planner_factory(cell.planner),
+        config=config,
+        seed=cell.seed,
+    )
     try:
         if cell.behavior == "hostile":
             hostile = hostile_behavior(navigator.behavior)

@@ -24,12 +24,14 @@ import numpy as np
 from heyrobot.errors import ConfigError
 from heyrobot.robots import Command, Observation
 from heyrobot.scenarios import make, names
+from heyrobot.task import Task
 
 __all__ = ["add_arguments", "measure", "pursuit_command", "run"]
 
 
 def pursuit_command(
     observation: Observation,
+    task: Task,
     *,
     speed: float = 1.5,
     lookahead: float = 2.0,
@@ -40,6 +42,7 @@ def pursuit_command(
 
     Args:
         observation: The current observation.
+        task: What to drive to (the path, the goal or the person to follow).
         speed: Cruise speed [m/s].
         lookahead: Distance ahead on the path to aim at [m].
         max_accel: Acceleration magnitude bound [m/s^2].
@@ -48,7 +51,7 @@ def pursuit_command(
     Returns:
         The command (zero if the task names nothing to drive to).
     """
-    robot, task = observation.robot, observation.task
+    robot = observation.robot
     here = np.array([robot.x, robot.y])
     aim: np.ndarray | None = None
     target_speed = speed
@@ -92,11 +95,11 @@ def measure(
     robot = make(scenario, seed=seed, humans=humans)
     obs = robot.reset()
     for _ in range(50):  # warm-up
-        obs = robot.step(pursuit_command(obs))
+        obs = robot.step(pursuit_command(obs, robot.scene.task))
     samples = np.empty(steps)
     episodes = 1
     for k in range(steps):
-        command = pursuit_command(obs)
+        command = pursuit_command(obs, robot.scene.task)
         start = time.perf_counter()
         obs = robot.step(command)
         samples[k] = time.perf_counter() - start

@@ -1,7 +1,7 @@
 """``heyrobot bench tmpc``: the single MPC and the topology-guided MPC on the same scenarios.
 
 Every scenario runs twice in closed loop, once with :class:`~heyrobot.mpc.MPCSolver` and
-once with :class:`~heyrobot.mpc.topology.TopologyPlanner` (``n_guided`` guided solvers plus
+once with :class:`~heyrobot.mpc.TopologyPlanner` (``n_guided`` guided solvers plus
 the unguided one), from the same seed:
 
 - ``headon_group``: a 6 m wide corridor (walls at ``y = +-3`` m) and a group of five people
@@ -28,6 +28,7 @@ solve time (wall time of ``solve``, median and 95th percentile [ms]).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import os
@@ -156,7 +157,7 @@ def headon_episode(
 
     Args:
         planner: An :class:`~heyrobot.mpc.MPCSolver` or a
-            :class:`~heyrobot.mpc.topology.TopologyPlanner` built for ``config``.
+            :class:`~heyrobot.mpc.TopologyPlanner` built for ``config``.
         config: The planner's :class:`~heyrobot.mpc.MPCConfig`.
         behavior: The behaviour to drive with (J_path).
         scenario: A key of :data:`HEADON`.
@@ -169,6 +170,7 @@ def headon_episode(
     from heyrobot.control import TickPlanner
     from heyrobot.dynamics import UnicycleModel
     from heyrobot.perception import ConstantVelocityPredictor
+    from heyrobot.task import Task
 
     world = HeadOnGroupWorld(**HEADON[scenario])  # type: ignore[arg-type]
     dt = config.dt
@@ -187,7 +189,10 @@ def headon_episode(
     for k in range(steps):
         t = k * dt
         plan = ticks.plan(
-            _headon_observation(world, t, x, config.human_radius), behavior, planner
+            _headon_observation(world, t, x, config.human_radius),
+            behavior,
+            planner,
+            task=Task(path=world.path),
         ).plan
         times.append(plan.solve_time_s)
         non_optimal += int(plan.status != "optimal")
@@ -224,7 +229,7 @@ def headon_episode(
 
 def _headon_observation(world: HeadOnGroupWorld, t: float, x: FloatArray, radius: float) -> Any:
     """What the robot observes in ``world`` at time ``t`` from state ``x``."""
-    from heyrobot.robots import HumanState, Observation, RobotState, TaskContext
+    from heyrobot.robots import HumanState, Observation, RobotState
 
     people = world.humans_at(t)
     humans = tuple(
@@ -238,7 +243,6 @@ def _headon_observation(world: HeadOnGroupWorld, t: float, x: FloatArray, radius
         robot=RobotState(x=float(x[0]), y=float(x[1]), theta=float(x[2]), v=float(x[3])),
         humans=humans,
         obstacles=world.walls,
-        task=TaskContext(path=world.path),
     )
 
 
@@ -288,8 +292,7 @@ class _Track:
 
 def _episode_navigator(
     label: str,
-    planner: str,
-    settings: Any,
+    planner: Any,
     config: Any,
     scenario: str,
     humans: int,
@@ -297,7 +300,8 @@ def _episode_navigator(
     max_time: float,
 ) -> EpisodeFigures:
     """One episode of a standard scenario through the :class:`~heyrobot.Navigator`, with
-    the T-MPC's ``settings`` (``--guided``, the one-thread rows) in its config."""
+    the planner factory ``planner`` (the T-MPC's settings: ``--guided``, the one-thread
+    rows)."""
     from dataclasses import replace
 
     from heyrobot.assistants import offline_client
@@ -308,14 +312,14 @@ def _episode_navigator(
     sim = robot.config
     mpc = replace(
         config,
-        planner=planner,
         limits=sim.limits,
         robot_radius=sim.robot_radius,
         human_radius=sim.human_radius,
-        topology=settings,
     )
     clock = NavigatorConfig(clock="simulated", latency=FixedLatency(seconds=0.0))
-    navigator = Navigator(robot, llm=offline_client(), mpc=mpc, config=clock, seed=seed)
+    navigator = Navigator(
+        robot, llm=offline_client(), mpc=mpc, planner=planner, config=clock, seed=seed
+    )
     try:
         episode = navigator.run()
     finally:
@@ -378,20 +382,26 @@ def run_benchmark(
     load_before = os.getloadavg()[0]
     guided = TopologySettings(n_guided=n_guided)
     tmpc = TopologyPlanner(config, behavior.spec, settings=guided)
-    planners: list[tuple[str, Any, str, Any]] = [
-        ("single", single, "single", None),
-        (f"tmpc G={n_guided}", tmpc, "tmpc", guided),
+    planners: list[tuple[str, Any, Any]] = [
+        ("single", single, MPCSolver),
+        (f"tmpc G={n_guided}", tmpc, functools.partial(TopologyPlanner, settings=guided)),
     ]
     serial_planner = None
     if serial_too and tmpc.workers > 1:
         serial = TopologySettings(n_guided=n_guided, workers=1)
         serial_planner = TopologyPlanner(config, behavior.spec, settings=serial)
-        planners.append((f"tmpc G={n_guided}, 1 thread", serial_planner, "tmpc", serial))
+        planners.append(
+            (
+                f"tmpc G={n_guided}, 1 thread",
+                serial_planner,
+                functools.partial(TopologyPlanner, settings=serial),
+            )
+        )
     episodes: list[EpisodeFigures] = []
     for scenario in names:
         runs = [0] if scenario in HEADON else list(seeds)
         for seed in runs:
-            for label, planner, kind, settings in planners:
+            for label, planner, factory in planners:
                 if scenario in HEADON:
                     planner.reset_warm_start()
                     figures = headon_episode(
@@ -405,7 +415,7 @@ def run_benchmark(
                 else:
                     people = dict(STANDARD)[scenario]
                     figures = _episode_navigator(
-                        label, kind, settings, config, scenario, people, seed, max_time
+                        label, factory, config, scenario, people, seed, max_time
                     )
                 episodes.append(figures)
                 if progress is not None:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
-from types import TracebackType
 
 import numpy as np
 from numpy.typing import NDArray
@@ -13,13 +12,21 @@ from numpy.typing import NDArray
 from heyrobot._typing import FloatArray
 from heyrobot.dynamics import UnicycleLimits, UnicycleModel
 from heyrobot.errors import ConfigError, RobotError
-from heyrobot.robots._types import Command, HumanState, Observation, RobotMetadata, RobotState
+from heyrobot.robots._types import (
+    Command,
+    HumanState,
+    Observation,
+    Robot,
+    RobotMetadata,
+    RobotState,
+)
 from heyrobot.robots.sim._camera import CameraConfig, render_view
 from heyrobot.robots.sim._crowd import Crowd, SocialForceParams
 from heyrobot.robots.sim._geometry import WallSet
 from heyrobot.robots.sim._scene import Scene
+from heyrobot.task import Task
 
-__all__ = ["ObservationNoise", "SimConfig", "SimRobot"]
+__all__ = ["ObservationNoise", "SceneCheck", "SimConfig", "SimRobot"]
 
 logger = logging.getLogger(__name__)
 
@@ -117,7 +124,7 @@ class SimConfig:
             raise ConfigError(f"SimConfig.dt must be at most 1 s, got {self.dt!r}")
 
 
-class SimRobot:
+class SimRobot(Robot):
     """A simulated robot in a world with walls and social-force pedestrians.
 
     The robot is the second-order unicycle of :mod:`heyrobot.dynamics`, with its actuator
@@ -172,7 +179,7 @@ class SimRobot:
         self._next_id = 0
         self._terminated = False
         self._ready = False
-        self._closed = False
+        self._check = SceneCheck(self)
         self._last: Observation | None = None
         self._wall_dist: FloatArray = np.zeros(0)
 
@@ -184,8 +191,9 @@ class SimRobot:
 
     @property
     def metadata(self) -> RobotMetadata:
-        """Simulated clock, not self-paced, the model's limits, a rendered camera, ``done``,
-        and the scene's extent (walls, path, goal, start)."""
+        """Simulated clock, not self-paced, the model's limits, a rendered camera, the
+        scene's extent (walls, path, goal, start), its task and its success rule (a
+        :class:`SceneCheck`: :attr:`done` and :attr:`success`)."""
         scene = self._scene
         parts = [np.asarray(scene.start[:2], dtype=float).reshape(1, 2)]
         parts.append(scene.all_segments.reshape(-1, 2))
@@ -199,7 +207,8 @@ class SimRobot:
             self_paced=False,
             limits=self._model.limits,
             camera=True,
-            reports_done=True,
+            task=scene.task,
+            check=self._check,
             extent=(float(low[0]), float(low[1]), float(high[0]), float(high[1])),
         )
 
@@ -384,21 +393,8 @@ class SimRobot:
             self._crowd.ids,
         )
 
-    def close(self) -> None:
-        """Release the simulator. Safe to call twice."""
-        self._closed = True
+    def _release(self) -> None:
         self._ready = False
-
-    def __enter__(self) -> SimRobot:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def __repr__(self) -> str:
         return (
@@ -576,6 +572,26 @@ class SimRobot:
             robot=RobotState(x=x, y=y, theta=theta, v=v, omega=self._omega),
             humans=humans,
             obstacles=obstacles,
-            task=self._scene.task,
             collision=self._collision,
         )
+
+
+class SceneCheck:
+    """A scenario's success rule (:attr:`Scene.success`) as a
+    :class:`~heyrobot.task.TaskCheck`: done when the simulator says the episode is over
+    (the task reached or the time limit), succeeded when the task was reached.
+
+    It reads the simulator's own state (the person being followed has stopped for good,
+    which an observation cannot tell); the task argument is not used.
+    """
+
+    def __init__(self, robot: SimRobot) -> None:
+        self._robot = robot
+
+    def done(self, observation: Observation, task: Task) -> bool:
+        """:attr:`SimRobot.done`."""
+        return self._robot.done
+
+    def succeeded(self, observation: Observation, task: Task) -> bool:
+        """:attr:`SimRobot.success`."""
+        return self._robot.success

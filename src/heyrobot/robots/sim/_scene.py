@@ -10,9 +10,9 @@ import numpy as np
 
 from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
-from heyrobot.robots._types import TaskContext
 from heyrobot.robots.sim._crowd import PedestrianFlow
 from heyrobot.robots.sim._geometry import as_segments
+from heyrobot.task import Task
 
 __all__ = ["CrowdGroup", "Scene", "SuccessRule"]
 
@@ -48,7 +48,7 @@ class Scene:
     """Static obstacles (tables, shelves) as segments ``(K, 2, 2)`` [m]; lower than walls."""
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """Robot start pose ``(x, y, theta)``; the robot starts at rest."""
-    task: TaskContext = field(default_factory=TaskContext)
+    task: Task = field(default_factory=Task)
     """Reference path, goal and/or person to follow."""
     crowd: tuple[CrowdGroup, ...] = ()
     """Pedestrian groups; pedestrians get track ids 0, 1, ... in group order."""

@@ -8,7 +8,6 @@ import math
 import os
 import time
 from collections.abc import Iterator, Sequence
-from types import TracebackType
 from typing import Any, Literal
 
 import numpy as np
@@ -26,9 +25,9 @@ from heyrobot.robots._types import (
     Command,
     HumanState,
     Observation,
+    Robot,
     RobotMetadata,
     RobotState,
-    TaskContext,
 )
 from heyrobot.robots.tracking import (
     HumanSource,
@@ -79,7 +78,7 @@ _CALL_TIMEOUT_S = 2.0
 """Longest wait for the driver's answer to a request (normally well under 1 ms)."""
 
 
-class TurtlebotRobot:
+class TurtlebotRobot(Robot):
     """A Turtlebot 2 driven over its Kobuki base's serial port (``RobotInterface``).
 
     The serial driver runs in a child process of its own (see docs/turtlebot.md, "The
@@ -126,7 +125,6 @@ class TurtlebotRobot:
         dt: Control period [s].
         command_timeout_s: Stop when no ``step`` arrives for this long [s].
         feedback_timeout_s: Declare the link lost after this long without feedback [s].
-        task: Reference path and/or goal reported in every observation.
         initial_pose: ``(x, y, theta)`` where odometry starts on :meth:`reset`, in the
             tracker's world frame.
         send_rate_hz: Rate at which the current command is resent [Hz].
@@ -152,7 +150,6 @@ class TurtlebotRobot:
         dt: float = 0.1,
         command_timeout_s: float = 0.6,
         feedback_timeout_s: float = 0.2,
-        task: TaskContext | None = None,
         initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
         send_rate_hz: float = 50.0,
         connect_timeout_s: float = 2.0,
@@ -180,7 +177,6 @@ class TurtlebotRobot:
         self._dt = float(dt)
         self._limits = limits
         self._connect_timeout = float(connect_timeout_s)
-        self._task = task if task is not None else TaskContext()
         walls = np.zeros((0, 2, 2)) if obstacles is None else np.asarray(obstacles, dtype=float)
         if walls.size == 0:
             walls = walls.reshape((0, 2, 2))
@@ -191,7 +187,6 @@ class TurtlebotRobot:
         self._humans: HumanSource = humans if humans is not None else StaticHumanSource()
         self._localization = localization
         self._port = port
-        self._closed = False
         self._status: dict[str, Any] = {}
         self._t0 = time.monotonic()
         self._last_obs = self._t0
@@ -246,10 +241,8 @@ class TurtlebotRobot:
 
     @property
     def metadata(self) -> RobotMetadata:
-        """Wall clock, self-paced, the configured limits, no camera, no task end."""
-        return RobotMetadata(
-            clock="wall", self_paced=True, limits=self._limits, camera=False, reports_done=False
-        )
+        """Wall clock, self-paced, the configured limits, no camera, no task of its own."""
+        return RobotMetadata(clock="wall", self_paced=True, limits=self._limits, camera=False)
 
     @property
     def checksum_errors(self) -> int:
@@ -344,9 +337,9 @@ class TurtlebotRobot:
         Raises:
             RobotError: If releasing something failed (the base was still sent a stop).
         """
-        if self._closed:
-            return
-        self._closed = True
+        super().close()
+
+    def _release(self) -> None:
         errors: list[Exception] = []
         try:
             self._driver.close()
@@ -359,17 +352,6 @@ class TurtlebotRobot:
             if isinstance(first, HeyRobotError):
                 raise first
             raise RobotError(f"closing the TurtlebotRobot failed: {first!r}") from first
-
-    def __enter__(self) -> TurtlebotRobot:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     # --- internals ---------------------------------------------------------------------------
     def _call(self, op: str, *, timeout: float = _CALL_TIMEOUT_S, **args: Any) -> dict[str, Any]:
@@ -431,7 +413,6 @@ class TurtlebotRobot:
             robot=RobotState(x=x, y=y, theta=theta, v=v, omega=omega),
             humans=humans,
             obstacles=self._obstacles,
-            task=self._task,
             stopped=stopped,
             faults=tuple(dict.fromkeys(faults)),  # one line per fault, in order
         )
@@ -517,7 +498,6 @@ def emulated_turtlebot(
     *,
     humans: HumanSource | Sequence[HumanState] | None = None,
     emulator: KobukiEmulator | None = None,
-    task: TaskContext | None = None,
     initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
     dt: float = 0.1,
     limits: UnicycleLimits = KOBUKI_LIMITS,
@@ -536,7 +516,6 @@ def emulated_turtlebot(
             ``None`` for nobody.
         emulator: An emulator to use (not yet started), e.g. to inject faults; by default
             one starting at ``initial_pose``.
-        task: Reference path and/or goal for the observations.
         initial_pose: Start pose ``(x, y, theta)`` of the emulated base and of odometry.
         dt: Control period [s].
         limits: Speed, acceleration and turn-rate limits.
@@ -560,7 +539,6 @@ def emulated_turtlebot(
             dt=dt,
             command_timeout_s=command_timeout_s,
             feedback_timeout_s=feedback_timeout_s,
-            task=task,
             initial_pose=initial_pose,
             obstacles=obstacles,
         )

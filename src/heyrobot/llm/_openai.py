@@ -63,7 +63,7 @@ __all__ = [
     "parse_retry_after",
 ]
 
-_log = logging.getLogger(__name__)
+_log = logging.getLogger("heyrobot.llm.openai")  # a stable name for logging configs
 
 DEFAULT_BASE_URL = "https://api.openai.com/v1"
 """OpenAI's public endpoint, used when neither ``base_url`` nor ``OPENAI_BASE_URL`` is set."""

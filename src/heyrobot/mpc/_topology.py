@@ -34,7 +34,7 @@ import time
 import weakref
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import replace
+from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -48,27 +48,48 @@ from heyrobot.mpc._guidance import GuidanceCandidate, class_label, guidance_cand
 from heyrobot.mpc._guided import GuidedSolver, Slot, assign_slots, guided_context
 from heyrobot.mpc._path import Polyline
 from heyrobot.mpc._plan import Plan, state_is_usable, state_vector
-from heyrobot.mpc._planner import GuidedWarmStart, Planner, WarmStart, frozen_copy
+from heyrobot.mpc._planner import Planner, WarmStart, frozen_copy
 from heyrobot.mpc._ranking import CandidateResult, TopologyChoice, rank_candidates, sides_of
-from heyrobot.mpc._solver import MPCSolver
+from heyrobot.mpc._solver import MPCSolver, default_cost_limits, default_cost_spec
 from heyrobot.state import RobotState
 
 if TYPE_CHECKING:
     from heyrobot.costs import CompiledCost, CostLimits, CostSpec, WeightedCost
 
-__all__ = [
-    "CandidateResult",
-    "TopologyChoice",
-    "TopologyPlanner",
-    "TopologySettings",
-    "make_planner",
-]
+__all__ = ["GuidedWarmStart", "Sides", "TopologyPlanner", "TopologyWarmStart"]
 
 logger = logging.getLogger(__name__)
 
 
 _PARALLEL_FROM = 3
 """Solves per tick from which they are spread over the worker threads."""
+
+
+Sides = tuple[tuple[int, int], ...]
+"""A homotopy class as ``(person index, side)`` pairs (``+1`` left, ``-1`` right)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class GuidedWarmStart:
+    """The warm start of one guided solver of a topology-guided planner."""
+
+    solver: WarmStart
+    """The guided solver's own warm start."""
+    sides: Sides | None
+    """The class that warm start is in (``None``: no usable warm start)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class TopologyWarmStart(WarmStart):
+    """The warm start of a :class:`TopologyPlanner`: the fields of :class:`WarmStart` are its
+    unguided MPC's (what a single solver continues from); the rest is its own."""
+
+    guided: tuple[GuidedWarmStart, ...] = ()
+    """The guided solvers' warm starts, in slot order."""
+    last_sides: Sides | None = None
+    """The class executed at the previous tick."""
+    last_states: FloatArray | None = None
+    """The executed plan's states ``(N + 1, 4)``."""
 
 
 def _shutdown(pool: ThreadPoolExecutor) -> None:
@@ -105,7 +126,8 @@ class TopologyPlanner:
             unguided MPC uses it as it is; the guided ones get ``settings.class_rows`` extra
             halfspace rows per stage for their class constraints and no converging fallback
             (a guided candidate that fails is simply not chosen).
-        cost_spec: The cost to minimise.
+        cost_spec: The cost to minimise; by default the paper's path following (a Navigator
+            rebuilds the planner for its task's cost).
         settings: The planner's options (number of guided MPCs, threads, ranking); the
             defaults of :class:`TopologySettings` if omitted.
         cost_limits: Bounds of the built-in cost parameters (as for ``MPCSolver``).
@@ -118,16 +140,19 @@ class TopologyPlanner:
         SolverError: If a problem cannot be built.
     """
 
+    label = "tmpc"
+    """Short name of this kind of planner, for logs, tables and recordings."""
+
     def __init__(
         self,
         config: MPCConfig,
-        cost_spec: CostSpec,
+        cost_spec: CostSpec | None = None,
         *,
         settings: TopologySettings | None = None,
         cost_limits: CostLimits | None = None,
         **overrides: float | None,
     ) -> None:
-        from heyrobot.costs import CostLimits, compile_cost
+        from heyrobot.costs import compile_cost
 
         start = time.perf_counter()
         if not isinstance(config, MPCConfig):
@@ -136,12 +161,13 @@ class TopologyPlanner:
         self._settings = settings
         self._config = config
         self._last_states: FloatArray | None = None
-        limits = cost_limits if cost_limits is not None else CostLimits.from_unicycle(config.limits)
+        limits = cost_limits if cost_limits is not None else default_cost_limits(config)
         self._cost_limits = limits
-        compiled = compile_cost(cost_spec, n_humans=config.n_humans, limits=limits)
+        spec = cost_spec if cost_spec is not None else default_cost_spec(limits)
+        compiled = compile_cost(spec, n_humans=config.n_humans, limits=limits)
         self._unguided = MPCSolver.from_compiled(config, compiled)
         guided_config = replace(
-            config, n_halfspaces=config.n_halfspaces + settings.class_rows, fallback_solver=None
+            config, n_halfspaces=config.n_halfspaces + settings.class_rows, fallback_nlp_solver=None
         )
         self._guided_config = guided_config
         self._slots: list[Slot] = []
@@ -203,13 +229,26 @@ class TopologyPlanner:
         """The candidates of the last tick and which one was executed."""
         return self._last_choice
 
-    def rebuild(self, cost_spec: CostSpec) -> TopologyPlanner:
-        """A new planner with the same configuration and settings for another cost; it
-        takes over this planner's warm starts (see :meth:`copy_warm_start_from`)."""
+    @property
+    def diagnostics(self) -> TopologyChoice | None:
+        """The :class:`Planner` protocol's diagnostics: :attr:`last_choice`."""
+        return self._last_choice
+
+    def rebuild(
+        self, cost_spec: CostSpec, *, cost_limits: CostLimits | None = None
+    ) -> TopologyPlanner:
+        """A new planner with the same configuration and settings for ``cost_spec``; it
+        takes over this planner's warm starts.
+
+        Args:
+            cost_spec: The cost to minimise.
+            cost_limits: The limits to check it with; by default this planner's.
+        """
+        limits = cost_limits if cost_limits is not None else self._cost_limits
         planner = TopologyPlanner(
-            self._config, cost_spec, settings=self._settings, cost_limits=self._cost_limits
+            self._config, cost_spec, settings=self._settings, cost_limits=limits
         )
-        planner.copy_warm_start_from(self)
+        planner.set_warm_start(self.warm_start())
         return planner
 
     @property
@@ -217,12 +256,13 @@ class TopologyPlanner:
         """The unguided solver (T-MPC++'s extra candidate); it carries the failure contract."""
         return self._unguided
 
-    def warm_start(self) -> WarmStart:
-        """The warm start as a plain value: the unguided MPC's (the top-level fields, what
-        a single solver continues from), every guided solver's and the executed class."""
+    def warm_start(self) -> TopologyWarmStart:
+        """The warm start as a plain value: the unguided MPC's (the fields of
+        :class:`WarmStart`, what a single solver continues from), every guided solver's and
+        the executed class."""
         unguided = self._unguided.warm_start()
-        return replace(
-            unguided,
+        return TopologyWarmStart(
+            **{f.name: getattr(unguided, f.name) for f in fields(WarmStart)},
             guided=tuple(
                 GuidedWarmStart(
                     solver=slot.solver.warm_start(),
@@ -246,14 +286,13 @@ class TopologyPlanner:
             SolverError: If ``warm_start`` is not a :class:`WarmStart`.
         """
         self._unguided.set_warm_start(warm_start)
-        guided = warm_start.guided
-        if guided is None:
+        if not isinstance(warm_start, TopologyWarmStart):
             for slot in self._slots:
                 slot.sides = None
             self._last_sides = None
             self._last_states = None
             return
-        for mine, theirs in zip(self._slots, guided, strict=False):
+        for mine, theirs in zip(self._slots, warm_start.guided, strict=False):
             mine.solver.set_warm_start(theirs.solver)
             mine.sides = None if theirs.sides is None else dict(theirs.sides)
         last = warm_start.last_sides
@@ -562,35 +601,3 @@ class TopologyPlanner:
             logger.warning("guided candidate %d failed: %s", i, result)
             plans.append(replace(first, status="brake", cost=math.nan))
         return plans
-
-
-def make_planner(
-    config: MPCConfig,
-    cost_spec: CostSpec,
-    *,
-    planner: str | None = None,
-    cost_limits: CostLimits | None = None,
-    settings: TopologySettings | None = None,
-) -> MPCSolver | TopologyPlanner:
-    """The planner ``config.planner`` names: the single MPC or the topology-guided one.
-
-    Both implement :class:`~heyrobot.mpc.Planner`.
-
-    Args:
-        config: The MPC configuration.
-        cost_spec: The cost to minimise.
-        planner: Overrides ``config.planner`` (``"single"`` or ``"tmpc"``).
-        cost_limits: Bounds of the built-in cost parameters.
-        settings: Options of the topology-guided planner (ignored for ``"single"``);
-            default ``config.topology``.
-
-    Raises:
-        ConfigError: For an unknown planner name.
-    """
-    name = planner if planner is not None else config.planner
-    if name == "single":
-        return MPCSolver(config, cost_spec, cost_limits=cost_limits)
-    if name == "tmpc":
-        chosen = settings if settings is not None else config.topology
-        return TopologyPlanner(config, cost_spec, settings=chosen, cost_limits=cost_limits)
-    raise ConfigError(f"planner must be 'single' or 'tmpc', got {name!r}")
