@@ -13,12 +13,13 @@ from heyrobot.assistants import (
     CostGenerationAnswer,
     CostGenerationAssistant,
     Pipeline,
-    offered_templates,
+    StubClient,
 )
+from heyrobot.assistants._cost_generation import offered_templates
 from heyrobot.costs import Behavior, ParamSpec, TermSpec, reference_spec
 from heyrobot.errors import AssistantError, ConfigError
 from heyrobot.experiments import battery, run_assistants
-from heyrobot.llm import ScriptedClient, StubClient
+from heyrobot.llm import ScriptedClient
 
 
 def _context(assistant: CostGenerationAssistant) -> dict[str, Any]:

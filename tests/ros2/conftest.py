@@ -63,8 +63,9 @@ class FakeBase:
         import math
         import threading
 
-        from heyrobot.robots.ros2 import DEFAULT_QOS, SENSOR_QOS, decode
         from heyrobot.robots.ros2 import _msgs as m
+        from heyrobot.robots.ros2._cdr import decode
+        from heyrobot.robots.ros2._transport import DEFAULT_QOS, SENSOR_QOS
 
         self.transport = transport
         self.frame = frame
@@ -93,7 +94,7 @@ class FakeBase:
 
         from heyrobot.robots import RobotState
         from heyrobot.robots.ros2 import _msgs as m
-        from heyrobot.robots.ros2 import encode
+        from heyrobot.robots.ros2._cdr import encode
         from heyrobot.robots.ros2._convert import header, odometry_out
 
         x, y, th = self.state

@@ -23,10 +23,12 @@ from heyrobot.costs import Behavior, CostLimits
 from heyrobot.dynamics import UnicycleLimits
 from heyrobot.mpc import MPCConfig
 from heyrobot.navigator import Navigator
-from heyrobot.robots.ros2 import DEFAULT_QOS, SENSOR_QOS, DdsTransport, decode, encode
+from heyrobot.robots.ros2 import DdsTransport
 from heyrobot.robots.ros2 import _msgs as m
+from heyrobot.robots.ros2._cdr import decode, encode
 from heyrobot.robots.ros2._convert import header
 from heyrobot.robots.ros2._settings import ROS2_LIMITS
+from heyrobot.robots.ros2._transport import DEFAULT_QOS, SENSOR_QOS
 
 V_MAX = 1.0
 PARAMS = f"""\

@@ -18,7 +18,7 @@ from heyrobot.cli import main
 from heyrobot.errors import ConfigError
 from heyrobot.mpc import MPCConfig
 from heyrobot.navigator import Episode, Navigator
-from heyrobot.recording import McapRecorder, episode_to_mcap
+from heyrobot.robots.ros2 import McapRecorder, episode_to_mcap
 
 TICK_TOPICS = (
     "/odom",

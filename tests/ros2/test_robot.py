@@ -11,18 +11,11 @@ import pytest
 
 from heyrobot.errors import ConfigError, RobotLinkError
 from heyrobot.robots import Command
-from heyrobot.robots.ros2 import (
-    DEFAULT_QOS,
-    LATCHED_QOS,
-    SENSOR_QOS,
-    DdsTransport,
-    Ros2Robot,
-    Ros2Settings,
-    Ros2Topics,
-    encode,
-)
+from heyrobot.robots.ros2 import DdsTransport, Ros2Robot, Ros2Settings, Ros2Topics
 from heyrobot.robots.ros2 import _msgs as m
+from heyrobot.robots.ros2._cdr import encode
 from heyrobot.robots.ros2._convert import header
+from heyrobot.robots.ros2._transport import DEFAULT_QOS, LATCHED_QOS, SENSOR_QOS
 from heyrobot.testing import check_robot
 
 FAST = Ros2Settings(connect_timeout_s=3.0)
@@ -57,7 +50,7 @@ def test_without_a_task_zero_is_published_whatever_the_command(memory_base) -> N
         assert obs.stopped == "waiting for a task" and robot.halted == "waiting for a task"
         robot.step(Command(a=1.0, omega=0.5))
         assert robot.last_command == (0.0, 0.0)
-        assert obs.task.goal == pytest.approx((0.0, 0.0))  # hold where it is
+        assert robot.task.kind == "none"
 
 
 def test_a_goal_is_driven_to_then_held(memory_base) -> None:
@@ -66,7 +59,8 @@ def test_a_goal_is_driven_to_then_held(memory_base) -> None:
         robot.reset()
         _goal(bus, 0.3, 0.0)
         obs = robot.step(Command(a=0.5, omega=0.0))
-        assert obs.task.goal == (0.3, 0.0) and robot.task_kind == "goal"
+        assert robot.task.target == (0.3, 0.0) and robot.task_kind == "goal"
+        assert robot.task.kind == "path" and len(robot.task.path) == 2  # the line to it
         for _ in range(60):
             obs = robot.step(Command(a=0.5, omega=0.0))
             if robot.task_kind == "reached":
@@ -159,7 +153,8 @@ def test_garbage_costs_one_counted_rejection_and_the_reader_lives_on(memory_base
         writer.write(encode(nan_goal))
         assert robot.rejections["/goal_pose"] == 4
         _goal(bus, 2.0, 0.0)
-        assert robot.step(Command.zero()).task.goal == (2.0, 0.0)
+        robot.step(Command.zero())
+        assert robot.task.goal == (2.0, 0.0)
 
 
 def test_a_path_is_the_task_and_an_empty_path_cancels_it(memory_base) -> None:
@@ -172,12 +167,12 @@ def test_a_path_is_the_task_and_an_empty_path_cancels_it(memory_base) -> None:
     with _robot(bus) as robot:
         robot.reset()
         writer.write(encode(m.Path(header=header("odom", 0), poses=poses)))
-        obs = robot.step(Command.zero())
+        robot.step(Command.zero())
         assert robot.task_kind == "path"
         np.testing.assert_allclose(
-            obs.task.path, np.array([[1, 0.5], [2, 1], [3, 1.5]])
+            robot.task.path, np.array([[1, 0.5], [2, 1], [3, 1.5]])
         )  # duplicate gone
-        assert obs.task.goal == (3.0, 1.5)
+        assert robot.task.goal == (3.0, 1.5)
         writer.write(encode(m.Path(header=header("odom", 0))))
         robot.step(Command.zero())
         assert robot.task_kind == "none"

@@ -11,9 +11,8 @@ import pytest
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from heyrobot.errors import CdrError
-from heyrobot.robots.ros2 import DecodeLimits, decode, encode, schema_text
 from heyrobot.robots.ros2 import _msgs as m
-from heyrobot.robots.ros2._cdr import field_specs
+from heyrobot.robots.ros2._cdr import DecodeLimits, decode, encode, field_specs, schema_text
 from heyrobot.robots.ros2._transport import dds_topic_name, dds_type_name
 
 # people_msgs is not a standard package, so rosbags does not ship it: its definitions as

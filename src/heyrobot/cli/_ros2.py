@@ -11,7 +11,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from heyrobot.cli._args import int_in, output_file, positive_float, usage_errors
+from heyrobot.cli._args import int_in, output_file, planner_factory, positive_float, usage_errors
 from heyrobot.cli._llm import add_llm_options, open_llm
 
 __all__ = [
@@ -82,7 +82,7 @@ def check_mcap_option(args: argparse.Namespace) -> None:
     """With ``--mcap``, fail now (usage error) if MCAP files cannot be written."""
     if getattr(args, "mcap", None) is not None:
         with usage_errors(args):
-            from heyrobot.recording import check_mcap
+            from heyrobot.robots.ros2 import check_mcap
 
             check_mcap()
 
@@ -91,7 +91,7 @@ def write_mcap(args: argparse.Namespace, episode: Any) -> bool:
     """Write ``episode`` to ``--mcap`` if given; whether it was."""
     if getattr(args, "mcap", None) is None:
         return False
-    from heyrobot.recording import episode_to_mcap
+    from heyrobot.robots.ros2 import episode_to_mcap
 
     count = episode_to_mcap(episode, args.mcap)
     print(f"{count} ROS 2 messages written to {args.mcap}", flush=True)
@@ -144,18 +144,22 @@ def run_ros2(args: argparse.Namespace) -> int:
             f"heyrobot ros2: domain {domain}, fixed frame {settings.fixed_frame!r}, "
             f"{settings.control_rate_hz:g} Hz, llm {args.llm!r}; waiting for odometry on {t.odom}"
         )
-        from heyrobot.recording import McapRecorder
+        from heyrobot.robots.ros2 import McapRecorder
 
         recorder = (
             None
             if args.mcap is None
             else McapRecorder(
-                args.mcap, frame=settings.fixed_frame, base_frame=settings.base_frame, clock="wall"
+                args.mcap,
+                frame=settings.fixed_frame,
+                base_frame=settings.base_frame,
+                clock="wall",
+                target=lambda: robot.task.target,
             )
         )
         node = Ros2Node(robot, record=recorder, report=_say)
         try:
-            mpc = MPCConfig(limits=settings.limits, planner=args.planner)
+            mpc = MPCConfig(limits=settings.limits)
             limits = CostLimits.from_unicycle(
                 settings.limits, clearance=mpc.robot_radius + mpc.human_radius
             )
@@ -165,6 +169,7 @@ def run_ros2(args: argparse.Namespace) -> int:
                 mpc=mpc,
                 config=NavigatorConfig(clock="wall"),
                 recorder=node,
+                planner=planner_factory(args.planner),
                 behavior=Behavior.default(settings.behavior, limits=limits),
             )
         except BaseException:

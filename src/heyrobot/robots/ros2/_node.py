@@ -76,7 +76,7 @@ def status_json(frame: TickFrame, robot: Ros2Robot, last_query: dict[str, Any] |
     record = frame.record
     behavior = frame.behavior
     state = record.state
-    task = frame.observation.task
+    target = robot.task.target
     return json.dumps(
         {
             "time": round(record.time, 3),
@@ -90,7 +90,7 @@ def status_json(frame: TickFrame, robot: Ros2Robot, last_query: dict[str, Any] |
             "faults": list(record.faults),
             "halted": robot.halted,
             "task": robot.task_kind,
-            "goal": None if task.goal is None else [round(task.goal[0], 3), round(task.goal[1], 3)],
+            "goal": None if target is None else [round(target[0], 3), round(target[1], 3)],
             "pose": [round(state.x, 3), round(state.y, 3), round(state.theta, 3)],
             "speed": round(state.v, 3),
             "command": [round(v, 3) for v in robot.last_command],
@@ -137,6 +137,7 @@ class Ros2Node:
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._last_query: dict[str, Any] | None = None
+        self._asked: collections.Counter[str] = collections.Counter()  # texts from the topic
         self._faulted = False
         self.publish_errors = 0
         """Frames the publisher thread failed to publish (each logged)."""
@@ -153,8 +154,10 @@ class Ros2Node:
         transport.reader(self._topics.query, String, DEFAULT_QOS, self._on_query)
 
     def bind(self, navigator: Navigator) -> None:
-        """Send requests to ``navigator`` from now on."""
+        """Send requests, and each task the robot receives (``Navigator.set_task``), to
+        ``navigator`` from now on."""
         self._navigator = navigator
+        self._robot.set_task_listener(navigator.set_task)
 
     # ---- requests (transport thread) ------------------------------------------------------
     def _answer(self, payload: dict[str, Any]) -> None:
@@ -185,8 +188,12 @@ class Ros2Node:
             )
             return
         try:
+            with self._lock:
+                self._asked[text] += 1
             navigator.ask(text)
         except HeyRobotError as exc:
+            with self._lock:
+                self._asked[text] -= 1
             self._answer({"query": text, "status": "refused", "error": str(exc)})
             return
         self._report(f"request: {text!r}")
@@ -216,8 +223,15 @@ class Ros2Node:
             self._record.tick(frame)
 
     def query(self, time_s: float, record: QueryRecord, event: QueryEvent) -> None:
-        """Answer a request once it is in effect, failed or cancelled."""
-        if event in _FINAL:
+        """Answer a request from the query topic once it is in effect, failed or cancelled
+        (changes set otherwise, a new task's behaviour say, are in the status only)."""
+        with self._lock:
+            ours = event in _FINAL and self._asked[record.text] > 0
+            if ours:
+                self._asked[record.text] -= 1
+                if not self._asked[record.text]:
+                    del self._asked[record.text]
+        if ours:
             text = answer_json(record, event)
             self._answers.write(encode(String(data=text)))
             self._last_query = json.loads(text)
@@ -280,7 +294,7 @@ class Ros2Node:
             robot=(state.x, state.y),
             people=frame.observation.humans,
             robot_radius=self._robot_radius,
-            goal=frame.observation.task.goal,
+            goal=self._robot.task.target,
         )
         self._markers.write(encode(markers))
         self._status.write(encode(String(data=status_json(frame, self._robot, self._last_query))))

@@ -11,7 +11,6 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from types import TracebackType
 from typing import Any, TypeVar
 
 import numpy as np
@@ -23,9 +22,9 @@ from heyrobot.robots._types import (
     Command,
     HumanState,
     Observation,
+    Robot,
     RobotMetadata,
     RobotState,
-    TaskContext,
 )
 from heyrobot.robots.ros2._cdr import DecodeLimits, decode, encode
 from heyrobot.robots.ros2._convert import (
@@ -59,6 +58,7 @@ from heyrobot.robots.ros2._transport import (
     Transport,
     Writer,
 )
+from heyrobot.task import Task
 
 __all__ = ["IMAGE_SHAPE", "Ros2Robot"]
 
@@ -84,7 +84,7 @@ class _Stamped:
     received: float  # monotonic [s]
 
 
-class Ros2Robot:
+class Ros2Robot(Robot):
     """A ROS 2 robot driven over DDS (``RobotInterface``; see docs/ros2.md).
 
     Subscribes to odometry (pose and speed), tracked people, a goal and/or a path (the
@@ -110,8 +110,12 @@ class Ros2Robot:
     ``command_timeout_s``; :meth:`close` publishes zero. Messages in a frame other than
     ``fixed_frame`` are refused with a fault line naming both frames.
 
-    The task reaches the controller through ``Observation.task`` (goal, or path and its
-    end as goal; the robot's own position while it holds).
+    The task (a goal on the goal topic, a path on the path topic) is handed to the
+    controller as a :class:`~heyrobot.task.Task` through the listener of
+    :meth:`set_task_listener` (``Ros2Node.bind`` makes it ``Navigator.set_task``); with
+    ``behavior: path`` a goal alone becomes the straight path to it from where the robot
+    is. Once the task's target is within ``goal_tolerance_m`` the robot holds (zero
+    velocity) until the next task.
 
     Args:
         settings: Topics, frame, rate, limits, timeouts and bounds.
@@ -148,9 +152,9 @@ class Ros2Robot:
         self._fresh_odometry = threading.Condition(self._lock)
         self._odometry: _Stamped | None = None
         self._people: _Stamped | None = None
-        self._task: TaskContext | None = None
+        self._task = Task()
         self._task_kind = "none"
-        self._held: tuple[float, float] | None = None
+        self._task_listener: Callable[[Task], None] | None = None
         self._segments: SegmentIndex | None = None
         self._map_pending: OccupancyGrid | None = None
         self._map_event = threading.Event()
@@ -164,7 +168,6 @@ class Ros2Robot:
         self._sent = (0.0, 0.0)
         self._state = RobotState(x=0.0, y=0.0, theta=0.0, v=0.0)
         self._halt: str | None = "not reset yet"
-        self._closed = False
         self._t0 = time.monotonic()
         self._last_tick = self._t0
         self._last_step = time.monotonic()
@@ -199,9 +202,7 @@ class Ros2Robot:
             if t.map:
                 transport.reader(t.map, OccupancyGrid, LATCHED_QOS, self._on_map)
         except Exception:
-            self._closed = True
-            if self._owns_transport:
-                transport.close()
+            self.close()
             raise
         self._threads = [
             threading.Thread(target=self._watchdog, name="heyrobot-ros2-watchdog", daemon=True),
@@ -316,39 +317,40 @@ class Ros2Robot:
         """A black placeholder image of shape :data:`IMAGE_SHAPE` (no camera topic yet)."""
         return np.zeros(IMAGE_SHAPE, dtype=np.uint8)
 
-    def close(self) -> None:
-        """Publish zero velocity, stop the threads and release the transport. Safe to call
-        twice."""
-        if self._closed:
-            return
-        for _ in range(_ZERO_REPEATS):
-            self._send(0.0, 0.0)
-        wait = getattr(self._cmd, "wait_for_acks", None)
-        if callable(wait):
-            wait(0.2)
-        self._closed = True
+    def _release(self) -> None:
+        """Publish zero velocity, stop the threads and release the transport (``close``)."""
+        cmd = getattr(self, "_cmd", None)
+        if cmd is not None:
+            for _ in range(_ZERO_REPEATS):
+                self._send(0.0, 0.0)
+            wait = getattr(cmd, "wait_for_acks", None)
+            if callable(wait):
+                wait(0.2)
         self._stop.set()
         self._map_event.set()
-        for thread in self._threads:
+        for thread in getattr(self, "_threads", ()):
             thread.join(timeout=2.0)
         if self._owns_transport:
             self._transport.close()
 
-    def __enter__(self) -> Ros2Robot:
-        return self
+    def set_task_listener(self, listener: Callable[[Task], None] | None) -> None:
+        """Call ``listener(task)`` (from the transport thread) with each new task: a goal,
+        a path, or ``Task()`` for an empty path (hold). The current task is handed over at
+        once."""
+        self._task_listener = listener
+        if listener is not None:
+            listener(self._task)
 
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
+    @property
+    def task(self) -> Task:
+        """The task last received (``Task()`` before any)."""
+        return self._task
 
     # --- status ------------------------------------------------------------------------------
     @property
     def task_kind(self) -> str:
-        """``"none"`` (no task yet), ``"goal"``, ``"path"`` or ``"reached"``."""
+        """``"none"`` (no task yet, or an empty path), ``"goal"``, ``"path"`` or
+        ``"reached"``."""
         return self._task_kind
 
     @property
@@ -455,7 +457,7 @@ class Ros2Robot:
         except InputRejected as exc:
             self._reject(topic, str(exc))
             return
-        self._set_task("goal", TaskContext(goal=goal))
+        self._set_goal(goal)
         logger.info("new goal (%.2f, %.2f) from %s", goal[0], goal[1], topic)
 
     def _on_path(self, payload: bytes) -> None:
@@ -470,13 +472,13 @@ class Ros2Robot:
             self._reject(topic, str(exc))
             return
         if len(points) == 0:
-            self._set_task("none", None)
+            self._set_task("none", Task())
             logger.info("empty path on %s: holding position", topic)
         elif len(points) == 1:
-            self._set_task("goal", TaskContext(goal=(float(points[0, 0]), float(points[0, 1]))))
+            self._set_goal((float(points[0, 0]), float(points[0, 1])))
         else:
             end = (float(points[-1, 0]), float(points[-1, 1]))
-            self._set_task("path", TaskContext(path=points, goal=end))
+            self._set_task("path", Task(path=points, goal=end))
 
     def _on_map(self, payload: bytes) -> None:
         s = self._settings
@@ -495,11 +497,24 @@ class Ros2Robot:
             self._map_pending = grid
         self._map_event.set()
 
-    def _set_task(self, kind: str, task: TaskContext | None) -> None:
+    def _set_goal(self, goal: tuple[float, float]) -> None:
+        here = self._state
+        if (
+            self._settings.behavior == "path"
+            and math.hypot(goal[0] - here.x, goal[1] - here.y) > 1e-3
+        ):
+            line = np.array([[here.x, here.y], [goal[0], goal[1]]])
+            self._set_task("goal", Task(path=line, goal=goal))
+        else:
+            self._set_task("goal", Task(goal=goal))
+
+    def _set_task(self, kind: str, task: Task) -> None:
         with self._lock:
             self._task_kind = kind
             self._task = task
-            self._held = None
+        listener = self._task_listener
+        if listener is not None:
+            listener(task)
 
     # --- threads -------------------------------------------------------------------------------
     def _map_worker(self) -> None:
@@ -582,7 +597,7 @@ class Ros2Robot:
         now = time.monotonic()
         faults: list[str] = []
         with self._lock:
-            odom, people, task, kind = self._odometry, self._people, self._task, self._task_kind
+            odom, people = self._odometry, self._people
         if odom is not None:
             self._state = odom.value
             self._observed_odometry = odom.received
@@ -623,7 +638,7 @@ class Ros2Robot:
             if index is None
             else index.near(state.x, state.y, s.obstacle_radius_m, s.max_obstacles)
         )
-        task_context = self._task_for_observation(state, task, kind)
+        self._check_reached(state)
         held = self._task_kind in ("none", "reached")
         self._halt = faults[0] if faults else ("waiting for a task" if held else None)
         if self._halt is not None and self._sent != (0.0, 0.0):
@@ -634,35 +649,25 @@ class Ros2Robot:
             robot=state,
             humans=humans,
             obstacles=obstacles,
-            task=task_context,
             stopped=None
             if not held
             else ("goal reached" if self._task_kind == "reached" else "waiting for a task"),
             faults=tuple(faults),
         )
 
-    def _task_for_observation(
-        self, state: RobotState, task: TaskContext | None, kind: str
-    ) -> TaskContext:
-        """The task as ``Observation.task`` reports it: the goal, or the path and its end as
-        the goal (a goal alone is followed along the straight line from the robot to it);
-        once the goal is within ``goal_tolerance_m``, or without a task, a goal at the
-        robot's position (it holds). The one place the task reaches the controller."""
-        if task is not None and task.goal is not None and kind in ("goal", "path"):
-            gx, gy = task.goal
-            if math.hypot(gx - state.x, gy - state.y) > self._settings.goal_tolerance_m:
-                return task
-            with self._lock:
-                if self._task is task:
-                    self._task_kind, self._task = "reached", None
-            logger.info("goal (%.2f, %.2f) reached", gx, gy)
-        if self._held is None:
-            self._held = (state.x, state.y)
-        return TaskContext(goal=self._held)
-
-    def _check_open(self) -> None:
-        if self._closed:
-            raise RobotError("this Ros2Robot is closed; create a new one")
+    def _check_reached(self, state: RobotState) -> None:
+        """Hold once the task's target is within ``goal_tolerance_m`` (until the next task)."""
+        with self._lock:
+            target = self._task.target if self._task_kind in ("goal", "path") else None
+            if target is None:
+                return
+            if (
+                math.hypot(target[0] - state.x, target[1] - state.y)
+                > self._settings.goal_tolerance_m
+            ):
+                return
+            self._task_kind = "reached"
+        logger.info("goal (%.2f, %.2f) reached: holding", target[0], target[1])
 
 
 @contextlib.contextmanager

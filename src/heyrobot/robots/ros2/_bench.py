@@ -1,6 +1,6 @@
-"""``heyrobot bench ros2``: what the ROS 2 bridge costs, over real DDS on loopback.
+"""What the ROS 2 bridge costs, over real DDS on loopback (``heyrobot bench ros2``).
 
-A base runs in a process of its own (``python -m heyrobot.bench.ros2 --base``): a unicycle
+A base runs in a process of its own (``python -m heyrobot.robots.ros2._bench --base``): a unicycle
 that follows ``/cmd_vel`` and publishes ``/odom`` at the control rate, walkers on
 ``/people`` and an office map on ``/map``. This process runs the navigator on
 :class:`~heyrobot.robots.ros2.Ros2Robot` with the :class:`~heyrobot.robots.ros2.Ros2Node`
@@ -25,20 +25,18 @@ import argparse
 import json
 import math
 import os
-import platform
 import signal
 import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from heyrobot.robots.ros2 import _msgs as m
 
-__all__ = ["add_arguments", "map_costs", "measure", "office_map", "run"]
+__all__ = ["bench_bridge", "bench_maps", "office_map"]
 
 
 def office_map(size_m: float, *, resolution: float = 0.05) -> m.OccupancyGrid:
@@ -71,8 +69,8 @@ def office_map(size_m: float, *, resolution: float = 0.05) -> m.OccupancyGrid:
     return m.OccupancyGrid(header=m.Header(frame_id="odom"), info=info, data=grid.reshape(-1))
 
 
-def map_costs(sizes_m: tuple[float, ...] = (20.0, 100.0, 200.0)) -> list[dict[str, float]]:
-    """Conversion time and per-tick query time of office maps of the given sizes."""
+def bench_maps(sizes_m: tuple[float, ...] = (20.0, 100.0, 200.0)) -> list[dict[str, float]]:
+    """Conversion time [s] and per-tick query time [ms] of office maps of the given sizes [m]."""
     from heyrobot.robots.ros2._map import SegmentIndex, grid_segments
 
     rows = []
@@ -107,26 +105,31 @@ def _stats(values: Any) -> tuple[float, float]:
     return 1e3 * float(np.median(array)), 1e3 * float(np.percentile(array, 99))
 
 
-def measure(*, seconds: float = 15.0, map_m: float = 60.0, people: int = 4) -> dict[str, Any]:
+def bench_bridge(*, seconds: float = 15.0, map_m: float = 60.0, people: int = 4) -> dict[str, Any]:
     """Run the base and the navigator for ``seconds`` and return the figures (see the module
-    docs)."""
+    docs): the control thread's, the publisher's, the latency's and the solve's median and
+    p99 [ms], and the tick counts.
+
+    Args:
+        seconds: Wall time to drive [s].
+        map_m: Side of the office map [m].
+        people: Walkers the base publishes.
+    """
     from heyrobot.costs import Behavior, CostLimits
     from heyrobot.mpc import MPCConfig
     from heyrobot.navigator import Navigator, NavigatorConfig
-    from heyrobot.robots.ros2 import (
-        DEFAULT_QOS,
-        Ros2Node,
-        Ros2Robot,
-        Ros2Settings,
-        encode,
-        loopback_config,
-    )
+    from heyrobot.robots.ros2._cdr import encode
     from heyrobot.robots.ros2._convert import header
+    from heyrobot.robots.ros2._dds import loopback_config
+    from heyrobot.robots.ros2._node import Ros2Node
+    from heyrobot.robots.ros2._robot import Ros2Robot
+    from heyrobot.robots.ros2._settings import Ros2Settings
+    from heyrobot.robots.ros2._transport import DEFAULT_QOS
 
     os.environ["CYCLONEDDS_URI"] = loopback_config()
     domain = 10 + (os.getpid() * 31) % 200
     base = subprocess.Popen(
-        [sys.executable, "-m", "heyrobot.bench.ros2", "--base", "--domain", str(domain)]
+        [sys.executable, "-m", "heyrobot.robots.ros2._bench", "--base", "--domain", str(domain)]
         + ["--map-m", str(map_m), "--people", str(people)],
         stdout=subprocess.PIPE,
         text=True,
@@ -199,15 +202,10 @@ def measure(*, seconds: float = 15.0, map_m: float = 60.0, people: int = 4) -> d
 def _base(argv: list[str]) -> int:
     """The bench's base: see the module docs. Prints one JSON line of latencies at the end."""
     from heyrobot.robots import RobotState
-    from heyrobot.robots.ros2 import (
-        DEFAULT_QOS,
-        LATCHED_QOS,
-        SENSOR_QOS,
-        DdsTransport,
-        decode,
-        encode,
-    )
+    from heyrobot.robots.ros2._cdr import decode, encode
     from heyrobot.robots.ros2._convert import header, odometry_out
+    from heyrobot.robots.ros2._dds import DdsTransport
+    from heyrobot.robots.ros2._transport import DEFAULT_QOS, LATCHED_QOS, SENSOR_QOS
 
     parser = argparse.ArgumentParser()
     parser.add_argument("--base", action="store_true")
@@ -272,52 +270,6 @@ def _base(argv: list[str]) -> int:
     transport.close()
     sys.stdout.write(json.dumps({"latency_s": latency[5:]}) + "\n")  # the first: start-up
     sys.stdout.flush()
-    return 0
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the options of ``heyrobot bench ros2`` to ``parser``."""
-    from heyrobot.cli._args import float_in, int_in
-
-    parser.add_argument("--seconds", type=float_in(3.0, 600.0), default=15.0, help="run time (15)")
-    parser.add_argument(
-        "--map-m", type=float_in(12.0, 200.0), default=60.0, help="map side [m] (60)"
-    )
-    parser.add_argument("--people", type=int_in(0, 50), default=4, help="walkers (4)")
-
-
-def run(args: argparse.Namespace, write: Callable[[str], Any] | None = None) -> int:
-    """Run the benchmark and print the figures."""
-    out = write if write is not None else sys.stdout.write
-    result = measure(seconds=args.seconds, map_m=args.map_m, people=args.people)
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
-    lines = [
-        f"heyrobot bench ros2: {result['ticks']} ticks ({result['ticks_moving']} moving), "
-        f"{args.map_m:g} m office map ({result['map_segments']} wall segments), "
-        f"{args.people} walkers; Python {platform.python_version()}, load {load:.2f}",
-        f"  bridge per tick, control thread: median {result['control_thread_ms_median']:.3f} ms, "
-        f"p99 {result['control_thread_ms_p99']:.3f} ms (target 1 ms median)",
-        f"    of which Ros2Robot.step without its wait: median "
-        f"{result['bridge_ms_median']:.3f} ms, p99 {result['bridge_ms_p99']:.3f} ms; "
-        "Ros2Node.tick: median "
-        f"{result['node_tick_ms_median']:.3f} ms",
-        f"  publisher thread per frame (plan, markers, status): median "
-        f"{result['publisher_ms_median']:.3f} ms, p99 {result['publisher_ms_p99']:.3f} ms",
-        f"  odometry in -> command out across processes: median {result['latency_ms_median']:.2f} "
-        f"ms, p99 {result['latency_ms_p99']:.2f} ms over {result['latency_samples']} ticks; "
-        f"target: the MPC step + 2 ms",
-        f"    the node's own odometry-to-command time (prediction, corridor, solve, bridge): "
-        f"median {result['reaction_ms_median']:.2f} ms, p99 {result['reaction_ms_p99']:.2f} ms; "
-        f"the solve alone: median {result['solve_ms_median']:.2f} ms",
-        "  maps (conversion off the control thread; per-tick query within 6 m, 64 nearest):",
-    ]
-    for row in map_costs():
-        lines.append(
-            f"    {row['size_m']:5.0f} m: {row['cells']:11.0f} cells, {row['segments']:6.0f} "
-            f"segments, conversion {row['convert_s']:.2f} s, query median "
-            f"{row['query_ms_median']:.3f} ms"
-        )
-    out("\n".join(lines) + "\n")
     return 0
 
 

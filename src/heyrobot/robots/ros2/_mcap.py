@@ -1,4 +1,4 @@
-"""Recordings that ROS tools open: episodes and live runs as MCAP files of ROS 2 messages.
+"""MCAP recordings that ROS tools open: episodes and live runs as files of ROS 2 messages.
 
 The files use the ``ros2`` profile: every channel carries ``cdr`` messages with a
 ``ros2msg`` schema (the message definitions of :mod:`heyrobot.robots.ros2`, encoded by its
@@ -18,7 +18,7 @@ walls, a line list); per request, ``/heyrobot/query`` (its text) and
 :func:`episode_to_mcap` converts a saved :class:`~heyrobot.navigator.Episode` (``heyrobot
 replay FILE.npz --mcap OUT.mcap``); :class:`McapRecorder` records a run as it happens
 (``heyrobot demo --mcap``, ``heyrobot ros2 --mcap``), writing on a thread of its own.
-Needs the ``mcap`` package (extra ``ros2``).
+Needs the ``mcap`` package (extra ``ros2``), not cyclonedds.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import math
 import queue
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, Literal
 
@@ -37,7 +37,7 @@ import numpy as np
 
 from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError, MissingExtraError
-from heyrobot.robots._types import HumanState, RobotState
+from heyrobot.robots import HumanState, RobotState
 from heyrobot.robots.ros2._cdr import encode, schema_text
 from heyrobot.robots.ros2._convert import (
     header,
@@ -356,6 +356,8 @@ class McapRecorder:
             ``"wall"``: the wall-clock time of each tick (a real robot, to line up with other
             recordings).
         max_queue: Frames waiting to be written before new ones are dropped.
+        target: Where the task in effect ends, asked at each tick (the ROS 2 node passes the
+            robot's latest goal); by default the scene's goal.
 
     Raises:
         MissingExtraError: If ``mcap`` is not installed.
@@ -370,6 +372,7 @@ class McapRecorder:
         base_frame: str = "base_link",
         clock: Literal["robot", "wall"] = "robot",
         max_queue: int = 1000,
+        target: Callable[[], tuple[float, float] | None] | None = None,
     ) -> None:
         if clock not in ("robot", "wall"):
             raise ConfigError(f"clock must be 'robot' or 'wall', got {clock!r}")
@@ -377,6 +380,8 @@ class McapRecorder:
         self._frame = frame
         self._base = base_frame
         self._wall = clock == "wall"
+        self._target = target
+        self._goal: tuple[float, float] | None = None
         self._offset = 0.0
         self._dt = 0.1
         self._radius = 0.3
@@ -409,7 +414,7 @@ class McapRecorder:
 
     def start(self, scene: SceneInfo) -> None:
         """Write the scene's walls and goal."""
-        self._dt, self._radius = scene.dt, scene.robot_radius
+        self._dt, self._radius, self._goal = scene.dt, scene.robot_radius, scene.goal
         self._put(("scene", (self._stamp(0.0), scene)))
 
     def tick(self, frame: TickFrame) -> None:
@@ -478,7 +483,7 @@ class McapRecorder:
             plan_states=record.plan_states,
             predictions=np.asarray(frame.predictions, dtype=float),
             halfspaces=None if context is None else context.halfspaces,
-            goal=frame.observation.task.goal,
+            goal=self._target() if self._target is not None else self._goal,
             robot_radius=self._radius,
             status={
                 "time": round(record.time, 3),
