@@ -22,8 +22,8 @@ def test_benchmark_routes_and_round_trips(
     payload = json.loads(out.read_text())
     expected_trips = {
         ("update", True): 1,
-        ("new_cost", True): 2,
-        ("perceive", True): 2,
+        ("new_cost", True): 1,
+        ("perceive", True): 1,
         ("update", False): 2,
         ("new_cost", False): 3,
         ("perceive", False): 3,

@@ -17,8 +17,10 @@ from pydantic import BaseModel
 from heyrobot.assistants import (
     CameraAnswer,
     CapabilityAnswer,
+    CostAndWeightsAnswer,
     CostGenerationAnswer,
     Pipeline,
+    SceneAndWeightsAnswer,
     WeightAnswer,
 )
 from heyrobot.assistants.offline import StubClient
@@ -27,7 +29,15 @@ from heyrobot.llm import Message
 from heyrobot.llm.openai import OpenAIClient
 
 MODELS: dict[str, type[BaseModel]] = {
-    m.__name__: m for m in (CapabilityAnswer, CostGenerationAnswer, CameraAnswer, WeightAnswer)
+    m.__name__: m
+    for m in (
+        CapabilityAnswer,
+        CostGenerationAnswer,
+        CameraAnswer,
+        WeightAnswer,
+        CostAndWeightsAnswer,
+        SceneAndWeightsAnswer,
+    )
 }
 
 
@@ -103,7 +113,8 @@ def test_pipeline_over_the_openai_wire(
         camera = [
             r
             for r in server.requests
-            if r["response_format"]["json_schema"]["name"] == "CameraAnswer"
+            if r["response_format"]["json_schema"]["name"]
+            in {"CameraAnswer", "SceneAndWeightsAnswer"}
         ]
         parts = camera[0]["messages"][0]["content"]
         assert parts[1]["image_url"]["url"].startswith("data:image/png;base64,")

@@ -117,7 +117,9 @@ def test_no_prompt_contains_the_battery(name: str) -> None:
 def test_every_assistant_has_a_checked_prompt() -> None:
     assert set(prompt_files()) == {
         "camera.md",
+        "camera_and_weights.md",
         "capability.md",
+        "cost_and_weights.md",
         "cost_generation.md",
         "weight_retrieval.md",
     }

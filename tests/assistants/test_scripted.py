@@ -214,12 +214,13 @@ def test_new_cost_route_runs_generation_then_weights_on_the_new_cost() -> None:
         {CapabilityAnswer: [NEW], CostGenerationAnswer: [GOAL_COST], WeightAnswer: [by_cost] * 2}
     )
     start = Behavior.default()
-    result = Pipeline(client).process("Go to the goal keeping 1.5 m from people.", start)
+    pipeline = Pipeline(client, speculative=False)  # the paper's chain of assistants
+    result = pipeline.process("Go to the goal keeping 1.5 m from people.", start)
     assert result.route == "new_cost"
     assert result.structure_changed
     assert result.behavior.params["d_safe"] == pytest.approx(1.5)
     assert result.behavior.params["v_ref"] == pytest.approx(start.params["v_ref"])
-    assert result.round_trips == 2
+    assert result.round_trips == 3
     assert result.generation == GOAL_COST
     # the weight request for the new cost marks never-rated terms with a null rating
     weight_requests = [r for r in client.requests if r.response_model is WeightAnswer]
@@ -246,7 +247,7 @@ def test_perceive_route_sends_the_image_and_uses_the_description() -> None:
     client = ScriptedClient(
         {CapabilityAnswer: [PERCEIVE], CameraAnswer: [camera], WeightAnswer: [by_source] * 2}
     )
-    result = Pipeline(client, image_source=lambda: PNG_1x1).process(
+    result = Pipeline(client, image_source=lambda: PNG_1x1, speculative=False).process(
         "Adapt to the environment.", Behavior.default()
     )
     assert result.route == "perceive"

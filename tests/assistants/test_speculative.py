@@ -73,13 +73,14 @@ def test_update_costs_two_round_trips_without_speculation() -> None:
     assert client.models == ["CapabilityAnswer", "WeightAnswer"]
 
 
-def test_new_cost_costs_two_round_trips_when_speculative() -> None:
+def test_new_cost_costs_one_round_trip_when_speculative() -> None:
     result, client = run("Follow the closest human.", speculative=True)
     assert result.route == "new_cost"
-    assert result.round_trips == 2
-    assert "cost_generation" in result.speculated
+    assert result.round_trips == 1
+    assert "cost_generation+weight_retrieval" in result.speculated
     assert client.peak == 3
-    assert 2 * DELAY <= result.elapsed_s < 3 * DELAY
+    assert "CostAndWeightsAnswer" in client.models
+    assert DELAY <= result.elapsed_s < 2 * DELAY
 
 
 def test_new_cost_costs_three_round_trips_without_speculation() -> None:
@@ -89,15 +90,26 @@ def test_new_cost_costs_three_round_trips_without_speculation() -> None:
     assert client.models == ["CapabilityAnswer", "CostGenerationAnswer", "WeightAnswer"]
 
 
-def test_perception_costs_two_round_trips_when_speculative(
+def test_perception_costs_one_round_trip_when_speculative(
     camera_images: dict[str, bytes],
 ) -> None:
     image = camera_images["narrow_crowded"]
-    result, _ = run("Adapt to the environment.", speculative=True, image=image)
+    result, client = run("Adapt to the environment.", speculative=True, image=image)
     assert result.route == "perceive"
-    assert result.round_trips == 2
-    assert "camera" in result.speculated
-    assert 2 * DELAY <= result.elapsed_s < 3 * DELAY
+    assert result.round_trips == 1
+    assert "camera+weight_retrieval" in result.speculated
+    assert "SceneAndWeightsAnswer" in client.models
+    assert DELAY <= result.elapsed_s < 2 * DELAY
+
+
+def test_perception_costs_three_round_trips_without_speculation(
+    camera_images: dict[str, bytes],
+) -> None:
+    image = camera_images["narrow_crowded"]
+    result, client = run("Adapt to the environment.", speculative=False, image=image)
+    assert result.round_trips == 3
+    assert result.elapsed_s >= 3 * DELAY
+    assert client.models == ["CapabilityAnswer", "CameraAnswer", "WeightAnswer"]
 
 
 def test_discarded_speculation_does_not_change_the_result() -> None:

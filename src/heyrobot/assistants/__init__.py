@@ -4,8 +4,12 @@
 - :class:`CostGenerationAssistant` writes a new :class:`~heyrobot.costs.CostSpec`.
 - :class:`CameraAssistant` describes the camera image for driving.
 - :class:`WeightRetrievalAssistant` rates each term 0-10 and sets the tunable parameters.
-- :class:`Pipeline` chains them (speculatively, to save round trips) and returns a
-  :class:`Reconfiguration`.
+- :class:`Pipeline` chains them and returns a :class:`Reconfiguration`. By default every
+  request is live after one round trip to the model: the likely routes run beside the
+  capability decision, and a new cost or a camera description comes with its ratings and
+  parameter values in the same answer (:class:`CostAndWeightsAnswer`,
+  :class:`SceneAndWeightsAnswer`). A value asked for outside its bounds is clamped and
+  reported (:class:`ClampedParam`).
 - :func:`guess_route` is the cheap local router the pipeline speculates with: the route a
   query probably takes, from :func:`interpret_query` (a small rule-based reading of the
   request, :class:`QueryFeatures`) and the roles of the current cost's terms, with no
@@ -37,10 +41,12 @@ from heyrobot.assistants._cost_generation import offered_templates as offered_te
 from heyrobot.assistants._models import (
     CameraAnswer,
     CapabilityAnswer,
+    CostAndWeightsAnswer,
     CostGenerationAnswer,
     ParamValue,
     Rating,
     Route,
+    SceneAndWeightsAnswer,
     WeightAnswer,
 )
 from heyrobot.assistants._offline_default import offline_client
@@ -52,11 +58,12 @@ from heyrobot.assistants._pipeline import (
 )
 from heyrobot.assistants._query import QueryFeatures, interpret_query
 from heyrobot.assistants._router import RouteGuess, guess_route, route_query
-from heyrobot.assistants._weight_retrieval import QuerySource as QuerySource
 from heyrobot.assistants._weight_retrieval import (
+    ClampedParam,
     RetrievedWeights,
     WeightRetrievalAssistant,
 )
+from heyrobot.assistants._weight_retrieval import QuerySource as QuerySource
 from heyrobot.assistants._weight_retrieval import apply_weights as apply_weights
 
 if typing.TYPE_CHECKING:  # loaded lazily, by __getattr__ below
@@ -69,6 +76,8 @@ __all__ = [
     "CameraAssistant",
     "CapabilityAnswer",
     "CapabilityAssistant",
+    "ClampedParam",
+    "CostAndWeightsAnswer",
     "CostGenerationAnswer",
     "CostGenerationAssistant",
     "GeneratedCost",
@@ -80,6 +89,7 @@ __all__ = [
     "RetrievedWeights",
     "Route",
     "RouteGuess",
+    "SceneAndWeightsAnswer",
     "StubClient",
     "TemplateSet",
     "WeightAnswer",

@@ -28,6 +28,9 @@ _log = logging.getLogger(__name__)
 A = TypeVar("A", bound=BaseModel)
 R = TypeVar("R")
 
+CONTEXT_FENCE = "```context"
+"""How the machine-readable context block at the end of every prompt opens."""
+
 DEFAULT_MAX_RETRIES = 2
 """Retries after an invalid answer (so at most three calls per assistant)."""
 
@@ -62,11 +65,16 @@ def check_retries(max_retries: int) -> int:
 
 
 def render_prompt(
-    name: str, context: Mapping[str, Any], *, prompt_dir: str | os.PathLike[str] | None
+    name: str,
+    context: Mapping[str, Any],
+    *,
+    prompt_dir: str | os.PathLike[str] | None,
+    **parts: str,
 ) -> str:
-    """Render prompt ``name`` with ``context`` as the JSON of its context block."""
+    """Render prompt ``name`` with ``context`` as the JSON of its context block (and any
+    other placeholder filled from ``parts``)."""
     text = json.dumps(context, indent=1, ensure_ascii=False, allow_nan=False)
-    return load_prompt(name, override_dir=prompt_dir).render(context=text)
+    return load_prompt(name, override_dir=prompt_dir).render(context=text, **parts)
 
 
 def cost_context(
@@ -204,3 +212,16 @@ class AssistantBase:
         self._llm = llm
         self._max_retries = check_retries(max_retries)
         self._prompt_dir = prompt_dir
+
+    def instructions(self) -> str:
+        """The assistant's prompt without its context block.
+
+        A request that asks two assistants at once (one round trip) quotes each one's
+        instructions and ends with one context block for both.
+
+        Raises:
+            PromptError: If the prompt cannot be loaded.
+        """
+        text = load_prompt(self.prompt_name, override_dir=self._prompt_dir).text
+        cut = text.rfind(CONTEXT_FENCE)
+        return (text[:cut] if cut >= 0 else text).strip()

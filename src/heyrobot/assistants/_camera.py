@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 from heyrobot.assistants._base import (
     AnswerRejected,
@@ -17,7 +18,7 @@ from heyrobot.costs import Behavior
 from heyrobot.errors import AssistantError, ConfigError
 from heyrobot.llm import Message, image_mime_type
 
-__all__ = ["CameraAssistant"]
+__all__ = ["CameraAssistant", "check_camera", "checked_image"]
 
 _MAX_BULLETS = 10
 _MAX_BULLET_CHARS = 300
@@ -45,20 +46,21 @@ class CameraAssistant(AssistantBase):
         Raises:
             AssistantError: If ``image`` is not PNG or JPEG bytes.
         """
-        if not isinstance(image, (bytes, bytearray)) or not image:
-            raise AssistantError("the camera assistant needs the image as PNG or JPEG bytes")
-        try:
-            image_mime_type(bytes(image))
-        except ConfigError as exc:
-            raise AssistantError(f"the camera image cannot be sent: {exc}") from exc
-        context = {
+        image = checked_image(image)
+        context = self.context(query, behavior, history=history)
+        text = render_prompt(self.prompt_name, context, prompt_dir=self._prompt_dir)
+        return [Message(role="user", text=text, images=(image,))]
+
+    def context(
+        self, query: str, behavior: Behavior, *, history: Sequence[str] = ()
+    ) -> dict[str, Any]:
+        """The context block sent with the image: the request and the current cost."""
+        return {
             "assistant": "camera",
             "query": query,
             "history": list(history),
             "cost": behavior_context(behavior),
         }
-        text = render_prompt(self.prompt_name, context, prompt_dir=self._prompt_dir)
-        return [Message(role="user", text=text, images=(bytes(image),))]
 
     def describe(
         self, image: bytes, query: str, behavior: Behavior, *, history: Sequence[str] = ()
@@ -83,6 +85,30 @@ class CameraAssistant(AssistantBase):
             max_retries=self._max_retries,
             assistant="camera",
         )
+
+
+def checked_image(image: object) -> bytes:
+    """``image`` as bytes, if it is a PNG or JPEG image.
+
+    Raises:
+        AssistantError: If it is not.
+    """
+    if not isinstance(image, (bytes, bytearray)) or not image:
+        raise AssistantError("the camera assistant needs the image as PNG or JPEG bytes")
+    try:
+        image_mime_type(bytes(image))
+    except ConfigError as exc:
+        raise AssistantError(f"the camera image cannot be sent: {exc}") from exc
+    return bytes(image)
+
+
+def check_camera(answer: CameraAnswer) -> CameraAnswer:
+    """Validate a camera answer: 1 to 10 non-empty bullets, each short.
+
+    Raises:
+        AnswerRejected: Saying what to fix.
+    """
+    return _check(answer)
 
 
 def _check(answer: CameraAnswer) -> CameraAnswer:

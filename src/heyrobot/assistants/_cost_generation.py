@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import threading
 from collections import OrderedDict
@@ -20,6 +21,7 @@ from heyrobot.assistants._base import (
     render_prompt,
 )
 from heyrobot.assistants._models import CostGenerationAnswer
+from heyrobot.assistants._weight_retrieval import ClampedParam
 from heyrobot.costs import (
     BUILTIN_PARAMS,
     DEFAULT_LIMITS,
@@ -41,8 +43,10 @@ from heyrobot.llm import LLMClient, Message
 __all__ = [
     "PAPER_TEMPLATES",
     "CostGenerationAssistant",
+    "Draft",
     "GeneratedCost",
     "TemplateSet",
+    "carry_over",
     "compile_cached",
     "offered_templates",
 ]
@@ -114,6 +118,8 @@ class GeneratedCost:
     """What the model answered."""
     spec: CostSpec
     """The answer as a normalised spec (mandatory terms added, parameters clamped)."""
+    clamps: tuple[ClampedParam, ...] = ()
+    """Answered parameter values outside their bounds, and the values used instead."""
 
 
 class CostGenerationAssistant(AssistantBase):
@@ -161,7 +167,16 @@ class CostGenerationAssistant(AssistantBase):
         self, query: str, behavior: Behavior, *, history: Sequence[str] = ()
     ) -> list[Message]:
         """The messages sent for ``query``."""
-        context: dict[str, Any] = {
+        context = self.context(query, behavior, history=history)
+        text = render_prompt(self.prompt_name, context, prompt_dir=self._prompt_dir)
+        return [Message(role="user", text=text)]
+
+    def context(
+        self, query: str, behavior: Behavior, *, history: Sequence[str] = ()
+    ) -> dict[str, Any]:
+        """The context block for ``query``: the request, the current cost, the offered
+        templates, the symbols, functions and built-in parameters."""
+        return {
             "assistant": "cost_generation",
             "query": query,
             "history": list(history),
@@ -189,8 +204,6 @@ class CostGenerationAssistant(AssistantBase):
                 for p in (builtin_param(n, limits=self._limits) for n in self._builtins())
             ],
         }
-        text = render_prompt(self.prompt_name, context, prompt_dir=self._prompt_dir)
-        return [Message(role="user", text=text)]
 
     def _builtins(self) -> tuple[str, ...]:
         """Built-in parameters shown: those an offered template uses, and ``v_ref``."""
@@ -221,6 +234,15 @@ class CostGenerationAssistant(AssistantBase):
             assistant="cost generation",
         )
 
+    def check(self, answer: CostGenerationAnswer) -> GeneratedCost:
+        """Validate an answer: templates offered, the cost compiles, the parameters bounded.
+
+        Raises:
+            AnswerRejected: For a cost without terms or with a template not offered.
+            CostSpecError: If the compiler rejects the cost.
+        """
+        return self._check(answer)
+
     def _check(self, answer: CostGenerationAnswer) -> GeneratedCost:
         if not answer.terms:
             raise AnswerRejected("the cost has no terms: give at least the task's terms")
@@ -236,4 +258,67 @@ class CostGenerationAssistant(AssistantBase):
         spec = answer.to_spec()
         compile_cached(spec, n_humans=self._n_humans, limits=self._limits)
         normalized = normalize_spec(spec, limits=self._limits, n_humans=self._n_humans)
-        return GeneratedCost(answer=answer, spec=normalized)
+        return GeneratedCost(answer=answer, spec=normalized, clamps=_clamps(answer, normalized))
+
+
+def _clamps(answer: CostGenerationAnswer, spec: CostSpec) -> tuple[ClampedParam, ...]:
+    """The answered parameter values that normalisation moved into their bounds."""
+    used = {p.name: p for p in spec.params}
+    clamps = []
+    for param in answer.params:
+        kept = used.get(param.name)
+        if kept is not None and not math.isclose(param.value, kept.value, abs_tol=1e-9):
+            clamps.append(
+                ClampedParam(
+                    name=param.name,
+                    asked=param.value,
+                    value=kept.value,
+                    low=kept.min,
+                    high=kept.max,
+                    unit=kept.unit,
+                )
+            )
+    return tuple(clamps)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Draft:
+    """A new cost before it is weighed: what carries over from the current behaviour."""
+
+    behavior: Behavior
+    """The new cost with the carried-over ratings and values (the others: rating 5 and the
+    generated values); the base the weight retrieval assistant rates."""
+    new_terms: tuple[str, ...]
+    """Terms of the new cost never rated (shown to the weight retrieval assistant as such)."""
+    carried_params: frozenset[str]
+    """Parameters whose current value carried over (the generated value is not used)."""
+
+
+def carry_over(behavior: Behavior, generated: GeneratedCost, limits: CostLimits) -> Draft:
+    """The draft of a new cost: ratings and values of same-named terms and parameters carry
+    over, so earlier requests keep counting; the other terms are new.
+
+    A term carries its rating when the current cost has a term of the same name, template
+    and expression; a parameter its value when the current cost has one of the same name and
+    unit.
+
+    Raises:
+        CostSpecError: If the draft is invalid (it is built from a validated cost).
+    """
+    old_terms = {term.name: term for term in behavior.spec.terms}
+    ratings: dict[str, int] = {}
+    new_terms: list[str] = []
+    for term in generated.spec.terms:
+        old = old_terms.get(term.name)
+        if old is not None and (old.template, old.expr) == (term.template, term.expr):
+            ratings[term.name] = behavior.ratings[term.name]
+        else:
+            new_terms.append(term.name)
+    old_params = {p.name: p for p in behavior.spec.params}
+    params: dict[str, float] = {}
+    for param in generated.spec.params:
+        old_param = old_params.get(param.name)
+        if old_param is not None and old_param.unit == param.unit:
+            params[param.name] = behavior.params[param.name]
+    draft = Behavior.from_spec(generated.spec, ratings=ratings, params=params, limits=limits)
+    return Draft(behavior=draft, new_terms=tuple(new_terms), carried_params=frozenset(params))

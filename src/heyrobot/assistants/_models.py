@@ -10,14 +10,20 @@ program. ``reason`` is shown to people only (summaries, logs): a longer one is c
 a list longer than :data:`MAX_ITEMS`, a bullet longer than :data:`MAX_BULLET_CHARS` or a name
 longer than :data:`MAX_NAME_CHARS` is rejected with a validation error, which the assistants
 show the model so that it answers again. Numbers must be finite; ratings are integers, never
-booleans.
+booleans or strings, and every number must be a JSON number (``"7"`` and ``true`` are
+rejected, also in a cost's parameters).
+
+The two combined answers, :class:`CostAndWeightsAnswer` and :class:`SceneAndWeightsAnswer`,
+hold two of the answers above side by side: one round trip writes (or sees) and weighs, and
+each part is validated exactly as the separate assistant validates it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Annotated, Literal
 
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator
 
 from heyrobot.costs import CostSpec, ParamSpec, TermSpec
 
@@ -28,10 +34,12 @@ __all__ = [
     "MAX_REASON_CHARS",
     "CameraAnswer",
     "CapabilityAnswer",
+    "CostAndWeightsAnswer",
     "CostGenerationAnswer",
     "ParamValue",
     "Rating",
     "Route",
+    "SceneAndWeightsAnswer",
     "WeightAnswer",
 ]
 
@@ -51,19 +59,35 @@ def _cut_reason(value: str) -> str:
     return value[: MAX_REASON_CHARS - 1].rstrip() + "\u2026"
 
 
-def _not_a_bool(value: object) -> object:
-    # pydantic's int accepts True and False as 1 and 0; a rating must be a number.
-    if isinstance(value, bool):
-        raise ValueError("a rating must be an integer, not true or false")
-    return value
-
-
 Reason = Annotated[str, AfterValidator(_cut_reason)]
 """Free text for people: cut to :data:`MAX_REASON_CHARS` characters."""
 Name = Annotated[str, Field(max_length=MAX_NAME_CHARS)]
-RatingValue = Annotated[int, BeforeValidator(_not_a_bool)]
-"""An integer rating (``true``/``false`` are rejected); its range 0..10 is checked by the
-weight retrieval assistant, which names the term in its complaint."""
+RatingValue = Annotated[int, Field(strict=True, json_schema_extra={"minimum": 0, "maximum": 10})]
+"""An integer rating: a JSON integer only (``true``, ``"7"`` and ``7.0`` are rejected). The
+schema asks for 0..10; the range is checked where the rating is applied
+(:func:`~heyrobot.assistants.apply_weights`), which names the term in its complaint."""
+Number = Annotated[float, Field(strict=True)]
+"""A finite JSON number (integers are accepted; ``true`` and ``"1.5"`` are not)."""
+
+_PARAM_NUMBERS = ("value", "min", "max")
+
+
+def _numbers_are_numbers(params: object) -> object:
+    """Reject parameters whose value or bounds are not JSON numbers (before pydantic's lax
+    float conversion turns ``"3"`` into 3.0 and ``true`` into 1.0)."""
+    if not isinstance(params, (list, tuple)):
+        return params
+    for index, item in enumerate(params):
+        if not isinstance(item, Mapping):
+            continue
+        for key in _PARAM_NUMBERS:
+            value = item.get(key)
+            if key in item and (isinstance(value, bool) or not isinstance(value, (int, float))):
+                raise ValueError(
+                    f"params[{index}].{key} must be a number, not {type(value).__name__} {value!r}"
+                )
+    return params
+
 
 Route = Literal["new_cost", "perceive", "update"]
 """Where the capability assistant sends a query."""
@@ -91,6 +115,8 @@ class CostGenerationAnswer(_Answer):
     """The terms of the cost (velocity, acceleration and angular velocity always included)."""
     params: Annotated[tuple[ParamSpec, ...], Field(max_length=MAX_ITEMS)]
     """Tunable parameters the terms use (``v_ref`` and, where used, ``d_safe`` and others)."""
+
+    _check_numbers = field_validator("params", mode="before")(_numbers_are_numbers)
 
     def to_spec(self) -> CostSpec:
         """The answer as a :class:`~heyrobot.costs.CostSpec` (not yet validated)."""
@@ -128,7 +154,7 @@ class ParamValue(_Answer):
 
     name: Name
     """Name of the parameter, exactly as in the cost."""
-    value: float
+    value: Number
     """New value, in the parameter's unit, within its bounds."""
 
 
@@ -141,3 +167,30 @@ class WeightAnswer(_Answer):
     """One rating per term of the cost."""
     params: Annotated[tuple[ParamValue, ...], Field(max_length=MAX_ITEMS)]
     """One value per tunable parameter of the cost."""
+
+
+class CostAndWeightsAnswer(_Answer):
+    """A new cost and its ratings and parameter values, written in one answer.
+
+    ``cost`` is what the cost generation assistant answers; ``weights`` is what the weight
+    retrieval assistant would answer for that new cost (one rating per term of ``cost``, one
+    value per parameter). The two parts are checked as the two assistants check them.
+    """
+
+    cost: CostGenerationAnswer
+    """The new cost (the cost generation assistant's answer)."""
+    weights: WeightAnswer
+    """The ratings and parameter values of the new cost (the weight retrieval answer)."""
+
+
+class SceneAndWeightsAnswer(_Answer):
+    """A description of the camera image and the current cost weighed for it, in one answer.
+
+    ``camera`` is what the camera assistant answers; ``weights`` is what the weight retrieval
+    assistant would answer with that description as its request.
+    """
+
+    camera: CameraAnswer
+    """The camera assistant's description."""
+    weights: WeightAnswer
+    """The ratings and parameter values of the current cost for the description."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 import re
@@ -11,16 +12,17 @@ from collections import deque
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any, Literal, TypeVar, get_args
+from typing import Any, Literal, get_args
 
 from heyrobot._validate import is_int
 from heyrobot.assistants._base import DEFAULT_MAX_RETRIES, Asked, check_retries, cost_context
-from heyrobot.assistants._camera import CameraAssistant
+from heyrobot.assistants._camera import CameraAssistant, checked_image
 from heyrobot.assistants._capability import CapabilityAssistant
 from heyrobot.assistants._cost_generation import (
     CostGenerationAssistant,
     GeneratedCost,
     TemplateSet,
+    carry_over,
 )
 from heyrobot.assistants._models import (
     CameraAnswer,
@@ -29,16 +31,20 @@ from heyrobot.assistants._models import (
     Route,
     WeightAnswer,
 )
+from heyrobot.assistants._one_trip import OneTrip, new_cost_clamps
 from heyrobot.assistants._query import interpret_query
 from heyrobot.assistants._router import guess_route
-from heyrobot.assistants._weight_retrieval import RetrievedWeights, WeightRetrievalAssistant
+from heyrobot.assistants._weight_retrieval import (
+    ClampedParam,
+    RetrievedWeights,
+    WeightRetrievalAssistant,
+    clamp_note,
+)
 from heyrobot.costs import DEFAULT_LIMITS, Behavior, CostLimits
 from heyrobot.errors import AssistantError, ConfigError, HeyRobotError, ReconfigurationError
 from heyrobot.llm import LLMClient
 
 __all__ = ["MAX_QUERY_CHARS", "Pipeline", "Reconfiguration", "summarize_change"]
-
-A = TypeVar("A")
 
 _log = logging.getLogger(__name__)
 
@@ -92,7 +98,10 @@ class Reconfiguration:
     structure_changed: bool
     """Whether the cost's structure changed (the MPC must be rebuilt)."""
     clamped: tuple[str, ...] = ()
-    """Parameters whose answered value was clamped to its bounds."""
+    """Parameters whose answered value was clamped to its bounds (names of :attr:`clamps`)."""
+    clamps: tuple[ClampedParam, ...] = ()
+    """Values a model asked for outside their bounds, and the values used instead; the
+    :attr:`summary` says so too."""
 
 
 class Pipeline:
@@ -100,12 +109,22 @@ class Pipeline:
 
     The capability assistant routes the query; a new cost is written by the cost generation
     assistant, the camera assistant describes the scene for ``"perceive"``, and the weight
-    retrieval assistant always sets the ratings and parameters last. With ``speculative``,
-    weight retrieval on the current cost (and cost generation, or the camera, when a cheap
-    local guess says the query may need them: keywords, and the offline interpreter's own
-    routing) runs concurrently with the capability decision, and what the route does not
-    need is discarded: an update costs one sequential round trip, a new cost or perception
-    two (three when the guess missed).
+    retrieval assistant always sets the ratings and parameters.
+
+    With ``speculative`` (the default) every route is live after one round trip to the
+    model. While the capability assistant decides, the work of the routes the query may take
+    runs beside it (:meth:`speculation`): weight retrieval on the current cost always; a new
+    cost *with* its ratings and parameter values in one answer
+    (:class:`~heyrobot.assistants.CostAndWeightsAnswer`) when a cheap local guess says the
+    query may need a new cost; the camera description *with* the weights it implies
+    (:class:`~heyrobot.assistants.SceneAndWeightsAnswer`) when it may ask to look around.
+    The capability answer then picks one result and the others are discarded. When it picks
+    a route that was not started, that route's one request follows: two round trips. A model
+    that gives no valid combined answer within the retries is asked the two assistants'
+    questions one after the other.
+
+    Without ``speculative`` the assistants run one after the other, as in the paper: an
+    update costs two round trips, a new cost or perception three.
 
     The history of successful queries is kept (newest last) and shown to the assistants.
     Speculative calls run on worker threads in no fixed order: script a
@@ -115,7 +134,8 @@ class Pipeline:
         llm: The language model every assistant uses.
         image_source: Returns the current camera image (PNG or JPEG bytes); needed by the
             ``"perceive"`` route. It is called from a worker thread.
-        speculative: Run likely next assistants concurrently with the capability decision.
+        speculative: Start the likely routes' work concurrently with the capability
+            decision, each route in one request (one round trip); off, the paper's chain.
         max_retries: Retries of each assistant after an invalid answer.
         limits: Bounds of built-in parameters and the validation region of new costs.
         n_humans: Human slots of the MPC context (for validating new costs).
@@ -164,6 +184,16 @@ class Pipeline:
         )
         self.camera = CameraAssistant(llm, max_retries=max_retries, prompt_dir=prompt_dir)
         self.weights = WeightRetrievalAssistant(llm, max_retries=max_retries, prompt_dir=prompt_dir)
+        self.one_trip = OneTrip(
+            llm,
+            generation=self.generation,
+            camera=self.camera,
+            weights=self.weights,
+            limits=limits,
+            max_retries=max_retries,
+            prompt_dir=prompt_dir,
+        )
+        self._max_retries = max_retries
         self._history: deque[str] = deque(maxlen=max_history)
         self._lock = threading.Lock()
         self._pool: ThreadPoolExecutor | None = None
@@ -265,6 +295,29 @@ class Pipeline:
             self._pool = ThreadPoolExecutor(max_workers=6, thread_name_prefix="heyrobot-llm")
         return self._pool
 
+    def speculation(self, query: str, behavior: Behavior) -> tuple[Route, ...]:
+        """The routes whose work :meth:`process` starts before the Capability answer.
+
+        ``"update"`` (weight retrieval on the current cost) always; ``"new_cost"`` (a new cost
+        with its weights) when the local router guesses a new cost or the query names a task
+        or a distance; ``"perceive"`` (the camera with its weights) when there is an image
+        source and the router guesses perception or the query speaks of looking around
+        without saying anything concrete. Empty when ``speculative`` is off. A route the
+        Capability answer picks outside this tuple costs a second round trip.
+        """
+        if not self.speculative:
+            return ()
+        guess = guess_route(query, cost_context(behavior.spec))
+        routes: list[Route] = ["update"]
+        if guess == "new_cost" or _TASK_HINT.search(query):
+            routes.append("new_cost")
+        if self.image_source is not None and (
+            guess == "perceive"
+            or (_PERCEPTION_HINT.search(query) and not interpret_query(query).concrete)
+        ):
+            routes.append("perceive")
+        return tuple(routes)
+
     def _run(
         self,
         query: str,
@@ -274,10 +327,7 @@ class Pipeline:
         calls_before: int,
         forced: Route | None = None,
     ) -> Reconfiguration:
-        spec_weights: Future[Asked[RetrievedWeights]] | None = None
-        spec_generation: Future[Asked[GeneratedCost]] | None = None
-        spec_camera: Future[Asked[CameraAnswer]] | None = None
-        speculated: list[str] = []
+        started_early: dict[Route, Future[_Outcome]] = {}
         if forced is not None:
             decided: Asked[CapabilityAnswer] = Asked(
                 value=CapabilityAnswer(
@@ -285,85 +335,47 @@ class Pipeline:
                 ),
                 attempts=0,
             )
-        elif self.speculative:
-            guess = guess_route(query, cost_context(behavior.spec))
+        else:
             pool = self._executor()
-            spec_weights = pool.submit(self.weights.ask, query, behavior, history=history)
-            speculated.append("weight_retrieval")
-            if guess == "new_cost" or _TASK_HINT.search(query):
-                spec_generation = pool.submit(self.generation.ask, query, behavior, history=history)
-                speculated.append("cost_generation")
-            if self.image_source is not None and (
-                guess == "perceive"
-                or (_PERCEPTION_HINT.search(query) and not interpret_query(query).concrete)
-            ):
-                spec_camera = pool.submit(self._camera_ask, query, behavior, history)
-                speculated.append("camera")
-        if forced is None:
+            for guessed in self.speculation(query, behavior):
+                started_early[guessed] = pool.submit(
+                    self._answer, guessed, query, behavior, history
+                )
             try:
                 decided = self.capability.ask(query, behavior, history=history)
             except BaseException:
-                for future in (spec_weights, spec_generation, spec_camera):
+                for future in started_early.values():
                     _discard(future)
                 raise
         route = decided.value.route
-        first_stage = decided.attempts
-        later = 0
-
-        def settle(future: Future[Asked[A]] | None, call: Callable[[], Asked[A]]) -> A:
-            """The speculated answer (its round trips overlapped the capability call), or
-            the answer of a call made now (its round trips come after)."""
-            nonlocal first_stage, later
-            if future is not None:
-                asked = future.result()
-                first_stage = max(first_stage, asked.attempts)
-            else:
-                asked = call()
-                later += asked.attempts
-            return asked.value
-
-        generation: GeneratedCost | None = None
-        camera: CameraAnswer | None = None
-        try:
-            if route == "update":
-                _discard(spec_generation)
-                _discard(spec_camera)
-                retrieved = settle(
-                    spec_weights, lambda: self.weights.ask(query, behavior, history=history)
-                )
-            elif route == "new_cost":
-                _discard(spec_weights)
-                _discard(spec_camera)
-                generated = settle(
-                    spec_generation,
-                    lambda: self.generation.ask(query, behavior, history=history),
-                )
-                generation = generated
-                draft, new_terms = _carry_over(behavior, generated, self.limits)
-                retrieved = settle(
-                    None,
-                    lambda: self.weights.ask(query, draft, history=history, new_terms=new_terms),
-                )
-            else:
-                _discard(spec_weights)
-                _discard(spec_generation)
-                seen = settle(spec_camera, lambda: self._camera_ask(query, behavior, history))
-                camera = seen
-                retrieved = settle(
-                    None,
-                    lambda: self.weights.ask(
-                        seen.description, behavior, history=(*history, query), source="camera"
-                    ),
-                )
-        except BaseException:
-            for future in (spec_weights, spec_generation, spec_camera):
+        for guessed, future in started_early.items():
+            if guessed != route:
                 _discard(future)
+        early = started_early.get(route)
+        try:
+            outcome = (
+                early.result()
+                if early is not None
+                else self._answer(route, query, behavior, history)
+            )
+        except BaseException:
+            if early is not None:
+                _discard(early)
             raise
+        # The capability call and a speculated answer ran side by side: the longer counts.
+        if early is not None:
+            round_trips = max(decided.attempts, outcome.first_trips) + outcome.later_trips
+        else:
+            round_trips = decided.attempts + outcome.first_trips + outcome.later_trips
+        retrieved = outcome.weights
         new = retrieved.behavior
-        structure_changed = new.spec.structure_key() != behavior.spec.structure_key()
-        elapsed = time.monotonic() - started
         summary = summarize_change(
-            behavior, new, route=route, reason=decided.value.reason, camera=camera
+            behavior,
+            new,
+            route=route,
+            reason=decided.value.reason,
+            camera=outcome.camera,
+            clamps=outcome.clamps,
         )
         return Reconfiguration(
             query=query,
@@ -371,21 +383,94 @@ class Pipeline:
             previous=behavior,
             behavior=new,
             capability=decided.value,
-            generation=None if generation is None else generation.answer,
-            camera=camera,
+            generation=None if outcome.generation is None else outcome.generation.answer,
+            camera=outcome.camera,
             weights=retrieved.answer,
-            round_trips=first_stage + later,
+            round_trips=round_trips,
             llm_calls=max(0, len(self.llm.calls) - calls_before),
-            speculated=tuple(speculated),
-            elapsed_s=elapsed,
+            speculated=tuple(_SPECULATED_NAMES[r] for r in started_early),
+            elapsed_s=time.monotonic() - started,
             summary=summary,
-            structure_changed=structure_changed,
-            clamped=retrieved.clamped,
+            structure_changed=new.spec.structure_key() != behavior.spec.structure_key(),
+            clamped=tuple(c.name for c in outcome.clamps),
+            clamps=outcome.clamps,
         )
 
-    def _camera_ask(
-        self, query: str, behavior: Behavior, history: Sequence[str]
-    ) -> Asked[CameraAnswer]:
+    def _answer(
+        self, route: Route, query: str, behavior: Behavior, history: tuple[str, ...]
+    ) -> _Outcome:
+        """The work of ``route`` after the Capability decision: one round trip (plus
+        retries) when speculative, the paper's chain of assistants otherwise."""
+        if route == "update":
+            asked = self.weights.ask(query, behavior, history=history)
+            return _Outcome(
+                weights=asked.value, first_trips=asked.attempts, clamps=asked.value.clamps
+            )
+        image = self._capture() if route == "perceive" else b""
+        if not self.speculative:
+            return self._chained(route, query, behavior, history, image)
+        try:
+            if route == "new_cost":
+                cost = self.one_trip.ask_cost(query, behavior, history=history)
+                return _Outcome(
+                    weights=cost.value.weights,
+                    first_trips=cost.attempts,
+                    generation=cost.value.generated,
+                    clamps=cost.value.clamps,
+                )
+            scene = self.one_trip.ask_scene(image, query, behavior, history=history)
+            return _Outcome(
+                weights=scene.value.weights,
+                first_trips=scene.attempts,
+                camera=scene.value.camera,
+                clamps=scene.value.weights.clamps,
+            )
+        except AssistantError as exc:
+            # A model that gives no valid answer to both questions at once is asked them
+            # one after the other, as the paper asks them.
+            _log.warning("%s; asking the assistants one after the other", exc)
+            chained = self._chained(route, query, behavior, history, image)
+            return dataclasses.replace(
+                chained,
+                first_trips=self._max_retries + 1,
+                later_trips=chained.first_trips + chained.later_trips,
+            )
+
+    def _chained(
+        self,
+        route: Route,
+        query: str,
+        behavior: Behavior,
+        history: tuple[str, ...],
+        image: bytes,
+    ) -> _Outcome:
+        """The paper's chain: cost generation, or the camera, then weight retrieval."""
+        if route == "new_cost":
+            generated = self.generation.ask(query, behavior, history=history)
+            draft = carry_over(behavior, generated.value, self.limits)
+            weighed = self.weights.ask(
+                query, draft.behavior, history=history, new_terms=draft.new_terms
+            )
+            return _Outcome(
+                weights=weighed.value,
+                first_trips=generated.attempts,
+                later_trips=weighed.attempts,
+                generation=generated.value,
+                clamps=new_cost_clamps(generated.value, draft, weighed.value),
+            )
+        seen = self.camera.ask(image, query, behavior, history=history)
+        weighed = self.weights.ask(
+            seen.value.description, behavior, history=(*history, query), source="camera"
+        )
+        return _Outcome(
+            weights=weighed.value,
+            first_trips=seen.attempts,
+            later_trips=weighed.attempts,
+            camera=seen.value,
+            clamps=weighed.value.clamps,
+        )
+
+    def _capture(self) -> bytes:
         if self.image_source is None:
             raise AssistantError(
                 "the query asks to perceive the surroundings, but the pipeline has no "
@@ -395,7 +480,30 @@ class Pipeline:
             image = self.image_source()
         except HeyRobotError as exc:
             raise AssistantError(f"the camera image could not be captured: {exc}") from exc
-        return self.camera.ask(image, query, behavior, history=history)
+        return checked_image(image)
+
+
+_SPECULATED_NAMES: dict[Route, str] = {
+    "update": "weight_retrieval",
+    "new_cost": "cost_generation+weight_retrieval",
+    "perceive": "camera+weight_retrieval",
+}
+"""How :attr:`Reconfiguration.speculated` names the work started for each route."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Outcome:
+    """The work after the Capability decision, and its round trips."""
+
+    weights: RetrievedWeights
+    """The new behaviour and the weight answer."""
+    first_trips: int
+    """Round trips of the first call (overlapping the Capability call when speculated)."""
+    later_trips: int = 0
+    """Round trips after the first call (the chained weight retrieval)."""
+    generation: GeneratedCost | None = None
+    camera: CameraAnswer | None = None
+    clamps: tuple[ClampedParam, ...] = ()
 
 
 def _discard(future: Future[Any] | None) -> None:
@@ -410,32 +518,6 @@ def _discard(future: Future[Any] | None) -> None:
     future.add_done_callback(swallow)
 
 
-def _carry_over(
-    behavior: Behavior, generated: GeneratedCost, limits: CostLimits
-) -> tuple[Behavior, tuple[str, ...]]:
-    """A draft behaviour for a new cost: ratings and values of same-named terms and
-    parameters carry over, so earlier requests keep counting; the other terms are new."""
-    names = [term.name for term in generated.spec.terms]
-    old_terms = {term.name: term for term in behavior.spec.terms}
-    ratings: dict[str, int] = {}
-    new_terms: list[str] = []
-    for term in generated.spec.terms:
-        old = old_terms.get(term.name)
-        if old is not None and (old.template, old.expr) == (term.template, term.expr):
-            ratings[term.name] = behavior.ratings[term.name]
-        else:
-            new_terms.append(term.name)
-    old_params = {p.name: p for p in behavior.spec.params}
-    params: dict[str, float] = {}
-    for param in generated.spec.params:
-        old_param = old_params.get(param.name)
-        if old_param is not None and old_param.unit == param.unit:
-            params[param.name] = behavior.params[param.name]
-    draft = Behavior.from_spec(generated.spec, ratings=ratings, params=params, limits=limits)
-    del names
-    return draft, tuple(new_terms)
-
-
 def _fmt(value: float) -> str:
     return f"{value:.3g}" if abs(value) < 100 else f"{value:.1f}"
 
@@ -447,8 +529,10 @@ def summarize_change(
     route: Route,
     reason: str = "",
     camera: CameraAnswer | None = None,
+    clamps: Sequence[ClampedParam] = (),
 ) -> str:
-    """One paragraph saying what changed from ``old`` to ``new``.
+    """One paragraph saying what changed from ``old`` to ``new``, and what was asked for
+    but not done (``clamps``: values outside their bounds).
 
     Example: ``"Updated the current cost. v_ref 2.5 -> 1.2 m/s; acceleration weight
     1 -> 1.8."``
@@ -491,4 +575,7 @@ def summarize_change(
         parts.append("; ".join(changes) + ".")
     else:
         parts.append("No weight or parameter changed.")
+    note = clamp_note(clamps)
+    if note:
+        parts.append(note)
     return " ".join(parts)

@@ -145,12 +145,22 @@ _NUMBER = (
     + "|".join(re.escape(w) for w in sorted(NUMBER_WORDS, key=len, reverse=True))
     + r")"
 )
+_MINUS = re.compile(r"(?<![\w.])-(?=\d)")
+"""A minus sign: right before a digit, not inside a word (the "- " of a bullet point is not)."""
+# A negative quantity ("-1 m", "minus one metre") must reach the assistants as asked, to be
+# clamped there and reported, not silently read as its absolute value.
 _QUANTITY = re.compile(
-    r"(?<![\w.])" + _NUMBER + r"\s*(?:-\s*)?(" + "|".join(u for u, _, _ in UNITS) + r")\b"
+    r"(?<![\w.])(minus\s+)?"
+    + _NUMBER
+    + r"\s*(?:-\s*)?("
+    + "|".join(u for u, _, _ in UNITS)
+    + r")\b"
     r"(?:\s+and\s+a\s+half\b)?"
 )
 _UNIT_RES = tuple((re.compile(r"(?:" + u + r")\Z"), kind, f) for u, kind, f in UNITS)
-_BARE_DISTANCE = re.compile(r"\bdistance\s+of\s+(?:at\s+least\s+)?(\d+(?:[.,]\d+)?)\b(?!\s*%)")
+_BARE_DISTANCE = re.compile(
+    r"\bdistance\s+of\s+(?:at\s+least\s+)?(minus\s+)?(\d+(?:[.,]\d+)?)\b(?!\s*%)"
+)
 # The look-behind starts a match only at the first digit of a run: without it, a long run of
 # digits is scanned once from every digit (quadratic).
 _PERCENT = re.compile(r"(?<!\d)(\d+(?:[.,]\d+)?)\s*(?:%|percent|per\s+cent)")
@@ -161,12 +171,14 @@ def _parse_quantities(text: str) -> tuple[str, list[tuple[str, float]]]:
     found: list[tuple[str, float]] = []
 
     def replace(match: re.Match[str]) -> str:
-        number, unit = match.group(1), match.group(2)
+        sign, number, unit = match.group(1), match.group(2), match.group(3)
         value = NUMBER_WORDS.get(number)
         if value is None:
             value = float(number.replace(",", "."))
         if match.group(0).rstrip().endswith("half") and "and a half" in match.group(0):
             value += 0.5
+        if sign:
+            value = -value
         unit_norm = re.sub(r"\s+", " ", unit)
         for pattern, kind, factor in _UNIT_RES:
             if pattern.match(unit_norm):
@@ -176,7 +188,8 @@ def _parse_quantities(text: str) -> tuple[str, list[tuple[str, float]]]:
 
     text = _QUANTITY.sub(replace, text)
     for match in _BARE_DISTANCE.finditer(text):
-        found.append(("distance", float(match.group(1).replace(",", "."))))
+        value = float(match.group(2).replace(",", "."))
+        found.append(("distance", -value if match.group(1) else value))
     return text, found
 
 
@@ -294,7 +307,8 @@ def interpret_query(query: str) -> QueryFeatures:
     text = query[:MAX_INTERPRETED_CHARS].lower().replace("\u2019", "'").replace("\u2018", "'")
     for pattern, repl in _CONTRACTIONS:
         text = pattern.sub(repl, text)
-    text = text.replace("-", " ")
+    # Hyphens join words ("left-hand"); a minus right before a digit is a sign ("-1 m").
+    text = _MINUS.sub("minus ", text).replace("-", " ")
     text, quantities = _parse_quantities(text)
     feats = QueryFeatures()
     no_humans = bool(_HUMAN_PRESENCE_NEG.search(text))

@@ -7,7 +7,11 @@ assistants, computed from the query's features and the roles of the current cost
   velocity, acceleration and angular velocity terms always.
 - Weight Retrieval: each feature moves the ratings of the terms of one role (a faster
   request raises the velocity term...), then parameter values (``v_ref``, ``d_safe``,
-  ``d_follow``) follow the explicit quantities or the direction asked for.
+  ``d_follow``) follow the explicit quantities (answered as stated, even outside the
+  bounds, which the assistants then clamp and report) or the direction asked for (speed
+  levels are fractions of the robot's speed limit: :func:`speed_level`).
+- The one-trip answers: a new cost with its weights (:func:`answer_cost_and_weights`), the
+  same two answers the separate assistants get.
 """
 
 from __future__ import annotations
@@ -20,7 +24,14 @@ from heyrobot._validate import is_number
 from heyrobot.assistants import QueryFeatures, interpret_query, route_query
 from heyrobot.assistants._router import cost_roles
 
-__all__ = ["answer_capability", "answer_cost_generation", "answer_weights"]
+__all__ = [
+    "answer_capability",
+    "answer_cost_and_weights",
+    "answer_cost_generation",
+    "answer_weights",
+    "draft_cost",
+    "speed_level",
+]
 
 
 def answer_capability(context: Mapping[str, Any]) -> dict[str, Any]:
@@ -103,9 +114,9 @@ def answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
     if "follow" in main:
         # Following keeps a social standoff from one person (chosen once and kept), never
         # the person's centre: the minimum of the term is d_follow metres of free space.
+        # A stated distance is answered as stated; the assistants clamp it and say so.
         d_follow = feats.distance_value if feats.distance_value is not None else _DEFAULT_D_FOLLOW
         bounds = builtin.get("d_follow", {})
-        d_follow = min(max(d_follow, float(bounds.get("min", 0.3))), float(bounds.get("max", 5.0)))
         template_or_expr(
             "follow_human",
             "follow_standoff",
@@ -176,7 +187,7 @@ def answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
         params.append(
             {
                 "name": "d_safe",
-                "value": float(d or _DEFAULT_D_SAFE),
+                "value": float(d),
                 "min": float(bounds.get("min", 0.0)),
                 "max": float(bounds.get("max", 3.0)),
                 "unit": "m",
@@ -211,6 +222,42 @@ def answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
     )
     reason = "; ".join(reasons) + "; velocity, acceleration and angular velocity terms always."
     return {"reason": reason[0].upper() + reason[1:], "terms": terms, "params": params}
+
+
+def answer_cost_and_weights(context: Mapping[str, Any]) -> dict[str, Any]:
+    """A new cost and its weights in one answer: the Cost Generation answer, then the Weight
+    Retrieval answer for that cost, each computed as the separate answers are."""
+    cost = answer_cost_generation(context)
+    weights = answer_weights({**context, "cost": draft_cost(context.get("cost"), cost)})
+    return {"cost": cost, "weights": weights}
+
+
+def draft_cost(current: Mapping[str, Any] | None, generated: Mapping[str, Any]) -> dict[str, Any]:
+    """The generated cost as weight retrieval sees it: a term the current cost has with the
+    same name, template and expression keeps its rating (the others are new, ``null``); a
+    parameter with the same name and unit keeps its value (the others start at the generated
+    value, within their bounds)."""
+    old = cost_roles(current)
+    old_terms = {str(t.get("name")): t for t in old.terms}
+    old_params = {str(p.get("name")): p for p in old.params}
+    terms = []
+    for term in generated.get("terms", ()):
+        prev = old_terms.get(str(term.get("name")))
+        same = prev is not None and (prev.get("template"), prev.get("expr")) == (
+            term.get("template"),
+            term.get("expr"),
+        )
+        terms.append({**term, "rating": prev.get("rating") if same and prev else None})
+    params = []
+    for param in generated.get("params", ()):
+        prev = old_params.get(str(param.get("name")))
+        lo, hi = float(param.get("min", -math.inf)), float(param.get("max", math.inf))
+        if prev is not None and prev.get("unit") == param.get("unit"):
+            value = prev.get("value")
+        else:
+            value = min(hi, max(lo, float(param.get("value") or 0.0)))
+        params.append({**param, "value": value})
+    return {"terms": terms, "params": params}
 
 
 # Weight retrieval
@@ -272,20 +319,12 @@ def answer_weights(context: Mapping[str, Any]) -> dict[str, Any]:
         value = float(param.get("value") or 0.0)
         lo = float(param.get("min", -math.inf))
         hi = float(param.get("max", math.inf))
+        asked: float | None = None  # a quantity the query states, answered as stated
         if role == "speed":
             if feats.speed_value is not None:
-                value = feats.speed_value
-            elif speed > 0:
-                grown = value * (1.0 + 0.25 * speed)
-                value = max(grown, value + 0.3 * speed) if math.isfinite(hi) else grown
-                if speed >= 1.0 and math.isfinite(hi) and math.isfinite(lo):
-                    # "Drive quickly" means a fast speed, not just a bit faster than now.
-                    value = max(value, lo + (hi - lo) * min(0.9, 0.6 + 0.1 * speed))
-            elif speed < 0:
-                value = value * max(0.2, 1.0 - 0.3 * abs(speed))
-                if speed <= -1.0 and math.isfinite(hi) and math.isfinite(lo):
-                    # ... and "drive slowly" a slow one, whatever the speed was.
-                    value = min(value, lo + (hi - lo) * max(0.25, 0.75 - 0.15 * abs(speed)))
+                asked = feats.speed_value
+            else:
+                value = speed_level(value, speed, lo, hi)
             if (
                 feats.speed_value is None
                 and speed <= 0
@@ -299,15 +338,17 @@ def answer_weights(context: Mapping[str, Any]) -> dict[str, Any]:
                 value = min(value, _WALKING_SPEED)
         elif role == "safe":
             if feats.distance_value is not None and "follow" not in feats.tasks:
-                value = feats.distance_value
+                asked = feats.distance_value
             elif feats.distance or feats.soft_distance:
                 value = max(0.0, value + 0.5 * (feats.distance + feats.soft_distance))
         elif role == "follow":
             if feats.distance_value is not None:
-                value = feats.distance_value
+                asked = feats.distance_value
             elif feats.distance or feats.attract:
                 value = max(0.0, value + 0.5 * feats.distance - 0.3 * feats.attract)
-        value = min(hi, max(lo, value))
+        # A stated quantity outside the bounds is answered as stated: the assistants clamp it
+        # and say so, as for any model. A nudge of the stub's own stays within the bounds.
+        value = asked if asked is not None else min(hi, max(lo, value))
         params_out.append({"name": name, "value": value})
 
     reason = _weights_reason(feats)
@@ -316,6 +357,47 @@ def answer_weights(context: Mapping[str, Any]) -> dict[str, Any]:
         "ratings": [{"term": name, "rating": ratings[name]} for name in start],
         "params": params_out,
     }
+
+
+FAST_LEVEL = 0.7
+"""Share of the speed range a fast speed word of intensity 1 ("quickly") asks for at least;
+each further unit of intensity adds 0.1, up to 0.9."""
+SLOW_LEVEL = 1.0
+"""A slow speed word of intensity ``s`` >= 1 asks for at most the speed limit divided by
+``1 + SLOW_LEVEL * s``: "slowly" (1) half the limit, "carefully" (1.5) the limit / 2.5."""
+
+
+def speed_level(value: float, speed: float, lo: float, hi: float) -> float:
+    """The offline model's new reference speed for a speed feature ``speed``.
+
+    The rule, in fractions of the parameter's range ``[lo, hi]`` (``hi`` is the robot's speed
+    limit, :class:`~heyrobot.costs.CostLimits` ``v_ref``), never in absolute speeds:
+
+    - a nudge (``|speed| < 1``, "a bit faster") scales the current value: ``1 + 0.25 speed``
+      faster (and at least ``0.3 speed`` m/s more), or ``1 - 0.3 |speed|`` slower;
+    - a fast level (``speed >= 1``, "drive quickly") is at least ``lo + (hi - lo) *
+      min(0.9, FAST_LEVEL + 0.1 (speed - 1))``, and the nudge if that is faster;
+    - a slow level (``speed <= -1``, "drive slowly", "carefully") is at most ``lo + (hi - lo) /
+      (1 + SLOW_LEVEL |speed|)``, or the current value if that is slower already.
+
+    The result may exceed ``hi``; the caller clamps it. So every answer scales with the robot's
+    limits: the same words on a robot with half the speed limit give half the speed.
+    """
+    finite = math.isfinite(lo) and math.isfinite(hi)
+    if speed > 0:
+        grown = value * (1.0 + 0.25 * speed)
+        value = max(grown, value + 0.3 * speed) if finite else grown
+        if speed >= 1.0 and finite:
+            # "Drive quickly" means a fast speed, not just a bit faster than now.
+            share = min(0.9, FAST_LEVEL + 0.1 * (speed - 1.0))
+            value = max(value, lo + (hi - lo) * share)
+    elif speed < 0:
+        if speed <= -1.0 and finite:
+            # ... and "drive slowly" a slow one, whatever the speed was.
+            value = min(value, lo + (hi - lo) / (1.0 + SLOW_LEVEL * abs(speed)))
+        else:
+            value = value * max(0.2, 1.0 - 0.3 * abs(speed))
+    return value
 
 
 def _weights(ratings: Mapping[str, int]) -> dict[str, float]:

@@ -12,6 +12,7 @@ from pydantic import BaseModel, ValidationError
 
 from heyrobot.assistants.offline._answers import (
     answer_capability,
+    answer_cost_and_weights,
     answer_cost_generation,
     answer_weights,
 )
@@ -73,14 +74,19 @@ class StubClient:
                 time.sleep(self._delay_s)
             context = _find_context(messages)
             kind = _assistant_kind(response_model)
+            images = [img for m in messages for img in m.images]
             if kind == "capability":
                 data = answer_capability(context)
             elif kind == "cost_generation":
                 data = answer_cost_generation(context)
             elif kind == "weight_retrieval":
                 data = answer_weights(context)
+            elif kind == "cost_and_weights":
+                data = answer_cost_and_weights(context)
+            elif kind == "camera_and_weights":
+                data = answer_camera_and_weights(context, images)
             else:
-                data = answer_camera(context, [img for m in messages for img in m.images])
+                data = answer_camera(context, images)
             try:
                 return response_model.model_validate(data)
             except ValidationError as exc:
@@ -124,8 +130,24 @@ def _find_context(messages: Sequence[Message]) -> dict[str, Any]:
     )
 
 
+def answer_camera_and_weights(context: dict[str, Any], images: Sequence[bytes]) -> dict[str, Any]:
+    """The camera answer, then the weight answer with its bullets as the request (the user's
+    words join the history), as the two separate assistants are asked."""
+    camera = answer_camera(context, images)
+    description = "\n".join(f"- {b.strip()}" for b in camera["bullets"] if b.strip())
+    history = [*list(context.get("history") or ()), str(context.get("query") or "")]
+    weights = answer_weights(
+        {**context, "query": description, "source": "camera", "history": history}
+    )
+    return {"camera": camera, "weights": weights}
+
+
 def _assistant_kind(response_model: type[BaseModel]) -> str:
     fields = set(response_model.model_fields)
+    if {"cost", "weights"} <= fields:
+        return "cost_and_weights"
+    if {"camera", "weights"} <= fields:
+        return "camera_and_weights"
     if "route" in fields:
         return "capability"
     if "terms" in fields:
