@@ -123,3 +123,18 @@ def test_every_assistant_has_a_checked_prompt() -> None:
         "cost_generation.md",
         "weight_retrieval.md",
     }
+
+
+_QUANTITY = re.compile(r"\d+(?:\.\d+)?\s*(?:m/s|m\b|km/h|s\b|rad|%|metres?|meters?)")
+
+
+@pytest.mark.parametrize("name", sorted(prompt_files()))
+def test_no_prompt_states_a_physical_quantity(name: str) -> None:
+    # Bounds and current values reach a model in the context block, from the robot's
+    # limits; a number in the instructions (such as a walking speed) nudges every answer.
+    assert _QUANTITY.findall(prompt_files()[name]) == []
+
+
+def test_the_quantity_check_catches_a_speed_hint() -> None:
+    assert _QUANTITY.findall("a walking person moves at about 1.3 m/s")
+    assert not _QUANTITY.findall("an integer from 0 to 10, at most 4, 2 to 5 bullet points")

@@ -3,8 +3,11 @@ is fast again, and "drive slowly" after "drive quickly" is slow."""
 
 from __future__ import annotations
 
+import pytest
+
 from heyrobot.assistants import Pipeline, StubClient
-from heyrobot.costs import Behavior
+from heyrobot.costs import Behavior, CostLimits
+from heyrobot.dynamics import UnicycleLimits
 
 
 def _v(behavior: Behavior) -> float:
@@ -52,3 +55,23 @@ def test_accelerate_harder_lowers_the_acceleration_weight() -> None:
     before = Behavior.default()
     after = Pipeline(StubClient()).process("Accelerate harder.", before).behavior
     assert after.weights["acceleration"] < before.weights["acceleration"]
+
+
+@pytest.mark.parametrize("v_max", [0.7, 1.0, 3.0, 4.0])
+def test_speed_words_are_fractions_of_the_speed_limit(v_max: float) -> None:
+    # The offline speeds come from a rule on the robot's limits, not from the paper's
+    # measured speeds: "slowly" is half the limit, "carefully" the limit / 2.5, "quickly"
+    # at least 70 % of it; the same words on another robot scale with its limit.
+    limits = CostLimits.from_unicycle(UnicycleLimits(v_max=v_max))
+    start = Behavior.default(limits=limits)
+    assert _v(start) == min(v_max, limits.v_ref_default)
+
+    def asked(query: str) -> float:
+        with Pipeline(StubClient(), limits=limits) as pipeline:
+            return _v(pipeline.process(query, start).behavior)
+
+    assert asked("Drive slowly.") == pytest.approx(min(_v(start), v_max / 2))
+    assert asked("Drive carefully.") == pytest.approx(min(_v(start), v_max / 2.5))
+    assert asked("You are navigating through a hospital.") == pytest.approx(v_max / 2.5)
+    assert 0.7 * v_max <= asked("Drive quickly.") <= v_max
+    assert asked("Drive quickly.") >= _v(start)

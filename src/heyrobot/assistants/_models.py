@@ -23,7 +23,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Annotated, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, field_validator
 
 from heyrobot.costs import CostSpec, ParamSpec, TermSpec
 
@@ -62,11 +62,36 @@ def _cut_reason(value: str) -> str:
 Reason = Annotated[str, AfterValidator(_cut_reason)]
 """Free text for people: cut to :data:`MAX_REASON_CHARS` characters."""
 Name = Annotated[str, Field(max_length=MAX_NAME_CHARS)]
-RatingValue = Annotated[int, Field(strict=True, json_schema_extra={"minimum": 0, "maximum": 10})]
+
+
+def _an_integer(value: object) -> object:
+    # Lax pydantic turns true into 1, "7" into 7 and 7.0 into 7; a rating is an integer.
+    if isinstance(value, bool):
+        raise ValueError("a rating must be an integer, not true or false")
+    if isinstance(value, str):
+        raise ValueError(f"a rating must be an integer, not the string {value[:20]!r}")
+    if isinstance(value, float):
+        raise ValueError(f"a rating must be an integer, not {value!r}")
+    return value
+
+
+def _a_number(value: object) -> object:
+    if isinstance(value, bool):
+        raise ValueError("a value must be a number, not true or false")
+    if isinstance(value, str):
+        raise ValueError(f"a value must be a number, not the string {value[:20]!r}")
+    return value
+
+
+RatingValue = Annotated[
+    int,
+    BeforeValidator(_an_integer),
+    Field(strict=True, json_schema_extra={"minimum": 0, "maximum": 10}),
+]
 """An integer rating: a JSON integer only (``true``, ``"7"`` and ``7.0`` are rejected). The
 schema asks for 0..10; the range is checked where the rating is applied
 (:func:`~heyrobot.assistants.apply_weights`), which names the term in its complaint."""
-Number = Annotated[float, Field(strict=True)]
+Number = Annotated[float, BeforeValidator(_a_number), Field(strict=True)]
 """A finite JSON number (integers are accepted; ``true`` and ``"1.5"`` are not)."""
 
 _PARAM_NUMBERS = ("value", "min", "max")

@@ -339,7 +339,7 @@ class Pipeline:
             pool = self._executor()
             for guessed in self.speculation(query, behavior):
                 started_early[guessed] = pool.submit(
-                    self._answer, guessed, query, behavior, history
+                    self._answer, guessed, query, behavior, history, fall_back=False
                 )
             try:
                 decided = self.capability.ask(query, behavior, history=history)
@@ -353,11 +353,15 @@ class Pipeline:
                 _discard(future)
         early = started_early.get(route)
         try:
-            outcome = (
-                early.result()
-                if early is not None
-                else self._answer(route, query, behavior, history)
-            )
+            if early is None:
+                outcome = self._answer(route, query, behavior, history)
+            else:
+                try:
+                    outcome = early.result()
+                except AssistantError as exc:
+                    if route == "update":
+                        raise
+                    outcome = self._one_by_one(exc, route, query, behavior, history)
         except BaseException:
             if early is not None:
                 _discard(early)
@@ -397,10 +401,19 @@ class Pipeline:
         )
 
     def _answer(
-        self, route: Route, query: str, behavior: Behavior, history: tuple[str, ...]
+        self,
+        route: Route,
+        query: str,
+        behavior: Behavior,
+        history: tuple[str, ...],
+        *,
+        fall_back: bool = True,
     ) -> _Outcome:
         """The work of ``route`` after the Capability decision: one round trip (plus
-        retries) when speculative, the paper's chain of assistants otherwise."""
+        retries) when speculative, the paper's chain of assistants otherwise. With
+        ``fall_back``, a combined request without a valid answer is followed by the chain
+        (a speculated call leaves that to the caller, who knows whether it is still
+        wanted)."""
         if route == "update":
             asked = self.weights.ask(query, behavior, history=history)
             return _Outcome(
@@ -426,15 +439,30 @@ class Pipeline:
                 clamps=scene.value.weights.clamps,
             )
         except AssistantError as exc:
-            # A model that gives no valid answer to both questions at once is asked them
-            # one after the other, as the paper asks them.
-            _log.warning("%s; asking the assistants one after the other", exc)
-            chained = self._chained(route, query, behavior, history, image)
-            return dataclasses.replace(
-                chained,
-                first_trips=self._max_retries + 1,
-                later_trips=chained.first_trips + chained.later_trips,
-            )
+            if not fall_back:
+                raise
+            return self._one_by_one(exc, route, query, behavior, history, image)
+
+    def _one_by_one(
+        self,
+        failed: AssistantError,
+        route: Route,
+        query: str,
+        behavior: Behavior,
+        history: tuple[str, ...],
+        image: bytes | None = None,
+    ) -> _Outcome:
+        """A model that gave no valid answer to both questions at once is asked them one
+        after the other, as the paper asks them (after the combined request's attempts)."""
+        _log.warning("%s; asking the assistants one after the other", failed)
+        if route == "perceive" and image is None:
+            image = self._capture()
+        chained = self._chained(route, query, behavior, history, image or b"")
+        return dataclasses.replace(
+            chained,
+            first_trips=self._max_retries + 1,
+            later_trips=chained.first_trips + chained.later_trips,
+        )
 
     def _chained(
         self,

@@ -23,6 +23,8 @@ from typing import Any
 from heyrobot._validate import is_number
 from heyrobot.assistants import QueryFeatures, interpret_query, route_query
 from heyrobot.assistants._router import cost_roles
+from heyrobot.costs import canonical_expression, library_terms
+from heyrobot.errors import CostSpecError
 
 __all__ = [
     "answer_capability",
@@ -233,8 +235,9 @@ def answer_cost_and_weights(context: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def draft_cost(current: Mapping[str, Any] | None, generated: Mapping[str, Any]) -> dict[str, Any]:
-    """The generated cost as weight retrieval sees it: a term the current cost has with the
-    same name, template and expression keeps its rating (the others are new, ``null``); a
+    """The generated cost as weight retrieval sees it, once compiled: an expression that is
+    exactly a library formula is that template; a term the current cost has with the same
+    name, template and expression keeps its rating (the others are new, ``null``); a
     parameter with the same name and unit keeps its value (the others start at the generated
     value, within their bounds)."""
     old = cost_roles(current)
@@ -243,11 +246,10 @@ def draft_cost(current: Mapping[str, Any] | None, generated: Mapping[str, Any]) 
     terms = []
     for term in generated.get("terms", ()):
         prev = old_terms.get(str(term.get("name")))
-        same = prev is not None and (prev.get("template"), prev.get("expr")) == (
-            term.get("template"),
-            term.get("expr"),
-        )
-        terms.append({**term, "rating": prev.get("rating") if same and prev else None})
+        template, expr = _identity(term)
+        same = prev is not None and _identity(prev) == (template, expr)
+        rating = prev.get("rating") if same and prev else None
+        terms.append({**term, "template": template, "expr": expr, "rating": rating})
     params = []
     for param in generated.get("params", ()):
         prev = old_params.get(str(param.get("name")))
@@ -258,6 +260,23 @@ def draft_cost(current: Mapping[str, Any] | None, generated: Mapping[str, Any]) 
             value = min(hi, max(lo, float(param.get("value") or 0.0)))
         params.append({**param, "value": value})
     return {"terms": terms, "params": params}
+
+
+_FORMULAS = {canonical_expression(t.formula): t.template for t in library_terms()}
+
+
+def _identity(term: Mapping[str, Any]) -> tuple[object, object]:
+    """What makes two terms the same: the template, or the expression; an expression that
+    is exactly a library formula is that template (as the cost compiler reads it)."""
+    template, expr = term.get("template"), term.get("expr")
+    if isinstance(expr, str):
+        try:
+            known = _FORMULAS.get(canonical_expression(expr))
+        except CostSpecError:
+            known = None
+        if known is not None:
+            return known, None
+    return template, expr
 
 
 # Weight retrieval
