@@ -5,7 +5,12 @@ from __future__ import annotations
 import pytest
 
 from heyrobot import scenarios
-from heyrobot.assistants import CapabilityAnswer, CostGenerationAnswer, WeightAnswer
+from heyrobot.assistants import (
+    CapabilityAnswer,
+    CostAndWeightsAnswer,
+    CostGenerationAnswer,
+    WeightAnswer,
+)
 from heyrobot.costs import TermSpec
 from heyrobot.errors import ReconfigurationError
 from heyrobot.llm import ScriptedClient
@@ -33,6 +38,8 @@ def test_code_in_a_generated_cost_is_rejected_and_the_robot_keeps_driving(expr: 
         {
             CapabilityAnswer: [route] * 5,
             CostGenerationAnswer: [hostile] * 5,
+            # the one-round-trip request: the same cost with its weights
+            CostAndWeightsAnswer: [CostAndWeightsAnswer(cost=hostile, weights=weights)] * 5,
             WeightAnswer: [weights] * 5,
         }
     )

@@ -244,7 +244,12 @@ def test_a_state_of_the_wrong_type_is_a_fault_not_a_crash() -> None:
 def test_a_cost_undefined_where_the_robot_can_drive_is_refused(expr: str) -> None:
     # The corridor runs to 37.5 m: a cost undefined beyond x = 16 must be refused when it is
     # asked for, not discovered as hundreds of failed plans (or a hung solver) at x = 16.
-    from heyrobot.assistants import CapabilityAnswer, CostGenerationAnswer, WeightAnswer
+    from heyrobot.assistants import (
+        CapabilityAnswer,
+        CostAndWeightsAnswer,
+        CostGenerationAnswer,
+        WeightAnswer,
+    )
     from heyrobot.costs import TermSpec
     from heyrobot.llm import ScriptedClient
 
@@ -259,6 +264,8 @@ def test_a_cost_undefined_where_the_robot_can_drive_is_refused(expr: str) -> Non
         {
             CapabilityAnswer: [route] * 5,
             CostGenerationAnswer: [undefined] * 5,
+            # the one-round-trip request: the same cost with its weights
+            CostAndWeightsAnswer: [CostAndWeightsAnswer(cost=undefined, weights=weights)] * 5,
             WeightAnswer: [weights] * 5,
         }
     )
