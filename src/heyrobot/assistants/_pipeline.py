@@ -1,4 +1,6 @@
-"""The pipeline: capability routing, then cost generation or perception, then weights."""
+"""The pipeline: capability routing, then cost generation or perception, then weights; by
+default every route in one round trip (the likely routes' work runs beside the capability
+call, a new cost or a camera description comes with its weights)."""
 
 from __future__ import annotations
 

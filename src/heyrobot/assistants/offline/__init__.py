@@ -14,9 +14,11 @@ Its reading of a request is the project's local one,
 - ``_client``: :class:`StubClient` (finds the context block, picks the answer, records
   :attr:`StubClient.calls`);
 - ``_answers``: the Capability, Cost Generation and Weight Retrieval answers (features ->
-  route, terms, ratings and parameter values);
+  route, terms, ratings and parameter values), and a new cost with its weights in one answer
+  (the two answers computed as for the separate requests);
 - ``_scene``: the camera answer from the pixels alone (walls at the image sides,
-  pedestrian-coloured blobs), decoding the PNG with :func:`heyrobot.images.decode_png`.
+  pedestrian-coloured blobs), decoding the PNG with :func:`heyrobot.images.decode_png`
+  (``_client`` adds the weights for its description in the one-trip request).
 
 ``interpret_query``, ``guess_route`` and ``Features`` (the same class as
 :class:`heyrobot.assistants.QueryFeatures`) are importable from here too.
