@@ -19,9 +19,9 @@ from heyrobot.assistants import (
     Rating,
     SceneAndWeightsAnswer,
     WeightAnswer,
-    apply_weights,
 )
 from heyrobot.assistants._base import AnswerRejected
+from heyrobot.assistants._weight_retrieval import apply_weights
 from heyrobot.costs import Behavior
 from heyrobot.errors import LLMInvalidResponse, ReconfigurationError
 from heyrobot.llm import ScriptedClient, parse_answer

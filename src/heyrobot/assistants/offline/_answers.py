@@ -20,10 +20,12 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from pydantic import ValidationError
+
 from heyrobot._validate import is_number
-from heyrobot.assistants import QueryFeatures, interpret_query, route_query
+from heyrobot.assistants import CostGenerationAnswer, QueryFeatures, interpret_query, route_query
 from heyrobot.assistants._router import cost_roles
-from heyrobot.costs import canonical_expression, library_terms
+from heyrobot.costs import normalize_spec
 from heyrobot.errors import CostSpecError
 
 __all__ = [
@@ -243,11 +245,13 @@ def draft_cost(current: Mapping[str, Any] | None, generated: Mapping[str, Any]) 
     old = cost_roles(current)
     old_terms = {str(t.get("name")): t for t in old.terms}
     old_params = {str(p.get("name")): p for p in old.params}
+    compiled = _compiled_terms(generated)
     terms = []
     for term in generated.get("terms", ()):
-        prev = old_terms.get(str(term.get("name")))
-        template, expr = _identity(term)
-        same = prev is not None and _identity(prev) == (template, expr)
+        name = str(term.get("name"))
+        prev = old_terms.get(name)
+        template, expr = compiled.get(name, (term.get("template"), term.get("expr")))
+        same = prev is not None and (prev.get("template"), prev.get("expr")) == (template, expr)
         rating = prev.get("rating") if same and prev else None
         terms.append({**term, "template": template, "expr": expr, "rating": rating})
     params = []
@@ -262,21 +266,14 @@ def draft_cost(current: Mapping[str, Any] | None, generated: Mapping[str, Any]) 
     return {"terms": terms, "params": params}
 
 
-_FORMULAS = {canonical_expression(t.formula): t.template for t in library_terms()}
-
-
-def _identity(term: Mapping[str, Any]) -> tuple[object, object]:
-    """What makes two terms the same: the template, or the expression; an expression that
-    is exactly a library formula is that template (as the cost compiler reads it)."""
-    template, expr = term.get("template"), term.get("expr")
-    if isinstance(expr, str):
-        try:
-            known = _FORMULAS.get(canonical_expression(expr))
-        except CostSpecError:
-            known = None
-        if known is not None:
-            return known, None
-    return template, expr
+def _compiled_terms(generated: Mapping[str, Any]) -> dict[str, tuple[object, object]]:
+    """Each generated term's (template, expression) as the cost compiler normalises it (an
+    expression that is exactly a library formula becomes that template)."""
+    try:
+        spec = normalize_spec(CostGenerationAnswer.model_validate(generated).to_spec())
+    except (CostSpecError, ValidationError):
+        return {}
+    return {t.name: (t.template, t.expr) for t in spec.terms}
 
 
 # Weight retrieval
