@@ -338,9 +338,8 @@ class Pipeline:
                 attempts=0,
             )
         else:
-            pool = self._executor()
             for guessed in self.speculation(query, behavior):
-                started_early[guessed] = pool.submit(
+                started_early[guessed] = self._executor().submit(
                     self._answer, guessed, query, behavior, history, fall_back=False
                 )
             try:
@@ -532,8 +531,11 @@ class _Outcome:
     later_trips: int = 0
     """Round trips after the first call (the chained weight retrieval)."""
     generation: GeneratedCost | None = None
+    """The new cost (route ``"new_cost"``)."""
     camera: CameraAnswer | None = None
+    """The camera description (route ``"perceive"``)."""
     clamps: tuple[ClampedParam, ...] = ()
+    """Values asked for outside their bounds."""
 
 
 def _discard(future: Future[Any] | None) -> None:
@@ -562,7 +564,15 @@ def summarize_change(
     clamps: Sequence[ClampedParam] = (),
 ) -> str:
     """One paragraph saying what changed from ``old`` to ``new``, and what was asked for
-    but not done (``clamps``: values outside their bounds).
+    but not done.
+
+    Args:
+        old: The behaviour before.
+        new: The behaviour after.
+        route: The route taken.
+        reason: The capability assistant's reason, quoted.
+        camera: The camera description (route ``"perceive"``).
+        clamps: Values asked for outside their bounds; each is named at the end.
 
     Example: ``"Updated the current cost. v_ref 2.5 -> 1.2 m/s; acceleration weight
     1 -> 1.8."``
