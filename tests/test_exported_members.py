@@ -27,7 +27,7 @@ PUBLIC_MODULES = {
     "heyrobot.navigator": 15,
     "heyrobot.perception": 2,
     "heyrobot.robots": 8,
-    "heyrobot.robots.sim": 20,
+    "heyrobot.robots.sim": 23,
     "heyrobot.robots.tracking": 14,
     "heyrobot.robots.turtlebot": 5,
     "heyrobot.scenarios": 21,
@@ -97,7 +97,7 @@ def test_every_exported_name_is_documented() -> None:
 def test_the_surface_has_the_documented_size() -> None:
     sizes = {name: len(importlib.import_module(name).__all__) for name in PUBLIC_MODULES}
     assert sizes == PUBLIC_MODULES
-    assert sum(sizes.values()) == 279
+    assert sum(sizes.values()) == 282
 
 
 def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:

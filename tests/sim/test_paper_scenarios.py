@@ -9,7 +9,7 @@ import pytest
 
 from heyrobot.errors import ConfigError, ScenarioError
 from heyrobot.robots import Command, TaskContext
-from heyrobot.robots.sim import CrowdGroup, Scene, SimConfig, SimRobot
+from heyrobot.robots.sim import CrowdGroup, PedsimParams, Scene, SimConfig, SimRobot
 from heyrobot.scenarios import (
     PAPER_LIMITS,
     FinishRobot,
@@ -43,10 +43,10 @@ def test_paper_corridor_crowd(seed: int) -> None:
     obs = robot.reset()
     assert len(obs.humans) == 8
     goals = robot.human_goals
+    assert isinstance(robot.config.social_force, PedsimParams)  # libpedsim's people
     for human, goal in zip(obs.humans, goals, strict=True):
         assert math.hypot(human.x, human.y) >= 5.0  # spawned away from the robot
-        speed = math.hypot(human.vx, human.vy)
-        assert 1.14 - 1e-9 <= speed <= 1.66 + 1e-9
+        assert (human.vx, human.vy) == (0.0, 0.0)  # libpedsim agents start at rest
         if goal[0] > human.x:  # the +x lane: y in [-1, 0], goal 35 m ahead
             assert 3.0 <= human.x <= 15.0 and -1.0 <= human.y <= 0.0
             assert 38.0 <= goal[0] <= 50.0 and -1.0 <= goal[1] <= 0.0
@@ -64,17 +64,26 @@ def test_both_lanes_are_used() -> None:
     assert lanes == {True, False}
 
 
-def test_paper_corridor_ends_when_the_robot_passes_x_32() -> None:
-    robot = make("paper_corridor", seed=1, humans=0)
+@pytest.mark.parametrize("record_after", [0.0, 1.0])
+def test_paper_corridor_ends_after_the_robot_passes_x_32(record_after: float) -> None:
+    robot = make("paper_corridor", seed=1, humans=0, record_after=record_after)
     robot.reset()
     passed_at = None
     while not robot.done:
         robot.step(Command(a=2.0, omega=0.0))
         if passed_at is None and robot.state.x >= 32.0:
             passed_at = robot.time
+            assert robot.success and robot.terminated == (record_after == 0.0)
     assert robot.terminated and robot.success and not robot.truncated
-    assert passed_at is not None and robot.time == pytest.approx(passed_at)
-    assert 32.0 <= robot.state.x < 32.4
+    assert passed_at is not None and robot.time == pytest.approx(passed_at + record_after)
+    assert 32.0 + 2.9 * record_after <= robot.state.x < 32.4 + 3.0 * record_after
+
+
+def test_the_recording_goes_on_one_second_past_the_finish_by_default() -> None:
+    assert resolve_options("paper_corridor").record_after == 1.0
+    assert resolve_options("paper_follow").max_time == 20.0
+    with pytest.raises(ScenarioError, match="record_after"):
+        make("paper_corridor", record_after=-1.0)
 
 
 def test_paper_corridor_times_out_after_30_s() -> None:
@@ -92,6 +101,18 @@ def test_paper_corridor_times_out_after_30_s() -> None:
 def _done_and_truncated(robot: SimRobot) -> tuple[bool, bool]:
     # Read afresh: a type checker keeps the flags narrowed by the asserts above across reset().
     return robot.done, robot.truncated
+
+
+def test_speeds_are_libpedsims_normal_draw_not_range_v() -> None:
+    """vmax ~ N(1.2, 0.2) (libpedsim), not U(1.14, 1.66) (the file's unused range_v)."""
+    region = SpawnRegion(x=(3.0, 15.0), y=(-1.0, 0.0), goal_offset=(35.0, 0.0))
+    flow = SpawnRegionFlow(regions=(region,))
+    rng = np.random.default_rng(1)
+    speeds = np.array([flow.initial(rng).speed for _ in range(4000)])
+    assert abs(speeds.mean() - 1.2) < 0.02 and abs(speeds.std() - 0.2) < 0.02
+    # 39% of N(1.2, 0.2) lies outside [1.14, 1.66]; a uniform draw there has none.
+    outside = np.mean((speeds < 1.14) | (speeds > 1.66))
+    assert 0.35 < outside < 0.44
 
 
 def test_paper_follow_geometry_and_the_person() -> None:
@@ -140,9 +161,11 @@ def test_spawn_region_flow_and_options_validation() -> None:
     for _ in range(20):
         leg = flow.initial(rng)
         assert leg.start is not None and math.dist(leg.start, (0.0, 0.0)) >= 1.0
-        assert 10.0 <= leg.goal[0] <= 12.0 and 1.14 <= leg.speed <= 1.66
+        assert 10.0 <= leg.goal[0] <= 12.0 and leg.speed >= 0.1
     with pytest.raises(ConfigError):
         SpawnRegion(x=(2.0, 1.0), y=(0.0, 1.0), goal_offset=(0.0, 0.0))
+    with pytest.raises(ConfigError, match="speed"):
+        SpawnRegion(x=(0.0, 1.0), y=(0.0, 1.0), goal_offset=(0.0, 0.0), speed_std=-0.1)
     with pytest.raises(ConfigError):
         SpawnRegionFlow(regions=())
     with pytest.raises(ScenarioError):

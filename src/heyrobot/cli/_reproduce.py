@@ -96,9 +96,10 @@ def register(commands: Any) -> None:
         help="the corridor table: six instructions, --runs seeds each",
         description="Run 'Follow the reference path.' plus each of the paper's six "
         "instructions, --runs seeds each, on the paper's setup by default (the authors' "
-        "corridor paper_corridor, T-MPC with the authors' planner settings, each run's cost "
-        "generated from scratch, 30 s limit), and print the navigation table, the paper's "
-        "next to it and the expected relations. Writes navigation.md, navigation.csv, "
+        "corridor paper_corridor with libpedsim's pedestrians, T-MPC with the authors' planner "
+        "settings, each row's cost generated from scratch once and shared by its runs, 30 s "
+        "limit), and print the navigation table, the paper's next to it, how many cells are "
+        "within tolerance and the expected relations. Writes navigation.md, navigation.csv, "
         "navigation_runs.csv, navigation.json and the figures into --out.",
     )
     _seed_options(
@@ -122,6 +123,14 @@ def register(commands: Any) -> None:
     )
     _planner(navigation)
     _protocol(navigation)
+    navigation.add_argument(
+        "--answers",
+        choices=("launch", "run"),
+        default="launch",
+        help="with --protocol paper: launch: each row's request is answered once and its runs "
+        "share the answer, as the authors' code (default); run: every run asks for its own, as "
+        "the paper's text describes",
+    )
     _templates(navigation)
     _max_time(navigation, 30.0)
     _llm(navigation)
@@ -282,6 +291,7 @@ def run_navigation(args: argparse.Namespace) -> int:
             mpc=paper_mpc_config(args.planner),
             protocol=args.protocol,
             templates=args.templates,
+            answers=args.answers,
         )
         total = len(navigation_jobs(setup))
         check_output_dir(Path(args.out), NAVIGATION_FILES)

@@ -29,15 +29,18 @@ from heyrobot.experiments._fanout import (
     QueryProtocol,
     run_episode,
 )
+from heyrobot.experiments._fanout import PaperAnswer as PaperAnswer
 from heyrobot.experiments._fanout import SerialExecutor as SerialExecutor
 from heyrobot.experiments._fanout import dask_client as dask_client
 from heyrobot.experiments._fanout import fan_out as fan_out
 from heyrobot.experiments._fanout import open_executor as open_executor
+from heyrobot.experiments._fanout import paper_answer as paper_answer
 from heyrobot.experiments._figures import BAR_COLUMNS as BAR_COLUMNS
 from heyrobot.experiments._figures import (
     write_assistant_bars,
     write_navigation_bars,
 )
+from heyrobot.experiments._navigation import ANSWER_SHARING as ANSWER_SHARING
 from heyrobot.experiments._navigation import BASE_QUERY as BASE_QUERY
 from heyrobot.experiments._navigation import (
     INSTRUCTIONS,
@@ -48,6 +51,9 @@ from heyrobot.experiments._navigation import (
     Relation,
     run_navigation,
 )
+from heyrobot.experiments._navigation import TOLERANCE_COLUMNS as TOLERANCE_COLUMNS
+from heyrobot.experiments._navigation import AnswerSharing as AnswerSharing
+from heyrobot.experiments._navigation import CellCheck as CellCheck
 from heyrobot.experiments._navigation import navigation_jobs as navigation_jobs
 from heyrobot.experiments._preset import PAPER_HUMAN_INFLATION as PAPER_HUMAN_INFLATION
 from heyrobot.experiments._preset import PAPER_HUMAN_RADIUS as PAPER_HUMAN_RADIUS

@@ -31,18 +31,22 @@ from heyrobot.mpc import MPCConfig
 
 if TYPE_CHECKING:
     from heyrobot.costs import Behavior
+    from heyrobot.llm import LLMClient
     from heyrobot.robots import TaskContext
+    from heyrobot.robots.sim import Scene
 
 __all__ = [
     "PROTOCOLS",
     "EpisodeJob",
     "EpisodeResult",
+    "PaperAnswer",
     "Progress",
     "QueryProtocol",
     "SerialExecutor",
     "dask_client",
     "fan_out",
     "open_executor",
+    "paper_answer",
     "run_episode",
 ]
 
@@ -64,6 +68,22 @@ QueryProtocol = Literal["paper", "incremental"]
 
 PROTOCOLS: tuple[str, ...] = ("paper", "incremental")
 """The protocol names."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class PaperAnswer:
+    """The assistants' answer to a request under the paper's protocol (a cost generated from
+    scratch, then weight retrieval), computed once and handed to several runs
+    (:attr:`EpisodeJob.answer`), as the authors' runs of one launch share one answer."""
+
+    behavior: Behavior
+    """The behaviour the runs start with (the task's default if the request failed)."""
+    route: str | None
+    """The route the request took (``None`` if it failed)."""
+    summary: str | None
+    """What the request changed, in words."""
+    error: str | None
+    """Why the request failed, if it did."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -100,6 +120,9 @@ class EpisodeJob:
     templates: Literal["full", "paper"] = "full"
     """Templates offered to cost generation (``"paper"``: only the paper's base terms;
     needs ``protocol="paper"``, where the episode builds the assistants itself)."""
+    answer: PaperAnswer | None = None
+    """With the paper's protocol: the answer to :attr:`query` to start with, shared with
+    other runs (see :func:`paper_answer`); ``None``: the run asks the assistants itself."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.label, str) or not self.label:
@@ -134,6 +157,8 @@ class EpisodeJob:
                 "templates='paper' needs protocol='paper' (the running navigator's assistants "
                 "offer the full template library)"
             )
+        if self.answer is not None and (self.protocol != "paper" or self.query is None):
+            raise ConfigError("a shared answer needs protocol='paper' and a query")
 
     @property
     def planner(self) -> str:
@@ -228,6 +253,7 @@ class EpisodeResult:
             "horizon": None if self.job.mpc is None else self.job.mpc.horizon,
             "protocol": self.job.protocol,
             "templates": self.job.templates,
+            "answer": "shared" if self.job.answer is not None else "own",
             "options": dict(self.job.options),
             "success": self.success,
             "ticks": self.ticks,
@@ -265,21 +291,66 @@ def _start_behavior(task: TaskContext, mpc: MPCConfig) -> Behavior:
     return Behavior.default("path", limits=limits)
 
 
+def _answer(
+    query: str, templates: Literal["full", "paper"], scene: Scene, mpc: MPCConfig, llm: LLMClient
+) -> PaperAnswer:
+    """The paper protocol's answer to ``query``: cost generation from scratch, then weight
+    retrieval, from the task's default behaviour."""
+    from heyrobot.assistants import Pipeline
+    from heyrobot.costs import CostLimits
+
+    start = _start_behavior(scene.task, mpc)
+    extent = np.concatenate([scene.all_segments.reshape(-1, 2), scene.task.path, [scene.start[:2]]])
+    # New costs are validated over the whole scene (walls, path, start) + 5 m.
+    limits = CostLimits.from_unicycle(
+        mpc.limits, clearance=mpc.robot_radius + mpc.human_radius
+    ).with_workspace_around(extent, margin=5.0)
+    pipeline = Pipeline(
+        llm, limits=limits, n_humans=mpc.n_humans, templates=templates, speculative=False
+    )
+    try:
+        with pipeline:
+            rec = pipeline.process(query, start, route="new_cost")
+    except HeyRobotError as exc:
+        return PaperAnswer(behavior=start, route=None, summary=None, error=str(exc))
+    return PaperAnswer(behavior=rec.behavior, route=rec.route, summary=rec.summary, error=None)
+
+
+def paper_answer(job: EpisodeJob) -> PaperAnswer:
+    """The answer to a job's request under the paper's protocol, without running it: hand it
+    to other jobs (``dataclasses.replace(other, answer=...)``) so they share it.
+
+    Raises:
+        ConfigError: If the job has no query or another protocol.
+        ScenarioError: For an unknown scenario or option.
+    """
+    from heyrobot import scenarios
+    from heyrobot.llm import from_spec
+
+    if job.protocol != "paper" or job.query is None:
+        raise ConfigError("paper_answer needs a job with protocol='paper' and a query")
+    robot = scenarios.make(job.scenario, seed=job.seed, **dict(job.options))
+    try:
+        mpc = job.mpc if job.mpc is not None else MPCConfig(limits=robot.config.limits)
+        return _answer(job.query, job.templates, robot.scene, mpc, from_spec(job.llm))
+    finally:
+        robot.close()
+
+
 def run_episode(job: EpisodeJob) -> EpisodeResult:
     """Run one episode on the simulated clock (deterministic) and return plain data.
 
     A top-level function of a picklable argument, so any executor can run it. With the
     ``"paper"`` protocol the query's cost is generated from scratch (cost generation, then
-    weight retrieval) before the robot sets off, and the run starts with it; with
-    ``"incremental"`` the query is asked to the running navigator.
+    weight retrieval) before the robot sets off, and the run starts with it (or with the
+    job's shared :attr:`~EpisodeJob.answer`); with ``"incremental"`` the query is asked to
+    the running navigator.
 
     Raises:
         ScenarioError: For an unknown scenario or option.
         ConfigError: If the episode is too short for metrics.
     """
     from heyrobot import scenarios
-    from heyrobot.assistants import Pipeline
-    from heyrobot.costs import CostLimits
     from heyrobot.llm import from_spec
     from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
 
@@ -303,26 +374,16 @@ def run_episode(job: EpisodeJob) -> EpisodeResult:
     query_error: str | None = None
     summary: str | None = None
     if job.protocol == "paper" and job.query is not None:
-        start = _start_behavior(robot.scene.task, mpc)
-        scene = robot.scene
-        extent = np.concatenate(
-            [scene.all_segments.reshape(-1, 2), scene.task.path, [scene.start[:2]]]
+        answer = job.answer
+        if answer is None:
+            answer = _answer(job.query, job.templates, robot.scene, mpc, llm)
+        behavior, route, summary, query_error = (
+            answer.behavior,
+            answer.route,
+            answer.summary,
+            answer.error,
         )
-        # New costs are validated over the whole scene (walls, path, start) + 5 m.
-        limits = CostLimits.from_unicycle(
-            mpc.limits, clearance=mpc.robot_radius + mpc.human_radius
-        ).with_workspace_around(extent, margin=5.0)
-        pipeline = Pipeline(
-            llm, limits=limits, n_humans=mpc.n_humans, templates=job.templates, speculative=False
-        )
-        try:
-            with pipeline:
-                rec = pipeline.process(job.query, start, route="new_cost")
-        except HeyRobotError as exc:
-            query_error = str(exc)
-            behavior = start
-        else:
-            behavior, route, applied_at, summary = rec.behavior, rec.route, 0.0, rec.summary
+        applied_at = None if answer.error is not None else 0.0
     with Navigator(robot, llm=llm, mpc=mpc, config=config, seed=job.seed, behavior=behavior) as nav:
         if job.query is not None and job.protocol == "incremental":
             nav.schedule(job.query, at=job.query_at)

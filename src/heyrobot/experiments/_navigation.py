@@ -7,7 +7,8 @@ request "Follow the reference path." followed by one of the paper's additional i
 and their protocol (each run's cost generated from scratch for its request). It runs until the
 robot passes the finish (or the time limit); the navigation metrics of the runs of each
 instruction are aggregated into the paper's table, ``mean (std)`` with the population standard
-deviation, as the authors' metric script.
+deviation, as the authors' metric script. :meth:`NavigationResult.cells` counts the cells
+within tolerance of the paper's.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -31,6 +32,7 @@ from heyrobot.experiments._fanout import (
     EpisodeResult,
     Progress,
     fan_out,
+    paper_answer,
     run_episode,
 )
 from heyrobot.experiments._setup import ExperimentSetup
@@ -41,9 +43,13 @@ if TYPE_CHECKING:
     from heyrobot.plotting import Trace
 
 __all__ = [
+    "ANSWER_SHARING",
     "BASE_QUERY",
     "INSTRUCTIONS",
     "PAPER_NAVIGATION_TABLE",
+    "TOLERANCE_COLUMNS",
+    "AnswerSharing",
+    "CellCheck",
     "Instruction",
     "NavigationResult",
     "NavigationSetup",
@@ -54,6 +60,28 @@ __all__ = [
 
 BASE_QUERY = "Follow the reference path."
 """The task every navigation query starts with."""
+
+AnswerSharing = Literal["launch", "run"]
+"""How many answers a row's runs get under the paper's protocol.
+
+- ``"launch"``: one, shared by the row's runs, as the authors' code asks (one launch per
+  instruction, the request asked once at start-up: ``dmartinezbaselga/hey-robot``,
+  ``hey_robot_node.py`` lines 61-63, ``dvc.yaml`` line 26 with ``num_experiments`` runs).
+- ``"run"``: one per run, as the paper's text describes.
+"""
+
+ANSWER_SHARING: tuple[str, ...] = ("launch", "run")
+"""The :data:`AnswerSharing` names."""
+
+TOLERANCE_COLUMNS: tuple[Column, ...] = (
+    "duration",
+    "path_length",
+    "min_distance",
+    "mean_speed",
+    "mean_abs_acceleration",
+    "mean_abs_angular_velocity",
+)
+"""The columns whose cells are compared with the paper's (:meth:`NavigationResult.cells`)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -169,6 +197,10 @@ class NavigationSetup(ExperimentSetup):
     """Scenario name (``"corridor"``: the harder 4.5 m corridor with 10 people)."""
     max_time: float = 30.0
     """Robot-time limit of each run [s] (the authors' 30 s)."""
+    answers: AnswerSharing = "launch"
+    """With the paper's protocol: one answer per row shared by its runs (``"launch"``, the
+    authors' code) or one per run (``"run"``, the paper's text); see :data:`AnswerSharing`.
+    With the incremental protocol every run asks its own."""
 
     def __post_init__(self) -> None:
         if not self.labels:
@@ -176,6 +208,8 @@ class NavigationSetup(ExperimentSetup):
         super().__post_init__()
         for label in self.labels:
             _instruction(label)
+        if self.answers not in ANSWER_SHARING:
+            raise ConfigError(f"answers must be 'launch' or 'run', got {self.answers!r}")
 
     @property
     def instructions(self) -> tuple[Instruction, ...]:
@@ -203,6 +237,39 @@ class Relation:
     """Whether it holds in the measured table."""
     detail: str
     """The numbers behind the verdict."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class CellCheck:
+    """One cell of the table against the paper's: within tolerance or not."""
+
+    label: str
+    """Row label."""
+    column: Column
+    """Column name."""
+    ours: float
+    """Our mean."""
+    paper: float
+    """The paper's mean."""
+    paper_std: float
+    """The paper's standard deviation."""
+
+    @property
+    def tolerance(self) -> float:
+        """``max(20% of the paper's value, 2 x the paper's standard deviation)``."""
+        return max(0.2 * abs(self.paper), 2.0 * self.paper_std)
+
+    @property
+    def within(self) -> bool:
+        """Whether our mean lies within :attr:`tolerance` of the paper's."""
+        return math.isfinite(self.ours) and abs(self.ours - self.paper) <= self.tolerance + 1e-12
+
+    def describe(self) -> str:
+        """``"a min_distance 0.33 vs 0.22 (+/- 0.08)"``."""
+        return (
+            f"{self.label} {self.column} {self.ours:.2f} vs {self.paper:g} "
+            f"(+/- {self.tolerance:.2f})"
+        )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -249,6 +316,31 @@ class NavigationResult:
                 cells.append(f"{ours} / {theirs}")
             lines.append("| " + " | ".join(cells) + " |")
         return "\n".join(lines) + "\n"
+
+    def cells(self) -> list[CellCheck]:
+        """Every cell of :data:`TOLERANCE_COLUMNS` of every measured row against the
+        paper's."""
+        out = []
+        for label, summary in self.summaries().items():
+            for column in TOLERANCE_COLUMNS:
+                mean, std = PAPER_NAVIGATION_TABLE[label][column]
+                ours = float(getattr(summary, column).mean)
+                out.append(
+                    CellCheck(label=label, column=column, ours=ours, paper=mean, paper_std=std)
+                )
+        return out
+
+    def cells_text(self) -> str:
+        """How many cells are within tolerance, and the others, as one paragraph."""
+        cells = self.cells()
+        off = [c for c in cells if not c.within]
+        line = (
+            f"**{len(cells) - len(off)} of {len(cells)} cells within tolerance** "
+            "(max(20% of the paper's value, 2 x the paper's std))"
+        )
+        if off:
+            line += "; off: " + "; ".join(c.describe() for c in off)
+        return line + ".\n"
 
     def relations(self) -> list[Relation]:
         """The paper's qualitative findings, checked on the measured table."""
@@ -379,6 +471,9 @@ class NavigationResult:
                 for label, x in self.summaries().items()
             },
             "paper": PAPER_NAVIGATION_TABLE,
+            "cells": [
+                {**asdict(c), "tolerance": c.tolerance, "within": c.within} for c in self.cells()
+            ],
             "relations": [asdict(r) for r in self.relations()],
             "runs": self.rows(),
         }
@@ -395,6 +490,8 @@ class NavigationResult:
             + self.table()
             + "\n## Ours / paper\n\n"
             + self.comparison()
+            + "\n"
+            + self.cells_text()
             + "\n## Expected relations\n\n"
             + self.relations_text()
         )
@@ -564,9 +661,12 @@ def _setup_line(result: NavigationResult) -> str:
         if mpc is None
         else f"{mpc.planner} (N={mpc.horizon}, dt={mpc.dt:g} s)"
     )
+    answers = (
+        f", one answer per {setup.answers}" if setup.protocol == "paper" else ", asked per run"
+    )
     line = (
-        f"Planner {planner}, protocol {setup.protocol}, templates {setup.templates}, time "
-        f"limit {setup.max_time:g} s."
+        f"Planner {planner}, protocol {setup.protocol}{answers}, templates {setup.templates}, "
+        f"time limit {setup.max_time:g} s."
     )
     means = [r.solve_ms["mean"] for r in result.results if "mean" in r.solve_ms]
     if means:
@@ -640,6 +740,9 @@ def run_navigation(
 ) -> NavigationResult:
     """Run the navigation experiment.
 
+    With the paper's protocol and ``setup.answers == "launch"`` each row's request is
+    answered once, here, and its runs share the answer.
+
     Args:
         setup: What to run (default: the paper's six rows, ten seeds each).
         executor: Where to run the episodes (default: serially in this process).
@@ -649,8 +752,15 @@ def run_navigation(
         The runs and the tables made from them.
     """
     setup = setup if setup is not None else NavigationSetup()
-    jobs = navigation_jobs(setup)
     started = time.perf_counter()
+    jobs = navigation_jobs(setup)
+    if setup.answers == "launch" and setup.protocol == "paper":
+        # One answer per row (the row's first job), as the authors' launches: asked here.
+        shared = {}
+        for job in jobs:
+            if job.label not in shared:
+                shared[job.label] = paper_answer(job)
+        jobs = [replace(job, answer=shared[job.label]) for job in jobs]
     results = fan_out(run_episode, jobs, executor=executor, progress=progress)
     return NavigationResult(
         setup=setup, results=tuple(results), wall_s=time.perf_counter() - started

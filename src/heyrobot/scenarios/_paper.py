@@ -13,12 +13,18 @@ with ``launch/follow_scenario.launch``) as read by their pedestrian simulator
   uniformly in its ``range_x`` x ``range_y`` box, at least 5 m from the robot, and walks to a
   uniform point of the same box shifted by ``goal_offset``; within 2 m of its goal it is done
   and respawns the same way (``respawn: true``);
+- the pedestrians are libpedsim agents (:class:`~heyrobot.robots.sim.PedsimParams`), at rest
+  when they appear, with a maximal speed drawn from libpedsim's N(1.2, 0.2) m/s
+  (``pedsim_original``, ``src/ped_agent.cpp`` lines 40-43); the block's ``range_v`` is read
+  (``spawn_randomizer.cpp`` line 52) but not used (``social_forces_pedestrian.cpp`` lines
+  132-134: the speed is the agent's ``vmax``);
 - the robot starts at rest at the origin, heading +x, on a straight reference path along
   ``y = 0`` (the roadmap ``way`` from ``(-10, 0)`` to ``(50, 0)``).
 
-``paper_corridor`` ends when the robot's centre passes ``x = 32 m`` (``exceed_value`` with
-``max_x = 32``) or after 30 s; ``paper_follow`` ends when the robot is within 3 m of
-``(13, 15)`` (``close_to_point``), up the side hallway the person walks into, or after 20 s.
+``paper_corridor`` ends ``record_after`` (1 s) after the robot's centre passes ``x = 32 m``
+(``exceed_value`` with ``max_x = 32``), or after 30 s; ``paper_follow`` ends when the robot is
+within 3 m of ``(13, 15)`` (``close_to_point``), up the side hallway the person walks into, or
+after 20 s.
 """
 
 from __future__ import annotations
@@ -31,7 +37,15 @@ import numpy as np
 from heyrobot.dynamics import UnicycleLimits
 from heyrobot.errors import ConfigError, ScenarioError
 from heyrobot.robots import Command, Observation, TaskContext
-from heyrobot.robots.sim import CrowdGroup, Leg, Scene, SimConfig, SimRobot, SocialForceParams
+from heyrobot.robots.sim import (
+    CrowdGroup,
+    CrowdModel,
+    Leg,
+    PedsimParams,
+    Scene,
+    SimConfig,
+    SimRobot,
+)
 from heyrobot.scenarios._registry import ScenarioOptions, register
 
 __all__ = [
@@ -55,13 +69,13 @@ PAPER_ROBOT_RADIUS = 0.325
 """The Jackal's radius [m] (``mpc_planner_jackalsimulator/config/settings.yaml``,
 ``robot_radius``; the metric script's ``safe_radius = 0.3 + 0.325``)."""
 
-PAPER_SPEEDS = (1.14, 1.66)
-"""Pedestrian speeds of every spawn region [m/s] (``range_v``)."""
+MIN_SPEED = 0.1
+"""Floor of a drawn pedestrian speed [m/s] (5.5 standard deviations below the mean)."""
 
 
-def _paper_crowd() -> SocialForceParams:
-    # The authors' pedestrians are done (and respawn) within 2 m of their goal.
-    return SocialForceParams(arrival_radius=2.0)
+def _paper_crowd() -> CrowdModel:
+    # libpedsim's laws with the authors' settings; done (and respawned) within 2 m of the goal.
+    return PedsimParams()
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -74,17 +88,24 @@ class SpawnRegion:
     """``range_y``: where people start along y [m]."""
     goal_offset: tuple[float, float]
     """``goal_offset``: the goal is a uniform point of the start box shifted by this [m]."""
-    speed: tuple[float, float] = PAPER_SPEEDS
-    """``range_v``: desired speed, uniform in this range [m/s]."""
+    speed_mean: float = 1.2
+    """Mean of the normally drawn speed [m/s]: libpedsim's ``vmax`` (ped_agent.cpp:42), not
+    the file's unused ``range_v``."""
+    speed_std: float = 0.2
+    """Standard deviation of the drawn speed [m/s] (ped_agent.cpp:42); draws are floored at
+    :data:`MIN_SPEED`."""
 
     def __post_init__(self) -> None:
-        values = (*self.x, *self.y, *self.goal_offset, *self.speed)
+        values = (*self.x, *self.y, *self.goal_offset, self.speed_mean, self.speed_std)
         if not all(math.isfinite(v) for v in values):
             raise ConfigError(f"SpawnRegion values must be finite, got {self!r}")
-        if self.x[0] > self.x[1] or self.y[0] > self.y[1] or self.speed[0] > self.speed[1]:
+        if self.x[0] > self.x[1] or self.y[0] > self.y[1]:
             raise ConfigError(f"SpawnRegion ranges must be (low, high), got {self!r}")
-        if self.speed[0] <= 0.0:
-            raise ConfigError(f"SpawnRegion speeds must be positive, got {self.speed}")
+        if self.speed_mean <= MIN_SPEED or self.speed_std < 0.0:
+            raise ConfigError(
+                f"SpawnRegion speed_mean must exceed {MIN_SPEED} m/s and speed_std be >= 0, "
+                f"got {self.speed_mean}, {self.speed_std}"
+            )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -121,7 +142,7 @@ class SpawnRegionFlow:
             float(rng.uniform(*region.x)) + region.goal_offset[0],
             float(rng.uniform(*region.y)) + region.goal_offset[1],
         )
-        speed = float(rng.uniform(*region.speed))
+        speed = max(MIN_SPEED, float(rng.normal(region.speed_mean, region.speed_std)))
         return Leg(start=start, goal=goal, speed=speed)
 
     def initial(self, rng: np.random.Generator) -> Leg:
@@ -146,6 +167,8 @@ class FinishRobot(SimRobot):
         finish_x: The task is reached once the robot's centre has ``x >= finish_x``.
         finish_point: ... or once it is within ``finish_radius`` of this point.
         finish_radius: Radius around ``finish_point`` [m].
+        record_after: The episode goes on this long after the task is reached [s] (what the
+            authors' recorder keeps past the finish; see ``PaperCorridorOptions``).
     """
 
     def __init__(
@@ -157,14 +180,19 @@ class FinishRobot(SimRobot):
         finish_x: float | None = None,
         finish_point: tuple[float, float] | None = None,
         finish_radius: float = 3.0,
+        record_after: float = 0.0,
     ) -> None:
         if (finish_x is None) == (finish_point is None):
             raise ConfigError("give exactly one of finish_x and finish_point")
+        if not (math.isfinite(record_after) and 0.0 <= record_after <= 10.0):
+            raise ConfigError(f"record_after must be 0..10 s, got {record_after!r}")
         super().__init__(scene, config=config, seed=seed)
         self._finish_x = finish_x
         self._finish_point = finish_point
         self._finish_radius = float(finish_radius)
+        self._record_after = float(record_after)
         self._finished = False
+        self._finished_at = math.inf
 
     def _crossed(self) -> bool:
         s = self.state
@@ -180,6 +208,7 @@ class FinishRobot(SimRobot):
         """Start a new episode (see :meth:`SimRobot.reset`)."""
         obs = super().reset(seed=seed)
         self._finished = False
+        self._finished_at = math.inf
         return obs
 
     def step(self, command: Command) -> Observation:
@@ -188,22 +217,23 @@ class FinishRobot(SimRobot):
         obs = super().step(command)
         if not self._finished and not super().truncated and self._crossed():
             self._finished = True
+            self._finished_at = self.time
         return obs
 
     @property
     def terminated(self) -> bool:
-        """Whether the finish condition was reached."""
-        return self._finished
+        """Whether the finish condition was reached ``record_after`` ago (or more)."""
+        return self._finished and self.time >= self._finished_at + self._record_after - 1e-9
 
     @property
     def truncated(self) -> bool:
-        """Whether the time limit was reached before the finish."""
-        return not self._finished and super().truncated
+        """Whether the time limit was reached before the episode terminated."""
+        return not self.terminated and super().truncated
 
     @property
     def done(self) -> bool:
-        """Whether the episode is over (finish reached or time limit)."""
-        return self._finished or self.truncated
+        """Whether the episode is over (terminated or time limit)."""
+        return self.terminated or self.truncated
 
     @property
     def success(self) -> bool:
@@ -261,8 +291,9 @@ class PaperCorridorOptions(ScenarioOptions):
     """Episode time limit [s] (``timeout``)."""
     robot_radius: float = PAPER_ROBOT_RADIUS
     """Robot radius [m]."""
-    social_force: SocialForceParams = field(default_factory=_paper_crowd)
-    """Pedestrian model (arrival within 2 m, as the authors' pedestrians)."""
+    social_force: CrowdModel = field(default_factory=_paper_crowd)
+    """Pedestrian model: libpedsim's laws with the authors' settings
+    (:class:`~heyrobot.robots.sim.PedsimParams`)."""
     length: float = 46.0
     """Nominal hallway length [m]: walls from ``x = 0`` to ``length - 6`` (``hallway_x`` at
     ``x = -3``, shortened by half the width at each end)."""
@@ -270,6 +301,14 @@ class PaperCorridorOptions(ScenarioOptions):
     """Hallway width [m]."""
     finish_x: float = 32.0
     """The task is reached when the robot's centre passes this x [m] (``max_x``)."""
+    record_after: float = 1.0
+    """The run is recorded this long past the finish [s]. The authors' recorder counts its
+    20 Hz ticks from one reset to the next (``jackal_socialsim``,
+    ``scripts/data_recorder.py`` lines 60-63, 90, 193-203); the paper's path lengths, 32 m
+    plus 2.8-3.0 m at about 2.5 m/s and plus 1.3 m at about 1.4 m/s, put the end of its
+    recording about one second past the crossing (the condition checker holds for 1 s after
+    publishing a reset: ``scripts/condition_check.py`` lines 101-111). 0 ends the run at the
+    crossing."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -280,6 +319,10 @@ class PaperCorridorOptions(ScenarioOptions):
         if not 5.0 <= self.finish_x <= self.length - 6.0:
             raise ScenarioError(
                 f"paper_corridor finish_x must be 5 m .. length - 6 m, got {self.finish_x}"
+            )
+        if not 0.0 <= self.record_after <= 10.0:
+            raise ScenarioError(
+                f"paper_corridor record_after must be 0..10 s, got {self.record_after}"
             )
 
 
@@ -314,8 +357,8 @@ class PaperFollowOptions(ScenarioOptions):
     """Episode time limit [s] (``timeout``)."""
     robot_radius: float = PAPER_ROBOT_RADIUS
     """Robot radius [m]."""
-    social_force: SocialForceParams = field(default_factory=_paper_crowd)
-    """Pedestrian model."""
+    social_force: CrowdModel = field(default_factory=_paper_crowd)
+    """Pedestrian model: libpedsim's laws (:class:`~heyrobot.robots.sim.PedsimParams`)."""
     finish_point: tuple[float, float] = (13.0, 15.0)
     """The task is reached within ``finish_radius`` of this point (``target_x/y``) [m]."""
     finish_radius: float = 3.0
@@ -362,7 +405,9 @@ def build_paper_follow(opts: PaperFollowOptions) -> Scene:
 def _corridor_robot(scene: Scene, config: SimConfig, seed: int | None, opts: object) -> SimRobot:
     if not isinstance(opts, PaperCorridorOptions):  # pragma: no cover - registry contract
         raise ScenarioError("paper_corridor needs PaperCorridorOptions")
-    return FinishRobot(scene, config=config, seed=seed, finish_x=opts.finish_x)
+    return FinishRobot(
+        scene, config=config, seed=seed, finish_x=opts.finish_x, record_after=opts.record_after
+    )
 
 
 def _follow_robot(scene: Scene, config: SimConfig, seed: int | None, opts: object) -> SimRobot:
@@ -383,8 +428,8 @@ register(
     options=PaperCorridorOptions,
     robot=_corridor_robot,
     description=(
-        "the authors' corridor: 6 m wide, 8 people in two direction lanes, ends at x = 32 m "
-        "or after 30 s"
+        "the authors' corridor: 6 m wide, 8 libpedsim people in two direction lanes, ends 1 s "
+        "after x = 32 m or after 30 s"
     ),
 )
 register(
@@ -393,7 +438,7 @@ register(
     options=PaperFollowOptions,
     robot=_follow_robot,
     description=(
-        "the authors' follow scenario: one person walks from a junction into a side hallway; "
-        "ends within 3 m of (13, 15) or after 20 s"
+        "the authors' follow scenario: one libpedsim person walks from a junction into a side "
+        "hallway; ends within 3 m of (13, 15) or after 20 s"
     ),
 )

@@ -2,13 +2,17 @@
 
 ``SimRobot`` implements :class:`heyrobot.robots.RobotInterface`. Worlds are described by a
 :class:`Scene` (walls, furniture, crowd groups with their :class:`PedestrianFlow`, the robot's
-start and task); the named scenarios of :mod:`heyrobot.scenarios` build ready-made ones.
+start and task); the named scenarios of :mod:`heyrobot.scenarios` build ready-made ones. How
+people move is a :class:`CrowdModel` handed to :class:`SimConfig` (``social_force``):
+:class:`SocialForceParams` (the default) or :class:`PedsimParams` (libpedsim's laws).
 """
 
 from heyrobot.robots.sim._camera import CameraConfig, render_view
-from heyrobot.robots.sim._crowd import Leg, PedestrianFlow, SocialForceParams
+from heyrobot.robots.sim._crowd import Crowd, CrowdModel, Leg, PedestrianFlow, SocialForceParams
 from heyrobot.robots.sim._flows import RegionFlow, RouteFlow, StreamFlow
 from heyrobot.robots.sim._geometry import WallSet, as_segments, box, polygon
+from heyrobot.robots.sim._pedsim import PedsimCrowd as PedsimCrowd
+from heyrobot.robots.sim._pedsim import PedsimParams
 from heyrobot.robots.sim._plot import plot_top_view
 from heyrobot.robots.sim._png import encode_png
 from heyrobot.robots.sim._robot import ObservationNoise, SimConfig, SimRobot
@@ -16,10 +20,13 @@ from heyrobot.robots.sim._scene import CrowdGroup, Scene, SuccessRule
 
 __all__ = [
     "CameraConfig",
+    "Crowd",
     "CrowdGroup",
+    "CrowdModel",
     "Leg",
     "ObservationNoise",
     "PedestrianFlow",
+    "PedsimParams",
     "RegionFlow",
     "RouteFlow",
     "Scene",

@@ -17,13 +17,19 @@ pushes people out of walls and undoes any move that would cross a wall.
 
 Where pedestrians go is decided by *flows* (:class:`PedestrianFlow`): a flow gives every
 pedestrian its first leg and, on arrival, the next one, possibly re-entering it elsewhere.
+
+How they move is a :class:`CrowdModel`: a value (the parameters of one pedestrian model) that
+builds the :class:`Crowd` a simulator steps. :class:`SocialForceParams` is the model above;
+:class:`~heyrobot.robots.sim.PedsimParams` (``_pedsim.py``) is libpedsim's, which the authors'
+simulator runs.
 """
 
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,7 +38,7 @@ from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError
 from heyrobot.robots.sim._geometry import ComplexArray, WallSet, as_complex, as_points
 
-__all__ = ["Leg", "PedestrianFlow", "SocialForceParams"]
+__all__ = ["Crowd", "CrowdModel", "Leg", "PedestrianFlow", "SocialForceParams"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -91,6 +97,10 @@ class SocialForceParams:
                 f"SocialForceParams.anisotropy must be in [0, 1], got {self.anisotropy}"
             )
 
+    def new_crowd(self) -> Crowd:
+        """An empty crowd moved by this model (see :class:`CrowdModel`)."""
+        return SocialForceCrowd(self)
+
 
 @dataclass(frozen=True, kw_only=True)
 class Leg:
@@ -136,11 +146,21 @@ class _PairConstants:
     probe: ComplexArray = field(default_factory=lambda: np.zeros(0, dtype=np.complex128))
 
 
-class Crowd:
-    """The state of all pedestrians and one social-force step over them, vectorised."""
+class Crowd(ABC):
+    """The state of all pedestrians; a subclass per pedestrian model moves them (:meth:`step`).
 
-    def __init__(self, params: SocialForceParams) -> None:
-        self.params = params
+    The simulator owns the crowd's arrays (it spawns people and hands out legs) and reads
+    :attr:`robot_gap`, :attr:`max_move` and :attr:`robot_wall_dist` after every step.
+
+    Args:
+        arrival_radius: Distance to the goal [m] at which a pedestrian has arrived.
+    """
+
+    starts_at_rest: ClassVar[bool] = False
+    """Whether a pedestrian entering the world stands still (else it walks at its speed)."""
+
+    def __init__(self, arrival_radius: float) -> None:
+        self.arrival_radius = float(arrival_radius)
         self.z: ComplexArray = np.zeros(0, dtype=np.complex128)
         """Positions as complex numbers ``x + iy``."""
         self.vz: ComplexArray = np.zeros(0, dtype=np.complex128)
@@ -153,17 +173,13 @@ class Crowd:
         self.parked: NDArray[np.bool_] = np.zeros(0, dtype=bool)
         self.ids: NDArray[np.int64] = np.zeros(0, dtype=np.int64)
         self.group: NDArray[np.int64] = np.zeros(0, dtype=np.int64)
-        self._wall_cache: tuple[ComplexArray, FloatArray] | None = None
-        self._pair_key: tuple[int, float, int] | None = None
-        self._pair = _PairConstants()
-        self._vmax: FloatArray = np.zeros(0)
-        self._vmax_max = 0.0
         self.robot_gap = np.inf
         """Smallest surface distance between a person and the robot at the last step's start."""
         self.max_move = 0.0
         """Upper bound on how far anyone moved in the last step [m]."""
         self.robot_wall_dist: FloatArray | None = None
-        """The robot's distance to each wall at the end of the last step (see ``step``)."""
+        """The robot's distance to each wall at the end of the last step, if the step
+        measured it (``None``: the simulator measures it itself)."""
 
     def __len__(self) -> int:
         return int(self.z.shape[0])
@@ -176,7 +192,7 @@ class Crowd:
     @pos.setter
     def pos(self, value: FloatArray) -> None:
         self.z = as_complex(value).copy()
-        self._wall_cache = None
+        self.invalidate()
 
     @property
     def vel(self) -> FloatArray:
@@ -203,14 +219,77 @@ class Crowd:
             start = complex(leg.start[0], leg.start[1])
             self.z[i] = start
             norm = abs(goal - start)
-            self.vz[i] = (goal - start) / norm * leg.speed if norm > 1e-9 else 0.0
-            self._wall_cache = None
+            moving = norm > 1e-9 and not self.starts_at_rest
+            self.vz[i] = (goal - start) / norm * leg.speed if moving else 0.0
+            self.invalidate()
         self.gz[i] = goal
         self.speed[i] = leg.speed
-        self._vmax = self.params.max_speed_factor * np.maximum(self.speed, 0.8)
-        self._vmax_max = float(self._vmax.max())
         self.stop[i] = leg.stop
         self.parked[i] = False
+
+    def invalidate(self) -> None:  # noqa: B027 - a hook: most crowds cache nothing
+        """Forget cached distances and radii (call after changing pedestrians by hand)."""
+
+    def arrivals(self) -> NDArray[np.intp]:
+        """Indices of the people within :attr:`arrival_radius` of their goal (those whose leg
+        stops there are parked instead)."""
+        arrived = np.abs(self.gz - self.z) < self.arrival_radius
+        if bool(self.stop.any()):
+            self.parked |= arrived & self.stop
+            arrived &= ~self.stop
+        result: NDArray[np.intp] = np.flatnonzero(arrived)
+        return result
+
+    @abstractmethod
+    def step(
+        self,
+        dt: float,
+        walls: WallSet,
+        robot_xy: FloatArray,
+        robot_radius: float,
+        rng: np.random.Generator,
+        robot_next: complex | None = None,
+    ) -> NDArray[np.intp]:
+        """Advance every pedestrian by ``dt``; return the indices that reached their goal.
+
+        Args:
+            dt: Step [s].
+            walls: The world's walls and furniture.
+            robot_xy: The robot's position at the start of the step.
+            robot_radius: The robot's radius [m].
+            rng: The world's random stream.
+            robot_next: The robot's position at the end of the step (``x + iy``), if known.
+        """
+
+
+@runtime_checkable
+class CrowdModel(Protocol):
+    """A pedestrian model: the value :attr:`SimConfig.social_force
+    <heyrobot.robots.sim.SimConfig.social_force>` holds. It builds the crowd a simulator
+    steps; the model's parameters are the value's fields."""
+
+    def new_crowd(self) -> Crowd:
+        """An empty crowd moved by this model."""
+        ...
+
+
+class SocialForceCrowd(Crowd):
+    """A crowd moved by :class:`SocialForceParams` (Helbing & Molnar), vectorised."""
+
+    def __init__(self, params: SocialForceParams) -> None:
+        super().__init__(params.arrival_radius)
+        self.params = params
+        self._wall_cache: tuple[ComplexArray, FloatArray] | None = None
+        self._pair_key: tuple[int, float, int] | None = None
+        self._pair = _PairConstants()
+        self._vmax: FloatArray = np.zeros(0)
+        self._vmax_max = 0.0
+
+    def set_leg(self, i: int, leg: Leg) -> None:
+        """Give pedestrian ``i`` a new goal (see :meth:`Crowd.set_leg`)."""
+        super().set_leg(i, leg)
+        self._vmax = self.params.max_speed_factor * np.maximum(self.speed, 0.8)
+        self._vmax_max = float(self._vmax.max())
 
     def _pair_constants(self, robot_radius: float, walls: int) -> _PairConstants:
         """Per-column constants of the interaction matrix: people, the robot, then walls."""
@@ -393,9 +472,4 @@ class Crowd:
         self.max_move = float(np.abs(new - z).max()) if pushed else max_move
         self.z = new
         self.vz = vz
-        arrived = np.abs(self.gz - new) < prm.arrival_radius
-        if any_stop:
-            self.parked |= arrived & self.stop
-            arrived &= ~self.stop
-        result: NDArray[np.intp] = np.flatnonzero(arrived)
-        return result
+        return self.arrivals()

@@ -15,7 +15,7 @@ from heyrobot.dynamics import UnicycleLimits, UnicycleModel
 from heyrobot.errors import ConfigError, RobotError
 from heyrobot.robots._types import Command, HumanState, Observation, RobotMetadata, RobotState
 from heyrobot.robots.sim._camera import CameraConfig, render_view
-from heyrobot.robots.sim._crowd import Crowd, SocialForceParams
+from heyrobot.robots.sim._crowd import CrowdModel, SocialForceParams
 from heyrobot.robots.sim._geometry import WallSet
 from heyrobot.robots.sim._scene import Scene
 
@@ -94,8 +94,10 @@ class SimConfig:
     """Only pedestrians closer than this are observed [m]."""
     noise: ObservationNoise = field(default_factory=ObservationNoise)
     """Observation noise."""
-    social_force: SocialForceParams = field(default_factory=SocialForceParams)
-    """Pedestrian model parameters."""
+    social_force: CrowdModel = field(default_factory=SocialForceParams)
+    """Pedestrian model: :class:`SocialForceParams` (Helbing & Molnar, the default) or
+    :class:`~heyrobot.robots.sim.PedsimParams` (libpedsim's laws, the authors' simulator), or
+    any other :class:`~heyrobot.robots.sim.CrowdModel`."""
     camera: CameraConfig = field(default_factory=CameraConfig)
     """The forward camera."""
 
@@ -115,6 +117,11 @@ class SimConfig:
                 raise ConfigError(f"SimConfig.{name} must be positive, got {value!r}")
         if not math.isfinite(self.dt) or self.dt > 1.0:
             raise ConfigError(f"SimConfig.dt must be at most 1 s, got {self.dt!r}")
+        if not isinstance(self.social_force, CrowdModel):
+            raise ConfigError(
+                "SimConfig.social_force must be a pedestrian model (a CrowdModel such as "
+                f"SocialForceParams or PedsimParams), got {type(self.social_force).__name__}"
+            )
 
 
 class SimRobot:
@@ -161,7 +168,7 @@ class SimRobot:
         self._rng: np.random.Generator | None = None
         self._world_rng = np.random.default_rng(0)
         self._noise_rng = np.random.default_rng(0)
-        self._crowd = Crowd(self._config.social_force)
+        self._crowd = self._config.social_force.new_crowd()
         self._state = np.zeros(4)
         self._omega = 0.0
         self._time = 0.0
