@@ -37,7 +37,8 @@ def test_navigation_one_row_writes_every_file(
     assert args.run(args) == 0
     out, err = capsys.readouterr()
     assert "| b) Drive quickly. |" in out and "## Ours / paper" in out
-    assert "Planner tmpc (N=30, dt=0.2 s), protocol paper" in out
+    assert "Planner tmpc (N=30, dt=0.2 s), protocol paper, one answer per launch" in out
+    assert "of 6 cells within tolerance**" in out
     assert "navigation runs: 1/1" in err
     data = json.loads((tmp_path / "navigation.json").read_text())
     rows = data["runs"]
@@ -64,13 +65,16 @@ def test_navigation_variants_from_the_command_line() -> None:
             "single",
             "--protocol",
             "incremental",
+            "--answers",
+            "run",
         ]
     )
-    assert (args.scenario, args.planner, args.protocol, args.templates) == (
+    assert (args.scenario, args.planner, args.protocol, args.templates, args.answers) == (
         "corridor",
         "single",
         "incremental",
         "full",
+        "run",
     )
     defaults = parse(["reproduce", "navigation"])
     assert (
@@ -79,7 +83,8 @@ def test_navigation_variants_from_the_command_line() -> None:
         defaults.protocol,
         defaults.runs,
         defaults.max_time,
-    ) == ("paper_corridor", "tmpc", "paper", 10, 30.0)
+        defaults.answers,
+    ) == ("paper_corridor", "tmpc", "paper", 10, 30.0, "launch")
 
 
 def test_assistants_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

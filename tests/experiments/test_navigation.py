@@ -21,6 +21,7 @@ from heyrobot.experiments import (
     NavigationResult,
     NavigationSetup,
     navigation_jobs,
+    paper_answer,
     paper_mpc_config,
     run_navigation,
 )
@@ -234,3 +235,58 @@ def test_relations_on_a_known_table() -> None:
         setup=NavigationSetup(runs=1, labels=("a",)), results=too_slow, wall_s=0.0
     ).relations()
     assert not relations[-1].holds and "a duration 22.00 vs 14.1 (+56%)" in relations[-1].detail
+
+
+def test_one_answer_per_launch_or_per_run() -> None:
+    """The authors' launches share one answer between their runs; the paper's text has one
+    per run. With the deterministic stub both give the same cost and the same runs."""
+    setup = NavigationSetup(runs=2, labels=("f",), max_time=1.0)
+    assert setup.answers == "launch"
+    job = navigation_jobs(setup)[0]
+    answer = paper_answer(job)
+    assert answer.route == "new_cost" and answer.error is None
+    assert "safe_distance" in answer.behavior.ratings
+    launch = run_navigation(setup)
+    per_run = run_navigation(NavigationSetup(runs=2, labels=("f",), max_time=1.0, answers="run"))
+    assert [r.row()["answer"] for r in launch.results] == ["shared", "shared"]
+    assert [r.row()["answer"] for r in per_run.results] == ["own", "own"]
+    assert all(r.job.answer == answer for r in launch.results)
+    assert [r.metrics for r in launch.results] == [r.metrics for r in per_run.results]
+    assert "one answer per launch" in launch.markdown()
+    with pytest.raises(ConfigError, match="answers"):
+        NavigationSetup(answers="each")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="shared answer"):
+        EpisodeJob(label="a", query=None, protocol="paper", answer=answer)
+
+
+def test_cells_within_tolerance_of_the_paper() -> None:
+    """max(20% of the paper's value, 2 x the paper's std) per cell."""
+    results = (
+        _fake("a", 0, duration=16.9, min_distance=0.31, mean_abs_acceleration=0.31),
+        _fake("c", 0, duration=24.0, path_length=33.3, mean_speed=1.4, min_distance=0.15),
+    )
+    setup = NavigationSetup(runs=1, labels=("a", "c"))
+    result = NavigationResult(setup=setup, results=results, wall_s=0.0)
+    cells = {(c.label, c.column): c for c in result.cells()}
+    assert len(cells) == 12
+    # a duration: 16.9 vs 14.1 (0.8): tolerance max(2.82, 1.6) = 2.82, off by 2.8: within.
+    assert cells["a", "duration"].tolerance == pytest.approx(2.82)
+    assert cells["a", "duration"].within
+    # a min distance: 0.31 vs 0.22 (0.04): max(0.044, 0.08) = 0.08: off.
+    assert cells["a", "min_distance"].tolerance == pytest.approx(0.08)
+    assert not cells["a", "min_distance"].within
+    assert not cells["a", "mean_abs_acceleration"].within  # 0.31 vs 0.51 (+/- 0.18)
+    off = sorted(k for k, c in cells.items() if not c.within)
+    assert cells["a", "mean_abs_angular_velocity"].within  # 0.2 vs 0.18 (+/- 0.08)
+    assert off == [
+        ("a", "mean_abs_acceleration"),
+        ("a", "min_distance"),
+        ("c", "mean_abs_acceleration"),
+        ("c", "mean_abs_angular_velocity"),
+    ]
+    text = result.cells_text()
+    assert text.startswith("**8 of 12 cells within tolerance**")
+    assert "a min_distance 0.31 vs 0.22 (+/- 0.08)" in text
+    assert "**8 of 12 cells within tolerance**" in result.markdown()
+    data = json.loads(result.to_json())
+    assert sum(c["within"] for c in data["cells"]) == 8

@@ -13,6 +13,7 @@ from heyrobot.robots.sim import CrowdGroup, PedsimParams, Scene, SimConfig, SimR
 from heyrobot.scenarios import (
     PAPER_LIMITS,
     FinishRobot,
+    PaperCorridorOptions,
     SpawnRegion,
     SpawnRegionFlow,
     make,
@@ -80,7 +81,8 @@ def test_paper_corridor_ends_after_the_robot_passes_x_32(record_after: float) ->
 
 
 def test_the_recording_goes_on_one_second_past_the_finish_by_default() -> None:
-    assert resolve_options("paper_corridor").record_after == 1.0
+    options = resolve_options("paper_corridor")
+    assert isinstance(options, PaperCorridorOptions) and options.record_after == 1.0
     assert resolve_options("paper_follow").max_time == 20.0
     with pytest.raises(ScenarioError, match="record_after"):
         make("paper_corridor", record_after=-1.0)

@@ -211,7 +211,7 @@ class Frozen:
 class _FrozenCrowd(Crowd):
     starts_at_rest = True
 
-    def step(self, dt, walls, robot_xy, robot_radius, rng, robot_next=None):  # type: ignore[no-untyped-def]
+    def step(self, dt, walls, robot_xy, robot_radius, rng, robot_next=None):
         self.robot_gap = float((np.abs(self.z - complex(*robot_xy)) - self.radius).min())
         self.max_move = 0.0
         return self.arrivals()
@@ -238,7 +238,7 @@ def centre_share(model: CrowdModel | None, seeds: range) -> float:
     ys: list[float] = []
     for seed in seeds:
         options = {} if model is None else {"social_force": model}
-        robot = make("paper_corridor", seed=seed, **options)  # type: ignore[arg-type]
+        robot = make("paper_corridor", seed=seed, **options)
         robot.reset()
         for _ in range(200):  # 20 s, the robot standing at the start
             robot.step(Command(a=0.0, omega=0.0))
