@@ -109,7 +109,7 @@ class EpisodeJob:
     max_time: float = 60.0
     """Robot-time limit of the episode [s] (the episode also ends when the task is done)."""
     llm: str = "stub"
-    """Language-model spec for :func:`heyrobot.llm.from_spec`."""
+    """Language-model spec for :func:`heyrobot.llm_spec.from_spec`."""
     trajectory: bool = False
     """Also return the robot's states and the people's positions per tick."""
     mpc: MPCConfig | None = None
@@ -325,7 +325,7 @@ def paper_answer(job: EpisodeJob) -> PaperAnswer:
         ScenarioError: For an unknown scenario or option.
     """
     from heyrobot import scenarios
-    from heyrobot.llm import from_spec
+    from heyrobot.llm_spec import from_spec
 
     if job.protocol != "paper" or job.query is None:
         raise ConfigError("paper_answer needs a job with protocol='paper' and a query")
@@ -351,7 +351,7 @@ def run_episode(job: EpisodeJob) -> EpisodeResult:
         ConfigError: If the episode is too short for metrics.
     """
     from heyrobot import scenarios
-    from heyrobot.llm import from_spec
+    from heyrobot.llm_spec import from_spec
     from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
 
     started = time.perf_counter()
