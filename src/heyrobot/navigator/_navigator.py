@@ -30,6 +30,7 @@ from heyrobot.errors import ConfigError, RobotError
 from heyrobot.navigator._calls import human_arrays, initial_time, robot_call
 from heyrobot.navigator._config import NavigatorConfig
 from heyrobot.navigator._recorder import QueryEvent, Recorder, RecorderLink, SceneInfo
+from heyrobot.navigator._tasks import TaskSlot
 from heyrobot.navigator._worker import Pending, ReconfigurationQueue
 from heyrobot.perception import ConstantVelocityPredictor, HumanPredictor
 from heyrobot.robots import Observation, RobotInterface, robot_metadata
@@ -149,9 +150,7 @@ class Navigator:
                 "mpc differs from the planner's configuration: give one of them (the "
                 "planner's config is used when mpc is omitted)"
             )
-        self._task = self._resolve_task(task)
-        self._pending_task: Task | None = None
-        self._task_lock = threading.Lock()
+        self._tasks = TaskSlot(task, self._metadata)
         if check is not None and not isinstance(check, TaskCheck):
             raise ConfigError(f"check must be a TaskCheck (done, succeeded), got {check!r}")
         self._check: TaskCheck | None = check if check is not None else self._metadata.check
@@ -183,10 +182,12 @@ class Navigator:
         self._reported_faults: set[str] = set()
         self._observe(first)
         self._cost_limits = scene_limits(
-            self._cost_limits, self._obs, self._metadata.extent, self._task
+            self._cost_limits, self._obs, self._metadata.extent, self._tasks.task
         )
         start_behavior = (
-            behavior if behavior is not None else initial_behavior(self._task, self._cost_limits)
+            behavior
+            if behavior is not None
+            else initial_behavior(self._tasks.task, self._cost_limits)
         )
         if not isinstance(start_behavior, Behavior):
             raise ConfigError(f"behavior must be a Behavior, got {start_behavior!r}")
@@ -225,7 +226,7 @@ class Navigator:
             validate_cost=self._validate_cost,
         )
         self._record_scene()
-        if self._task.kind == "none":
+        if self._tasks.task.kind == "none":
             logger.info("no task: the robot holds its position until set_task() gives one")
         logger.info(
             "navigator ready (%s clock, solver built in %.0f ms)",
@@ -247,7 +248,7 @@ class Navigator:
     @property
     def task(self) -> Task:
         """The task in effect (a :meth:`set_task` not yet picked up by a tick excluded)."""
-        return self._task
+        return self._tasks.task
 
     @property
     def planner(self) -> Planner:
@@ -459,48 +460,9 @@ class Navigator:
                 is closed.
         """
         self._check_open()
-        if not isinstance(task, Task):
-            raise ConfigError(f"set_task takes a heyrobot.task.Task, got {type(task).__name__}")
-        with self._task_lock:
-            previous = self._pending_task if self._pending_task is not None else self._task
-            self._pending_task = task
+        previous = self._tasks.offer(task)
         if task.kind != previous.kind:
             self.set_behavior(initial_behavior(task, self._cost_limits), label=f"task: {task.kind}")
-
-    def _take_task(self) -> None:
-        """Control thread: pick up a task handed to :meth:`set_task`."""
-        if self._pending_task is None:
-            return
-        with self._task_lock:
-            task, self._pending_task = self._pending_task, None
-        if task is not None and task != self._task:
-            self._task = task
-            self._warn_outside_workspace(task)
-            logger.info("t=%.2f s: new task (%s)", self._now, task.kind)
-
-    def _warn_outside_workspace(self, task: Task) -> None:
-        target = task.target
-        if target is None:
-            return
-        x_min, x_max, y_min, y_max = self._cost_limits.workspace
-        if not (x_min <= target[0] <= x_max and y_min <= target[1] <= y_max):
-            logger.warning(
-                "the task's target %s lies outside the workspace costs were checked over "
-                "(x %.1f..%.1f, y %.1f..%.1f m)",
-                target,
-                x_min,
-                x_max,
-                y_min,
-                y_max,
-            )
-
-    def _resolve_task(self, task: Task | None) -> Task:
-        if task is not None:
-            if not isinstance(task, Task):
-                raise ConfigError(f"task must be a heyrobot.task.Task, got {task!r}")
-            return task
-        declared = self._metadata.task
-        return declared if declared is not None else Task()
 
     def _validate_cost(self, spec: CostSpec) -> None:
         """Worker thread: check a cost as a new solver would (raises CostSpecError)."""
@@ -555,12 +517,12 @@ class Navigator:
         # On the wall clock the worker yields the GIL while this part runs (not while the
         # robot's own step waits for the period): a solver build cannot stretch the tick.
         with self._priority.busy() if self._priority is not None else contextlib.nullcontext():
-            self._take_task()
+            self._tasks.take(now, self._cost_limits)
             self._apply_due(now)
             behavior = self._active.effective(now)
             blending = self._active.blending
             planned = self._tick.plan(
-                obs, behavior, self._active.planner, task=self._task, faults=faults, now=now
+                obs, behavior, self._active.planner, task=self._tasks.task, faults=faults, now=now
             )
             plan, behavior, context = planned.plan, planned.behavior, planned.context
         with self._robot_lock:
@@ -662,7 +624,7 @@ class Navigator:
         end = None if max_time is None else self._now + max_time
         self._stop.clear()
         while not self._stop.is_set():
-            if check is not None and check.done(self._obs, self._task):
+            if check is not None and check.done(self._obs, self._tasks.task):
                 break
             if until is not None and until(self._obs):
                 break
@@ -704,10 +666,10 @@ class Navigator:
             ticks=tuple(self._ticks),
             queries=queries,
             dt=self._robot.dt,
-            path=np.array(self._task.path, dtype=float),
-            goal=self._task.goal,
+            path=np.array(self._tasks.task.path, dtype=float),
+            goal=self._tasks.task.goal,
             robot_radius=self._mpc_config.robot_radius,
-            success=None if check is None else check.succeeded(self._obs, self._task),
+            success=None if check is None else check.succeeded(self._obs, self._tasks.task),
             walls=np.array(self._obs.obstacles, dtype=float),
         )
 
@@ -727,8 +689,8 @@ class Navigator:
 
         scene = SceneInfo(
             walls=np.array(self._obs.obstacles, dtype=float),
-            path=np.array(self._task.path, dtype=float),
-            goal=self._task.goal,
+            path=np.array(self._tasks.task.path, dtype=float),
+            goal=self._tasks.task.goal,
             robot_radius=self._mpc_config.robot_radius,
             dt=float(self._robot.dt),
             planner=planner_label(self._active.planner),
