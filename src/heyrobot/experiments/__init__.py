@@ -26,6 +26,8 @@ from heyrobot.experiments._figures import (
 from heyrobot.experiments._navigation import (
     INSTRUCTIONS,
     PAPER_NAVIGATION_TABLE,
+    AnswerSharing,
+    CellCheck,
     Instruction,
     NavigationResult,
     NavigationSetup,
@@ -55,7 +57,9 @@ __all__ = [
     "PAPER_NAVIGATION_TABLE",
     "TASKS",
     "TASK_VARIANTS",
+    "AnswerSharing",
     "AssistantsResult",
+    "CellCheck",
     "EpisodeJob",
     "EpisodeResult",
     "ExperimentSetup",
