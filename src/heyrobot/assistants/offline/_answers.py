@@ -25,7 +25,7 @@ from pydantic import ValidationError
 from heyrobot._validate import is_number
 from heyrobot.assistants import CostGenerationAnswer, QueryFeatures, interpret_query, route_query
 from heyrobot.assistants._router import cost_roles
-from heyrobot.costs import normalize_spec
+from heyrobot.costs import library_term, normalize_spec
 from heyrobot.errors import CostSpecError
 
 __all__ = [
@@ -90,30 +90,28 @@ def answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
     params: list[dict[str, Any]] = []
     reasons: list[str] = []
 
-    def template_or_expr(name: str, template: str, expr: str, desc: str) -> None:
+    def template_or_expr(name: str, template: str, desc: str) -> None:
+        # A template the prompt does not offer is written out: its formula from the registry.
         if not templates or template in templates:
             terms.append({"name": name, "template": template, "expr": None, "description": desc})
         else:
-            terms.append({"name": name, "template": None, "expr": expr, "description": desc})
+            formula = library_term(template).formula
+            terms.append({"name": name, "template": None, "expr": formula, "description": desc})
 
     if "path" in main:
         template_or_expr(
             "contour",
             "contour",
-            "(sin(path_heading) * (x - path_x) - cos(path_heading) * (y - path_y)) ** 2",
             "Lateral error to the reference path.",
         )
         template_or_expr(
             "lag",
             "lag",
-            "(-cos(path_heading) * (x - path_x) - sin(path_heading) * (y - path_y)) ** 2",
             "Longitudinal error along the reference path.",
         )
         reasons.append("contour and lag terms track the path")
     if "goal" in main:
-        template_or_expr(
-            "goal", "goal", "(goal_x - x) ** 2 + (goal_y - y) ** 2", "Squared distance to the goal."
-        )
+        template_or_expr("goal", "goal", "Squared distance to the goal.")
         reasons.append("a goal term reaches the goal")
     if "follow" in main:
         # Following keeps a social standoff from one person (chosen once and kept), never
@@ -124,7 +122,6 @@ def answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
         template_or_expr(
             "follow_human",
             "follow_standoff",
-            "followed_active * 2 * (sqrt(1 + ((followed_gap - d_follow) / 0.3) ** 2) - 1)",
             "Keep the followed person at the standoff d_follow (free space).",
         )
         params.append(
@@ -164,7 +161,6 @@ def answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
             template_or_expr(
                 "human_following",
                 "closest_human_distance",
-                "closest_human_dist_sq",
                 "Squared distance to the closest human (minimised).",
             )
             reasons.append("a quadratic term minimises the distance to the closest human")
@@ -172,7 +168,6 @@ def answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
         template_or_expr(
             "human_avoidance",
             "inverse_human_distance",
-            "1 / (closest_human_dist_sq + 0.1)",
             "Inverse squared distance to the closest human (maximises distance).",
         )
         reasons.append("an inverse term maximises the distance to the closest human")
@@ -184,7 +179,6 @@ def answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
         template_or_expr(
             "safe_distance",
             "safe_distance",
-            "if_else(closest_human_gap < d_safe, ((d_safe - closest_human_gap) / 0.3) ** 2, 0)",
             "Penalty when the free space to the closest human is less than d_safe.",
         )
         bounds = builtin.get("d_safe", {})
@@ -199,13 +193,9 @@ def answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
             }
         )
         reasons.append("a safe-distance term with a tunable d_safe")
-    template_or_expr(
-        "velocity", "velocity", "(v - v_ref) ** 2", "Tracking of the reference speed v_ref."
-    )
-    template_or_expr("acceleration", "acceleration", "a ** 2", "Acceleration penalty.")
-    template_or_expr(
-        "angular_velocity", "angular_velocity", "omega ** 2", "Angular velocity penalty."
-    )
+    template_or_expr("velocity", "velocity", "Tracking of the reference speed v_ref.")
+    template_or_expr("acceleration", "acceleration", "Acceleration penalty.")
+    template_or_expr("angular_velocity", "angular_velocity", "Angular velocity penalty.")
     v_bounds = builtin.get("v_ref", {})
     v_now = current_values.get("v_ref")
     v_ref = (
