@@ -14,7 +14,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "heyrobot"
 
 PUBLIC_MODULES = {
     "heyrobot": 16,
-    "heyrobot.assistants": 26,
+    "heyrobot.assistants": 29,
     "heyrobot.assistants.offline": 8,
     "heyrobot.cli": 3,
     "heyrobot.control": 11,
@@ -22,7 +22,7 @@ PUBLIC_MODULES = {
     "heyrobot.dynamics": 2,
     "heyrobot.episodes": 8,
     "heyrobot.errors": 22,
-    "heyrobot.experiments": 32,
+    "heyrobot.experiments": 34,
     "heyrobot.gym": 8,
     "heyrobot.images": 4,
     "heyrobot.llm": 20,
@@ -35,7 +35,7 @@ PUBLIC_MODULES = {
     "heyrobot.plotting": 11,
     "heyrobot.robots": 8,
     "heyrobot.robots.ros2": 16,
-    "heyrobot.robots.sim": 20,
+    "heyrobot.robots.sim": 23,
     "heyrobot.robots.tracking": 17,
     "heyrobot.robots.turtlebot": 5,
     "heyrobot.scenarios": 21,
@@ -107,7 +107,7 @@ def test_every_exported_name_is_documented() -> None:
 def test_the_surface_has_the_documented_size() -> None:
     sizes = {name: len(importlib.import_module(name).__all__) for name in PUBLIC_MODULES}
     assert sizes == PUBLIC_MODULES
-    assert sum(sizes.values()) == 388
+    assert sum(sizes.values()) == 396
 
 
 def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:
