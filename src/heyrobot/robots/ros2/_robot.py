@@ -71,6 +71,8 @@ IMAGE_SHAPE = (240, 320, 3)
 WINDUP_M_S = 0.25
 """The commanded speed stays within this of the measured one [m/s] (a blocked base does not
 wind the command up)."""
+REQUERY_M = 0.25
+"""The map is queried again once the robot has moved this far [m]."""
 FRESH_S = 0.002
 """An odometry message this recent [s] is answered at once; otherwise a tick waits for the
 next one (from ``0.9 dt`` to ``1.25 dt`` after the previous tick)."""
@@ -156,6 +158,7 @@ class Ros2Robot(Robot):
         self._task_kind = "none"
         self._task_listener: Callable[[Task], None] | None = None
         self._segments: SegmentIndex | None = None
+        self._walls_cache: tuple[SegmentIndex, float, float, FloatArray] | None = None
         self._map_pending: OccupancyGrid | None = None
         self._map_event = threading.Event()
         self.rejections: dict[str, int] = {}
@@ -632,12 +635,7 @@ class Ros2Robot(Robot):
                 if age <= s.people_timeout_s
                 else people.value
             )
-        index = self._segments
-        obstacles: FloatArray = (
-            np.zeros((0, 2, 2))
-            if index is None
-            else index.near(state.x, state.y, s.obstacle_radius_m, s.max_obstacles)
-        )
+        obstacles = self._nearby_walls(state)
         self._check_reached(state)
         held = self._task_kind in ("none", "reached")
         self._halt = faults[0] if faults else ("waiting for a task" if held else None)
@@ -654,6 +652,24 @@ class Ros2Robot(Robot):
             else ("goal reached" if self._task_kind == "reached" else "waiting for a task"),
             faults=tuple(faults),
         )
+
+    def _nearby_walls(self, state: RobotState) -> FloatArray:
+        """The map's segments near the robot; the last answer while it moved less than
+        :data:`REQUERY_M` (queried that much wider, so nothing near is missed)."""
+        index = self._segments
+        if index is None:
+            return np.zeros((0, 2, 2))
+        cached = self._walls_cache
+        if (
+            cached is not None
+            and cached[0] is index
+            and math.hypot(state.x - cached[1], state.y - cached[2]) < REQUERY_M
+        ):
+            return cached[3]
+        s = self._settings
+        walls = index.near(state.x, state.y, s.obstacle_radius_m + REQUERY_M, s.max_obstacles)
+        self._walls_cache = (index, state.x, state.y, walls)
+        return walls
 
     def _check_reached(self, state: RobotState) -> None:
         """Hold once the task's target is within ``goal_tolerance_m`` (until the next task)."""
