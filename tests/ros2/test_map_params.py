@@ -133,3 +133,12 @@ def test_an_oversized_parameter_file_is_refused_unread(tmp_path) -> None:
     path.write_text("# " + "x" * 70_000 + "\n", encoding="utf-8")
     with pytest.raises(ConfigError, match="larger than"):
         load_params(path)
+
+
+def test_heyrobot_ros2_refuses_a_bad_parameter_file_before_any_dds(tmp_path, capsys) -> None:
+    from heyrobot.cli import main
+
+    path = tmp_path / "params.yaml"
+    path.write_text("heyrobot:\n  ros__parameters:\n    speed: 3\n", encoding="utf-8")
+    assert main(["ros2", "--params", str(path)]) == 2
+    assert "unknown parameter 'speed'" in capsys.readouterr().err
