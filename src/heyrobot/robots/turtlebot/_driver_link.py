@@ -42,6 +42,12 @@ _MAX_LINE = 1 << 20
 """Longest JSON line either side accepts [bytes]; a real message is a few hundred."""
 _MAX_LOGS_PER_ANSWER = 50
 """Most driver log lines one answer carries to the control process."""
+_CLOSE_TIMEOUT_S = 3.0
+"""Longest wait for the driver to release the port and exit, once the base is stopped [s]."""
+_KILL_GRACE_S = 0.05
+"""How long a killed driver process may take to exit before the stop is sent anyway [s]."""
+_REAP_TIMEOUT_S = 0.5
+"""Longest further wait for a killed driver process to exit [s]."""
 _CHILD_CODE = (
     "import sys\n"
     # Not the working directory first (``-c`` puts it there); this copy of heyrobot last,
@@ -204,6 +210,7 @@ class DriverProcess:
         self._next_id = 0
         self._dead: str | None = None
         self._closed = False
+        self._stop_timeout = settings.command_timeout_s
         executable = sys.executable
         if not executable:
             raise RobotError("cannot start the Kobuki driver process: no Python executable")
@@ -236,9 +243,14 @@ class DriverProcess:
     def call(self, op: str, *, timeout: float, **args: Any) -> dict[str, Any]:
         """Send one request to the child and return its answer.
 
+        A child that does not answer within ``timeout`` is treated as wedged (frozen, or
+        blocked in a write to the port): it is ended and the base is sent a stop from this
+        process, so a caller's timeout is also the longest the base can go on executing a
+        command that nobody watches any more.
+
         Raises:
-            RobotLinkError: If the child is gone (the base is then sent a stop from this
-                process) or did not answer within ``timeout``.
+            RobotLinkError: If the child is gone or did not answer within ``timeout`` (the
+                base is then sent a stop from this process, and every later call raises).
             RobotError: If the child refused the request.
         """
         with self._lock:
@@ -256,22 +268,26 @@ class DriverProcess:
                     if answer.get("id") == request_id:
                         break
             except TimeoutError as exc:
-                raise RobotLinkError(
-                    f"the Kobuki driver process did not answer {op!r} within {timeout} s"
-                ) from exc
+                self._die(f"did not answer {op!r} within {timeout:g} s", wedged=True)
+                raise RobotLinkError(str(self._dead)) from exc
             except (OSError, ValueError) as exc:
-                self._die(f"{exc}")
+                self._die(f"{exc}", wedged=False)
                 raise RobotLinkError(str(self._dead)) from exc
         _forward_logs(answer.get("logs"))
         return _raise_for(answer)
 
     def close(self) -> None:
-        """Ask the child to stop the base and exit; kill it if it does not."""
+        """Stop the base, ask the child to exit; end it and stop the base from here if not.
+
+        The stop is asked for first with the driver's command timeout: a driver that does
+        not answer it is ended and the base stopped from this process at once.
+        """
         if self._closed:
             return
         if self._dead is None:
             try:
-                self.call("close", timeout=3.0)
+                self.call("halt", timeout=self._stop_timeout)
+                self.call("close", timeout=_CLOSE_TIMEOUT_S)
             except HeyRobotError as exc:
                 _log.warning("the Kobuki driver process did not close cleanly: %s", exc)
         self._shutdown(stop_base=self._dead is None)
@@ -280,27 +296,57 @@ class DriverProcess:
         self._closed = True
         self._channel.close()
         try:
-            self._proc.wait(timeout=3.0)
+            self._proc.wait(timeout=_CLOSE_TIMEOUT_S)
         except subprocess.TimeoutExpired:
-            self._proc.kill()
-            self._proc.wait()
-            if stop_base:
-                emergency_stop(self._port)
+            self._end(stop_base=stop_base)
 
-    def _die(self, reason: str) -> None:
-        code = self._proc.poll()
+    def _end(self, *, stop_base: bool) -> int | None:
+        """SIGKILL the child, stop the base from here, reap the child; its exit code.
+
+        The stop is sent once the child is gone, so it cannot resend its last command after
+        it, but no later than ``_KILL_GRACE_S`` after the kill: a child stuck in the kernel
+        (a write to a wedged USB adapter) dies only when that write returns, and then a
+        second stop follows, in case the write was a command.
+        """
+        self._proc.kill()
+        try:
+            code: int | None = self._proc.wait(timeout=_KILL_GRACE_S)
+        except subprocess.TimeoutExpired:
+            code = None
+        if stop_base:
+            emergency_stop(self._port)
         if code is None:
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                code = self._proc.wait(timeout=0.5)
-        if code is None:
-            self._proc.kill()
-            code = self._proc.wait()
+            try:
+                code = self._proc.wait(timeout=_REAP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                _log.error(
+                    "the Kobuki driver process (pid %d) did not exit after SIGKILL",
+                    self._proc.pid,
+                )
+            else:
+                if stop_base:
+                    emergency_stop(self._port)
+        return code
+
+    def _die(self, reason: str, *, wedged: bool) -> None:
+        if wedged:
+            self._end(stop_base=True)
+            what = f"{reason}; it was ended"
+        else:
+            code = self._proc.poll()
+            if code is None:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    code = self._proc.wait(timeout=0.5)
+            if code is None:
+                code = self._end(stop_base=True)
+            else:
+                emergency_stop(self._port)
+            what = f"ended unexpectedly (exit code {code}: {reason})"
         self._dead = (
-            f"the Kobuki driver process ended unexpectedly (exit code {code}: {reason}); "
-            "a stop was sent to the base from this process; create a new TurtlebotRobot"
+            f"the Kobuki driver process {what}; a stop was sent to the base from this "
+            "process; create a new TurtlebotRobot"
         )
         _log.error("%s", self._dead)
-        emergency_stop(self._port)
 
 
 def _forward_logs(lines: object) -> None:

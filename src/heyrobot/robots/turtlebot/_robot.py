@@ -75,8 +75,9 @@ _DRIVER_IN_PROCESS = os.name != "posix"
 inherited socket is not available) instead of its own process."""
 _START_ALLOWANCE_S = 15.0
 """Time allowed for the driver process to start (interpreter, imports) on a loaded machine."""
-_CALL_TIMEOUT_S = 2.0
-"""Longest wait for the driver's answer to a request (normally well under 1 ms)."""
+_RESET_ALLOWANCE_S = 2.0
+"""Time allowed on top of ``connect_timeout_s`` for the driver to answer a reset (the base
+is sent a stop, with the short call timeout, before the reset is asked for)."""
 
 
 class TurtlebotRobot:
@@ -101,7 +102,9 @@ class TurtlebotRobot:
     arrives for ``feedback_timeout_s`` the link is considered lost: the base is sent a stop
     and the next ``step`` raises :class:`~heyrobot.errors.RobotLinkError`, as does every
     later one until :meth:`reset` finds the link alive again. If the driver process dies,
-    a stop is sent from this process and every later call raises ``RobotLinkError``.
+    or does not answer a request within ``command_timeout_s`` (frozen, or blocked in a
+    write to a wedged USB adapter), it is ended, a stop is sent from this process and
+    every later call raises ``RobotLinkError``.
 
     Faults: ``Observation.faults`` lists, one line each, what the sensors around the base
     report as broken in this step: a stale people tracker (see
@@ -124,7 +127,9 @@ class TurtlebotRobot:
             odometry alone. Closed in :meth:`close`.
         limits: Speed, acceleration and turn-rate limits.
         dt: Control period [s].
-        command_timeout_s: Stop when no ``step`` arrives for this long [s].
+        command_timeout_s: Stop when no ``step`` arrives for this long [s]; also the
+            longest wait for the driver process's answer to a request, after which the
+            driver is ended and the base stopped from this process.
         feedback_timeout_s: Declare the link lost after this long without feedback [s].
         task: Reference path and/or goal reported in every observation.
         initial_pose: ``(x, y, theta)`` where odometry starts on :meth:`reset`, in the
@@ -180,6 +185,11 @@ class TurtlebotRobot:
         self._dt = float(dt)
         self._limits = limits
         self._connect_timeout = float(connect_timeout_s)
+        # The driver normally answers in well under a millisecond. One that does not answer
+        # within the command timeout is ended and the base stopped from this process (see
+        # DriverProcess.call), so a frozen driver leaves the base driving no longer than its
+        # own command timeout would.
+        self._call_timeout = float(command_timeout_s)
         self._task = task if task is not None else TaskContext()
         walls = np.zeros((0, 2, 2)) if obstacles is None else np.asarray(obstacles, dtype=float)
         if walls.size == 0:
@@ -303,7 +313,9 @@ class TurtlebotRobot:
         del seed
         with _backend_errors("reset"):
             self._check_open()
-            self._call("reset", timeout=self._connect_timeout + _CALL_TIMEOUT_S)
+            # Stop first, with the short timeout: the reset itself may wait for feedback.
+            self._call("halt")
+            self._call("reset", timeout=self._connect_timeout + _RESET_ALLOWANCE_S)
             self._t0 = self._last_obs = time.monotonic()
             return self._observation(timed_out=False)
 
@@ -372,8 +384,9 @@ class TurtlebotRobot:
         self.close()
 
     # --- internals ---------------------------------------------------------------------------
-    def _call(self, op: str, *, timeout: float = _CALL_TIMEOUT_S, **args: Any) -> dict[str, Any]:
-        answer = self._driver.call(op, timeout=timeout, **args)
+    def _call(self, op: str, *, timeout: float | None = None, **args: Any) -> dict[str, Any]:
+        wait = self._call_timeout if timeout is None else timeout
+        answer = self._driver.call(op, timeout=wait, **args)
         status = answer.get("status")
         if isinstance(status, dict):
             self._status = status
