@@ -8,6 +8,7 @@ within its budget, in bounded memory, with a ``HeyRobotError`` that does not sho
 
 from __future__ import annotations
 
+import base64
 import gzip
 import json
 import logging
@@ -632,17 +633,50 @@ def _texts_of(error: BaseException) -> list[str]:
     return texts
 
 
+def _target(head: bytes) -> str:
+    return head.split(b"\r\n", 1)[0].split(b" ")[1].decode()
+
+
+URL_USER, URL_PASSWORD = "robot-operator", "pw-8c1e5b0d7f2a4936"
+URL_QUERY_KEY = "qk-3e9d1c7b5a0f4286b1d9"
+BASIC = base64.b64encode(f"{URL_USER}:{URL_PASSWORD}".encode()).decode()
+PLACES: dict[str, tuple[str, ...]] = {
+    # where the credential is: what must never show
+    "api_key": (KEY, KEY[:20]),
+    "url user info": (URL_PASSWORD, BASIC, f"{URL_USER}:{URL_PASSWORD}"),
+    "url query": (URL_QUERY_KEY,),
+    "all three": (KEY, URL_PASSWORD, BASIC, URL_QUERY_KEY),
+}
+
+
+def _client_with_credentials(server: RawServer, place: str) -> OpenAIClient:
+    url = server.base_url
+    options: dict[str, Any] = {"timeout": 3.0, "max_retries": 1}
+    if place in ("api_key", "all three"):
+        options["api_key"] = KEY
+    if place in ("url user info", "all three"):
+        url = url.replace("http://", f"http://{URL_USER}:{URL_PASSWORD}@")
+    if place in ("url query", "all three"):
+        url += f"?api-version=2024-06-01&api_key={URL_QUERY_KEY}"
+    return make_client(server, base_url=url, **options)
+
+
+@pytest.mark.parametrize("place", sorted(PLACES))
 @pytest.mark.parametrize("mode", MODES)
 def test_the_key_never_shows_whatever_the_server_echoes(
-    serve: Callable[[Handler], RawServer], caplog: pytest.LogCaptureFixture, mode: str
+    serve: Callable[[Handler], RawServer],
+    caplog: pytest.LogCaptureFixture,
+    mode: str,
+    place: str,
 ) -> None:
     def handler(server: RawServer, conn: socket.socket) -> None:
         head = server.read_request(conn)
-        conn.sendall(_echo(_authorization(head))[mode]())
+        # Echo what the server saw: the Authorization header and the request target.
+        conn.sendall(_echo(f"{_authorization(head)} {_target(head)}")[mode]())
 
     caplog.set_level(logging.DEBUG)
     server = serve(handler)
-    client = make_client(server, api_key=KEY, timeout=3.0, max_retries=1)
+    client = _client_with_credentials(server, place)
     with client:
         try:
             client.complete(USER, Route)
@@ -651,13 +685,20 @@ def test_the_key_never_shows_whatever_the_server_echoes(
         else:
             error = None
         shown = [repr(client), repr(client.calls)]
-    assert _authorization(server.requests[0]) == f"Bearer {KEY}"  # the key was echoed
+    head = server.requests[0]
+    if place == "api_key":
+        assert _authorization(head) == f"Bearer {KEY}"  # the key was echoed
+    elif place == "url user info":
+        assert _authorization(head) == f"Basic {BASIC}"
+    if "query" in place or place == "all three":
+        # The endpoint keeps the query at its end, after the path.
+        assert _target(head).startswith("/v1/chat/completions?api-version=2024-06-01&api_key=")
     if error is not None:  # a valid answer (with the key in a header or the model name) is fine
         assert isinstance(error, HeyRobotError), repr(error)
         shown.extend(_texts_of(error))
     shown.append(caplog.text)
     shown.extend(record.getMessage() for record in caplog.records)
-    leaks = [text[:200] for text in shown if KEY in text or KEY[:20] in text]
+    leaks = [text[:200] for text in shown if any(secret in text for secret in PLACES[place])]
     assert not leaks, leaks
     assert any(record.name.startswith("httpcore") for record in caplog.records)
 

@@ -24,7 +24,7 @@ import numpy as np
 from heyrobot.assistants import Pipeline, Route
 from heyrobot.costs import Behavior
 from heyrobot.errors import ConfigError
-from heyrobot.llm import CallStats, LLMClient, Message, from_spec
+from heyrobot.llm import CallStats, LLMClient, Message, from_spec, mask_spec
 from heyrobot.llm._types import T
 
 __all__ = [
@@ -228,10 +228,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark from parsed arguments, write the report to stdout; exit code 0."""
     results = run_benchmark(llm=args.llm, repeats=args.repeats, delay_s=args.delay)
-    sys.stdout.write(format_report(results, llm=args.llm, delay_s=args.delay))
+    shown = mask_spec(args.llm)  # the credentials of a base URL never show
+    sys.stdout.write(format_report(results, llm=shown, delay_s=args.delay))
     if args.json is not None:
         payload = {
-            "llm": args.llm,
+            "llm": shown,
             "delay_s": args.delay,
             "routes": [asdict(r) for r in results],
         }

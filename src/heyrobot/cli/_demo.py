@@ -26,7 +26,7 @@ from heyrobot.cli._args import (
     seed,
     usage_errors,
 )
-from heyrobot.cli._llm import add_llm_options, open_llm, waiting_notice
+from heyrobot.cli._llm import add_llm_options, open_llm, shown_spec, waiting_notice
 from heyrobot.cli._viz import add_recorder_options, recorder_from, serve_until_interrupted
 from heyrobot.errors import ConfigError, HeyRobotError
 
@@ -240,7 +240,10 @@ def run_demo(args: argparse.Namespace) -> int:
         _make_navigator(args, clock="simulated", recorder=recorder) as nav,
     ):
         _check_specs(args, nav, [request for request, _ in plan])
-        print(f"heyrobot demo: scenario {args.scenario!r}, llm {args.llm!r}, seed {args.seed}")
+        print(
+            f"heyrobot demo: scenario {args.scenario!r}, llm {shown_spec(args.llm)!r}, "
+            f"seed {args.seed}"
+        )
         if recorder is not None and recorder.viewer_url:
             print(f"live view: {recorder.viewer_url}")
         _schedule(nav, plan)
@@ -411,7 +414,6 @@ def _median(values: Any) -> float:
 
 def _demo_kobuki(args: argparse.Namespace, plan: list[tuple[Request, float]]) -> int:
     """Drive the Turtlebot driver against an emulated Kobuki base, in real time."""
-    from heyrobot.llm import from_spec
     from heyrobot.mpc import MPCConfig
     from heyrobot.navigator import Navigator, NavigatorConfig
     from heyrobot.robots import HumanState, TaskContext
@@ -423,12 +425,11 @@ def _demo_kobuki(args: argparse.Namespace, plan: list[tuple[Request, float]]) ->
         HumanState(id=2, x=3.0, y=-1.5, vx=0.0, vy=0.2),
     ]
     task = TaskContext(goal=(6.0, 0.0))
+    llm = open_llm(args)  # checked (and --llm-timeout applied) before the robot starts
     emulator = KobukiEmulator()
     with emulated_turtlebot(humans=people, task=task, emulator=emulator) as robot:
         mpc = MPCConfig(limits=robot.limits, planner=args.planner)
-        nav = Navigator(
-            robot, llm=from_spec(args.llm), mpc=mpc, config=NavigatorConfig(clock="wall")
-        )
+        nav = Navigator(robot, llm=llm, mpc=mpc, config=NavigatorConfig(clock="wall"))
         with nav:
             _check_specs(args, nav, [request for request, _ in plan])
             print(
@@ -486,7 +487,7 @@ def run_chat(args: argparse.Namespace) -> int:
         if spec is not None:
             _check_specs(args, nav, [spec])
         print(
-            f"heyrobot chat: scenario {args.scenario!r}, llm {args.llm!r}. "
+            f"heyrobot chat: scenario {args.scenario!r}, llm {shown_spec(args.llm)!r}. "
             "Type a request; 'help' lists the built-in commands, 'quit' leaves."
         )
         if spec is not None:

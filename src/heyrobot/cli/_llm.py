@@ -20,6 +20,7 @@ __all__ = [
     "WarnOnce",
     "add_llm_options",
     "open_llm",
+    "shown_spec",
     "waiting_notice",
 ]
 
@@ -79,8 +80,18 @@ def open_llm(args: argparse.Namespace, *, check: bool = True) -> Any:
             close = getattr(client, "close", None)
             if callable(close):
                 close()
-            raise type(exc)(f"the language model {spec!r} is not usable: {exc}") from None
+            # The same error, its message prefixed: an error class may need more than a
+            # message to be built again (LLMHTTPError's status_code).
+            exc.args = (f"the language model {shown_spec(spec)!r} is not usable: {exc}",)
+            raise exc from None
     return client
+
+
+def shown_spec(spec: str) -> str:
+    """``spec`` as it may be shown: the credentials of its base URL masked."""
+    from heyrobot.llm import mask_spec
+
+    return mask_spec(spec)
 
 
 @contextmanager

@@ -750,7 +750,7 @@ def run_assistants(
     Raises:
         ConfigError: For a bad ``trials``, ``llm`` or ``templates``.
     """
-    from heyrobot.llm import from_spec
+    from heyrobot.llm import from_spec, mask_spec
 
     if not is_int(trials) or trials < 1:
         raise ConfigError(f"trials must be a positive integer, got {trials!r}")
@@ -768,7 +768,7 @@ def run_assistants(
             if progress is not None:
                 progress.update()
         results.append(CaseResult(case=case, trials=tuple(runs)))
-    name = llm if isinstance(llm, str) else type(llm).__name__
+    name = mask_spec(llm) if isinstance(llm, str) else type(llm).__name__
     return AssistantsResult(
         llm=name,
         trials=trials,

@@ -26,6 +26,7 @@ import numpy as np
 from heyrobot._typing import FloatArray
 from heyrobot._validate import is_int
 from heyrobot.errors import ConfigError, HeyRobotError, MissingExtraError
+from heyrobot.llm import mask_spec
 from heyrobot.metrics import EpisodeMetrics
 from heyrobot.mpc import MPCConfig
 
@@ -223,7 +224,7 @@ class EpisodeResult:
             "query_at": self.job.query_at,
             "latency_s": self.job.latency_s,
             "max_time": self.job.max_time,
-            "llm": self.job.llm,
+            "llm": mask_spec(self.job.llm),
             "planner": self.job.planner,
             "horizon": None if self.job.mpc is None else self.job.mpc.horizon,
             "protocol": self.job.protocol,

@@ -35,6 +35,7 @@ from heyrobot.experiments._fanout import (
 )
 from heyrobot.experiments._setup import ExperimentSetup
 from heyrobot.experiments._stats import population_aggregate
+from heyrobot.llm import mask_spec
 from heyrobot.metrics import PAPER_COLUMNS, Column, MetricsSummary, format_table
 
 if TYPE_CHECKING:
@@ -372,7 +373,11 @@ class NavigationResult:
         """Setup, summaries, relations and per-run rows as JSON."""
         payload = {
             "experiment": "navigation",
-            "setup": {**asdict(self.setup), "options": dict(self.setup.options)},
+            "setup": {
+                **asdict(self.setup),
+                "llm": mask_spec(self.setup.llm),
+                "options": dict(self.setup.options),
+            },
             "wall_s": round(self.wall_s, 2),
             "summaries": {
                 label: {"instruction": _instruction(label).text or "(Default)", **_summary_dict(x)}
@@ -389,7 +394,8 @@ class NavigationResult:
         seeds = self.setup.seeds
         return (
             "# Navigation metrics\n\n"
-            f"{self.setup.scenario}, llm {self.setup.llm!r}, {self.setup.runs} run(s) per "
+            f"{self.setup.scenario}, llm {mask_spec(self.setup.llm)!r}, "
+            f"{self.setup.runs} run(s) per "
             f"instruction (seeds {seeds[0]}..{seeds[-1]}), wall time {self.wall_s:.1f} s.\n\n"
             + _setup_line(self)
             + self.table()

@@ -34,6 +34,7 @@ from heyrobot.experiments._fanout import (
     run_episode,
 )
 from heyrobot.experiments._setup import ExperimentSetup
+from heyrobot.llm import mask_spec
 
 __all__ = [
     "TASKS",
@@ -294,7 +295,7 @@ class TasksResult:
         return (
             "# Tasks: follow the reference path vs follow the closest human\n\n"
             f"{self.setup.scenario} (variants {', '.join(self.setup.variants)}), llm "
-            f"{self.setup.llm!r}, {planner}, protocol {self.setup.protocol}, "
+            f"{mask_spec(self.setup.llm)!r}, {planner}, protocol {self.setup.protocol}, "
             f"{self.setup.runs} run(s) per task (seeds {seeds[0]}..{seeds[-1]}), time limit "
             f"{self.setup.max_time:g} s, wall time {self.wall_s:.1f} s.\n\n"
             + self.summary()
@@ -306,7 +307,11 @@ class TasksResult:
         """Setup, per-run end figures and rows as JSON."""
         payload = {
             "experiment": "tasks",
-            "setup": {**asdict(self.setup), "options": dict(self.setup.options)},
+            "setup": {
+                **asdict(self.setup),
+                "llm": mask_spec(self.setup.llm),
+                "options": dict(self.setup.options),
+            },
             "wall_s": round(self.wall_s, 2),
             "runs": [_finite(asdict(r)) for r in self.runs()],
             "rows": [r.row() for r in self.results],

@@ -27,6 +27,7 @@ from heyrobot.llm._spec import SPEC_FORMS as SPEC_FORMS
 from heyrobot.llm._spec import from_spec
 from heyrobot.llm._types import CallStats, LLMClient, Message
 from heyrobot.llm._types import image_mime_type as image_mime_type
+from heyrobot.llm._url import mask_spec as mask_spec
 from heyrobot.llm.openai import (
     DEFAULT_BASE_URL,
     OpenAIClient,

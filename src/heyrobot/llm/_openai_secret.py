@@ -19,12 +19,17 @@ _MAX_CHAIN = 64
 
 
 class _Secret:
-    """A string that never shows itself in a repr."""
+    """A key (and other texts to hide, such as a URL's password) that never shows in a repr.
 
-    __slots__ = ("_value",)
+    Truth is whether the key itself is set; every other method covers all the texts.
+    """
 
-    def __init__(self, value: str) -> None:
+    __slots__ = ("_all", "_value")
+
+    def __init__(self, value: str, *, others: tuple[str, ...] = ()) -> None:
         self._value = value
+        texts = {text for text in (value, *others) if text}
+        self._all = tuple(sorted(texts, key=len, reverse=True))  # longest first
 
     def __bool__(self) -> bool:
         return bool(self._value)
@@ -35,23 +40,26 @@ class _Secret:
     def reveal(self) -> str:
         return self._value
 
+    def texts(self) -> tuple[str, ...]:
+        """Every text to hide, longest first (for the logging filter)."""
+        return self._all
+
     def redact(self, text: str) -> str:
-        """``text`` with every occurrence of the secret replaced by ``***``."""
-        secret = self._value
-        if secret and secret in text:
-            text = text.replace(secret, _REDACTED)
+        """``text`` with every occurrence of a secret replaced by ``***``."""
+        for secret in self._all:
+            if secret in text:
+                text = text.replace(secret, _REDACTED)
         return text
 
     def shows_in(self, exc: BaseException) -> bool:
-        """Whether ``exc``'s message, arguments or notes show the secret."""
-        secret = self._value
-        if not secret:
+        """Whether ``exc``'s message, arguments or notes show a secret."""
+        if not self._all:
             return False
         try:
             shown = [str(exc), repr(exc.args), *map(str, getattr(exc, "__notes__", ()))]
         except Exception:  # an exception that cannot show itself: do not show it
             return True
-        return any(secret in text for text in shown)
+        return any(secret in text for text in shown for secret in self._all)
 
     def clean_chain(self, exc: BaseException | None, seen: set[int]) -> BaseException | None:
         """``exc`` and its causes and contexts with the key removed from every message."""

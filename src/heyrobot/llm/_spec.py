@@ -6,6 +6,7 @@ from typing import Any
 
 from heyrobot.errors import ConfigError
 from heyrobot.llm._types import LLMClient
+from heyrobot.llm._url import base_url_problem, mask_spec, mask_url
 
 __all__ = ["SPEC_FORMS", "from_spec"]
 
@@ -18,7 +19,7 @@ _MAX_SPEC = 2000
 
 def _bad(spec: object, why: str) -> ConfigError:
     forms = ", ".join(repr(form) for form in SPEC_FORMS)
-    shown = repr(spec)
+    shown = repr(mask_spec(spec) if isinstance(spec, str) else spec)
     if len(shown) > 100:
         shown = shown[:100] + "..."
     return ConfigError(
@@ -39,7 +40,9 @@ def from_spec(spec: str, **options: Any) -> LLMClient:
       ``"openai:llama3.1:8b@http://localhost:11434/v1"`` (Ollama). The model name may contain
       ``:``; the base URL starts at the ``@`` followed by ``http://`` or ``https://``.
 
-    The API key always comes from ``OPENAI_API_KEY``; it is never part of a spec.
+    The API key always comes from ``OPENAI_API_KEY``; it is never part of a spec. Whatever
+    credentials a base URL carries (``user:pass@``, a ``?key=`` query) are masked in every
+    message and repr.
 
     Args:
         spec: The spec string (surrounding whitespace is ignored).
@@ -81,8 +84,10 @@ def from_spec(spec: str, **options: Any) -> LLMClient:
     model = model.strip()
     if not model or any(ch.isspace() for ch in model):
         raise _bad(spec, "the model name is empty or contains whitespace")
-    if base_url is not None and (len(base_url.split("://", 1)[1]) == 0 or " " in base_url):
-        raise _bad(spec, f"the base URL {base_url!r} is not a URL")
+    if base_url is not None:
+        problem = base_url_problem(base_url)
+        if problem is not None:
+            raise _bad(spec, f"the base URL {mask_url(base_url)!r} {problem}")
     if "base_url" in options or "model" in options:
         raise ConfigError("put the model and base URL into the spec, not into the options")
     from heyrobot.llm.openai import OpenAIClient

@@ -15,7 +15,6 @@ import time
 from collections.abc import Mapping, Sequence
 from types import TracebackType
 from typing import Any, Literal
-from urllib.parse import urlsplit
 
 import httpx
 
@@ -25,6 +24,8 @@ from heyrobot.errors import (
     HeyRobotError,
     LLMAuthError,
     LLMConnectionError,
+    LLMError,
+    LLMHTTPError,
     LLMInvalidResponse,
     LLMTimeout,
 )
@@ -54,6 +55,7 @@ from heyrobot.llm._openai_wire import (
 )
 from heyrobot.llm._schema import bounded_text, load_json
 from heyrobot.llm._types import CallLog, CallStats, Message, T
+from heyrobot.llm._url import parse_base_url
 
 __all__ = [
     "DEFAULT_BASE_URL",
@@ -68,17 +70,14 @@ _log = logging.getLogger(__name__)
 DEFAULT_BASE_URL = "https://api.openai.com/v1"
 """OpenAI's public endpoint, used when neither ``base_url`` nor ``OPENAI_BASE_URL`` is set."""
 
-_LOOPBACK_HOSTS = frozenset({"localhost", "127.0.0.1", "::1", "[::1]"})
+_OPENAI_HOST = "api.openai.com"
 _MAX_ERROR_BODY = 64 * 1024
+_CHAT = "chat/completions"
+_MODELS = "models"
 
 MAX_RESPONSE_BYTES = 1024 * 1024
 """Largest HTTP answer body read, in bytes after decoding (gzip, deflate); checked while the
 body streams in, so a compressed bomb is cut off after this many bytes."""
-
-
-def _is_loopback(url: str) -> bool:
-    host = (urlsplit(url).hostname or "").lower()
-    return host in _LOOPBACK_HOSTS or host.startswith("127.")
 
 
 class OpenAIClient:
@@ -188,19 +187,17 @@ class OpenAIClient:
             raise ConfigError(f"extra_body must not set {', '.join(clash)}; use the options")
 
         url = (base_url or os.environ.get("OPENAI_BASE_URL") or DEFAULT_BASE_URL).strip()
-        parts = urlsplit(url)
-        if parts.scheme not in ("http", "https") or not parts.netloc:
-            raise ConfigError(
-                f"base_url {url!r} is not an http(s) URL; use e.g. http://localhost:11434/v1"
-            )
+        base = parse_base_url(url)
         key = api_key if api_key is not None else os.environ.get("OPENAI_API_KEY")
         key = key.strip() if key else None
 
         self._model = model.strip()
-        self._base_url = url.rstrip("/")
-        self._endpoint = f"{self._base_url}/chat/completions"
-        self._secret = _Secret(key or "")
-        self._needs_key = parts.hostname == urlsplit(DEFAULT_BASE_URL).hostname
+        self._base = base
+        self._base_url = base.url
+        self._endpoint = base.endpoint(_CHAT)
+        self._shown_endpoint = base.shown_endpoint(_CHAT)
+        self._secret = _Secret(key or "", others=base.secrets)
+        self._needs_key = base.host == _OPENAI_HOST
         self._timeout = float(timeout)
         self._attempt_timeout = None if attempt_timeout is None else float(attempt_timeout)
         self._max_retries = max_retries
@@ -225,14 +222,16 @@ class OpenAIClient:
         }
         if key:
             headers["Authorization"] = f"Bearer {key}"
+        if self._secret.texts():
             _install_log_filter()
-            _LOG_FILTER.register(key)
+            for text in self._secret.texts():
+                _LOG_FILTER.register(text)
             self._registered = True
-        trust_env = not _is_loopback(url)
+        trust_env = not base.is_loopback
         if transport is None:
             # Our own transport bounds every socket operation by the attempt's deadline; it
             # reads proxies from the environment itself.
-            transport = _DeadlineTransport(url, trust_env=trust_env)
+            transport = _DeadlineTransport(base.root, trust_env=trust_env)
             trust_env = False
         self._http = httpx.Client(
             transport=transport,
@@ -250,7 +249,8 @@ class OpenAIClient:
 
     @property
     def base_url(self) -> str:
-        """The API root, without a trailing slash."""
+        """The API root, without a trailing slash (credentials in it included: messages and
+        ``repr`` show it masked)."""
         return self._base_url
 
     @property
@@ -267,7 +267,7 @@ class OpenAIClient:
     def __repr__(self) -> str:
         key = "set" if self._secret else "unset"
         return (
-            f"OpenAIClient(model={self._model!r}, base_url={self._base_url!r}, "
+            f"OpenAIClient(model={self._model!r}, base_url={self._base.shown!r}, "
             f"response_format={self.response_format!r}, timeout={self._timeout}, "
             f"max_retries={self._max_retries}, api_key=<{key}>)"
         )
@@ -279,7 +279,8 @@ class OpenAIClient:
         with self._lock:
             registered, self._registered = self._registered, False
         if registered:
-            _LOG_FILTER.unregister(self._secret.reveal())
+            for text in self._secret.texts():
+                _LOG_FILTER.unregister(text)
 
     def __enter__(self) -> OpenAIClient:
         return self
@@ -361,14 +362,22 @@ class OpenAIClient:
         )
 
     def check(self, *, timeout: float = 10.0) -> tuple[str, ...]:
-        """Make one cheap request (``GET /models``) so a misconfiguration shows before use.
+        """Make a few cheap requests, none of which runs the model, so a misconfiguration
+        shows before use.
 
-        A missing key, a refused connection, a refused key or a model the server does not
-        list each raise at once, instead of at the first query while the robot drives.
-        Servers without a model list (404/405) pass: nothing more can be checked cheaply.
+        ``GET /models`` first: a missing key, a refused connection, a refused key or a model
+        the server does not list each raise at once, instead of at the first query while the
+        robot drives. Then the key itself: where ``GET /models`` is not how the server checks
+        keys (it also accepts a made-up key, or the server has no model list, 404/405/501),
+        one ``POST /chat/completions`` with an empty JSON object, which every server refuses
+        without running a model, tells whether the server accepts the key there: a refusal
+        (401/403) raises, a rejected body (400/422) means the key passed. If neither request
+        can tell, a warning on the ``heyrobot.llm.openai`` logger says plainly that the key
+        could not be verified. OpenAI's own endpoint checks keys on ``GET /models``, so it
+        gets that one request.
 
         Args:
-            timeout: Total seconds for the request.
+            timeout: Total seconds for all the requests.
 
         Returns:
             The model names the server lists (empty if it lists none).
@@ -377,7 +386,8 @@ class OpenAIClient:
             LLMAuthError: No key for OpenAI's endpoint, or the key was refused.
             LLMConnectionError: The server cannot be reached.
             LLMTimeout: No answer within ``timeout``.
-            LLMHTTPError: Any other error status.
+            LLMHTTPError: Any other error status of ``GET /models``, or no chat-completions
+                endpoint at the base URL.
             ConfigError: The server lists its models and ``model`` is not among them.
         """
         _positive("timeout", timeout)
@@ -388,34 +398,106 @@ class OpenAIClient:
                 "no API key for OpenAI's endpoint: set OPENAI_API_KEY or pass api_key=, "
                 "or point base_url at a local server"
             )
-        url = f"{self._base_url}/models"
+        deadline = time.monotonic() + float(timeout)
         try:
-            answer = self._attempt(b"", time.monotonic() + float(timeout), 1, method="GET", url=url)
-            if isinstance(answer, _Transient):
-                raise answer.error
-            if answer.status in (404, 405, 501):
-                return ()
-            if answer.status >= 300:
-                failed = status_error(answer, self._endpoint, self._redact)
-                raise failed.error
-            try:
-                data = load_json(self._redact(answer.body.decode("utf-8", errors="replace")))
-            except ValueError:
-                return ()
-            listed = data.get("data") if isinstance(data, dict) else None
-            names = tuple(
-                str(item["id"])[:200]
-                for item in (listed if isinstance(listed, list) else [])[:10_000]
-                if isinstance(item, dict) and isinstance(item.get("id"), str)
-            )
+            names = self._check_models(deadline, float(timeout))
+            if names is not None and names and self._model not in names:
+                listed = ", ".join(names[:10]) + (", ..." if len(names) > 10 else "")
+                raise ConfigError(
+                    f"{self._base.shown} does not serve the model {self._model!r}; "
+                    f"it lists: {listed}"
+                )
+            if not self._needs_key:
+                self._check_key(deadline, float(timeout), models_listed=names is not None)
         except Exception as exc:  # only HeyRobotError leaves, and never the key
             raise self._safe_error(exc) from None
-        if names and self._model not in names:
-            shown = ", ".join(names[:10]) + (", ..." if len(names) > 10 else "")
-            raise ConfigError(
-                f"{self._base_url} does not serve the model {self._model!r}; it lists: {shown}"
+        return names or ()
+
+    def _check_models(self, deadline: float, total: float) -> tuple[str, ...] | None:
+        """The names ``GET /models`` lists, or ``None`` if the server has no model list."""
+        answer = self._attempt(b"", deadline, 1, method="GET", path=_MODELS, total=total)
+        if isinstance(answer, _Transient):
+            raise answer.error
+        if answer.status in (404, 405, 501):
+            return None
+        if answer.status >= 300:
+            raise self._check_failed(answer, "GET", _MODELS)
+        try:
+            data = load_json(self._redact(answer.body.decode("utf-8", errors="replace")))
+        except ValueError:
+            return ()
+        listed = data.get("data") if isinstance(data, dict) else None
+        return tuple(
+            str(item["id"])[:200]
+            for item in (listed if isinstance(listed, list) else [])[:10_000]
+            if isinstance(item, dict) and isinstance(item.get("id"), str)
+        )
+
+    def _check_key(self, deadline: float, total: float, *, models_listed: bool) -> None:
+        """Make sure the server had a chance to refuse the key (see :meth:`check`)."""
+        if models_listed:
+            decoy = self._attempt(
+                b"",
+                deadline,
+                2,
+                method="GET",
+                path=_MODELS,
+                headers={"Authorization": _DECOY},
+                total=total,
             )
-        return names
+            if isinstance(decoy, _Answer) and _refuses_credentials(decoy.status):
+                return  # GET /models checks keys, and it accepted this one
+        chat = f"POST {self._shown_endpoint}"
+        try:
+            probe = self._attempt(b"{}", deadline, 3, total=total)
+        except LLMTimeout as exc:
+            probe = _Transient(exc)
+        if isinstance(probe, _Transient):
+            _log.warning(
+                "could not verify the API key: %s; a wrong key will show at the first request",
+                probe.error,
+            )
+            return
+        status, detail = probe.status, error_text(probe, self._redact)
+        if status < 300 or status in (400, 422):
+            return  # the server looked at the body, so the key got past its check
+        if status in (401, 403):
+            raise LLMAuthError(
+                f"{chat} answered HTTP {status}: {detail}; "
+                + (
+                    "the server refused the key from OPENAI_API_KEY / api_key"
+                    if self._secret
+                    else "the server wants an API key: set OPENAI_API_KEY"
+                )
+            )
+        if status in (404, 405):
+            raise LLMHTTPError(
+                f"{chat} answered HTTP {status}: {detail}; the base URL must be the API root "
+                "that serves /chat/completions (for most servers it ends in /v1)",
+                status_code=status,
+            )
+        _log.warning(
+            "could not verify the API key: %s answered HTTP %d (%s); a wrong key will show "
+            "at the first request",
+            chat,
+            status,
+            detail,
+        )
+
+    def _check_failed(self, answer: _Answer, method: str, path: str) -> LLMError:
+        """The error of a failed request of :meth:`check`, naming that request."""
+        sent = (
+            "with the key from OPENAI_API_KEY / api_key"
+            if self._secret
+            else "without an API key (OPENAI_API_KEY is not set)"
+        )
+        text = (
+            f"{method} {self._base.shown_endpoint(path)} answered HTTP {answer.status}: "
+            f"{error_text(answer, self._redact)} (sent {sent}; check the key and the base URL)"
+        )
+        if answer.status in (401, 403):
+            return LLMAuthError(text)
+        return LLMHTTPError(text, status_code=answer.status)
 
     # -- the retry loop ---------------------------------------------------------------------
 
@@ -443,7 +525,7 @@ class OpenAIClient:
             if isinstance(outcome, _Answer):
                 if outcome.status < 300:
                     result = read_answer(
-                        outcome, response_model, stats, self._endpoint, self._redact
+                        outcome, response_model, stats, self._shown_endpoint, self._redact
                     )
                     if isinstance(result, _Transient):
                         outcome_error = result
@@ -455,7 +537,7 @@ class OpenAIClient:
                     _log.warning(
                         "%s rejected response_format json_schema (HTTP %d: %s); using "
                         "json_object mode %s",
-                        self._base_url,
+                        self._base.shown,
                         outcome.status,
                         detail,
                         "for this client from now on" if sticky else "for this call",
@@ -467,7 +549,7 @@ class OpenAIClient:
                     payload = self._payload(messages, response_model, mode)
                     continue
                 else:
-                    outcome_error = status_error(outcome, self._endpoint, self._redact)
+                    outcome_error = status_error(outcome, self._shown_endpoint, self._redact)
             else:
                 outcome_error = outcome
             if retries_used >= self._max_retries:
@@ -476,7 +558,7 @@ class OpenAIClient:
             if time.monotonic() + delay >= deadline:
                 _log.warning(
                     "not retrying %s: the %.1f s budget would run out",
-                    self._endpoint,
+                    self._shown_endpoint,
                     self._timeout,
                 )
                 raise outcome_error.error
@@ -505,16 +587,23 @@ class OpenAIClient:
         number: int,
         *,
         method: str = "POST",
-        url: str | None = None,
+        path: str = _CHAT,
+        headers: Mapping[str, str] | None = None,
+        total: float | None = None,
     ) -> _Answer | _Transient:
+        shown = self._base.shown_endpoint(path)
+        total = self._timeout if total is None else total
         remaining = deadline - time.monotonic()
         if remaining <= 0.0:
-            raise LLMTimeout(f"no answer from {self._endpoint} within {self._timeout} s")
+            raise LLMTimeout(f"no answer from {shown} within {total:g} s")
         budget = remaining
         if self._attempt_timeout is not None:
             budget = min(remaining, self._attempt_timeout)
-        target = self._endpoint if url is None else url
-        _log.debug("%s %s (attempt %d, %.2f s left)", method, target, number, remaining)
+        target = self._base.endpoint(path)
+        _log.debug("%s %s (attempt %d, %.2f s left)", method, shown, number, remaining)
+        sent = dict(headers or {})
+        if method == "POST":
+            sent["Content-Type"] = "application/json"
         guard = _Deadline(budget)
         token = _CURRENT_DEADLINE.set(guard)
         guard.start()
@@ -523,7 +612,7 @@ class OpenAIClient:
                 method,
                 target,
                 content=payload if method == "POST" else None,
-                headers={"Content-Type": "application/json"} if method == "POST" else None,
+                headers=sent or None,
                 timeout=httpx.Timeout(budget),
             )
             response = self._http.send(request, stream=True)
@@ -539,7 +628,7 @@ class OpenAIClient:
                 except _BodyTooLarge:
                     if status < 300:
                         raise LLMInvalidResponse(
-                            f"{self._endpoint} sent an answer of more than "
+                            f"{shown} sent an answer of more than "
                             f"{MAX_RESPONSE_BYTES} bytes; reading stopped at the limit",
                             raw_text="",
                             validation_error=(
@@ -551,14 +640,14 @@ class OpenAIClient:
             finally:
                 response.close()
         except httpx.TimeoutException as exc:
-            return self._timed_out(exc, deadline)
+            return self._timed_out(exc, deadline, shown, total)
         except (httpx.RequestError, _Undecodable) as exc:  # transport errors, bad encodings
             if time.monotonic() >= guard.end - 1e-3:
-                return self._timed_out(exc, deadline)
+                return self._timed_out(exc, deadline, shown, total)
             kind = type(exc).__name__
             return _Transient(
                 LLMConnectionError(
-                    f"connection to {self._endpoint} failed ({kind}): "
+                    f"connection to {shown} failed ({kind}): "
                     f"{bounded_text(self._redact(str(exc)), _MAX_ERROR_TEXT)}"
                 )
             )
@@ -571,14 +660,14 @@ class OpenAIClient:
             _CURRENT_DEADLINE.reset(token)
         return _Answer(status, response.headers, body)
 
-    def _timed_out(self, exc: Exception, deadline: float) -> _Transient:
+    def _timed_out(self, exc: Exception, deadline: float, shown: str, total: float) -> _Transient:
         if time.monotonic() >= deadline - 1e-3:
             raise LLMTimeout(
-                f"no complete answer from {self._endpoint} within the {self._timeout} s budget"
+                f"no complete answer from {shown} within the {total:g} s budget"
             ) from exc
         return _Transient(
             LLMTimeout(
-                f"no complete answer from {self._endpoint} within the {self._attempt_timeout} s "
+                f"no complete answer from {shown} within the {self._attempt_timeout} s "
                 "attempt timeout"
             )
         )
@@ -590,7 +679,16 @@ class OpenAIClient:
 
     def _safe_error(self, exc: Exception) -> HeyRobotError:
         """The exception to raise for ``exc``: a HeyRobotError, never showing the key."""
-        return self._secret.safe_error(exc, self._endpoint)
+        return self._secret.safe_error(exc, self._shown_endpoint)
+
+
+_DECOY = "Bearer heyrobot-made-up-key-to-see-whether-keys-are-checked"
+"""The key :meth:`OpenAIClient.check` sends to learn whether ``GET /models`` checks keys."""
+
+
+def _refuses_credentials(status: int) -> bool:
+    """Whether a status answering a made-up key says that the server checked the key."""
+    return 400 <= status < 500 and status not in (404, 405, 408, 429)
 
 
 def _int_or_none(value: object) -> int | None:
