@@ -464,3 +464,61 @@ def test_process_a_spec_that_is_not_a_regular_file_is_refused_unread(
     assert result.returncode == 2
     assert_one_error(result.stderr, 2)
     assert "not a regular file" in result.stderr
+
+
+@pytest.mark.parametrize("kind", ["fifo", "/dev/zero"])
+def test_process_replay_refuses_a_file_that_is_not_regular(
+    fifo: Path, tmp_path: Path, kind: str
+) -> None:
+    # Loading a FIFO nobody writes to blocks for ever; /dev/zero never ends.
+    source = str(fifo) if kind == "fifo" else "/dev/zero"
+    gif = str(tmp_path / "out.gif")
+    try:
+        result = _process("replay", source, "--gif", gif, cwd=tmp_path, timeout=30.0)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"heyrobot replay {kind} was still reading after 30 s")
+    assert result.returncode == 2
+    assert_one_error(result.stderr, 2)
+    assert "not a regular file" in result.stderr
+
+
+def test_replay_from_the_library_refuses_a_fifo_too(fifo: Path, tmp_path: Path) -> None:
+    from heyrobot.errors import ConfigError
+    from heyrobot.viz import replay
+
+    with pytest.raises(ConfigError, match="not a regular file"):
+        replay(fifo, gif=tmp_path / "out.gif")
+
+
+def test_process_an_output_fifo_nobody_reads_is_refused_before_the_run(
+    fifo: Path, tmp_path: Path
+) -> None:
+    # Opening a FIFO for writing waits for a reader: the run would end in a hang.
+    try:
+        result = _process(
+            "demo", "--max-time", "1", "--json", str(fifo), cwd=tmp_path, timeout=60.0
+        )
+    except subprocess.TimeoutExpired:
+        pytest.fail("heyrobot demo --json FIFO was still waiting after 60 s")
+    assert result.returncode == 2, result.stderr[-2000:]
+    assert result.stdout == ""  # refused before the demo started
+    assert "FIFO that no process reads" in result.stderr
+
+
+def test_an_output_fifo_with_a_reader_is_accepted(fifo: Path) -> None:
+    from heyrobot.cli._args import output_file
+
+    reader = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)
+    try:
+        assert output_file(str(fifo)) == fifo
+    finally:
+        os.close(reader)
+
+
+def test_an_output_folder_holding_a_fifo_is_refused(tmp_path: Path) -> None:
+    from heyrobot.cli._args import check_output_dir
+    from heyrobot.errors import ConfigError
+
+    os.mkfifo(tmp_path / "navigation.json")
+    with pytest.raises(ConfigError, match="FIFO that no process reads"):
+        check_output_dir(tmp_path, ["navigation.md", "navigation.json"])

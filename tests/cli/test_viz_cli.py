@@ -29,8 +29,12 @@ def test_demo_records_and_saves_then_replay_animates(
 def test_replay_without_an_output_is_a_usage_error(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["replay", str(tmp_path / "missing.npz")]) == 2
+    episode = tmp_path / "run.npz"
+    episode.write_bytes(b"")  # an existing regular file: the missing output is what is wrong
+    assert main(["replay", str(episode)]) == 2
     assert "say where to replay" in capsys.readouterr().err
+    assert main(["replay", str(tmp_path / "missing.npz"), "--gif", str(tmp_path / "a.gif")]) == 2
+    assert "cannot read" in capsys.readouterr().err
 
 
 def test_a_bad_recording_path_is_refused_before_the_run(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tracemalloc
 from importlib import resources
 from pathlib import Path
 
@@ -9,6 +10,7 @@ import pytest
 
 from heyrobot.errors import PromptError
 from heyrobot.llm import PROMPTS_DIR_ENV, PromptTemplate, list_prompts, load_prompt
+from heyrobot.llm._prompts import MAX_PROMPT_BYTES
 
 
 def test_placeholders_are_found_and_rendered_in_one_pass() -> None:
@@ -143,3 +145,17 @@ def test_missing_override_directory_is_an_error(
     monkeypatch.setenv(PROMPTS_DIR_ENV, str(tmp_path / "absent"))
     with pytest.raises(PromptError, match=PROMPTS_DIR_ENV):
         load_prompt("capability")
+
+
+def test_an_oversized_override_is_refused_without_being_read_whole(tmp_path: Path) -> None:
+    huge = tmp_path / "cost_generation.md"
+    with huge.open("wb") as handle:  # sparse: 256 MiB on paper, nothing on disk
+        handle.truncate(256 * 1024 * 1024)
+    tracemalloc.start()
+    try:
+        with pytest.raises(PromptError, match="larger than"):
+            load_prompt("cost_generation", override_dir=tmp_path)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 4 * MAX_PROMPT_BYTES, f"{peak} bytes held to refuse the file"

@@ -41,6 +41,7 @@ __all__ = [
     "check_output_dir",
     "dask_address",
     "float_in",
+    "input_file",
     "int_in",
     "llm_spec",
     "max_workers",
@@ -314,13 +315,34 @@ def _nearest_existing(path: Path) -> Path:
     return current
 
 
+def _writable_target(path: Path) -> str | None:
+    """Why writing to the existing ``path`` would fail or block, or ``None``.
+
+    A FIFO that no process reads would block the run at its very end (opening it for writing
+    waits for a reader), and a socket cannot be opened at all. Devices such as ``/dev/null``
+    and a FIFO with a reader (``/dev/stdout`` into a pipe) are fine.
+    """
+    try:
+        info = path.stat()
+    except FileNotFoundError:
+        return None
+    if stat.S_ISSOCK(info.st_mode):
+        return "is a socket, not a file"
+    if stat.S_ISFIFO(info.st_mode):
+        try:
+            os.close(os.open(path, os.O_WRONLY | os.O_NONBLOCK))
+        except OSError:  # ENXIO: nobody reads it
+            return "is a FIFO that no process reads (writing to it would wait forever)"
+    return None
+
+
 @_path_type
 def output_file(text: str) -> Path:
     """An argparse type: a file to write at the end of a run, checked now.
 
-    The folder must exist, the path must not be a folder, and a file must be creatable in the
-    folder (tried with a temporary file, which is removed again). An existing file is kept
-    until the run writes it.
+    The folder must exist, the path must not be a folder, a socket or a FIFO that nobody
+    reads, and a file must be creatable in the folder (tried with a temporary file, which is
+    removed again). An existing file is kept until the run writes it.
     """
     if not text.strip():
         _fail("the output path is empty")
@@ -328,6 +350,9 @@ def output_file(text: str) -> Path:
     shown = _shown(text)
     if path.is_dir():
         _fail(f"{shown} is a directory; give a file name")
+    problem = _writable_target(path)
+    if problem is not None:
+        _fail(f"{shown} {problem}")
     folder = path.parent
     if not folder.exists():
         _fail(f"the directory {folder} of {shown} does not exist")
@@ -384,6 +409,9 @@ def output_parent(text: str) -> Path:
     shown = _shown(text)
     if path.is_dir():
         _fail(f"{shown} is a directory; give a file name")
+    problem = _writable_target(path)
+    if problem is not None:
+        _fail(f"{shown} {problem}")
     _check_creatable(path.parent, shown)
     return path
 
@@ -401,6 +429,9 @@ def check_output_dir(folder: Path, names: Sequence[str]) -> None:
         try:
             if path.is_dir():
                 raise ConfigError(f"{path} is a directory; the run writes a file there")
+            problem = _writable_target(path)
+            if problem is not None:
+                raise ConfigError(f"{path} {problem}; the run writes a file there")
             if path.exists() and not os.access(path, os.W_OK):
                 raise ConfigError(f"{path} exists and is not writable")
         except OSError as exc:
@@ -469,6 +500,33 @@ def _finite_float(text: str) -> float:
     return value
 
 
+def _regular_file(text: str, what: str) -> os.stat_result:
+    """The status of the regular file ``text``; fails for anything else.
+
+    A FIFO would block the read until a writer comes (and then end when it likes), a device
+    such as ``/dev/zero`` never ends: only regular files are read.
+    """
+    shown = _shown(text)
+    try:
+        info = os.stat(text)
+    except OSError as exc:
+        _fail(f"cannot read {shown}: {exc.strerror or exc}")
+    if stat.S_ISDIR(info.st_mode):
+        _fail(f"{shown} is a directory, not {what}")
+    if not stat.S_ISREG(info.st_mode):
+        _fail(f"{shown} is not a regular file (a FIFO, a device or a socket cannot be read)")
+    return info
+
+
+@_path_type
+def input_file(text: str) -> Path:
+    """An argparse type: an existing, readable regular file (not a FIFO, device or folder)."""
+    _regular_file(text, "a file")
+    if not os.access(text, os.R_OK):
+        _fail(f"{_shown(text)} is not readable")
+    return Path(text)
+
+
 def read_json_file(text: str, *, max_bytes: int = MAX_SPEC_BYTES) -> Any:
     """Read a small JSON file given on the command line, bounded before parsing.
 
@@ -479,14 +537,7 @@ def read_json_file(text: str, *, max_bytes: int = MAX_SPEC_BYTES) -> Any:
         argparse.ArgumentTypeError: With the reason, for any of these or a JSON syntax error.
     """
     shown = _shown(text)
-    try:
-        info = os.stat(text)
-    except OSError as exc:
-        _fail(f"cannot read {shown}: {exc.strerror or exc}")
-    if stat.S_ISDIR(info.st_mode):
-        _fail(f"{shown} is a directory, not a JSON file")
-    if not stat.S_ISREG(info.st_mode):
-        _fail(f"{shown} is not a regular file")
+    info = _regular_file(text, "a JSON file")
     if info.st_size > max_bytes:
         _fail(f"{shown} has {info.st_size} bytes, more than the {max_bytes} accepted")
     try:

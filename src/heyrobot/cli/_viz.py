@@ -6,10 +6,9 @@ import argparse
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from pathlib import Path
 from typing import Any
 
-from heyrobot.cli._args import float_in, int_in, output_file, usage_errors
+from heyrobot.cli._args import float_in, input_file, int_in, output_file, usage_errors
 
 __all__ = ["add_recorder_options", "recorder_from", "register", "serve_until_interrupted"]
 
@@ -71,7 +70,9 @@ def register(commands: Any) -> None:
             "viewer, as a Rerun recording, or as an animated GIF / MP4."
         ),
     )
-    parser.add_argument("file", type=Path, metavar="FILE", help="the episode file (.npz)")
+    parser.add_argument(
+        "file", type=input_file, metavar="FILE", help="the episode file (.npz, a regular file)"
+    )
     add_recorder_options(parser)
     out = parser.add_mutually_exclusive_group()
     out.add_argument("--gif", type=output_file, metavar="OUT.gif", help="write an animated GIF")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import os
 import re
+import stat
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -151,12 +152,28 @@ class _File(Protocol):
     def read_bytes(self) -> bytes: ...
 
 
+def _head(path: _File) -> bytes:
+    """The prompt file's bytes; of a file in a directory, at most ``MAX_PROMPT_BYTES + 1``.
+
+    A path is opened without blocking and must still be a regular file once open (it may
+    have been swapped for a FIFO since ``is_file``); no more than the limit is ever read or
+    held. A packaged prompt (an importlib resource) is the package's own, small file.
+    """
+    if not isinstance(path, Path):
+        return path.read_bytes()
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    with os.fdopen(fd, "rb") as handle:
+        if not stat.S_ISREG(os.fstat(handle.fileno()).st_mode):
+            raise OSError("not a regular file")
+        return handle.read(MAX_PROMPT_BYTES + 1)
+
+
 def _read(path: _File, name: str) -> str | None:
     """The text of the prompt file at ``path``, or ``None`` when there is no such file."""
     try:
         if not path.is_file():
             return None
-        data = path.read_bytes()[: MAX_PROMPT_BYTES + 1]
+        data = _head(path)
     except OSError as exc:
         raise PromptError(f"prompt {name!r} cannot be read from {str(path)!r}: {exc}") from None
     if len(data) > MAX_PROMPT_BYTES:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import stat
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -45,7 +46,8 @@ def replay(
         The loaded episode.
 
     Raises:
-        ConfigError: If no output is asked for, or the file cannot be loaded.
+        ConfigError: If no output is asked for, or the file cannot be loaded (also if it is
+            not a regular file: a FIFO would block the load, a device never end it).
         MissingExtraError: If an output's optional dependency is missing.
     """
     from heyrobot.navigator import Episode
@@ -53,6 +55,7 @@ def replay(
 
     if rerun is False and gif is None and mp4 is None:
         raise ConfigError("replay needs an output: rerun=True (or a RerunRecorder), gif or mp4")
+    _check_regular_file(path)
     episode = Episode.load(path)
     caption = Path(path).name if title is None else title
     if gif is not None:
@@ -72,3 +75,17 @@ def replay(
         recorder.log_episode(episode)
         recorder.close()
     return episode
+
+
+def _check_regular_file(path: str | os.PathLike[str]) -> None:
+    try:
+        info = os.stat(path)
+    except OSError as exc:
+        raise ConfigError(
+            f"cannot read the episode file {os.fspath(path)!r}: {exc.strerror or exc}"
+        ) from exc
+    if not stat.S_ISREG(info.st_mode):
+        raise ConfigError(
+            f"the episode file {os.fspath(path)!r} is not a regular file (a FIFO, a device "
+            "or a folder cannot be loaded)"
+        )
