@@ -169,9 +169,11 @@ REJECTED = [
     ("sqrt", "call it with arguments"),
     ("await x", "await"),
     ("(yield)", "yield"),
-    ("1 / 0", "not finite"),
-    ("log(-1)", "not finite"),
-    ("sqrt(-1)", "not finite"),
+    ("1 / 0", "its divisor '0' is always 0, so the result is infinite"),
+    ("0 / 0 * x", "the division '0 / 0' at line 1, column 1 is not allowed: it is 0/0"),
+    ("log(-1)", "value is always NaN (not a number"),
+    ("sqrt(-1)", "value is always NaN (not a number"),
+    ("log(0)", "value is always -infinity"),
     ("x\ty", "syntax error"),
     ("1and x", "the number '1' at line 1, column 1 is directly followed by 'a'"),
     ("if_else(x<1or y>2, 1, 2)", "directly followed by 'o'"),
@@ -195,7 +197,8 @@ def test_hostile_and_broken_expressions_are_rejected_quickly(
     assert message in str(info.value)
     assert elapsed < 1.0  # a hang guard, not a benchmark
     # The same input is also rejected by the symbol-free checks.
-    if isinstance(source, str) and "unknown name" not in message and "not finite" not in message:
+    needs_symbols = ("unknown name", "is always", "it is 0/0")
+    if isinstance(source, str) and not any(marker in message for marker in needs_symbols):
         with pytest.raises(CostSpecError):
             expression_names(source)
 
@@ -255,3 +258,41 @@ def test_no_eval_exec_or_compile_in_the_package() -> None:
                     path.name,
                     line,
                 )
+
+
+@pytest.mark.parametrize(
+    ("source", "says"),
+    [
+        # An unbracketed tuple parsed on the second try (indented, or broken over lines):
+        # named as written, at its real column, never as the syntax class 'Tuple'.
+        ("  x, y", "the tuple 'x, y' at line 1, column 3"),
+        ("x,\n  y", "the tuple 'x, y' at line 1, column 1"),
+        ("\n  x, y", "the tuple 'x, y' at line 2, column 3"),
+        # 0/0 is not a number, not infinite; a divisor that is always 0 is named.
+        ("(x - x) / (x - x)", "it is 0/0, which is not a number"),
+        ("x / (y - y)", "its divisor 'y - y' is always 0"),
+    ],
+)
+def test_messages_name_what_was_written(sx: dict[str, ca.SX], source: str, says: str) -> None:
+    with pytest.raises(CostSpecError) as info:
+        compile_expression(source, sx)
+    message = str(info.value)
+    assert says in message, message
+    assert "Tuple" not in message and "column 0" not in message
+    assert "inf" not in message.replace("infinite", "")
+
+
+def test_a_term_that_is_nan_somewhere_is_not_called_infinite() -> None:
+    from heyrobot.costs import Behavior, CostSpec, compile_cost
+
+    spec = CostSpec.model_validate(
+        {
+            "terms": [{"name": "t", "template": None, "expr": "sqrt(v - 1)", "description": "d"}],
+            "params": [],
+        }
+    )
+    with pytest.raises(CostSpecError) as info:
+        compile_cost(Behavior.from_spec(spec).spec, n_humans=1)
+    assert "term 't' is not finite at" in str(info.value), info.value
+    assert "its value there is NaN (not a number, as 0/0 is)" in str(info.value)
+    assert "inf" not in str(info.value)

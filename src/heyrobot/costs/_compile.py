@@ -13,7 +13,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heyrobot._typing import FloatArray
-from heyrobot.costs._expr import FUNCTIONS, _compile, canonical_expression, expression_names
+from heyrobot.costs._expr import (
+    FUNCTIONS,
+    _compile,
+    canonical_expression,
+    describe_non_finite,
+    expression_names,
+)
 from heyrobot.costs._limits import DEFAULT_LIMITS, CostLimits, is_number
 from heyrobot.costs._spec import CostSpec, ParamSpec, TemplateName, TermSpec
 from heyrobot.costs._symbols import (
@@ -605,8 +611,8 @@ def _validate(
     if bad.any():
         i, k = (int(v[0]) for v in np.nonzero(bad))
         raise CostSpecError(
-            f"term {names[i]!r} is not finite (value {value_m[i, k]}) at "
-            f"{_describe_sample(samples, k, spec)}: {_SMOOTH_HINT}"
+            f"term {names[i]!r} is not finite at {_describe_sample(samples, k, spec)}: its "
+            f"value there is {describe_non_finite(float(value_m[i, k]))}; {_SMOOTH_HINT}"
         )
     big = np.abs(value_m) > limits.max_term_value
     if big.any():

@@ -149,8 +149,8 @@ def _piece(source: str, node: ast.AST) -> str:
         segment = ast.get_source_segment(source, node)
     except Exception:  # a bad position must not mask the real rejection
         segment = None
-    if not segment:
-        segment = type(node).__name__
+    if not segment:  # no position to cut at: show what was written, whole
+        segment = source
     segment = " ".join(segment.split())
     if len(segment) > 40:
         segment = segment[:37] + "..."
@@ -336,11 +336,21 @@ def _parse_lenient(text: str) -> ast.Expression:
             tree = ast.parse("(" + text + "\n)", mode="eval")
         except SyntaxError:
             raise first from None
+    lines = text.split("\n")
     for node in ast.walk(tree):
         if getattr(node, "lineno", None) == 1:
             node.col_offset -= 1  # type: ignore[attr-defined]
         if getattr(node, "end_lineno", None) == 1:
             node.end_col_offset -= 1  # type: ignore[attr-defined]
+        if getattr(node, "col_offset", 0) < 0:
+            # A node that took in the added brackets (an unbracketed tuple such as "x, y"):
+            # it starts at the text's first character and ends at its last one.
+            start = next((i for i, line in enumerate(lines) if line.strip()), 0)
+            node.lineno = start + 1  # type: ignore[attr-defined]
+            node.col_offset = len(lines[start]) - len(lines[start].lstrip())  # type: ignore[attr-defined]
+            end = max((i for i, line in enumerate(lines) if line.strip()), default=0)
+            node.end_lineno = end + 1  # type: ignore[attr-defined]
+            node.end_col_offset = len(lines[end].rstrip())  # type: ignore[attr-defined]
     return tree
 
 
@@ -414,7 +424,7 @@ class _Compiler:
             raise self.reject(node, "the operator '~'", "bitwise operators are not allowed")
         if isinstance(node, ast.Call):
             return self.call(node)
-        what = _NODE_NAMES.get(type(node), f"the syntax {type(node).__name__}")
+        what = _NODE_NAMES.get(type(node), "expression")
         if isinstance(node, (ast.Compare, ast.BoolOp)):
             raise self.reject(
                 node,
@@ -484,6 +494,20 @@ class _Compiler:
             return left - right
         if op is ast.Mult:
             return left * right
+        if _is_zero(right):
+            if _is_zero(left):
+                raise self.reject(
+                    node,
+                    "the division",
+                    "it is 0/0, which is not a number; divide by a quantity that is never 0 "
+                    "(add a small epsilon)",
+                )
+            raise self.reject(
+                node,
+                "the division",
+                f"its divisor {_piece(self.source, node.right)} is always 0, so the result is "
+                "infinite; divide by a quantity that is never 0 (add a small epsilon)",
+            )
         return left / right
 
     def call(self, node: ast.Call) -> Any:
@@ -567,6 +591,21 @@ class _Compiler:
         return self.expr(node)
 
 
+def _is_zero(value: Any) -> bool:
+    """Whether a compiled operand is the constant 0 (CasADi has simplified it to that)."""
+    try:
+        return bool(value.is_constant()) and float(ca.evalf(value)) == 0.0
+    except Exception:  # MX that cannot be evaluated here, a non-scalar: not known to be 0
+        return False
+
+
+def describe_non_finite(value: float) -> str:
+    """A non-finite number in words, for messages: NaN is not called infinite."""
+    if math.isnan(value):
+        return "NaN (not a number, as 0/0 is)"
+    return "+infinity" if value > 0 else "-infinity"
+
+
 def _known_names(symbols: Mapping[str, Any]) -> str:
     """Sorted symbol names, with numbered families shortened to ``human_x_0..5``."""
     families: dict[str, list[int]] = {}
@@ -624,8 +663,8 @@ def _compile(source: object, symbols: Mapping[str, Any]) -> tuple[Any, tuple[str
             value = float(ca.evalf(result))
             if not math.isfinite(value):
                 raise CostSpecError(
-                    f"the expression is the constant {value}, which is not finite (division by "
-                    "zero, log or sqrt of a negative number?)"
+                    f"the expression's value is always {describe_non_finite(value)}: a "
+                    "division by zero, or log or sqrt of a quantity that is 0 or negative?"
                 )
     except CostSpecError:
         raise
