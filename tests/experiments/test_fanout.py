@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import io
+import socket
+import struct
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import pytest
 
@@ -223,3 +227,98 @@ def test_a_paper_protocol_job_reruns_identically() -> None:
     assert first.row()["templates"] == "paper" and first.row()["planner"] == "single"
     with pytest.raises(ConfigError, match="before the robot sets off"):
         EpisodeJob(label="f", query="x", query_at=1.0, protocol="paper")
+
+
+class _FakePeer:
+    """A TCP server on 127.0.0.1 that greets every connection with ``greeting`` and closes."""
+
+    def __init__(self, greeting: bytes) -> None:
+        self.greeting = greeting
+        self.listener = socket.socket()
+        self.listener.bind(("127.0.0.1", 0))
+        self.listener.listen(8)
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._serve, daemon=True)
+        self.thread.start()
+
+    @property
+    def address(self) -> str:
+        return f"tcp://127.0.0.1:{self.listener.getsockname()[1]}"
+
+    def _serve(self) -> None:
+        while not self.stop.is_set():
+            try:
+                conn, _ = self.listener.accept()
+            except OSError:
+                return
+            with conn:
+                try:
+                    conn.sendall(self.greeting)
+                    self.stop.wait(1.0)
+                except OSError:
+                    pass
+
+    def close(self) -> None:
+        self.stop.set()
+        try:
+            self.listener.shutdown(socket.SHUT_RDWR)  # wakes the accept() in the thread
+        except OSError:
+            pass
+        self.listener.close()
+        self.thread.join(timeout=5.0)
+
+
+GARBAGE_PEERS = {
+    # An SSH server: its banner read as Dask's 64-bit frame length is 2.8 EiB.
+    "ssh banner": b"SSH-2.0-OpenSSH_9.6\r\n",
+    "http answer": b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n",
+    # A sane length, then frames that are not Dask's.
+    "small junk": struct.pack("Q", 64) + b"\x07" * 64,
+    "nothing at all": b"",
+}
+
+
+@pytest.mark.parametrize("peer", sorted(GARBAGE_PEERS))
+def test_a_peer_that_is_not_a_dask_scheduler_is_one_config_error(peer: str) -> None:
+    pytest.importorskip("distributed", reason="dask.distributed is in the test extra")
+    from heyrobot.experiments._fanout import dask_client
+
+    fake = _FakePeer(GARBAGE_PEERS[peer])
+    address = fake.address
+    try:
+        with pytest.raises(ConfigError) as raised:
+            dask_client(address)
+    finally:
+        fake.close()
+    message = str(raised.value)
+    assert address in message
+    assert "EiB" not in message and "MemoryError" not in message, message
+
+
+def test_reproduce_against_a_garbage_peer_is_one_line(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    pytest.importorskip("distributed", reason="dask.distributed is in the test extra")
+    from heyrobot.cli import main
+
+    fake = _FakePeer(GARBAGE_PEERS["ssh banner"])
+    try:
+        argv = ["reproduce", "navigation", "--runs", "1", "--only", "a"]
+        status = main([*argv, "--scheduler", fake.address, "--out", str(tmp_path / "out")])
+    finally:
+        fake.close()
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert status == 1 and len(lines) == 1, err
+    assert "is not a Dask scheduler" in lines[0] and "unexpected" not in lines[0], lines[0]
+
+
+@pytest.mark.parametrize("experiment", ["navigation", "tasks"])
+def test_the_scheduler_option_says_the_scheduler_must_be_trusted(
+    capsys: pytest.CaptureFixture[str], experiment: str
+) -> None:
+    from heyrobot.cli import main
+
+    assert main(["reproduce", experiment, "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "only a scheduler you trust" in text and "unpickles" in text

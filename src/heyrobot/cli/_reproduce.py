@@ -244,7 +244,10 @@ def _fan_out(parser: argparse.ArgumentParser) -> None:
         "--scheduler",
         type=dask_address,
         metavar="ADDRESS",
-        help="run episodes on a Dask cluster, e.g. tcp://10.0.0.5:8786 (needs the cluster extra)",
+        help=(
+            "run episodes on a Dask cluster, e.g. tcp://10.0.0.5:8786 (needs the cluster extra); "
+            "only a scheduler you trust: Dask unpickles what it sends, so it can run code here"
+        ),
     )
 
 

@@ -578,23 +578,87 @@ def open_executor(
         yield SerialExecutor()
 
 
+_DASK_CONNECT_TIMEOUT_S = 10.0
+"""How long connecting to a Dask scheduler, and reading its handshake, may take [s]."""
+_MAX_DASK_HANDSHAKE_BYTES = 64 * 1024
+"""Largest first message accepted from a scheduler [bytes]; a real handshake is ~200."""
+
+
 def dask_client(address: str) -> Any:
     """A ``dask.distributed.Client`` connected to ``address``.
 
+    The scheduler must be trusted: Dask's protocol unpickles what the scheduler sends, so a
+    hostile one can run code in this process. What can be bounded is: for a ``tcp://``
+    address the scheduler's first message (its handshake) is read here, from a plain socket
+    with a timeout, and must announce at most :data:`_MAX_DASK_HANDSHAKE_BYTES` (a peer that
+    is not a Dask scheduler, an SSH or HTTP server, announces exabytes, which Dask would try
+    to allocate); the connection itself has a 10 s timeout; anything Dask raises while
+    connecting becomes one :class:`~heyrobot.errors.ConfigError`.
+
     Raises:
         MissingExtraError: If dask.distributed is not installed.
-        ConfigError: If the scheduler cannot be reached.
+        ConfigError: If the scheduler cannot be reached, or does not speak Dask's protocol.
     """
     try:
+        import dask
         from distributed import Client
     except ImportError as exc:
         raise MissingExtraError(
             'running on a Dask cluster needs dask.distributed: pip install "heyrobot[cluster]"'
         ) from exc
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme == "tcp":
+        _probe_dask_handshake(address, rest)
     try:
         connect: Any = Client  # untyped in some versions of distributed
-        return connect(address, timeout=30)
+        timeouts = {"distributed.comm.timeouts.connect": f"{_DASK_CONNECT_TIMEOUT_S:g}s"}
+        with dask.config.set(timeouts):
+            return connect(address, timeout=3 * _DASK_CONNECT_TIMEOUT_S)
     except (OSError, TimeoutError) as exc:
         raise ConfigError(f"cannot reach the Dask scheduler at {address!r}: {exc}") from exc
     except (ValueError, TypeError) as exc:  # an address Dask cannot parse
         raise ConfigError(f"not a Dask scheduler address: {address!r} ({exc})") from exc
+    except Exception as exc:  # whatever a broken peer makes Dask raise (MemoryError, ...)
+        raise ConfigError(
+            f"the Dask scheduler at {address!r} could not be used ({type(exc).__name__}: "
+            f"{' '.join(str(exc).split())[:200]}); is this a Dask scheduler you trust?"
+        ) from exc
+
+
+def _probe_dask_handshake(address: str, host_port: str) -> None:
+    """Read the scheduler's first message header over a plain socket, bounded (see above)."""
+    import socket
+    import struct
+
+    host, _, port = host_port.rpartition(":")
+    host = host.strip("[]")
+    where = "is this the scheduler's address (port 8786 by default)?"
+    try:
+        sock = socket.create_connection((host, int(port)), timeout=_DASK_CONNECT_TIMEOUT_S)
+    except (OSError, ValueError) as exc:  # refused, unreachable, timed out, a bad port
+        raise ConfigError(f"cannot reach the Dask scheduler at {address!r}: {exc}") from exc
+    header = b""
+    with sock:
+        try:
+            while len(header) < 8:
+                chunk = sock.recv(8 - len(header))
+                if not chunk:
+                    raise ConfigError(
+                        f"{address!r} closed the connection without a Dask handshake; {where}"
+                    )
+                header += chunk
+        except TimeoutError:
+            raise ConfigError(
+                f"{address!r} sent no Dask handshake within {_DASK_CONNECT_TIMEOUT_S:g} s; {where}"
+            ) from None
+        except OSError as exc:
+            raise ConfigError(f"the connection to {address!r} failed: {exc}; {where}") from exc
+    (size,) = struct.unpack("Q", header)  # Dask's frame header: a native 64-bit length
+    if size > _MAX_DASK_HANDSHAKE_BYTES:
+        raise ConfigError(
+            f"{address!r} is not a Dask scheduler: its first message announces {size} bytes "
+            f"(a Dask handshake has a few hundred; at most {_MAX_DASK_HANDSHAKE_BYTES} are "
+            "accepted); check the address, and connect only to a scheduler you trust"
+        )
