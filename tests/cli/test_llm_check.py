@@ -230,3 +230,28 @@ def test_a_key_that_cannot_be_verified_is_said_plainly(
         args = build_parser().parse_args(["demo", "--llm", f"openai:m@{url}", "--llm-timeout", "1"])
         open_llm(args).close()  # the check ends within its budget and lets the run go on
     assert "could not verify the API key" in caplog.text
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["reproduce", "assistants", "--trials", "1"],
+        ["reproduce", "navigation", "--runs", "1", "--only", "a"],
+        ["reproduce", "tasks", "--runs", "1", "--only", "human"],
+        ["bench", "assistants", "--repeats", "1"],
+    ],
+)
+def test_commands_that_build_their_clients_later_check_the_key_first(
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    tmp_path: Any,
+    command: list[str],
+) -> None:
+    monkeypatch.setenv("OPENAI_API_KEY", WRONG)
+    policy = Policy(models="db400", chat="db400")
+    out = ["--out", str(tmp_path / "out")] if command[0] == "reproduce" else []
+    with key_server(policy) as url:
+        assert main([*command, "--llm", f"openai:m@{url}", *out]) == 1
+    line = _one_error_line(capsys.readouterr().err)
+    assert "not usable" in line and f"GET {url}/models answered HTTP 400" in line, line
+    assert all(method == "GET" for method, _, _ in policy.seen)  # no query was sent

@@ -227,6 +227,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark from parsed arguments, write the report to stdout; exit code 0."""
+    from heyrobot.cli._llm import check_llm
+
+    check_llm(args.llm)  # a wrong key or address shows before the first query
     results = run_benchmark(llm=args.llm, repeats=args.repeats, delay_s=args.delay)
     shown = mask_spec(args.llm)  # the credentials of a base URL never show
     sys.stdout.write(format_report(results, llm=shown, delay_s=args.delay))

@@ -19,6 +19,7 @@ __all__ = [
     "LLM_ENV",
     "WarnOnce",
     "add_llm_options",
+    "check_llm",
     "open_llm",
     "shown_spec",
     "waiting_notice",
@@ -71,20 +72,48 @@ def open_llm(args: argparse.Namespace, *, check: bool = True) -> Any:
     spec = args.llm.strip()
     if spec == "stub":
         return from_spec(spec)
-    client = from_spec(spec, timeout=float(args.llm_timeout))
-    probe: Callable[..., Any] | None = getattr(client, "check", None)
-    if check and callable(probe):
-        try:
-            probe(timeout=min(CHECK_TIMEOUT_S, float(args.llm_timeout)))
-        except HeyRobotError as exc:
-            close = getattr(client, "close", None)
-            if callable(close):
-                close()
-            # The same error, its message prefixed: an error class may need more than a
-            # message to be built again (LLMHTTPError's status_code).
-            exc.args = (f"the language model {shown_spec(spec)!r} is not usable: {exc}",)
-            raise exc from None
+    timeout = float(args.llm_timeout)
+    client = from_spec(spec, timeout=timeout)
+    if check:
+        _check(client, spec, min(CHECK_TIMEOUT_S, timeout))
     return client
+
+
+def check_llm(spec: str) -> None:
+    """Check the model a spec names (as :func:`open_llm` does) and close it again.
+
+    For commands that build their own clients later, in worker processes (``reproduce``,
+    ``bench assistants``): a wrong key or address shows before the run, not in every job.
+
+    Raises:
+        HeyRobotError: One line saying what is wrong.
+    """
+    from heyrobot.llm import from_spec
+
+    if spec.strip() == "stub":
+        return
+    client = from_spec(spec.strip())
+    _check(client, spec.strip(), CHECK_TIMEOUT_S)
+    close = getattr(client, "close", None)
+    if callable(close):
+        close()
+
+
+def _check(client: Any, spec: str, timeout: float) -> None:
+    """Run the client's start-up check, if it has one; on failure close it and re-raise."""
+    probe: Callable[..., Any] | None = getattr(client, "check", None)
+    if not callable(probe):
+        return
+    try:
+        probe(timeout=timeout)
+    except HeyRobotError as exc:
+        close = getattr(client, "close", None)
+        if callable(close):
+            close()
+        # The same error, its message prefixed: an error class may need more than a
+        # message to be built again (LLMHTTPError's status_code).
+        exc.args = (f"the language model {shown_spec(spec)!r} is not usable: {exc}",)
+        raise exc from None
 
 
 def shown_spec(spec: str) -> str:

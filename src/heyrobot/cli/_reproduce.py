@@ -22,7 +22,7 @@ from heyrobot.cli._args import (
     usage_errors,
     workers,
 )
-from heyrobot.cli._llm import default_llm
+from heyrobot.cli._llm import check_llm, default_llm
 
 DEFAULT_OUT = Path("heyrobot-results")
 MAX_TRIALS = 1000
@@ -288,6 +288,7 @@ def run_navigation(args: argparse.Namespace) -> int:
         )
         total = len(navigation_jobs(setup))
         check_output_dir(Path(args.out), NAVIGATION_FILES)
+    check_llm(args.llm)  # a wrong key or address shows now, not in every episode
     figures = _figures_available()
     with open_executor(workers=args.workers, scheduler=args.scheduler) as executor:
         with Progress(total, label="navigation runs", stream=sys.stderr) as progress:
@@ -336,6 +337,7 @@ def run_tasks(args: argparse.Namespace) -> int:
         )
         total = len(task_jobs(setup))
         check_output_dir(Path(args.out), TASKS_FILES)
+    check_llm(args.llm)
     require_matplotlib()  # the figure is drawn at the end: fail now if it cannot be
     with open_executor(workers=args.workers, scheduler=args.scheduler) as executor:
         with Progress(total, label="task runs", stream=sys.stderr) as progress:
@@ -359,6 +361,7 @@ def run_assistants(args: argparse.Namespace) -> int:
         else:
             folder = DEFAULT_OUT
         check_output_dir(folder, (ASSISTANTS_FIGURE,))
+    check_llm(args.llm)
     figures = _figures_available()
     with Progress(
         len(cases) * args.trials, label="assistant trials", stream=sys.stderr
