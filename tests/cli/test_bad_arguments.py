@@ -483,11 +483,31 @@ def test_process_replay_refuses_a_file_that_is_not_regular(
 
 
 def test_replay_from_the_library_refuses_a_fifo_too(fifo: Path, tmp_path: Path) -> None:
+    import threading
+
     from heyrobot.errors import ConfigError
     from heyrobot.viz import replay
 
-    with pytest.raises(ConfigError, match="not a regular file"):
-        replay(fifo, gif=tmp_path / "out.gif")
+    outcome: list[BaseException | None] = []
+
+    def load() -> None:
+        try:
+            replay(fifo, gif=tmp_path / "out.gif")
+        except BaseException as exc:
+            outcome.append(exc)
+        else:
+            outcome.append(None)
+
+    worker = threading.Thread(target=load, daemon=True)
+    worker.start()
+    worker.join(10.0)
+    if worker.is_alive():
+        # Blocked opening the FIFO: give it a writer that closes at once, so it ends.
+        os.close(os.open(fifo, os.O_WRONLY))
+        worker.join(10.0)
+        pytest.fail("heyrobot.viz.replay(FIFO) was still waiting after 10 s")
+    assert isinstance(outcome[0], ConfigError), outcome
+    assert "not a regular file" in str(outcome[0])
 
 
 def test_process_an_output_fifo_nobody_reads_is_refused_before_the_run(
