@@ -20,7 +20,8 @@ from pydantic import BaseModel
 
 from heyrobot.cli import main
 from heyrobot.errors import ConfigError, LLMConnectionError
-from heyrobot.llm import Message, OpenAIClient, from_spec
+from heyrobot.llm import Message, OpenAIClient
+from heyrobot.llm_spec import from_spec
 
 PASSWORD = "pw-4b7e0c9d1a2f3856"
 QUERY_KEY = "qk-9f2e6d1c0b7a4385"

@@ -67,7 +67,7 @@ def open_llm(args: argparse.Namespace, *, check: bool = True) -> Any:
         HeyRobotError: One line saying what is wrong (missing key, refused connection,
             refused key, a model the server does not serve).
     """
-    from heyrobot.llm import from_spec
+    from heyrobot.llm_spec import from_spec
 
     spec = args.llm.strip()
     if spec == "stub":
@@ -88,7 +88,7 @@ def check_llm(spec: str) -> None:
     Raises:
         HeyRobotError: One line saying what is wrong.
     """
-    from heyrobot.llm import from_spec
+    from heyrobot.llm_spec import from_spec
 
     if spec.strip() == "stub":
         return
@@ -118,7 +118,7 @@ def _check(client: Any, spec: str, timeout: float) -> None:
 
 def shown_spec(spec: str) -> str:
     """``spec`` as it may be shown: the credentials of its base URL masked."""
-    from heyrobot.llm import mask_spec
+    from heyrobot.llm_spec import mask_spec
 
     return mask_spec(spec)
 

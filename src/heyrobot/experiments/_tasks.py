@@ -34,7 +34,7 @@ from heyrobot.experiments._fanout import (
     run_episode,
 )
 from heyrobot.experiments._setup import ExperimentSetup
-from heyrobot.llm import mask_spec
+from heyrobot.llm_spec import mask_spec
 
 __all__ = [
     "TASKS",
@@ -290,8 +290,7 @@ class TasksResult:
     def markdown(self) -> str:
         """Summary and per-run table."""
         seeds = self.setup.seeds
-        mpc = self.setup.mpc
-        planner = "the default MPC" if mpc is None else f"{mpc.planner} (N={mpc.horizon})"
+        planner = self.setup.planner_line
         return (
             "# Tasks: follow the reference path vs follow the closest human\n\n"
             f"{self.setup.scenario} (variants {', '.join(self.setup.variants)}), llm "
@@ -307,11 +306,7 @@ class TasksResult:
         """Setup, per-run end figures and rows as JSON."""
         payload = {
             "experiment": "tasks",
-            "setup": {
-                **asdict(self.setup),
-                "llm": mask_spec(self.setup.llm),
-                "options": dict(self.setup.options),
-            },
+            "setup": self.setup.to_dict(),
             "wall_s": round(self.wall_s, 2),
             "runs": [_finite(asdict(r)) for r in self.runs()],
             "rows": [r.row() for r in self.results],

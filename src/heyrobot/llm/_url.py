@@ -36,9 +36,11 @@ def _mask_query(query: str) -> str:
 
 
 def mask_url(text: str) -> str:
-    """``text`` with a URL's user info, query values and fragment masked (never raises).
+    """``text`` with a URL's user info, query values and fragment masked, for messages.
 
-    Works on the raw text, without a URL parser, so a malformed URL is masked too.
+    ``https://user:pass@host/v1?api_key=k`` becomes ``https://***@host/v1?api_key=***``.
+    Works on the raw text, without a URL parser, so a malformed URL is masked too; never
+    raises. Text without ``://`` is returned as it is.
     """
     scheme, sep, rest = text.partition("://")
     if not sep:
@@ -56,15 +58,6 @@ def mask_url(text: str) -> str:
     if hash_sign:
         shown += f"#{_MASK}"
     return shown
-
-
-def mask_spec(spec: str) -> str:
-    """A backend spec string with the credentials of its base URL masked (never raises)."""
-    for scheme in ("@http://", "@https://"):
-        index = spec.find(scheme)
-        if index >= 0:
-            return spec[: index + 1] + mask_url(spec[index + 1 :])
-    return spec
 
 
 def _secrets_of(userinfo: str, query: str) -> tuple[str, ...]:

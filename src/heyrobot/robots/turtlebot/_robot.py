@@ -8,7 +8,6 @@ import math
 import os
 import time
 from collections.abc import Iterator, Sequence
-from types import TracebackType
 from typing import Any, Literal
 
 import numpy as np
@@ -26,9 +25,9 @@ from heyrobot.robots._types import (
     Command,
     HumanState,
     Observation,
+    Robot,
     RobotMetadata,
     RobotState,
-    TaskContext,
 )
 from heyrobot.robots.tracking import (
     HumanSource,
@@ -80,7 +79,7 @@ _RESET_ALLOWANCE_S = 2.0
 is sent a stop, with the short call timeout, before the reset is asked for)."""
 
 
-class TurtlebotRobot:
+class TurtlebotRobot(Robot):
     """A Turtlebot 2 driven over its Kobuki base's serial port (``RobotInterface``).
 
     The serial driver runs in a child process of its own (see docs/turtlebot.md, "The
@@ -131,7 +130,6 @@ class TurtlebotRobot:
             longest wait for the driver process's answer to a request, after which the
             driver is ended and the base stopped from this process.
         feedback_timeout_s: Declare the link lost after this long without feedback [s].
-        task: Reference path and/or goal reported in every observation.
         initial_pose: ``(x, y, theta)`` where odometry starts on :meth:`reset`, in the
             tracker's world frame.
         send_rate_hz: Rate at which the current command is resent [Hz].
@@ -157,7 +155,6 @@ class TurtlebotRobot:
         dt: float = 0.1,
         command_timeout_s: float = 0.6,
         feedback_timeout_s: float = 0.2,
-        task: TaskContext | None = None,
         initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
         send_rate_hz: float = 50.0,
         connect_timeout_s: float = 2.0,
@@ -190,7 +187,6 @@ class TurtlebotRobot:
         # DriverProcess.call), so a frozen driver leaves the base driving no longer than its
         # own command timeout would.
         self._call_timeout = float(command_timeout_s)
-        self._task = task if task is not None else TaskContext()
         walls = np.zeros((0, 2, 2)) if obstacles is None else np.asarray(obstacles, dtype=float)
         if walls.size == 0:
             walls = walls.reshape((0, 2, 2))
@@ -201,7 +197,6 @@ class TurtlebotRobot:
         self._humans: HumanSource = humans if humans is not None else StaticHumanSource()
         self._localization = localization
         self._port = port
-        self._closed = False
         self._status: dict[str, Any] = {}
         self._t0 = time.monotonic()
         self._last_obs = self._t0
@@ -256,10 +251,8 @@ class TurtlebotRobot:
 
     @property
     def metadata(self) -> RobotMetadata:
-        """Wall clock, self-paced, the configured limits, no camera, no task end."""
-        return RobotMetadata(
-            clock="wall", self_paced=True, limits=self._limits, camera=False, reports_done=False
-        )
+        """Wall clock, self-paced, the configured limits, no camera, no task of its own."""
+        return RobotMetadata(clock="wall", self_paced=True, limits=self._limits, camera=False)
 
     @property
     def checksum_errors(self) -> int:
@@ -356,9 +349,9 @@ class TurtlebotRobot:
         Raises:
             RobotError: If releasing something failed (the base was still sent a stop).
         """
-        if self._closed:
-            return
-        self._closed = True
+        super().close()
+
+    def _release(self) -> None:
         errors: list[Exception] = []
         try:
             self._driver.close()
@@ -371,17 +364,6 @@ class TurtlebotRobot:
             if isinstance(first, HeyRobotError):
                 raise first
             raise RobotError(f"closing the TurtlebotRobot failed: {first!r}") from first
-
-    def __enter__(self) -> TurtlebotRobot:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     # --- internals ---------------------------------------------------------------------------
     def _call(self, op: str, *, timeout: float | None = None, **args: Any) -> dict[str, Any]:
@@ -444,7 +426,6 @@ class TurtlebotRobot:
             robot=RobotState(x=x, y=y, theta=theta, v=v, omega=omega),
             humans=humans,
             obstacles=self._obstacles,
-            task=self._task,
             stopped=stopped,
             faults=tuple(dict.fromkeys(faults)),  # one line per fault, in order
         )
@@ -530,7 +511,6 @@ def emulated_turtlebot(
     *,
     humans: HumanSource | Sequence[HumanState] | None = None,
     emulator: KobukiEmulator | None = None,
-    task: TaskContext | None = None,
     initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
     dt: float = 0.1,
     limits: UnicycleLimits = KOBUKI_LIMITS,
@@ -549,7 +529,6 @@ def emulated_turtlebot(
             ``None`` for nobody.
         emulator: An emulator to use (not yet started), e.g. to inject faults; by default
             one starting at ``initial_pose``.
-        task: Reference path and/or goal for the observations.
         initial_pose: Start pose ``(x, y, theta)`` of the emulated base and of odometry.
         dt: Control period [s].
         limits: Speed, acceleration and turn-rate limits.
@@ -573,7 +552,6 @@ def emulated_turtlebot(
             dt=dt,
             command_timeout_s=command_timeout_s,
             feedback_timeout_s=feedback_timeout_s,
-            task=task,
             initial_pose=initial_pose,
             obstacles=obstacles,
         )

@@ -1,14 +1,20 @@
-"""Backend spec strings: one line of configuration that names a language-model client."""
+"""A language model named by a spec string: one line of configuration (``--llm``,
+``HEYROBOT_LLM``, an experiment's job) that names a client.
+
+It sits above both the transport layer (:mod:`heyrobot.llm`) and the assistants, whose
+offline model (:mod:`heyrobot.assistants.offline`) is the ``"stub"`` backend. To add a
+backend, write its client (an :class:`~heyrobot.llm.LLMClient`) and give its scheme a branch
+in :func:`from_spec` (see ``docs/extending.md``).
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
 from heyrobot.errors import ConfigError
-from heyrobot.llm._types import LLMClient
-from heyrobot.llm._url import base_url_problem, mask_spec, mask_url
+from heyrobot.llm import LLMClient, mask_url
 
-__all__ = ["SPEC_FORMS", "from_spec"]
+__all__ = ["SPEC_FORMS", "from_spec", "mask_spec"]
 
 SPEC_FORMS = ("stub", "openai:MODEL", "openai:MODEL@BASE_URL")
 """The accepted forms of a backend spec string."""
@@ -28,12 +34,26 @@ def _bad(spec: object, why: str) -> ConfigError:
     )
 
 
+def mask_spec(spec: str) -> str:
+    """``spec`` as it may be shown: the credentials of its base URL masked (never raises).
+
+    A base URL's user info and query values (``openai:m@https://user:pass@host/v1?key=...``)
+    become ``***`` (``openai:m@https://***@host/v1?key=***``), as in every message of the
+    client (see :func:`heyrobot.llm.mask_url`). Use it wherever a spec is printed or saved.
+    """
+    for scheme in ("@http://", "@https://"):
+        index = spec.find(scheme)
+        if index >= 0:
+            return spec[: index + 1] + mask_url(spec[index + 1 :])
+    return spec
+
+
 def from_spec(spec: str, **options: Any) -> LLMClient:
     """Build a language-model client from a backend spec string.
 
     Forms:
 
-    * ``"stub"``: the offline, deterministic :class:`~heyrobot.llm.stub.StubClient`.
+    * ``"stub"``: the offline, deterministic :class:`~heyrobot.assistants.offline.StubClient`.
     * ``"openai:MODEL"``: :class:`~heyrobot.llm.OpenAIClient` for ``MODEL``; the base URL comes
       from ``OPENAI_BASE_URL`` or defaults to OpenAI's public endpoint.
     * ``"openai:MODEL@BASE_URL"``: the same against any OpenAI-compatible server, e.g.
@@ -42,7 +62,7 @@ def from_spec(spec: str, **options: Any) -> LLMClient:
 
     The API key always comes from ``OPENAI_API_KEY``; it is never part of a spec. Whatever
     credentials a base URL carries (``user:pass@``, a ``?key=`` query) are masked in every
-    message and repr.
+    message and repr (:func:`mask_spec`).
 
     Args:
         spec: The spec string (surrounding whitespace is ignored).
@@ -66,7 +86,7 @@ def from_spec(spec: str, **options: Any) -> LLMClient:
             raise ConfigError(
                 f"the 'stub' backend takes no options, got {', '.join(sorted(options))}"
             )
-        from heyrobot.llm._default import offline_client
+        from heyrobot.assistants import offline_client
 
         return offline_client()
     backend, sep, rest = text.partition(":")
@@ -84,12 +104,10 @@ def from_spec(spec: str, **options: Any) -> LLMClient:
     model = model.strip()
     if not model or any(ch.isspace() for ch in model):
         raise _bad(spec, "the model name is empty or contains whitespace")
-    if base_url is not None:
-        problem = base_url_problem(base_url)
-        if problem is not None:
-            raise _bad(spec, f"the base URL {mask_url(base_url)!r} {problem}")
+    if base_url is not None and (len(base_url.split("://", 1)[1]) == 0 or " " in base_url):
+        raise _bad(spec, f"the base URL {mask_url(base_url)!r} is not a URL")
     if "base_url" in options or "model" in options:
         raise ConfigError("put the model and base URL into the spec, not into the options")
-    from heyrobot.llm.openai import OpenAIClient
+    from heyrobot.llm import OpenAIClient
 
     return OpenAIClient(model, base_url=base_url, **options)

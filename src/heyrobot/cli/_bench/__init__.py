@@ -1,16 +1,20 @@
-"""``heyrobot bench ...``: benchmarks that print numbers (and optionally write JSON)."""
+"""``heyrobot bench ...``: benchmarks that print numbers (and optionally write JSON).
+
+Each module here is one benchmark with ``add_arguments`` and ``run``; :func:`register` adds
+them to the command line. They are commands, not library API.
+"""
 
 from __future__ import annotations
 
 import argparse
 from typing import Any
 
-from heyrobot.cli._args import float_in, usage_errors
+from heyrobot.cli._args import float_in, planner_factory, usage_errors
 
 
 def register(commands: Any) -> None:
     """Add the ``bench`` subcommand and its benchmarks."""
-    from heyrobot.bench import assistants, loop, mpc, safety, sim, tmpc
+    from heyrobot.cli._bench import assistants, loop, mpc, safety, sim, tmpc
 
     parser: argparse.ArgumentParser = commands.add_parser(
         "bench", help="run a benchmark on this machine and print the figures"
@@ -45,6 +49,8 @@ def register(commands: Any) -> None:
 def _run_viz_bench(args: argparse.Namespace) -> int:
     with usage_errors(args):  # a missing extra is one line and status 2
         from heyrobot.viz import bench_recorder
-    result = bench_recorder(max_time=args.max_time, planner=args.planner, clock=args.clock)
+    result = bench_recorder(
+        max_time=args.max_time, planner=planner_factory(args.planner), clock=args.clock
+    )
     print(result.format())
     return 0
