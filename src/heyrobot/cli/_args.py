@@ -325,7 +325,7 @@ def _writable_target(path: Path) -> str | None:
     """
     try:
         info = path.stat()
-    except FileNotFoundError:
+    except OSError:  # missing, or a folder in the way: the checks after this one say so
         return None
     if stat.S_ISSOCK(info.st_mode):
         return "is a socket, not a file"
