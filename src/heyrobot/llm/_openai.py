@@ -391,13 +391,7 @@ class OpenAIClient:
             ConfigError: The server lists its models and ``model`` is not among them.
         """
         _positive("timeout", timeout)
-        if self._closed.is_set():
-            raise LLMConnectionError("the client is closed; create a new OpenAIClient")
-        if self._needs_key and not self._secret:
-            raise LLMAuthError(
-                "no API key for OpenAI's endpoint: set OPENAI_API_KEY or pass api_key=, "
-                "or point base_url at a local server"
-            )
+        self._check_usable()
         deadline = time.monotonic() + float(timeout)
         try:
             names = self._check_models(deadline, float(timeout))
@@ -412,6 +406,16 @@ class OpenAIClient:
         except Exception as exc:  # only HeyRobotError leaves, and never the key
             raise self._safe_error(exc) from None
         return names or ()
+
+    def _check_usable(self) -> None:
+        """Fail at once, without a request, for a closed client or a missing OpenAI key."""
+        if self._closed.is_set():
+            raise LLMConnectionError("the client is closed; create a new OpenAIClient")
+        if self._needs_key and not self._secret:
+            raise LLMAuthError(
+                "no API key for OpenAI's endpoint: set OPENAI_API_KEY or pass api_key=, "
+                "or point base_url at a local server"
+            )
 
     def _check_models(self, deadline: float, total: float) -> tuple[str, ...] | None:
         """The names ``GET /models`` lists, or ``None`` if the server has no model list."""
@@ -508,13 +512,7 @@ class OpenAIClient:
         started: float,
         stats: dict[str, Any],
     ) -> T:
-        if self._closed.is_set():
-            raise LLMConnectionError("the client is closed; create a new OpenAIClient")
-        if self._needs_key and not self._secret:
-            raise LLMAuthError(
-                "no API key for OpenAI's endpoint: set OPENAI_API_KEY or pass api_key=, "
-                "or point base_url at a local server"
-            )
+        self._check_usable()
         deadline = started + self._timeout
         mode = self.response_format
         payload = self._payload(messages, response_model, mode)
