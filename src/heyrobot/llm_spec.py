@@ -12,9 +12,9 @@ from __future__ import annotations
 from typing import Any
 
 from heyrobot.errors import ConfigError
-from heyrobot.llm import LLMClient
+from heyrobot.llm import LLMClient, mask_url
 
-__all__ = ["SPEC_FORMS", "from_spec"]
+__all__ = ["SPEC_FORMS", "from_spec", "mask_spec"]
 
 SPEC_FORMS = ("stub", "openai:MODEL", "openai:MODEL@BASE_URL")
 """The accepted forms of a backend spec string."""
@@ -25,13 +25,27 @@ _MAX_SPEC = 2000
 
 def _bad(spec: object, why: str) -> ConfigError:
     forms = ", ".join(repr(form) for form in SPEC_FORMS)
-    shown = repr(spec)
+    shown = repr(mask_spec(spec) if isinstance(spec, str) else spec)
     if len(shown) > 100:
         shown = shown[:100] + "..."
     return ConfigError(
         f"invalid LLM backend spec {shown}: {why}; use one of {forms}, "
         "e.g. 'openai:gpt-4o-mini' or 'openai:llama3.1@http://localhost:11434/v1'"
     )
+
+
+def mask_spec(spec: str) -> str:
+    """``spec`` as it may be shown: the credentials of its base URL masked (never raises).
+
+    A base URL's user info and query values (``openai:m@https://user:pass@host/v1?key=...``)
+    become ``***`` (``openai:m@https://***@host/v1?key=***``), as in every message of the
+    client (see :func:`heyrobot.llm.mask_url`). Use it wherever a spec is printed or saved.
+    """
+    for scheme in ("@http://", "@https://"):
+        index = spec.find(scheme)
+        if index >= 0:
+            return spec[: index + 1] + mask_url(spec[index + 1 :])
+    return spec
 
 
 def from_spec(spec: str, **options: Any) -> LLMClient:
@@ -46,7 +60,9 @@ def from_spec(spec: str, **options: Any) -> LLMClient:
       ``"openai:llama3.1:8b@http://localhost:11434/v1"`` (Ollama). The model name may contain
       ``:``; the base URL starts at the ``@`` followed by ``http://`` or ``https://``.
 
-    The API key always comes from ``OPENAI_API_KEY``; it is never part of a spec.
+    The API key always comes from ``OPENAI_API_KEY``; it is never part of a spec. Whatever
+    credentials a base URL carries (``user:pass@``, a ``?key=`` query) are masked in every
+    message and repr (:func:`mask_spec`).
 
     Args:
         spec: The spec string (surrounding whitespace is ignored).
@@ -89,7 +105,7 @@ def from_spec(spec: str, **options: Any) -> LLMClient:
     if not model or any(ch.isspace() for ch in model):
         raise _bad(spec, "the model name is empty or contains whitespace")
     if base_url is not None and (len(base_url.split("://", 1)[1]) == 0 or " " in base_url):
-        raise _bad(spec, f"the base URL {base_url!r} is not a URL")
+        raise _bad(spec, f"the base URL {mask_url(base_url)!r} is not a URL")
     if "base_url" in options or "model" in options:
         raise ConfigError("put the model and base URL into the spec, not into the options")
     from heyrobot.llm import OpenAIClient

@@ -38,7 +38,7 @@ from heyrobot.assistants import Pipeline, Route
 from heyrobot.costs import Behavior, reference_spec
 from heyrobot.errors import ConfigError
 from heyrobot.llm import CallStats, LLMClient, Message
-from heyrobot.llm_spec import from_spec
+from heyrobot.llm_spec import from_spec, mask_spec
 
 __all__ = [
     "QUERIES",
@@ -402,6 +402,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark from parsed arguments, write the report to stdout (progress to
     stderr); exit code 0."""
+    from heyrobot.cli._llm import check_llm
+
+    check_llm(args.llm)  # a wrong key or address shows before the first query
+    shown = mask_spec(args.llm)  # the credentials of a base URL never show
     sys.stderr.write(
         f"bench assistants: {sum(map(len, QUERIES.values()))} queries x {args.repeats} in "
         "two modes\n"
@@ -410,10 +414,10 @@ def run(args: argparse.Namespace) -> int:
         llm=args.llm, repeats=args.repeats, delay_s=args.delay, progress=sys.stderr.write
     )
     coverage = speculation_coverage()
-    sys.stdout.write(format_report(results, llm=args.llm, delay_s=args.delay, coverage=coverage))
+    sys.stdout.write(format_report(results, llm=shown, delay_s=args.delay, coverage=coverage))
     if args.json is not None:
         payload = {
-            "llm": args.llm,
+            "llm": shown,
             "delay_s": args.delay,
             "routes": [asdict(r) for r in results],
             "coverage": asdict(coverage),
