@@ -161,6 +161,21 @@ def test_an_empty_task_holds_position_and_a_new_kind_sets_its_behaviour() -> Non
         assert nav.behavior.spec.terms[0].template == "contour"
 
 
+def test_a_new_kind_of_task_keeps_what_the_user_asked() -> None:
+    # "Drive slowly" before the first goal still holds once the goal arrives.
+    robot = scenarios.make("goal", seed=0, humans=0)
+    config = NavigatorConfig(latency=FixedLatency(seconds=0.0))
+    with Navigator(robot, task=Task(), config=config) as nav:
+        nav.ask("Drive slowly.").result(timeout=30)
+        nav.step()
+        slow = nav.behavior.params["v_ref"]
+        assert slow < 2.0
+        nav.set_task(Task(path=np.array([[1.0, 1.0], [6.0, 1.0]])))
+        nav.run(max_time=0.5)
+        assert nav.task.kind == "path" and nav.behavior.spec.terms[0].template == "contour"
+        assert nav.behavior.params["v_ref"] == slow
+
+
 def test_a_task_check_of_our_own_ends_the_run() -> None:
     robot = scenarios.make("goal", seed=0, humans=0)
     goal = robot.scene.task.goal
@@ -222,3 +237,13 @@ def test_a_backend_on_the_base_class_passes_the_contract_and_drives() -> None:
         assert nav.task.goal == (2.0, 0.0)  # the world's own task, as it declares it
         episode = nav.run()
         assert episode.success is True and nav.observation.robot.x > 1.6
+
+
+def test_a_long_running_navigator_keeps_a_bounded_window_of_ticks() -> None:
+    config = NavigatorConfig(latency=FixedLatency(seconds=0.0), keep_ticks=5)
+    with Navigator(scenarios.make("corridor", seed=0, humans=0), config=config) as nav:
+        nav.run(max_time=2.0)
+        ticks = nav.episode().ticks
+        assert [t.index for t in ticks] == [15, 16, 17, 18, 19]  # the last five of twenty
+    with pytest.raises(ConfigError, match="keep_ticks"):
+        NavigatorConfig(keep_ticks=0)

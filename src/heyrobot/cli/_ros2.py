@@ -27,6 +27,10 @@ MAX_RUN_S = 7 * 24 * 3600.0
 """Longest ``--max-time`` [s]."""
 
 
+_KEEP_TICKS = 6000
+"""Ticks a ``heyrobot ros2`` node keeps in memory (10 minutes at 10 Hz)."""
+
+
 def register(commands: Any) -> None:
     """Add the ``ros2`` subcommand."""
     parser: argparse.ArgumentParser = commands.add_parser(
@@ -167,7 +171,8 @@ def run_ros2(args: argparse.Namespace) -> int:
                 robot,
                 llm=llm,
                 mpc=mpc,
-                config=NavigatorConfig(clock="wall"),
+                # A node runs for hours: the episode keeps the last 10 minutes of ticks.
+                config=NavigatorConfig(clock="wall", keep_ticks=_KEEP_TICKS),
                 recorder=node,
                 planner=planner_factory(args.planner),
                 behavior=Behavior.default(settings.behavior, limits=limits),

@@ -15,7 +15,7 @@
 from heyrobot.control._active import ActiveBehavior, close_quietly
 from heyrobot.control._blend import Blend
 from heyrobot.control._faults import brake_plan, observation_faults
-from heyrobot.control._setup import WORKSPACE_MARGIN_M, initial_behavior, scene_limits
+from heyrobot.control._setup import WORKSPACE_MARGIN_M, carry_over, initial_behavior, scene_limits
 from heyrobot.control._tick import DistanceKeeper, TickPlan, TickPlanner
 
 __all__ = [
@@ -26,6 +26,7 @@ __all__ = [
     "TickPlan",
     "TickPlanner",
     "brake_plan",
+    "carry_over",
     "close_quietly",
     "initial_behavior",
     "observation_faults",

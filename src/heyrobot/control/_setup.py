@@ -13,6 +13,7 @@ from heyrobot.task import Task
 
 __all__ = [
     "WORKSPACE_MARGIN_M",
+    "carry_over",
     "initial_behavior",
     "scene_limits",
     "scene_points",
@@ -32,6 +33,21 @@ def initial_behavior(task: Task, limits: CostLimits) -> Behavior:
     if kind == "path":
         return Behavior.default("path", limits=limits)
     return Behavior.default("goal", limits=limits)
+
+
+def carry_over(new: Behavior, old: Behavior) -> Behavior:
+    """``new`` with what the user asked of ``old`` that still applies: the rating of every
+    term of ``new`` whose template ``old`` has too (the speed and smoothness terms, say),
+    and the value of every parameter both declare (``v_ref``: "drive slowly" still holds
+    when a goal replaces the path)."""
+    rated = {term.template: old.ratings[term.name] for term in old.spec.terms if term.template}
+    ratings = {
+        term.name: rated[term.template]
+        for term in new.spec.terms
+        if term.template is not None and term.template in rated
+    }
+    params = {name: value for name, value in old.params.items() if name in new.params}
+    return new.with_ratings(ratings).with_params(params)
 
 
 def scene_points(

@@ -106,6 +106,11 @@ class NavigatorConfig:
     up, and restore it when there is room (docs/safety.md); ``False`` keeps the request as
     asked (the robot may then stall, as the paper's did). Either way
     :attr:`Navigator.unmet` reports a request that is not met."""
+    keep_ticks: int | None = None
+    """How many of the latest ticks :meth:`Navigator.episode` keeps; ``None`` keeps every
+    tick since the last reset. A node that runs for hours (``heyrobot ros2``) keeps a
+    window, so its memory stays bounded (a tick is a few kilobytes: 10 Hz for an hour is
+    tens of megabytes)."""
 
     def __post_init__(self) -> None:
         if self.clock not in ("auto", "simulated", "wall"):
@@ -123,3 +128,7 @@ class NavigatorConfig:
             raise ConfigError(f"max_retries must be an integer, got {self.max_retries!r}")
         if self.max_retries < 0:
             raise ConfigError(f"max_retries must be >= 0, got {self.max_retries}")
+        if self.keep_ticks is not None and (not is_int(self.keep_ticks) or self.keep_ticks < 1):
+            raise ConfigError(
+                f"keep_ticks must be a positive integer or None, got {self.keep_ticks!r}"
+            )

@@ -7,6 +7,7 @@ import logging
 import math
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
 from types import TracebackType
@@ -19,6 +20,7 @@ from heyrobot._validate import is_int, is_number
 from heyrobot.control import (
     ActiveBehavior,
     TickPlanner,
+    carry_over,
     close_quietly,
     initial_behavior,
     observation_faults,
@@ -199,7 +201,8 @@ class Navigator:
         self._tick = TickPlanner(
             mpc, self._predictor, float(robot.dt), relax_distance=self._config.relax_distance
         )
-        self._ticks: list[TickRecord] = []
+        self._ticks: deque[TickRecord] = deque(maxlen=self._config.keep_ticks)
+        self._tick_count = 0
         self._next_wall: float | None = None
         self._pipeline = Pipeline(
             self._llm,
@@ -450,8 +453,10 @@ class Navigator:
         The task takes effect at the next tick. When what it asks for changes kind (say from
         holding position to a goal, or from a path to following a person), the task's
         starting behaviour is set too, through the query path (:meth:`set_behavior`,
-        recorded in :attr:`history` as ``"set by hand: task: <kind>"``); a new goal or path
-        of the same kind keeps the behaviour in effect (its speed, its distances). Costs
+        recorded in :attr:`history` as ``"set by hand: task: <kind>"``), keeping what the
+        user asked that still applies (the ratings of the terms both costs have, the values
+        of the parameters both declare: "drive slowly" holds for the new goal); a new goal
+        or path of the same kind keeps the behaviour in effect. Costs
         were checked over the workspace the navigator started with: a task far outside it
         is driven to but logged once.
 
@@ -462,7 +467,8 @@ class Navigator:
         self._check_open()
         previous = self._tasks.offer(task)
         if task.kind != previous.kind:
-            self.set_behavior(initial_behavior(task, self._cost_limits), label=f"task: {task.kind}")
+            start = initial_behavior(task, self._cost_limits)
+            self.set_behavior(carry_over(start, self._active.behavior), label=f"task: {task.kind}")
 
     def _validate_cost(self, spec: CostSpec) -> None:
         """Worker thread: check a cost as a new solver would (raises CostSpecError)."""
@@ -529,7 +535,7 @@ class Navigator:
             next_obs = robot_call("step", self._robot.step, plan.command)
         humans, radii = human_arrays(obs)
         record = TickRecord(
-            index=len(self._ticks),
+            index=self._tick_count,
             time=now,
             state=obs.robot,
             command=plan.command,
@@ -547,6 +553,7 @@ class Navigator:
             faults=faults,
         )
         self._ticks.append(record)
+        self._tick_count += 1
         self._recorder.tick(record, obs, plan, behavior, context, self._active.planner)
         self._observe(next_obs)
         if plan.status != "optimal":
@@ -646,7 +653,8 @@ class Navigator:
             obs = robot_call("reset", self._robot.reset, seed=seed)
         self._now = initial_time(obs)
         self._observe(obs)
-        self._ticks = []
+        self._ticks.clear()
+        self._tick_count = 0
         self._next_wall = None
         self._tick.reset()
         self._active.planner.reset_warm_start()
