@@ -9,10 +9,11 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import CancelledError, Future
 from dataclasses import dataclass
 from typing import Any, Literal, TypeVar, get_args
 
+from heyrobot._threads import DaemonPool
 from heyrobot._validate import is_int
 from heyrobot.assistants._base import DEFAULT_MAX_RETRIES, Asked, check_retries, cost_context
 from heyrobot.assistants._camera import CameraAssistant
@@ -166,7 +167,9 @@ class Pipeline:
         self.weights = WeightRetrievalAssistant(llm, max_retries=max_retries, prompt_dir=prompt_dir)
         self._history: deque[str] = deque(maxlen=max_history)
         self._lock = threading.Lock()
-        self._pool: ThreadPoolExecutor | None = None
+        self._pool_lock = threading.Lock()
+        self._pool: DaemonPool | None = None
+        self._closed = False
 
     @property
     def history(self) -> tuple[str, ...]:
@@ -195,10 +198,16 @@ class Pipeline:
         return False
 
     def close(self) -> None:
-        """Stop the worker threads (speculative calls still running finish first)."""
-        pool, self._pool = self._pool, None
+        """Stop the worker threads; a speculative call in flight is not waited for.
+
+        A query still being processed finishes without speculation (a speculative call
+        cancelled here is made on its own thread instead), and so does every later one.
+        """
+        with self._pool_lock:
+            self._closed = True
+            pool, self._pool = self._pool, None
         if pool is not None:
-            pool.shutdown(wait=False, cancel_futures=True)
+            pool.shutdown(cancel_futures=True)
 
     def __enter__(self) -> Pipeline:
         return self
@@ -259,11 +268,15 @@ class Pipeline:
 
     # -- internals ---------------------------------------------------------------------------
 
-    def _executor(self) -> ThreadPoolExecutor:
-        if self._pool is None:
-            # room for discarded speculative calls still running from earlier queries
-            self._pool = ThreadPoolExecutor(max_workers=6, thread_name_prefix="heyrobot-llm")
-        return self._pool
+    def _speculate(self, fn: Callable[..., A], *args: Any, **kwargs: Any) -> Future[A] | None:
+        """Start ``fn`` on the pool; ``None`` once the pipeline is closed (no more threads)."""
+        with self._pool_lock:  # close() cannot shut the pool between the check and the submit
+            if self._closed:
+                return None
+            if self._pool is None:
+                # room for discarded speculative calls still running from earlier queries
+                self._pool = DaemonPool(6, "heyrobot-llm")
+            return self._pool.submit(fn, *args, **kwargs)
 
     def _run(
         self,
@@ -285,19 +298,20 @@ class Pipeline:
                 ),
                 attempts=0,
             )
-        elif self.speculative:
+        elif self.speculative and not self._closed:
             guess = guess_route(query, cost_context(behavior.spec))
-            pool = self._executor()
-            spec_weights = pool.submit(self.weights.ask, query, behavior, history=history)
+            spec_weights = self._speculate(self.weights.ask, query, behavior, history=history)
             speculated.append("weight_retrieval")
             if guess == "new_cost" or _TASK_HINT.search(query):
-                spec_generation = pool.submit(self.generation.ask, query, behavior, history=history)
+                spec_generation = self._speculate(
+                    self.generation.ask, query, behavior, history=history
+                )
                 speculated.append("cost_generation")
             if self.image_source is not None and (
                 guess == "perceive"
                 or (_PERCEPTION_HINT.search(query) and not interpret_query(query).concrete)
             ):
-                spec_camera = pool.submit(self._camera_ask, query, behavior, history)
+                spec_camera = self._speculate(self._camera_ask, query, behavior, history)
                 speculated.append("camera")
         if forced is None:
             try:
@@ -315,9 +329,13 @@ class Pipeline:
             the answer of a call made now (its round trips come after)."""
             nonlocal first_stage, later
             if future is not None:
-                asked = future.result()
-                first_stage = max(first_stage, asked.attempts)
-            else:
+                try:
+                    asked = future.result()
+                except CancelledError:  # closed before it started: ask now instead
+                    future = None
+                else:
+                    first_stage = max(first_stage, asked.attempts)
+            if future is None:
                 asked = call()
                 later += asked.attempts
             return asked.value

@@ -297,8 +297,10 @@ class Navigator:
 
         The future resolves with the :class:`~heyrobot.assistants.Reconfiguration` as soon as
         the new behaviour is ready (its solver built); the behaviour takes effect at a later
-        tick (see the class docs; :attr:`history` tells when). On any failure the future
-        raises :class:`~heyrobot.errors.ReconfigurationError` and the behaviour stays.
+        tick (see the class docs; :attr:`history` tells when). On any failure (whatever the
+        model client raised) the future raises :class:`~heyrobot.errors.ReconfigurationError`
+        and the behaviour stays. The future's done-callbacks run on the navigator's callback
+        thread, never on the worker: a callback may wait for a follow-up query.
 
         Raises:
             ConfigError: If ``text`` is empty or the navigator is closed.
@@ -306,7 +308,7 @@ class Navigator:
         self._check_open()
         if not isinstance(text, str) or not text.strip():
             raise ConfigError("the query must be a non-empty string")
-        future: Future[Reconfiguration] = Future()
+        future = self._queue.new_future()
         self._queue.submit(text.strip(), future, self._now)
         return future
 
@@ -321,7 +323,7 @@ class Navigator:
             raise ConfigError("the query must be a non-empty string")
         if not is_number(at) or not math.isfinite(at):
             raise ConfigError(f"at must be a finite time in seconds, got {at!r}")
-        future: Future[Reconfiguration] = Future()
+        future = self._queue.new_future()
         self._queue.schedule(text.strip(), float(at), future)
         return future
 
@@ -379,7 +381,7 @@ class Navigator:
         spec = behavior.spec if isinstance(behavior, Behavior) else behavior
         name = label if label is not None else "cost " + ", ".join(t.name for t in spec.terms)
         text = f"{MANUAL_PREFIX}{' '.join(name.split())[:MAX_LABEL_CHARS]}"
-        future: Future[Reconfiguration] = Future()
+        future = self._queue.new_future()
         if at is None:
             self._queue.submit(text, future, self._now, manual=behavior)
         else:

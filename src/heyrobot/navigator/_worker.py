@@ -8,7 +8,12 @@ the queries that are :meth:`due` and swaps them in itself.
 
 Rules (see ``docs/architecture.md``): queries are processed one at a time, in order, each on
 top of the previous *wanted* result; an abandoned query is cancelled, never the base of
-anything; after :meth:`close` every record is final.
+anything; after :meth:`close` every record is final. Whatever a query's processing raises
+(a language-model client raising :class:`asyncio.CancelledError`, :class:`SystemExit`, even
+:class:`KeyboardInterrupt`) fails that query alone: its record fails, its future raises
+:class:`~heyrobot.errors.ReconfigurationError`, and the worker goes on with the next one.
+The worker is a daemon thread, so a call in flight never keeps the program alive after
+Ctrl-C; the futures' done-callbacks run on their own thread, never on the worker.
 
 A behaviour set by hand (:meth:`Navigator.set_behavior`) takes the same path with the
 assistants replaced by :func:`manual_reconfiguration`: it is checked, its planner built on the
@@ -25,11 +30,12 @@ import math
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import Future, InvalidStateError, ThreadPoolExecutor
+from concurrent.futures import Future, InvalidStateError
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
 from heyrobot._switch import Priority, lowered
+from heyrobot._threads import CallbackFuture, DaemonPool
 from heyrobot.costs import Behavior, CostLimits, CostSpec
 from heyrobot.episodes import QueryRecord
 from heyrobot.errors import ConfigError, HeyRobotError, ReconfigurationError
@@ -199,6 +205,12 @@ def resolve(
         pass
 
 
+def _describe(exc: BaseException) -> str:
+    """``"ValueError: message"`` (the name alone when the message is empty)."""
+    text = str(exc)
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
 class ReconfigurationQueue:
     """Queries, their records and the worker thread that turns them into behaviours.
 
@@ -246,7 +258,10 @@ class ReconfigurationQueue:
         # Worker-side view: the behaviour and cost structure the next query builds on.
         self._base = base
         self._base_key = base.spec.structure_key()
-        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="heyrobot-reconf")
+        self._worker = DaemonPool(1, "heyrobot-reconf")
+        # Done-callbacks of the queries' futures: never on the worker, which a callback
+        # waiting for a follow-up query would otherwise block.
+        self._callbacks = DaemonPool(1, "heyrobot-callbacks")
 
     # ---- what the navigator reads ---------------------------------------------------------
     @property
@@ -256,6 +271,10 @@ class ReconfigurationQueue:
             return tuple(self._records)
 
     # ---- asking ---------------------------------------------------------------------------
+    def new_future(self) -> Future[Reconfiguration]:
+        """A future for a query: its done-callbacks run on the callback thread, in order."""
+        return CallbackFuture(self._callbacks)
+
     def submit(
         self,
         text: str,
@@ -302,12 +321,18 @@ class ReconfigurationQueue:
         return pending.failed or self._closed
 
     def _process(self, pending: Pending) -> None:
-        """Worker thread: assistants, then the planner build when the structure changed."""
-        if self._priority is None:
-            self._process_now(pending)
-            return
-        with self._priority.yielding():
-            self._process_now(pending)
+        """Worker thread: assistants, then the planner build when the structure changed.
+
+        Every query ends final here, whatever was raised (a ``BaseException`` included).
+        """
+        try:
+            if self._priority is None:
+                self._process_now(pending)
+            else:
+                with self._priority.yielding():
+                    self._process_now(pending)
+        except BaseException as exc:  # the worker must never die, whatever failed
+            self._fail(pending, exc)
 
     def _process_now(self, pending: Pending) -> None:
         record = pending.record
@@ -345,7 +370,7 @@ class ReconfigurationQueue:
                     result, summary=f"{NO_CHANGE_NOTE} {result.capability.reason}".strip()
                 )
             measured = time.monotonic() - started
-        except Exception as exc:  # the worker must never die, whatever failed
+        except BaseException as exc:  # the worker must never die, whatever failed
             self._fail(pending, exc)
             return
         latency = self._config.latency.latency_s(
@@ -373,30 +398,51 @@ class ReconfigurationQueue:
                 close_planner(solver)
             return
         logger.info("query %r ready: %s", record.text, result.summary)
-        self._on_event(self._clock(), record, "ready")
-        resolve(pending.future, result=result)
+        try:
+            self._on_event(self._clock(), record, "ready")
+        finally:
+            resolve(pending.future, result=result)
 
-    def _fail(self, pending: Pending, exc: Exception) -> None:
+    def _fail(self, pending: Pending, exc: BaseException) -> None:
         record = pending.record
+        with self._lock:
+            final = self._unwanted(pending) or pending.done.is_set()
+        if final:
+            # Abandoned, closed or already ready meanwhile: its record is final already.
+            logger.debug("query %r failed after it was final: %r", record.text, exc)
+            return
         if isinstance(exc, ReconfigurationError):
             error: ReconfigurationError = exc
         else:
-            if not isinstance(exc, HeyRobotError):
-                logger.exception("unexpected failure while processing %r", record.text)
+            if not isinstance(exc, Exception):
+                # Not a Ctrl-C (Python delivers that to the main thread only): a client
+                # raised it. Ending the worker would wedge every later query.
+                logger.error(
+                    "%s raised while processing %r; the query fails and the worker goes on",
+                    type(exc).__name__,
+                    record.text,
+                    exc_info=exc,
+                )
+            elif not isinstance(exc, HeyRobotError):
+                logger.error("unexpected failure while processing %r", record.text, exc_info=exc)
+            reason = str(exc) if isinstance(exc, HeyRobotError) else _describe(exc)
             error = ReconfigurationError(
-                f"the query {record.text!r} could not be applied; the behaviour is unchanged: {exc}"
+                f"the query {record.text!r} could not be applied; the behaviour is unchanged: "
+                f"{reason}"
             )
             error.__cause__ = exc
         with self._lock:
-            if self._unwanted(pending):
+            if self._unwanted(pending) or pending.done.is_set():
                 return  # abandoned or closed meanwhile: its record is final already
             record.status = "failed"
             record.error = str(error)
             pending.failed = True
             pending.done.set()
         logger.warning("%s", error)
-        self._on_event(self._clock(), record, "failed")
-        resolve(pending.future, error=error)
+        try:
+            self._on_event(self._clock(), record, "failed")
+        finally:
+            resolve(pending.future, error=error)
 
     # ---- the control thread ---------------------------------------------------------------
     def due(self, now: float) -> list[Pending]:
@@ -495,7 +541,7 @@ class ReconfigurationQueue:
                     record.status = "cancelled"
                     record.error = "the navigator was closed before the query took effect"
                     cancelled.append(record)
-        self._worker.shutdown(wait=False, cancel_futures=True)
+        self._worker.shutdown(cancel_futures=True)
         now = self._clock()
         for record in cancelled:
             self._on_event(now, record, "cancelled")
@@ -505,3 +551,5 @@ class ReconfigurationQueue:
                 close_planner(item.solver)
         for _, _, future, _ in scheduled:
             future.cancel()
+        # The callbacks of the futures cancelled here still run (queued before the stop).
+        self._callbacks.shutdown(cancel_futures=False)
