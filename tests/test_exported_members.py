@@ -15,7 +15,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "heyrobot"
 PUBLIC_MODULES = {
     "heyrobot": 16,
     "heyrobot.assistants": 26,
-    "heyrobot.control": 10,
+    "heyrobot.control": 13,
     "heyrobot.costs": 28,
     "heyrobot.dynamics": 2,
     "heyrobot.episodes": 7,
@@ -100,7 +100,7 @@ def test_every_exported_name_is_documented() -> None:
 def test_the_surface_has_the_documented_size() -> None:
     sizes = {name: len(importlib.import_module(name).__all__) for name in PUBLIC_MODULES}
     assert sizes == PUBLIC_MODULES
-    assert sum(sizes.values()) == 300
+    assert sum(sizes.values()) == 303
 
 
 def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:

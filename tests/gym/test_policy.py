@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterator
 
 import numpy as np
@@ -13,7 +14,7 @@ from gymnasium import Env  # noqa: E402
 
 from heyrobot.errors import ConfigError  # noqa: E402
 from heyrobot.gym import HeyRobotEnv, MPCPolicy  # noqa: E402
-from heyrobot.robots import Observation  # noqa: E402
+from heyrobot.robots import HumanState, Observation  # noqa: E402
 from heyrobot.robots.sim import SimRobot  # noqa: E402
 
 
@@ -128,3 +129,29 @@ def test_misuse_is_one_clear_error() -> None:
     with pytest.raises(ConfigError, match="closed"):
         policy.act()
     env.close()
+
+
+@pytest.mark.parametrize(
+    ("person", "status"),
+    [
+        ({"x": 2e6, "y": 0.0}, "optimal"),  # far beyond the workspace: planned without
+        ({"dx": 3.0, "vx": 1e7}, "brake"),  # an absurd velocity near the robot: a fault
+        ({"dx": 3.0, "radius": 1e160}, "brake"),
+    ],
+)
+def test_an_implausible_person_is_handled_as_by_the_navigator(
+    corridor: tuple[Env, MPCPolicy], person: dict[str, float], status: str
+) -> None:
+    # It used to raise SolverError out of the policy (MPCContext refuses such positions).
+    env, policy = corridor
+    env.reset(seed=3)
+    base = env.unwrapped
+    assert isinstance(base, HeyRobotEnv)
+    obs = base.observation
+    fields = dict(person)
+    fields["x"] = fields.get("x", obs.robot.x + fields.pop("dx", 0.0))
+    fields.setdefault("y", obs.robot.y)
+    hostile = dataclasses.replace(obs, humans=(*obs.humans, HumanState(id=77, **fields)))
+    action = policy.act(hostile)
+    assert env.action_space.contains(action)
+    assert policy.last_plan is not None and policy.last_plan.status == status

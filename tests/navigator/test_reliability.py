@@ -170,6 +170,28 @@ class _FaultyRobot:
             return dataclasses.replace(obs, time=obs.time - 5.0)
         if self.corrupt == "backend_fault":
             return dataclasses.replace(obs, faults=("people tracking is stale (test)",))
+        near = {"x": obs.robot.x + 3.0, "y": obs.robot.y}
+        if self.corrupt == "fast_person":  # a tracker dividing by a near-zero dt
+            bad = HumanState(id=97, vx=1e7, **near)
+            return dataclasses.replace(obs, humans=(*obs.humans, bad))
+        if self.corrupt == "huge_radius":
+            bad = HumanState(id=96, radius=1e160, **near)
+            return dataclasses.replace(obs, humans=(*obs.humans, bad))
+        if self.corrupt == "pose_out_of_range":
+            robot = dataclasses.replace(obs.robot, x=2e6)
+            return dataclasses.replace(obs, robot=robot)
+        if self.corrupt == "speed_out_of_range":
+            robot = dataclasses.replace(obs.robot, v=1e7)
+            return dataclasses.replace(obs, robot=robot)
+        if self.corrupt == "far_goal":
+            task = dataclasses.replace(obs.task, goal=(2e6, 0.0))
+            return dataclasses.replace(obs, task=task)
+        if self.corrupt == "far_path":
+            path = np.array([[0.0, 0.0], [2e6, 0.0]])
+            return dataclasses.replace(obs, task=dataclasses.replace(obs.task, path=path))
+        if self.corrupt == "far_person":  # irrelevant: planned without, not a fault
+            far = HumanState(id=95, x=2e6, y=0.0, vx=1e7)
+            return dataclasses.replace(obs, humans=(*obs.humans, far))
         raise AssertionError(self.corrupt)
 
     def step(self, command: Command) -> Observation:
@@ -194,7 +216,21 @@ class _FaultyRobot:
 
 @pytest.mark.parametrize(
     "corrupt",
-    ["nan_person", "negative_radius", "nan_pose", "nan_clock", "backward_clock", "backend_fault"],
+    [
+        "nan_person",
+        "negative_radius",
+        "nan_pose",
+        "nan_clock",
+        "backward_clock",
+        "backend_fault",
+        # Values the MPC refuses (they used to make run() raise SolverError):
+        "fast_person",
+        "huge_radius",
+        "pose_out_of_range",
+        "speed_out_of_range",
+        "far_goal",
+        "far_path",
+    ],
 )
 def test_a_faulty_observation_brakes_the_robot_and_the_loop_survives(corrupt: str) -> None:
     robot = _FaultyRobot(corrupt)
@@ -213,6 +249,41 @@ def test_a_faulty_observation_brakes_the_robot_and_the_loop_survives(corrupt: st
         assert all(t.status == "optimal" for t in ticks[8:12])
         assert all(np.isfinite(t.command.a) for t in ticks)
         assert nav.faults == ()
+
+
+def test_a_person_far_beyond_the_workspace_is_left_out_and_reported_once(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    caplog.set_level(logging.WARNING, logger="heyrobot.control")
+    robot = _FaultyRobot("far_person")
+    with Navigator(robot, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
+        episode = nav.run(max_time=2.0)
+    ticks = episode.ticks
+    assert len(ticks) == 20
+    assert all(not t.faults for t in ticks)
+    assert all(t.status == "optimal" for t in ticks[:12])
+    assert [len(t.humans) for t in ticks[3:8]] == [len(ticks[2].humans) + 1] * 5  # recorded
+    lines = [r.getMessage() for r in caplog.records if "left out of planning" in r.getMessage()]
+    assert len(lines) == 1 and "person 95" in lines[0]
+
+
+class _WildPredictor:
+    """A custom predictor whose predictions leave the range the MPC accepts."""
+
+    def predict(self, humans: Sequence[HumanState], horizon: int, dt: float) -> Any:
+        return np.full((horizon + 1, len(humans), 2), 5e6)
+
+
+def test_a_prediction_the_mpc_refuses_brakes_instead_of_raising() -> None:
+    robot = scenarios.make("crossing", seed=1)
+    config = NavigatorConfig(clock="simulated")
+    with Navigator(robot, config=config, predictor=_WildPredictor(), seed=1) as nav:
+        episode = nav.run(max_time=0.5)
+    with_people = [t for t in episode.ticks if len(t.humans)]
+    assert with_people
+    for tick in with_people:
+        assert tick.status == "brake"
+        assert tick.faults and "cannot be planned with" in tick.faults[0]
 
 
 def test_a_faulty_clock_cannot_hold_back_scheduled_queries() -> None:
@@ -271,3 +342,10 @@ def test_a_cost_undefined_where_the_robot_can_drive_is_refused(expr: str) -> Non
             future.result(timeout=5)
         assert nav.behavior is before
         assert all(t.status == "optimal" for t in episode.ticks[1:])
+
+
+def test_the_observation_checks_use_the_mpc_s_own_range() -> None:
+    from heyrobot.control import _faults
+    from heyrobot.mpc import _context, _plan
+
+    assert _faults._MAX_COORDINATE == _context.MAX_COORDINATE == _plan.MAX_STATE

@@ -5,18 +5,29 @@
   scene cannot meet, predictions, the safe flight corridor, the planner call, or a brake on a
   faulty observation);
 - :func:`observation_faults` and :func:`brake_plan`: what makes an observation untrustworthy
-  and the stop sent instead of a plan;
+  and the stop sent instead of a plan; :func:`relevant_people`: the people planned with
+  (those within :data:`FAR_PERSON_M` of the robot);
 - :class:`Blend`: a change of weights or parameters spread over time;
 - :func:`initial_behavior` and :func:`scene_limits`: the starting behaviour of a task and the
   workspace costs are checked over.
 """
 
 from heyrobot.control._blend import Blend
-from heyrobot.control._faults import brake_plan, observation_faults
+from heyrobot.control._faults import (
+    FAR_PERSON_M,
+    MAX_PERSON_RADIUS_M,
+    MAX_PERSON_SPEED_M_S,
+    brake_plan,
+    observation_faults,
+)
+from heyrobot.control._faults import relevant_people as relevant_people
 from heyrobot.control._setup import WORKSPACE_MARGIN_M, initial_behavior, scene_limits, task_flag
 from heyrobot.control._tick import DistanceKeeper, TickPlan, TickPlanner
 
 __all__ = [
+    "FAR_PERSON_M",
+    "MAX_PERSON_RADIUS_M",
+    "MAX_PERSON_SPEED_M_S",
     "WORKSPACE_MARGIN_M",
     "Blend",
     "DistanceKeeper",

@@ -4,7 +4,9 @@
 the followed person (chosen once, see :func:`followed_person`), relaxes a distance request
 the scene cannot meet (:class:`DistanceKeeper`), predicts the people, builds the safe flight
 corridor and the :class:`~heyrobot.mpc.MPCContext`, and solves, or brakes without the
-solver when the observation is faulty. Both front ends call it, so they drive the same way.
+solver when the observation is faulty. People too far away to matter are left out of
+planning (:func:`~heyrobot.control.relevant_people`) and reported once. Both front ends call
+it, so they drive the same way.
 """
 
 from __future__ import annotations
@@ -17,9 +19,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from heyrobot._typing import FloatArray
-from heyrobot.control._faults import brake_plan
+from heyrobot.control._faults import FAR_PERSON_M, brake_plan, relevant_people
 from heyrobot.costs import Behavior, BlendedCost, WeightedCost
-from heyrobot.robots import Observation
+from heyrobot.errors import SolverError
+from heyrobot.robots import HumanState, Observation
 
 if TYPE_CHECKING:
     from heyrobot.mpc import MPCConfig, MPCContext, Plan, Planner
@@ -210,6 +213,12 @@ class TickPlan:
     """The MPC context built for the tick (``None`` when braking on a fault)."""
     followed: int | None
     """Index in ``obs.humans`` of the followed person, or ``None``."""
+    faults: tuple[str, ...] = ()
+    """Why the tick braked instead of planning: the faults handed in, or what made the
+    observation impossible to plan with (empty when it planned)."""
+    left_out: tuple[HumanState, ...] = ()
+    """People left out of planning, farther than
+    :data:`~heyrobot.control.FAR_PERSON_M` from the robot."""
 
 
 class TickPlanner:
@@ -240,6 +249,10 @@ class TickPlanner:
         self._followed_id: Any = None
         self._follows: dict[str, bool] = {}
         self._last_plan: Plan | None = None
+        # The plan the next corridor is seeded with: the latest planned one, never a brake
+        # on a fault (rolled out from a state that could not be trusted).
+        self._seed: Plan | None = None
+        self._reported: set[str] = set()
 
     @property
     def followed_id(self) -> Any:
@@ -259,8 +272,10 @@ class TickPlanner:
     def reset(self) -> None:
         """Forget the previous plan, the followed person and the keeper's state."""
         self._last_plan = None
+        self._seed = None
         self._followed_id = None
         self._keeper.reset()
+        self._reported.clear()
 
     def plan(
         self,
@@ -273,6 +288,11 @@ class TickPlanner:
     ) -> TickPlan:
         """Plan the tick: brake on ``faults``, else solve ``behavior`` from ``obs``.
 
+        People farther than :data:`~heyrobot.control.FAR_PERSON_M` are left out of planning
+        (each track logged once). Should the observation still hold something the MPC
+        refuses (a custom predictor's prediction beyond ``MAX_COORDINATE``, say), the tick
+        brakes with that as its fault: an observation never makes this raise.
+
         Args:
             obs: The latest observation.
             behavior: The behaviour in effect.
@@ -282,16 +302,67 @@ class TickPlanner:
         """
         when = obs.time if now is None else now
         if faults:
-            followed = self._update_followed(obs, behavior, when)
-            plan = brake_plan(self._mpc, obs, faults)
-            self._last_plan = plan
-            return TickPlan(plan=plan, behavior=behavior, context=None, followed=followed)
-        planned = self._keeper.apply(obs, behavior)
-        followed = self._update_followed(obs, planned, when)
-        context = self.context(obs, followed)
-        plan = solver.solve(obs.robot, context, planned)
+            return self._brake(obs, behavior, faults, when)
+        seen, left_out = relevant_people(obs)
+        if left_out:
+            self._report_left_out(left_out, when)
+        planned = self._keeper.apply(seen, behavior)
+        followed = self._update_followed(seen, planned, when)
+        try:
+            context = self.context(seen, followed)
+        except SolverError as exc:
+            fault = f"the observation cannot be planned with: {exc}"
+            if len(self._reported) < 64 and fault not in self._reported:
+                self._reported.add(fault)
+                logger.warning("t=%.2f s: %s; braking", when, fault)
+            return self._brake(obs, behavior, (fault,), when, left_out=left_out)
+        plan = solver.solve(seen.robot, context, planned)
+        self._last_plan = self._seed = plan
+        if followed is not None and left_out:
+            chosen = seen.humans[followed]
+            followed = next(i for i, h in enumerate(obs.humans) if h is chosen)
+        return TickPlan(
+            plan=plan, behavior=planned, context=context, followed=followed, left_out=left_out
+        )
+
+    def _brake(
+        self,
+        obs: Observation,
+        behavior: WeightedCost,
+        faults: tuple[str, ...],
+        when: float,
+        *,
+        left_out: tuple[HumanState, ...] = (),
+    ) -> TickPlan:
+        followed = self._update_followed(obs, behavior, when)
+        plan = brake_plan(self._mpc, obs, faults)
         self._last_plan = plan
-        return TickPlan(plan=plan, behavior=planned, context=context, followed=followed)
+        self._seed = None
+        return TickPlan(
+            plan=plan,
+            behavior=behavior,
+            context=None,
+            followed=followed,
+            faults=faults,
+            left_out=left_out,
+        )
+
+    def _report_left_out(self, people: tuple[HumanState, ...], when: float) -> None:
+        """Log each person left out once (per track id, at most 64 lines per episode)."""
+        for h in people:
+            key = f"far person {h.id!r:.40}"  # ids may be anything a backend sends
+            if key in self._reported or len(self._reported) >= 64:
+                continue
+            self._reported.add(key)
+            logger.warning(
+                "t=%.2f s: tracked person %s left out of planning: (%.3g, %.3g), farther "
+                "than %g m from the robot",
+                when,
+                h.id,
+                h.x,
+                h.y,
+                FAR_PERSON_M,
+            )
 
     def context(self, obs: Observation, followed: int | None = None) -> MPCContext:
         """The MPC context of ``obs``: predictions, radii, corridor, path, goal, followed."""
@@ -323,7 +394,7 @@ class TickPlanner:
         """Seed points of the corridor: the previous plan shifted by one stage."""
         n = self._mpc.horizon
         here = np.array([obs.robot.x, obs.robot.y], dtype=float)
-        plan = self._last_plan
+        plan = self._seed
         if plan is None or plan.states.shape[0] != n + 1 or not np.all(np.isfinite(plan.states)):
             return np.tile(here, (n + 1, 1))
         points = np.asarray(plan.states[:, :2], dtype=float)

@@ -234,7 +234,8 @@ class Navigator:
         While any fault is present the navigator does not plan: it brakes to a stop (see
         :meth:`step`). Faults come from the backend (:attr:`Observation.faults`, e.g. stale
         people tracking) or from the navigator's own checks (non-finite state, people or
-        clock, a non-positive radius).
+        clock, a non-positive radius, values out of the MPC's range, an implausibly fast
+        or wide person near the robot).
         """
         return self._faults
 
@@ -450,10 +451,12 @@ class Navigator:
 
         The observation is checked first. While it carries a fault (the backend's
         :attr:`~heyrobot.robots.Observation.faults`, or a non-finite robot state, person or
-        clock, or a person with a non-positive radius) the navigator does not plan with it:
+        clock, a person with a non-positive radius, or a value the MPC cannot plan with: see
+        :func:`~heyrobot.control.observation_faults`) the navigator does not plan with it:
         it sends a braking command (straight stop at maximum deceleration), records the
         faults in the tick and logs each distinct fault once. Planning resumes with the
-        first trustworthy observation.
+        first trustworthy observation. People far beyond reach are left out of planning,
+        not faults (``docs/architecture.md``, faults).
 
         Raises:
             ConfigError: If the navigator is closed.
@@ -492,7 +495,7 @@ class Navigator:
             collision=next_obs.collision,
             plan_states=plan.states,
             human_ids=tuple(h.id if is_int(h.id) else -1 for h in obs.humans),
-            faults=faults,
+            faults=planned.faults,
         )
         self._ticks.append(record)
         if self._recorder is not None:
