@@ -103,22 +103,23 @@ def person_tracks(
     (older records) are followed by their slot in the tick (id ``-1 - slot``), broken the
     same way. Segments of a single point are left out.
     """
-    series: dict[int, list[FloatArray]] = {}
-    last_seen: dict[int, int] = {}
-    for k, tick in enumerate(episode.ticks):
-        humans = np.asarray(tick.humans, dtype=float).reshape(-1, 2)
-        ids = list(tick.human_ids)
-        for j, position in enumerate(humans):
-            pid = int(ids[j]) if j < len(ids) and int(ids[j]) >= 0 else -1 - j
-            points = series.setdefault(pid, [])
-            if pid in last_seen and last_seen[pid] != k - 1:
-                points.append(np.full(2, np.nan))  # absent in between: break
-            points.append(position)
-            last_seen[pid] = k
+    tick, positions, _, ids = episode.people()
+    rows = np.searchsorted(tick, np.arange(len(episode.ticks) + 1), side="left")
+    slot = np.arange(len(tick)) - rows[tick] if len(tick) else np.zeros(0, np.int64)
+    keys = np.where(ids >= 0, ids, -1 - slot)
     tracks: list[tuple[int, FloatArray]] = []
-    for pid, points in series.items():
-        for segment in _split(np.array(points), break_distance):
-            tracks.append((pid, segment))
+    seen_order = dict.fromkeys(keys.tolist())  # first appearance order, as before
+    order = np.argsort(keys, kind="stable")
+    unique, first = np.unique(keys[order], return_index=True)
+    by_key = dict(zip(unique.tolist(), np.split(order, first[1:]), strict=True))
+    for pid in seen_order:
+        picked = by_key[pid]
+        points = positions[picked]
+        gaps = np.flatnonzero(np.diff(tick[picked]) > 1) + 1  # absent in between: break
+        if len(gaps):
+            points = np.insert(points, gaps, np.nan, axis=0)
+        for segment in _split(np.asarray(points, dtype=float), break_distance):
+            tracks.append((int(pid), segment))
     return tracks
 
 

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from heyrobot.episodes import _records as records
+from heyrobot.episodes import _file as records
 from heyrobot.episodes._records import QueryOutcome, saved_metrics
 from heyrobot.errors import ConfigError
 from heyrobot.navigator import Episode, QueryRecord, TickRecord
@@ -23,6 +23,7 @@ DATA = Path(__file__).parent / "data"
 
 finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, allow_infinity=False)
 anyfloat = st.floats(allow_nan=True, allow_infinity=True, width=64)
+duration = st.floats(min_value=0.0, max_value=1e6)
 text = st.text(max_size=30)
 
 
@@ -32,27 +33,39 @@ def ticks(draw: st.DrawFn, index: int, time: float) -> TickRecord:
     with_ids = draw(st.booleans())
     rows = draw(st.integers(0, 4))
     cols = draw(st.integers(0, 5))
+    state = RobotState(
+        x=draw(anyfloat),
+        y=draw(anyfloat),
+        theta=draw(anyfloat),
+        v=draw(anyfloat),
+        omega=draw(anyfloat),
+    )
+    humans = np.array(
+        draw(st.lists(st.tuples(anyfloat, anyfloat), min_size=n, max_size=n)), dtype=float
+    ).reshape(n, 2)
+    radii = np.array(draw(st.lists(anyfloat, min_size=n, max_size=n)), dtype=float)
+    faults = tuple(draw(st.lists(text, max_size=2)))
+    trusted = (
+        np.all(np.isfinite(state_values(state)))
+        and np.all(np.isfinite(humans))
+        and np.all(np.isfinite(radii) & (radii > 0))
+    )
+    if not trusted and not faults:
+        # What an episode can hold: an unknown state or person only on a tick that says why.
+        faults = ("a fault (test)",)
     return TickRecord(
         index=index,
         time=time,
-        state=RobotState(
-            x=draw(anyfloat),
-            y=draw(anyfloat),
-            theta=draw(anyfloat),
-            v=draw(anyfloat),
-            omega=draw(anyfloat),
-        ),
-        command=Command(a=draw(anyfloat), omega=draw(anyfloat)),
+        state=state,
+        command=Command(a=draw(finite), omega=draw(finite)),
         status=draw(st.sampled_from(["optimal", "fallback", "brake"])),
-        solve_time_s=draw(anyfloat),
-        tick_time_s=draw(anyfloat),
+        solve_time_s=draw(duration),
+        tick_time_s=draw(duration),
         cost=draw(anyfloat),
         behavior_version=draw(st.integers(0, 2**40)),
         blending=draw(st.booleans()),
-        humans=np.array(
-            draw(st.lists(st.tuples(anyfloat, anyfloat), min_size=n, max_size=n)), dtype=float
-        ).reshape(n, 2),
-        human_radii=np.array(draw(st.lists(anyfloat, min_size=n, max_size=n)), dtype=float),
+        humans=humans,
+        human_radii=radii,
         collision=draw(st.booleans()),
         plan_states=np.array(
             draw(st.lists(anyfloat, min_size=rows * cols, max_size=rows * cols)), dtype=float
@@ -60,8 +73,12 @@ def ticks(draw: st.DrawFn, index: int, time: float) -> TickRecord:
         human_ids=tuple(draw(st.lists(st.integers(-1, 2**40), min_size=n, max_size=n)))
         if with_ids
         else (),
-        faults=tuple(draw(st.lists(text, max_size=2))),
+        faults=faults,
     )
+
+
+def state_values(state: RobotState) -> list[float]:
+    return [state.x, state.y, state.theta, state.v, state.omega]
 
 
 outcomes = st.builds(
@@ -100,14 +117,14 @@ def episodes(draw: st.DrawFn) -> Episode:
         queries=tuple(draw(st.lists(queries, max_size=3))),
         dt=draw(st.floats(min_value=1e-3, max_value=10.0)),
         path=np.array(
-            draw(st.lists(st.tuples(anyfloat, anyfloat), min_size=p, max_size=p)), dtype=float
+            draw(st.lists(st.tuples(finite, finite), min_size=p, max_size=p)), dtype=float
         ).reshape(p, 2),
         goal=goal,
         robot_radius=draw(st.floats(min_value=0.0, max_value=5.0)),
         success=draw(st.none() | st.booleans()),
-        walls=np.array(
-            draw(st.lists(anyfloat, min_size=4 * m, max_size=4 * m)), dtype=float
-        ).reshape(m, 2, 2),
+        walls=np.array(draw(st.lists(finite, min_size=4 * m, max_size=4 * m)), dtype=float).reshape(
+            m, 2, 2
+        ),
     )
 
 
@@ -246,7 +263,13 @@ def test_a_huge_declared_array_is_refused_before_allocating(tmp_path: Path) -> N
     np.lib.format.write_array_header_1_0(buffer, header)
     target = tmp_path / "huge.npz"
     _rewrite(DATA / "episode_v1.npz", target, members={"time.npy": buffer.getvalue()})
-    with pytest.raises(ConfigError, match="time.npy declares 8000000000000 bytes"):
+    with pytest.raises(ConfigError, match="time.npy has 1000000000000 rows for 30 ticks"):
+        Episode.load(target)
+    # The right number of rows, but no data behind the npy header.
+    buffer = io.BytesIO()
+    np.lib.format.write_array_header_1_0(buffer, {**header, "shape": (30,)})
+    _rewrite(DATA / "episode_v1.npz", target, members={"time.npy": buffer.getvalue()})
+    with pytest.raises(ConfigError, match="time.npy declares 240 bytes of data in a smaller"):
         Episode.load(target)
 
 
@@ -257,7 +280,7 @@ def test_a_huge_declared_array_is_refused_before_allocating(tmp_path: Path) -> N
         ({"time.npy": _npy(np.zeros((30, 2)))}, None, "time.npy has shape"),
         ({"time.npy": _npy(np.zeros(29))}, None, "29 rows for 30 ticks"),
         ({"time.npy": _npy(np.full(30, np.inf))}, None, "tick times must be finite"),
-        ({"human_ids.npy": _npy(np.zeros(3, dtype="<i8"))}, None, "ids do not add up"),
+        ({"human_ids.npy": _npy(np.zeros(3, dtype="<i8"))}, None, "human_ids.npy has 3 rows"),
         ({"time.npy": b"not an npy file"}, None, "no valid npy header"),
         ({"header.json": b"[" * 200_000}, None, "not valid JSON"),
         ({"header.json": b"\xff\xfe"}, None, "not valid JSON"),
@@ -265,7 +288,7 @@ def test_a_huge_declared_array_is_refused_before_allocating(tmp_path: Path) -> N
         (None, lambda h: {**h, "goal": [1.0, "x"]}, "goal y must be a finite number"),
         (None, lambda h: {**h, "queries": [{"status": "done"}]}, "not a query status"),
         (None, lambda h: {**h, "tick_status": []}, "one status per tick"),
-        (None, lambda h: {**h, "n_ticks": 31}, "rows for 31 ticks"),
+        (None, lambda h: {**h, "n_ticks": 31}, "one status per tick"),
     ],
 )
 def test_a_malformed_file_is_one_clear_error(tmp_path: Path, members, header, match) -> None:

@@ -2,35 +2,30 @@
 query, and an :class:`Episode` that plots, logs and metrics consume.
 
 An episode can be kept on disk with :meth:`Episode.save` and read back with
-:meth:`Episode.load`; the file format is described in ``docs/viz.md`` and in
-:data:`EPISODE_FORMAT_VERSION`.
+:meth:`Episode.load`; the file format is described in ``docs/viz.md`` and read and written
+by :mod:`heyrobot.episodes._file`.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import io
 import json
-import math
 import os
-import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal, cast
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from heyrobot._typing import FloatArray
-from heyrobot._validate import is_int, is_number
 from heyrobot.robots import Command, RobotState
 
 if TYPE_CHECKING:
     from heyrobot.assistants import Reconfiguration
+    from heyrobot.episodes._columns import _Columns
     from heyrobot.metrics import EpisodeMetrics
 
 __all__ = [
-    "EPISODE_FORMAT",
-    "EPISODE_FORMAT_VERSION",
     "Episode",
     "QueryOutcome",
     "QueryRecord",
@@ -181,8 +176,10 @@ class QueryRecord:
 class Episode:
     """The records of one run, with helpers to turn them into arrays and metrics."""
 
-    ticks: tuple[TickRecord, ...]
-    """One record per control tick, in order."""
+    ticks: Sequence[TickRecord]
+    """One record per control tick, in order: a tuple for a live episode; for a loaded one a
+    read-only sequence that builds each record when it is read (the file's columns stay
+    arrays, and the array properties below read them directly)."""
     queries: tuple[QueryRecord, ...]
     """Every query asked during the run, in order."""
     dt: float
@@ -198,14 +195,25 @@ class Episode:
     walls: FloatArray = field(default_factory=lambda: np.zeros((0, 2, 2)))
     """Static wall segments of the scene, shape ``(M, 2, 2)`` (start, end) [m]."""
 
+    def _columns(self) -> _Columns | None:
+        from heyrobot.episodes._columns import saved_columns
+
+        return saved_columns(self.ticks)
+
     @property
     def times(self) -> FloatArray:
         """Tick times, shape ``(T,)``."""
+        columns = self._columns()
+        if columns is not None:
+            return np.array(columns.arrays["time"], dtype=float)
         return np.array([t.time for t in self.ticks], dtype=float)
 
     @property
     def states(self) -> FloatArray:
         """Robot states ``(x, y, theta, v)``, shape ``(T, 4)``."""
+        columns = self._columns()
+        if columns is not None:
+            return np.array(columns.arrays["state"][:, :4], dtype=float)
         if not self.ticks:
             return np.zeros((0, 4))
         return np.array([t.state.as_array() for t in self.ticks], dtype=float)
@@ -213,6 +221,9 @@ class Episode:
     @property
     def commands(self) -> FloatArray:
         """Commands ``(a, omega)``, shape ``(T, 2)``."""
+        columns = self._columns()
+        if columns is not None:
+            return np.array(columns.arrays["command"], dtype=float)
         if not self.ticks:
             return np.zeros((0, 2))
         return np.array([(t.command.a, t.command.omega) for t in self.ticks], dtype=float)
@@ -220,15 +231,32 @@ class Episode:
     @property
     def solve_times_s(self) -> FloatArray:
         """MPC solve time per tick [s], shape ``(T,)``."""
+        columns = self._columns()
+        if columns is not None:
+            return np.array(columns.arrays["solve_time_s"], dtype=float)
         return np.array([t.solve_time_s for t in self.ticks], dtype=float)
 
     @property
     def collisions(self) -> int:
         """Number of ticks during which the robot touched a person or a wall."""
+        columns = self._columns()
+        if columns is not None:
+            return int(np.count_nonzero(columns.arrays["collision"]))
         return sum(1 for t in self.ticks if t.collision)
 
     def humans_padded(self) -> tuple[FloatArray, FloatArray]:
         """Observed people per tick padded with NaN: positions ``(T, n, 2)``, radii ``(T, n)``."""
+        columns = self._columns()
+        if columns is not None:
+            counts = columns.arrays["humans_count"]
+            width = int(counts.max()) if len(counts) else 0
+            positions = np.full((len(counts), width, 2), np.nan)
+            radii = np.full((len(counts), width), 0.3)
+            rows = np.repeat(np.arange(len(counts)), counts)
+            slots = np.arange(len(rows)) - np.repeat(columns.human_start, counts)
+            positions[rows, slots] = columns.arrays["humans"]
+            radii[rows, slots] = columns.arrays["human_radii"]
+            return positions, radii
         width = max((len(t.humans) for t in self.ticks), default=0)
         positions = np.full((len(self.ticks), width, 2), np.nan)
         radii = np.full((len(self.ticks), width), 0.3)
@@ -236,6 +264,42 @@ class Episode:
             positions[k, : len(tick.humans)] = tick.humans
             radii[k, : len(tick.humans)] = tick.human_radii
         return positions, radii
+
+    def people(self) -> tuple[NDArray[np.int64], FloatArray, FloatArray, NDArray[np.int64]]:
+        """Every observed person of every tick, one row each, tick after tick.
+
+        Returns:
+            ``(tick, positions, radii, ids)``: the tick index of each row ``(H,)``, the
+            positions ``(H, 2)``, the radii ``(H,)`` and the track ids ``(H,)`` (``-1``
+            where a tick recorded none). A loaded episode answers from its columns, at the
+            cost of a copy.
+        """
+        columns = self._columns()
+        if columns is not None:
+            a = columns.arrays
+            counts = a["humans_count"]
+            tick = np.repeat(np.arange(len(counts), dtype=np.int64), counts)
+            ids = np.full(len(tick), -1, dtype=np.int64)
+            with_ids = np.repeat(a["human_ids_count"] > 0, counts)
+            ids[with_ids] = a["human_ids"]
+            return tick, np.array(a["humans"]), np.array(a["human_radii"]), ids
+        ticks, positions, radii, ids_out = [], [], [], []
+        for k, t in enumerate(self.ticks):
+            humans = np.asarray(t.humans, dtype=float).reshape(-1, 2)
+            n = len(humans)
+            ticks.append(np.full(n, k, dtype=np.int64))
+            positions.append(humans)
+            radii.append(np.resize(np.asarray(t.human_radii, dtype=float).reshape(-1), n))
+            known = [int(i) for i in t.human_ids][:n]
+            ids_out.append(np.array(known + [-1] * (n - len(known)), dtype=np.int64))
+        if not ticks:
+            return np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0), np.zeros(0, np.int64)
+        return (
+            np.concatenate(ticks),
+            np.concatenate(positions),
+            np.concatenate(radii),
+            np.concatenate(ids_out),
+        )
 
     def metrics(self) -> EpisodeMetrics:
         """The navigation metrics of this episode (see :mod:`heyrobot.metrics`).
@@ -308,488 +372,47 @@ class Episode:
             path: The file to write (conventionally ``*.episode.npz``); replaced if it exists.
 
         Raises:
-            ConfigError: If the episode cannot be written (a tick's arrays have inconsistent
-                shapes) or the file cannot be created.
+            ConfigError: If the episode cannot be written: a tick's arrays have inconsistent
+                shapes, it holds what a file may not (more ticks, people per tick or plan
+                stages than the limits in ``docs/viz.md``; a non-finite robot state or
+                person on a tick without a fault, a non-finite command or time), or the file
+                cannot be created.
         """
-        header, arrays = _encode_episode(self)
-        target = os.fspath(path)
-        try:
-            with zipfile.ZipFile(target, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-                _write_member(archive, _HEADER, json.dumps(header, allow_nan=False).encode())
-                for name, array in arrays.items():
-                    buffer = io.BytesIO()
-                    np.lib.format.write_array(buffer, array, allow_pickle=False)
-                    _write_member(archive, name + ".npy", buffer.getvalue())
-        except OSError as exc:
-            from heyrobot.errors import ConfigError
+        from heyrobot.episodes._file import write_episode
 
-            raise ConfigError(f"cannot write the episode to {target}: {exc}") from exc
+        write_episode(self, path)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Episode:
         """Read an episode written by :meth:`save`.
 
-        The file is checked before anything is decoded: its size, the number of members and
-        every member's declared uncompressed size (and their total) are bounded, arrays must
-        have the expected dtype and a shape that agrees with the header, and nothing is
-        unpickled. Queries come back with :attr:`QueryRecord.saved_outcome` (the full
+        The file is checked before anything is decoded: its size, its zip directory, the
+        number of members and every member's declared uncompressed size (and their total)
+        are bounded; the header's tick count is bounded and every array's length is derived
+        from it and the per-tick counts and checked before its data are read; arrays must
+        have the expected dtype, and nothing is unpickled. Reading costs about what the
+        arrays weigh, once: the ticks come back as a sequence that builds each record when
+        it is read. Queries come back with :attr:`QueryRecord.saved_outcome` (the full
         assistants' result is not kept).
 
         Raises:
             ConfigError: If the file is missing, too large, not an episode file, of an
                 unknown or newer format version, or inconsistent.
         """
-        return _decode_episode(os.fspath(path))
+        from heyrobot.episodes._file import read_episode
 
-
-# ---- the episode file -----------------------------------------------------------------------
-
-EPISODE_FORMAT = "heyrobot.episode"
-"""The ``format`` field of an episode file's header."""
-EPISODE_FORMAT_VERSION = 1
-"""Version of the episode file format written by :meth:`Episode.save` (read: 1)."""
-
-MAX_EPISODE_FILE_BYTES = 256 * 1024 * 1024
-"""Largest episode file :meth:`Episode.load` opens [bytes]."""
-MAX_EPISODE_MEMBER_BYTES = 512 * 1024 * 1024
-"""Largest declared uncompressed size of one member [bytes]."""
-MAX_EPISODE_TOTAL_BYTES = 1024 * 1024 * 1024
-"""Largest declared uncompressed size of all members together [bytes]."""
-MAX_EPISODE_HEADER_BYTES = 16 * 1024 * 1024
-"""Largest ``header.json`` [bytes]."""
-MAX_EPISODE_MEMBERS = 64
-"""Most members an episode file may have."""
-
-_HEADER = "header.json"
-_STATUSES = ("pending", "ready", "applied", "failed", "cancelled")
-_NON_FINITE = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
-
-# name -> (numpy dtype, number of dimensions, size of each trailing dimension or None)
-_ARRAYS: dict[str, tuple[str, int, tuple[int | None, ...]]] = {
-    "path": ("<f8", 2, (2,)),
-    "walls": ("<f8", 3, (2, 2)),
-    "tick_index": ("<i8", 1, ()),
-    "time": ("<f8", 1, ()),
-    "state": ("<f8", 2, (5,)),
-    "command": ("<f8", 2, (2,)),
-    "solve_time_s": ("<f8", 1, ()),
-    "tick_time_s": ("<f8", 1, ()),
-    "cost": ("<f8", 1, ()),
-    "behavior_version": ("<i8", 1, ()),
-    "blending": ("|b1", 1, ()),
-    "collision": ("|b1", 1, ()),
-    "humans_count": ("<i8", 1, ()),
-    "humans": ("<f8", 2, (2,)),
-    "human_radii": ("<f8", 1, ()),
-    "human_ids_count": ("<i8", 1, ()),
-    "human_ids": ("<i8", 1, ()),
-    "plan_shape": ("<i8", 2, (2,)),
-    "plan_states": ("<f8", 1, ()),
-}
-
-
-def _write_member(archive: zipfile.ZipFile, name: str, data: bytes) -> None:
-    # A fixed timestamp keeps the file a function of the episode alone.
-    info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
-    info.compress_type = zipfile.ZIP_DEFLATED
-    archive.writestr(info, data)
-
-
-def _json_float(value: float) -> float | str:
-    if math.isfinite(value):
-        return value
-    return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
-
-
-def _encode_episode(episode: Episode) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
-    from heyrobot.errors import ConfigError, HeyRobotError
-
-    ticks = episode.ticks
-    n = len(ticks)
-    humans = [np.asarray(t.humans, dtype=float).reshape(-1, 2) for t in ticks]
-    radii = [np.asarray(t.human_radii, dtype=float).reshape(-1) for t in ticks]
-    for k, (h, r) in enumerate(zip(humans, radii, strict=True)):
-        if len(h) != len(r):
-            raise ConfigError(f"tick {k}: {len(h)} people but {len(r)} radii")
-    plans = [np.asarray(t.plan_states, dtype=float) for t in ticks]
-    plans = [p.reshape(p.shape[0], -1) if p.ndim != 2 else p for p in plans]
-    arrays: dict[str, NDArray[Any]] = {
-        "path": np.asarray(episode.path, dtype="<f8").reshape(-1, 2),
-        "walls": np.asarray(episode.walls, dtype="<f8").reshape(-1, 2, 2),
-        "tick_index": np.array([t.index for t in ticks], dtype="<i8"),
-        "time": np.array([t.time for t in ticks], dtype="<f8"),
-        "state": np.array(
-            [(t.state.x, t.state.y, t.state.theta, t.state.v, t.state.omega) for t in ticks],
-            dtype="<f8",
-        ).reshape(n, 5),
-        "command": np.array([(t.command.a, t.command.omega) for t in ticks], dtype="<f8").reshape(
-            n, 2
-        ),
-        "solve_time_s": np.array([t.solve_time_s for t in ticks], dtype="<f8"),
-        "tick_time_s": np.array([t.tick_time_s for t in ticks], dtype="<f8"),
-        "cost": np.array([t.cost for t in ticks], dtype="<f8"),
-        "behavior_version": np.array([t.behavior_version for t in ticks], dtype="<i8"),
-        "blending": np.array([bool(t.blending) for t in ticks], dtype="|b1"),
-        "collision": np.array([bool(t.collision) for t in ticks], dtype="|b1"),
-        "humans_count": np.array([len(h) for h in humans], dtype="<i8"),
-        "humans": np.concatenate(humans).astype("<f8") if n else np.zeros((0, 2)),
-        "human_radii": np.concatenate(radii).astype("<f8") if n else np.zeros(0),
-        "human_ids_count": np.array([len(t.human_ids) for t in ticks], dtype="<i8"),
-        "human_ids": np.array([int(i) for t in ticks for i in t.human_ids], dtype="<i8"),
-        "plan_shape": np.array([p.shape for p in plans], dtype="<i8").reshape(n, 2),
-        "plan_states": (
-            np.concatenate([p.reshape(-1) for p in plans]).astype("<f8") if n else np.zeros(0)
-        ),
-    }
-    metrics: dict[str, Any] | None = None
-    if n >= 2:
-        try:
-            with np.errstate(all="ignore"):
-                values = dataclasses.asdict(episode.metrics())
-            metrics = {
-                k: (_json_float(float(v)) if isinstance(v, float) else v) for k, v in values.items()
-            }
-        except (HeyRobotError, ValueError, FloatingPointError):
-            metrics = None
-    queries = []
-    for q in episode.queries:
-        outcome = q.outcome
-        queries.append(
-            {
-                "text": q.text,
-                "issued_at": q.issued_at,
-                "status": q.status,
-                "ready_at": q.ready_at,
-                "applied_at": q.applied_at,
-                "version": q.version,
-                "error": q.error,
-                "outcome": None
-                if outcome is None
-                else {
-                    "route": outcome.route,
-                    "round_trips": outcome.round_trips,
-                    "llm_calls": outcome.llm_calls,
-                    "elapsed_s": outcome.elapsed_s,
-                    "summary": outcome.summary,
-                    "structure_changed": outcome.structure_changed,
-                    "clamped": list(outcome.clamped),
-                    "cost_source": outcome.cost_source,
-                },
-            }
-        )
-    from heyrobot import __version__
-
-    header = {
-        "format": EPISODE_FORMAT,
-        "version": EPISODE_FORMAT_VERSION,
-        "written_by": f"heyrobot {__version__}",
-        "dt": episode.dt,
-        "robot_radius": episode.robot_radius,
-        "success": episode.success,
-        "goal": None if episode.goal is None else [episode.goal[0], episode.goal[1]],
-        "n_ticks": n,
-        "tick_status": [t.status for t in ticks],
-        "tick_faults": [list(t.faults) for t in ticks],
-        "queries": queries,
-        "metrics": metrics,
-    }
-    try:
-        json.dumps(header, allow_nan=False)
-    except ValueError as exc:
-        raise ConfigError(
-            f"the episode has a non-finite scalar (dt, radius, goal or a query time): {exc}"
-        ) from exc
-    return header, arrays
-
-
-def _bad(path: str, why: str) -> Exception:
-    from heyrobot.errors import ConfigError
-
-    return ConfigError(f"{path} is not a readable heyrobot episode file: {why}")
-
-
-def _decode_episode(path: str) -> Episode:
-    from heyrobot.errors import ConfigError
-
-    try:
-        size = os.path.getsize(path)
-    except OSError as exc:
-        raise ConfigError(f"cannot read the episode file {path}: {exc}") from exc
-    if size > MAX_EPISODE_FILE_BYTES:
-        raise _bad(path, f"{size} bytes, more than the {MAX_EPISODE_FILE_BYTES} allowed")
-    try:
-        with zipfile.ZipFile(path) as archive:
-            infos = archive.infolist()
-            if len(infos) > MAX_EPISODE_MEMBERS:
-                raise _bad(path, f"{len(infos)} members (at most {MAX_EPISODE_MEMBERS})")
-            total = 0
-            members: dict[str, zipfile.ZipInfo] = {}
-            for info in infos:
-                if info.file_size > MAX_EPISODE_MEMBER_BYTES:
-                    raise _bad(path, f"member {info.filename!r} declares {info.file_size} bytes")
-                total += info.file_size
-                members[info.filename] = info
-            if total > MAX_EPISODE_TOTAL_BYTES:
-                raise _bad(path, f"members declare {total} bytes in total")
-            head = members.get(_HEADER)
-            if head is None:
-                raise _bad(path, "no header.json member")
-            if head.file_size > MAX_EPISODE_HEADER_BYTES:
-                raise _bad(path, f"header.json declares {head.file_size} bytes")
-            header = _read_header(path, archive.read(head))
-            arrays = {
-                name: _read_array(path, archive, members, name, spec)
-                for name, spec in _ARRAYS.items()
-            }
-    except zipfile.BadZipFile as exc:
-        raise _bad(path, f"not a valid zip/npz archive ({exc})") from exc
-    except (OSError, EOFError, RuntimeError) as exc:
-        raise _bad(path, f"{type(exc).__name__}: {exc}") from exc
-    return _build_episode(path, header, arrays)
-
-
-def _read_header(path: str, raw: bytes) -> dict[str, Any]:
-    try:
-        header = json.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
-        raise _bad(path, f"header.json is not valid JSON ({type(exc).__name__})") from exc
-    if not isinstance(header, dict) or header.get("format") != EPISODE_FORMAT:
-        raise _bad(path, f"header.json does not declare format {EPISODE_FORMAT!r}")
-    version = header.get("version")
-    if not is_int(version) or version < 1:
-        raise _bad(path, f"unknown format version {version!r}")
-    if version > EPISODE_FORMAT_VERSION:
-        from heyrobot.errors import ConfigError
-
-        raise ConfigError(
-            f"{path} is an episode file of format version {version}; this heyrobot reads "
-            f"versions up to {EPISODE_FORMAT_VERSION}: upgrade heyrobot to read it"
-        )
-    return cast("dict[str, Any]", header)
-
-
-def _read_array(
-    path: str,
-    archive: zipfile.ZipFile,
-    members: dict[str, zipfile.ZipInfo],
-    name: str,
-    spec: tuple[str, int, tuple[int | None, ...]],
-) -> NDArray[Any]:
-    info = members.get(name + ".npy")
-    if info is None:
-        raise _bad(path, f"no {name}.npy member")
-    dtype_name, ndim, trailing = spec
-    with archive.open(info) as member:
-        try:
-            version = np.lib.format.read_magic(member)
-            if version == (1, 0):
-                shape, fortran, dtype = np.lib.format.read_array_header_1_0(member)
-            elif version == (2, 0):
-                shape, fortran, dtype = np.lib.format.read_array_header_2_0(member)
-            else:
-                raise ValueError(f"npy version {version}")
-        except ValueError as exc:
-            raise _bad(path, f"{name}.npy has no valid npy header ({exc})") from exc
-        if dtype != np.dtype(dtype_name) or dtype.hasobject:
-            raise _bad(path, f"{name}.npy has dtype {dtype}, expected {np.dtype(dtype_name)}")
-        if len(shape) != ndim or tuple(shape[1:]) != trailing:
-            raise _bad(path, f"{name}.npy has shape {shape}")
-        count = math.prod(int(d) for d in shape)
-        nbytes = count * dtype.itemsize
-        if nbytes > info.file_size:
-            raise _bad(path, f"{name}.npy declares {nbytes} bytes of data in a smaller member")
-        data = member.read(nbytes)
-    if len(data) != nbytes:
-        raise _bad(path, f"{name}.npy is truncated")
-    array = np.frombuffer(data, dtype=dtype).reshape(shape, order="F" if fortran else "C")
-    return np.array(array, dtype=dtype)
-
-
-def _number(path: str, value: Any, what: str, *, optional: bool = False) -> float | None:
-    if value is None and optional:
-        return None
-    if not is_number(value) or not math.isfinite(value):
-        raise _bad(path, f"{what} must be a finite number, got {value!r}")
-    return float(value)
-
-
-def _text(path: str, value: Any, what: str, *, optional: bool = False) -> str | None:
-    if value is None and optional:
-        return None
-    if not isinstance(value, str):
-        raise _bad(path, f"{what} must be a string")
-    return value
-
-
-def _integer(path: str, value: Any, what: str, *, optional: bool = False) -> int | None:
-    if value is None and optional:
-        return None
-    if not is_int(value):
-        raise _bad(path, f"{what} must be an integer")
-    return value
-
-
-def _outcome(path: str, data: Any, where: str) -> QueryOutcome | None:
-    if data is None:
-        return None
-    if not isinstance(data, dict):
-        raise _bad(path, f"{where}.outcome must be an object")
-    clamped = data.get("clamped")
-    if not isinstance(clamped, list) or not all(isinstance(c, str) for c in clamped):
-        raise _bad(path, f"{where}.outcome.clamped must be a list of strings")
-    changed = data.get("structure_changed")
-    if not isinstance(changed, bool):
-        raise _bad(path, f"{where}.outcome.structure_changed must be true or false")
-    return QueryOutcome(
-        route=cast(str, _text(path, data.get("route"), f"{where}.route")),
-        round_trips=cast(int, _integer(path, data.get("round_trips"), f"{where}.round_trips")),
-        llm_calls=cast(int, _integer(path, data.get("llm_calls"), f"{where}.llm_calls")),
-        elapsed_s=cast(float, _number(path, data.get("elapsed_s"), f"{where}.elapsed_s")),
-        summary=cast(str, _text(path, data.get("summary"), f"{where}.summary")),
-        structure_changed=changed,
-        clamped=tuple(clamped),
-        cost_source=cast(str, _text(path, data.get("cost_source"), f"{where}.cost_source")),
-    )
-
-
-def _queries(path: str, data: Any) -> tuple[QueryRecord, ...]:
-    if not isinstance(data, list):
-        raise _bad(path, "queries must be a list")
-    out = []
-    for k, item in enumerate(data):
-        where = f"queries[{k}]"
-        if not isinstance(item, dict):
-            raise _bad(path, f"{where} must be an object")
-        status = item.get("status")
-        if status not in _STATUSES:
-            raise _bad(path, f"{where}.status {status!r} is not a query status")
-        out.append(
-            QueryRecord(
-                text=cast(str, _text(path, item.get("text"), f"{where}.text")),
-                issued_at=cast(float, _number(path, item.get("issued_at"), f"{where}.issued_at")),
-                status=cast(QueryStatus, status),
-                ready_at=_number(path, item.get("ready_at"), f"{where}.ready_at", optional=True),
-                applied_at=_number(
-                    path, item.get("applied_at"), f"{where}.applied_at", optional=True
-                ),
-                version=_integer(path, item.get("version"), f"{where}.version", optional=True),
-                error=_text(path, item.get("error"), f"{where}.error", optional=True),
-                saved_outcome=_outcome(path, item.get("outcome"), where),
-            )
-        )
-    return tuple(out)
-
-
-def _build_episode(path: str, header: dict[str, Any], a: dict[str, NDArray[Any]]) -> Episode:
-    n = cast(int, _integer(path, header.get("n_ticks"), "n_ticks"))
-    if n < 0:
-        raise _bad(path, "n_ticks must be non-negative")
-    for name in (
-        "tick_index",
-        "time",
-        "state",
-        "command",
-        "solve_time_s",
-        "tick_time_s",
-        "cost",
-        "behavior_version",
-        "blending",
-        "collision",
-        "humans_count",
-        "human_ids_count",
-        "plan_shape",
-    ):
-        if len(a[name]) != n:
-            raise _bad(path, f"{name}.npy has {len(a[name])} rows for {n} ticks")
-    statuses, faults = header.get("tick_status"), header.get("tick_faults")
-    if not isinstance(statuses, list) or len(statuses) != n:
-        raise _bad(path, "tick_status must list one status per tick")
-    if not isinstance(faults, list) or len(faults) != n:
-        raise _bad(path, "tick_faults must list the faults of every tick")
-    if not np.all(np.isfinite(a["time"])):
-        raise _bad(path, "tick times must be finite")
-    counts, id_counts, shapes = a["humans_count"], a["human_ids_count"], a["plan_shape"]
-    if np.any(counts < 0) or np.any(id_counts < 0) or np.any(shapes < 0):
-        raise _bad(path, "negative counts")
-    if int(counts.sum()) != len(a["humans"]) or int(counts.sum()) != len(a["human_radii"]):
-        raise _bad(path, "the people's rows do not add up to the per-tick counts")
-    if int(id_counts.sum()) != len(a["human_ids"]):
-        raise _bad(path, "the person ids do not add up to the per-tick counts")
-    plan_sizes = shapes[:, 0] * shapes[:, 1] if n else np.zeros(0, dtype=np.int64)
-    if int(plan_sizes.sum()) != len(a["plan_states"]):
-        raise _bad(path, "the plan states do not add up to the per-tick shapes")
-    dt = cast(float, _number(path, header.get("dt"), "dt"))
-    radius = cast(float, _number(path, header.get("robot_radius"), "robot_radius"))
-    if dt <= 0 or radius < 0:
-        raise _bad(path, "dt must be positive and robot_radius non-negative")
-    success = header.get("success")
-    if success is not None and not isinstance(success, bool):
-        raise _bad(path, "success must be true, false or null")
-    goal_data = header.get("goal")
-    goal: tuple[float, float] | None = None
-    if goal_data is not None:
-        if not isinstance(goal_data, list) or len(goal_data) != 2:
-            raise _bad(path, "goal must be [x, y] or null")
-        goal = (
-            cast(float, _number(path, goal_data[0], "goal x")),
-            cast(float, _number(path, goal_data[1], "goal y")),
-        )
-    h_end = np.cumsum(counts)
-    i_end = np.cumsum(id_counts)
-    p_end = np.cumsum(plan_sizes)
-    ticks = []
-    for k in range(n):
-        status = _text(path, statuses[k], f"tick_status[{k}]")
-        tick_faults = faults[k]
-        if not isinstance(tick_faults, list) or not all(isinstance(f, str) for f in tick_faults):
-            raise _bad(path, f"tick_faults[{k}] must be a list of strings")
-        h0, h1 = int(h_end[k] - counts[k]), int(h_end[k])
-        i0, i1 = int(i_end[k] - id_counts[k]), int(i_end[k])
-        p0, p1 = int(p_end[k] - plan_sizes[k]), int(p_end[k])
-        x, y, theta, v, omega = (float(c) for c in a["state"][k])
-        ticks.append(
-            TickRecord(
-                index=int(a["tick_index"][k]),
-                time=float(a["time"][k]),
-                state=RobotState(x=x, y=y, theta=theta, v=v, omega=omega),
-                command=Command(a=float(a["command"][k, 0]), omega=float(a["command"][k, 1])),
-                status=cast(str, status),
-                solve_time_s=float(a["solve_time_s"][k]),
-                tick_time_s=float(a["tick_time_s"][k]),
-                cost=float(a["cost"][k]),
-                behavior_version=int(a["behavior_version"][k]),
-                blending=bool(a["blending"][k]),
-                humans=a["humans"][h0:h1].copy(),
-                human_radii=a["human_radii"][h0:h1].copy(),
-                collision=bool(a["collision"][k]),
-                plan_states=a["plan_states"][p0:p1].reshape(int(shapes[k, 0]), int(shapes[k, 1])),
-                human_ids=tuple(int(i) for i in a["human_ids"][i0:i1]),
-                faults=tuple(tick_faults),
-            )
-        )
-    return Episode(
-        ticks=tuple(ticks),
-        queries=_queries(path, header.get("queries")),
-        dt=dt,
-        path=a["path"],
-        goal=goal,
-        robot_radius=radius,
-        success=success,
-        walls=a["walls"],
-    )
+        return read_episode(path)
 
 
 def saved_metrics(path: str | os.PathLike[str]) -> dict[str, float | int | bool] | None:
     """The metrics stored in an episode file's header (``None`` for fewer than two ticks).
 
+    The file is checked as by :meth:`Episode.load`, and so are the metrics: each a number,
+    ``true``/``false`` or one of ``"inf"``, ``"-inf"``, ``"nan"``.
+
     Raises:
-        ConfigError: As :meth:`Episode.load`.
+        ConfigError: As :meth:`Episode.load`, or if the stored metrics are malformed.
     """
-    target = os.fspath(path)
-    Episode.load(target)  # every check, once
-    with zipfile.ZipFile(target) as archive:
-        header = json.loads(archive.read(_HEADER).decode("utf-8"))
-    metrics = header.get("metrics")
-    if metrics is None:
-        return None
-    return {k: (_NON_FINITE[v] if isinstance(v, str) else v) for k, v in metrics.items()}
+    from heyrobot.episodes._file import read_saved_metrics
+
+    return read_saved_metrics(path)

@@ -162,7 +162,7 @@ def render_frames(
     background = canvas.copy_from_bbox(figure.bbox)
     person_artists: list[Any] = []
     times = episode.times
-    keys, tracks = _person_series(episode)
+    people = _person_series(episode)
     trail_ticks = max(1, int(round(trail_s / max(episode.dt, 1e-6))))
     for k in frame_indices(len(episode.ticks), max_frames=max_frames, every=every):
         tick = episode.ticks[k]
@@ -185,13 +185,13 @@ def render_frames(
             plan_line.set_data(plan[:, 0], plan[:, 1])
         start = max(0, k - trail_ticks)
         circles, colors, segments, segment_colors = [], [], [], []
-        for j, (px, py) in enumerate(np.asarray(tick.humans, dtype=float).reshape(-1, 2)):
-            key = keys[k][j]
+        for row in range(people.rows[k], people.rows[k + 1]):
+            key = int(people.keys[row])
+            px, py = people.positions[row]
             color = PERSON_COLORS[abs(key) % len(PERSON_COLORS)]
-            radius = float(tick.human_radii[j]) if j < len(tick.human_radii) else 0.3
-            circles.append(mpl.patches.Circle((px, py), radius))
+            circles.append(mpl.patches.Circle((px, py), float(people.radii[row])))
             colors.append(color)
-            for piece in _split(tracks[key][start : k + 1], BREAK_DISTANCE):
+            for piece in _split(people.trail(key, start, k), BREAK_DISTANCE):
                 segments.append(piece)
                 segment_colors.append(color)
         if circles:
@@ -225,24 +225,41 @@ def render_frames(
         yield np.array(rgba[:, :, :3])
 
 
-def _person_series(episode: Episode) -> tuple[list[list[int]], dict[int, FloatArray]]:
-    """Per tick, each person's key (track id, or ``-1 - slot`` without ids), and per key the
-    positions over the whole episode ``(T, 2)`` (NaN where absent)."""
-    n = len(episode.ticks)
-    keys: list[list[int]] = []
-    tracks: dict[int, FloatArray] = {}
-    for k, tick in enumerate(episode.ticks):
-        humans = np.asarray(tick.humans, dtype=float).reshape(-1, 2)
-        ids = list(tick.human_ids)
-        row = []
-        for j, position in enumerate(humans):
-            key = int(ids[j]) if j < len(ids) and int(ids[j]) >= 0 else -1 - j
-            row.append(key)
-            if key not in tracks:
-                tracks[key] = np.full((n, 2), np.nan)
-            tracks[key][k] = position
-        keys.append(row)
-    return keys, tracks
+class _People:
+    """The people of an episode for the frames: rows per tick, a key per row (track id, or
+    ``-1 - slot`` without ids) and, per key, the ticks and positions it was seen at.
+
+    Proportional to the people recorded (not to ticks times tracks): an episode of a
+    hundred thousand ticks, each with someone new, costs one row each.
+    """
+
+    def __init__(self, episode: Episode) -> None:
+        tick, self.positions, self.radii, ids = episode.people()
+        n = len(episode.ticks)
+        self.rows = np.searchsorted(tick, np.arange(n + 1), side="left")
+        slot = np.arange(len(tick)) - self.rows[tick] if len(tick) else np.zeros(0, np.int64)
+        self.keys = np.where(ids >= 0, ids, -1 - slot)
+        order = np.argsort(self.keys, kind="stable")
+        keys, first = np.unique(self.keys[order], return_index=True)
+        self._tracks: dict[int, tuple[Any, FloatArray]] = {}
+        for key, rows in zip(keys.tolist(), np.split(order, first[1:]), strict=True):
+            self._tracks[int(key)] = (tick[rows], self.positions[rows])
+
+    def trail(self, key: int, start: int, end: int) -> FloatArray:
+        """Where ``key`` was from tick ``start`` to ``end`` (NaN rows where it was absent)."""
+        ticks, positions = self._tracks[key]
+        i0 = int(np.searchsorted(ticks, start, side="left"))
+        i1 = int(np.searchsorted(ticks, end, side="right"))
+        seen, points = ticks[i0:i1], positions[i0:i1]
+        gaps = np.flatnonzero(np.diff(seen) > 1) + 1
+        if len(gaps):
+            points = np.insert(points, gaps, np.nan, axis=0)
+        return np.asarray(points, dtype=float)
+
+
+def _person_series(episode: Episode) -> _People:
+    """The episode's people, indexed for drawing frames (see :class:`_People`)."""
+    return _People(episode)
 
 
 def animate_episode(

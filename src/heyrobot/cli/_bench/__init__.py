@@ -14,7 +14,7 @@ from heyrobot.cli._args import float_in, usage_errors
 
 def register(commands: Any) -> None:
     """Add the ``bench`` subcommand and its benchmarks."""
-    from heyrobot.cli._bench import assistants, loop, mpc, safety, sim, tmpc
+    from heyrobot.cli._bench import assistants, episode, loop, mpc, safety, sim, tmpc
 
     parser: argparse.ArgumentParser = commands.add_parser(
         "bench", help="run a benchmark on this machine and print the figures"
@@ -35,6 +35,7 @@ def register(commands: Any) -> None:
         ("sim", sim, "simulator step time with a crowd"),
         ("assistants", assistants, "assistant pipeline: wall time and round trips per route"),
         ("loop", loop, "wall-clock tick gaps while the worker parses hostile answers or rebuilds"),
+        ("episode", episode, "saving and loading an episode file: time and peak memory"),
         (
             "safety",
             safety,
