@@ -25,7 +25,7 @@ PUBLIC_MODULES = {
     "heyrobot.images": 4,
     "heyrobot.llm": 13,
     "heyrobot.llm_spec": 2,
-    "heyrobot.metrics": 16,
+    "heyrobot.metrics": 18,
     "heyrobot.mpc": 18,
     "heyrobot.navigator": 15,
     "heyrobot.perception": 2,
@@ -100,7 +100,7 @@ def test_every_exported_name_is_documented() -> None:
 def test_the_surface_has_the_documented_size() -> None:
     sizes = {name: len(importlib.import_module(name).__all__) for name in PUBLIC_MODULES}
     assert sizes == PUBLIC_MODULES
-    assert sum(sizes.values()) == 303
+    assert sum(sizes.values()) == 305
 
 
 def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:

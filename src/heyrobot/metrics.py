@@ -8,8 +8,9 @@ positions):
 - ``success``: whether the task was reached (given, or computed from a target point).
 - ``duration`` [s]: last time minus first time.
 - ``path_length`` [m]: length of the driven polyline.
-- ``min_distance`` [m]: the paper's "Min Dist.": the smallest surface-to-surface distance to a
-  human, i.e. centre distance minus robot radius minus human radius (``inf`` without humans).
+- ``min_distance`` [m]: the paper's "Min Dist.": the smallest free space to a human
+  (:func:`free_space`: centre distance minus robot radius minus human radius; negative when
+  the discs overlap; ``inf`` without humans).
 - ``mean_speed`` [m/s]: mean of ``|v|`` over the samples.
 - ``mean_abs_acceleration`` [m/s^2], ``mean_abs_angular_velocity`` [rad/s]: means of the
   commanded ``|a|`` and ``|omega|``.
@@ -18,11 +19,16 @@ positions):
   than 0.45 m / 1.2 m (surface to surface; Hall's intimate and personal zones). Sample ``k``
   stands for the interval ``[t_k, t_k+1)``. ``intimate_s`` is the same time under the name the
   safety reports use.
-- ``at_fault_contacts`` / ``passive_contacts``: contacts with people (a contact with one
-  person that starts; one lasting several samples counts once), split by who caused them (see
-  below). Between two samples robot and person are taken to move linearly, so a contact
-  between samples is found too; when per-sample collision flags are given, only intervals the
-  flags mark count (they also flag walls, so ``collisions`` may be larger than the sum).
+- ``at_fault_contacts`` / ``passive_contacts``: contacts with people, split by who caused
+  them (see below). **A contact is one definition everywhere** (these metrics, the gym
+  reward, the demo's lines, the safety bench, the Rerun view): the robot's disc and a
+  person's overlap (:func:`free_space` below 0) at some point of a step, robot and person
+  moving linearly between two samples (:func:`step_contacts`); it begins in a step that
+  starts without overlap and counts once however long it lasts. Per-sample collision flags
+  (a backend's ``Observation.collision``) never hide one: a bumper, or the flag of a backend
+  that cannot see the tracked people, knows nothing of them.
+- ``collisions``: contact events of any kind: a person contact, or a step the backend's
+  collision flags mark (walls, furniture), counted once while they last.
 
 Across episodes (:func:`aggregate`): the collision rate (fraction of episodes with at least one
 collision), the success rate, and mean and standard deviation (sample, ``ddof=1``; 0 for a
@@ -33,10 +39,13 @@ Contacts with people are split by who caused them (:func:`classify_contact`, and
 :func:`contacts_at_fault` for arrays): a contact is the robot's fault (``"at_fault"``) when, at
 the moment of contact, the robot was moving (speed above :data:`CONTACT_SPEED_THRESHOLD`,
 0.1 m/s) or its own motion was closing on the person (:func:`closing_speed` above
-:data:`CONTACT_CLOSING_THRESHOLD`, 0 m/s); otherwise the person walked into a robot that stood
-still or moved away (``"passive"``). :func:`episode_metrics` classifies with the closing
-threshold :data:`FAULT_CLOSING_THRESHOLD` (0.05 m/s) and takes, over the interval in which a
-contact starts, the larger robot speed and closing speed of its two ends.
+:data:`FAULT_CLOSING_THRESHOLD`, 0.05 m/s); otherwise the person walked into a robot that
+stood still or moved away (``"passive"``). The speed and closing speed are the larger of the
+values at the two ends of the step in which the contact begins. The gym's reward applies the
+same functions to the true world, step by step.
+
+The metrics are computed from what an episode recorded (the robot's observations); with
+observation noise they count what the robot saw.
 """
 
 from __future__ import annotations
@@ -70,6 +79,8 @@ __all__ = [
     "contacts_at_fault",
     "episode_metrics",
     "format_table",
+    "free_space",
+    "step_contacts",
 ]
 
 
@@ -79,15 +90,16 @@ PERSONAL_DISTANCE = 1.2
 """Upper bound of the personal zone [m] (surface to surface)."""
 CONTACT_SPEED_THRESHOLD = 0.1
 """Robot speed [m/s] above which a contact with a person is the robot's fault."""
-CONTACT_CLOSING_THRESHOLD = 0.0
-"""Closing speed [m/s] of the robot on a person above which a contact is the robot's fault
-(the default of :func:`classify_contact` and :func:`contacts_at_fault`)."""
 FAULT_CLOSING_THRESHOLD = 0.05
-"""Closing speed [m/s] above which :func:`episode_metrics` counts a contact as the robot's
-fault. A robot at rest measures a few mm/s of speed (odometry noise, the last sliver of a
-stop), and closing by less than 5 cm/s it covers under 5 mm per 0.1 s tick and stops within
-a millimetre: it is standing, and a person who walks into it caused the contact. Anything
-faster counts as the robot closing in."""
+"""Closing speed [m/s] above which a contact is the robot's fault (the default of
+:func:`classify_contact` and :func:`contacts_at_fault`, used by every report). A robot at
+rest measures a few mm/s of speed (odometry noise, the last sliver of a stop), and closing by
+less than 5 cm/s it covers under 5 mm per 0.1 s tick and stops within a millimetre: it is
+standing, and a person who walks into it caused the contact. Anything faster counts as the
+robot closing in."""
+CONTACT_CLOSING_THRESHOLD = 0.0
+"""The strictest closing threshold [m/s]: pass ``closing_threshold=CONTACT_CLOSING_THRESHOLD``
+to count any approach at all as the robot's fault (no report does)."""
 
 ContactKind = Literal["at_fault", "passive"]
 """Who caused a contact with a person: the robot (``"at_fault"``) or the person
@@ -312,8 +324,9 @@ def episode_metrics(
         humans: Human positions ``(T, n, 2)``; ``nan`` where a person is absent.
         human_radii: Human radii: a scalar, ``(n,)`` or ``(T, n)`` [m].
         robot_radius: Robot radius [m].
-        collisions: Per-sample collision flags ``(T,)`` (e.g. ``Observation.collision``).
-            Without them, a collision is a negative surface distance to a human.
+        collisions: Per-sample collision flags ``(T,)`` (e.g. ``Observation.collision``,
+            ``flags[k]`` for the step after sample ``k``): contact events besides the
+            people's (walls, furniture). They never hide a contact with a person.
         success: Whether the task was reached; if ``None``, computed from ``target``
             (``False`` without a target).
         target: Point whose reaching is success [m].
@@ -351,20 +364,20 @@ def episode_metrics(
             raise ConfigError(f"humans must have shape ({count}, n, 2), got {h.shape}")
         if h.shape[1]:
             radii = np.broadcast_to(np.asarray(human_radii, dtype=float), h.shape[:2])
-            centre = np.hypot(h[..., 0] - x[:, None, 0], h[..., 1] - x[:, None, 1])
-            gap = centre - robot_radius - radii
+            gap = free_space(x[:, :2], h, radii, robot_radius)
             gap = np.where(np.isnan(gap), np.inf, gap)
             surface = gap.min(axis=1)
 
-    given: NDArray[np.bool_] | None = None
+    flags = np.zeros(count, dtype=bool)
     if collisions is not None:
         flags = np.asarray(collisions, dtype=bool).reshape(-1)
         if flags.shape[0] != count:
             raise ConfigError(f"collisions must have shape ({count},), got {flags.shape}")
-        given = flags
-    else:
-        flags = surface < 0.0
-    at_fault, passive = (0, 0) if h is None else _person_contacts(x, h, radii, robot_radius, given)
+    at_fault, passive, touching = 0, 0, np.zeros(count, dtype=bool)
+    if h is not None:
+        at_fault, passive, touching = _person_contacts(x, h, radii, robot_radius)
+    # Other contacts (walls): flagged steps in which no person touches, once while they last.
+    other = _events(flags & ~touching)
     if success is None:
         success = target is not None and reached_target(x, target, tolerance=goal_tolerance)
 
@@ -373,7 +386,7 @@ def episode_metrics(
     jerk = np.abs(np.diff(a)) / dt[: max(len(a) - 1, 0)] if len(a) > 1 else np.zeros(0)
     inside = surface[:-1]
     return EpisodeMetrics(
-        collisions=_events(flags),
+        collisions=at_fault + passive + other,
         success=bool(success),
         duration=float(t[-1] - t[0]),
         path_length=float(step.sum()),
@@ -399,67 +412,145 @@ def _person_contacts(
     h: FloatArray,
     radii: NDArray[np.float64],
     robot_radius: float,
-    flags: NDArray[np.bool_] | None,
-) -> tuple[int, int]:
-    """Contacts with people that start, split into (at fault, passive).
+) -> tuple[int, int, NDArray[np.bool_]]:
+    """Contacts with people that begin: (at fault, passive), and the steps anyone touches.
 
-    A person ``i`` touches the robot in the interval ending at sample ``k`` when the discs
-    overlap at some point of the interval, robot and person moving linearly between the
-    samples (at sample 0: when they overlap there). With ``flags`` (per-sample collision
-    flags, ``flags[k]`` for the interval after sample ``k``), an interval only counts if its
-    flag is set. A contact starts where person ``i`` touches and did not in the previous
-    interval; it is the robot's fault when the larger of the robot's speeds at the two ends
-    exceeds :data:`CONTACT_SPEED_THRESHOLD` or the larger closing speed exceeds
-    :data:`FAULT_CLOSING_THRESHOLD`.
+    Step ``k`` runs from sample ``k`` to ``k + 1`` (:func:`step_contacts`); a person already
+    overlapping at sample 0 begins a contact there. A person moving further than
+    :data:`_JUMP_M` between samples (a track re-entering elsewhere) is not swept across the
+    jump: the step counts from where it arrived (:func:`step_contacts`). A contact is the
+    robot's fault when the larger of the robot's speeds at the step's two ends exceeds
+    :data:`CONTACT_SPEED_THRESHOLD` or the larger closing speed exceeds
+    :data:`FAULT_CLOSING_THRESHOLD`. The third value says, per step (like collision flags),
+    whether anyone touches the robot during it.
     """
     count, n = h.shape[0], h.shape[1]
+    touching_steps = np.zeros(count, dtype=bool)
     if n == 0 or count == 0:
-        return 0, 0
+        return 0, 0, touching_steps
     limit = robot_radius + np.asarray(radii, dtype=float)
     known = np.all(np.isfinite(x[:, :4]), axis=1)
-    p = np.where(known[:, None], x[:, :2], 0.0)
+    p = np.where(known[:, None], x[:, :2], np.nan)
     present = np.all(np.isfinite(h), axis=2) & known[:, None]
-    d_end = np.where(present[..., None], h - p[:, None, :], 1e9)
-    end2 = np.einsum("tij,tij->ti", d_end, d_end)
-    touching = present & (end2 < limit * limit)
+    hp = np.where(present[..., None], h, np.nan)
+    with np.errstate(invalid="ignore"):
+        overlap = free_space(p, hp, radii, robot_radius) < 0.0  # (T, n), False where unknown
+    began = np.zeros((count, n), dtype=bool)
+    began[0] = overlap[0]
+    touching_steps |= np.any(overlap, axis=1)  # a step that starts in contact is one
     if count > 1:
-        d0 = d_end[:-1]
-        dd = d_end[1:] - d0
-        both = present[:-1] & present[1:]
-        hh = np.where(present[..., None], h, 0.0)
-        step = np.hypot(*(hh[1:] - hh[:-1]).transpose(2, 0, 1))
-        sweep = both & (step <= _JUMP_M)
-        denom = np.maximum(np.einsum("tij,tij->ti", dd, dd), 1e-12)
-        s = np.clip(-np.einsum("tij,tij->ti", d0, dd) / denom, 0.0, 1.0)
-        closest = d0 + s[..., None] * dd
-        c2 = np.einsum("tij,tij->ti", closest, closest)
-        swept = sweep & (c2 < limit[1:] * limit[1:])
-        touching[1:] |= swept
-        if flags is not None:
-            touching[1:] &= flags[:-1, None]
-    if flags is not None:
-        touching[0] &= bool(flags[0])
-    starts = touching.copy()
-    starts[1:] &= ~touching[:-1]
-    events = np.argwhere(starts)
+        touching, began[1:] = step_contacts(p[:-1], p[1:], hp[:-1], hp[1:], limit[1:])
+        touching_steps[:-1] |= np.any(touching, axis=1)
+    events = np.argwhere(began)
     if events.size == 0:
-        return 0, 0
+        return 0, 0, touching_steps
     speed_all = np.where(known, np.abs(np.where(known, x[:, 3], 0.0)), 0.0)
     heading = np.where(known, x[:, 2], 0.0)
     velocity = np.where(known, x[:, 3], 0.0)[:, None] * np.stack(
         [np.cos(heading), np.sin(heading)], axis=1
     )
+    position = np.where(known[:, None], x[:, :2], 0.0)
     at_fault = 0
     for k, i in events:
+        # began[k] is the step ending at sample k (k = 0: at sample 0 itself).
         ends = [j for j in ((k - 1, k) if k > 0 else (k,)) if known[j]]
         speed = max((float(speed_all[j]) for j in ends), default=math.inf)
         closing = max(
-            (float(closing_speed(p[j], velocity[j], h[j, i])) for j in ends if present[j, i]),
+            (
+                float(closing_speed(position[j], velocity[j], h[j, i]))
+                for j in ends
+                if present[j, i]
+            ),
             default=-math.inf,
         )
         fault = speed > CONTACT_SPEED_THRESHOLD or closing > FAULT_CLOSING_THRESHOLD
         at_fault += int(fault)
-    return at_fault, int(len(events)) - at_fault
+    return at_fault, int(len(events)) - at_fault, touching_steps
+
+
+def free_space(
+    robot_xy: ArrayLike, people_xy: ArrayLike, people_radii: ArrayLike, robot_radius: float
+) -> FloatArray:
+    """Free space between the robot's disc and each person's [m]; negative when they overlap.
+
+    The centre distance minus the robot's radius minus the person's: the one gap every
+    report uses (these metrics, the demo's status lines, the gym's reward and ``info``, the
+    safety bench, the Rerun view). A contact with a person is this gap below 0.
+
+    Args:
+        robot_xy: The robot's centre(s) ``(..., 2)`` [m].
+        people_xy: The people's centres ``(..., n, 2)`` [m], broadcast against the robot's.
+        people_radii: Their radii, ``(..., n)`` or one value [m].
+        robot_radius: The robot's radius [m].
+
+    Returns:
+        The gaps, shape ``(..., n)`` (NaN where a position is unknown).
+
+    Raises:
+        ConfigError: For shapes that do not broadcast.
+    """
+    robot = np.asarray(robot_xy, dtype=float)
+    people = np.asarray(people_xy, dtype=float)
+    try:
+        offset = people - robot[..., None, :]
+        gap: FloatArray = (
+            np.hypot(offset[..., 0], offset[..., 1])
+            - np.asarray(people_radii, dtype=float)
+            - float(robot_radius)
+        )
+    except (ValueError, IndexError) as exc:
+        raise ConfigError(f"robot and people positions do not broadcast: {exc}") from exc
+    return gap
+
+
+def step_contacts(
+    robot_start: ArrayLike,
+    robot_end: ArrayLike,
+    people_start: ArrayLike,
+    people_end: ArrayLike,
+    limit: ArrayLike,
+    *,
+    max_move: float = _JUMP_M,
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Who touches the robot during a step, and whose contact begins in it.
+
+    Robot and people move linearly from their start to their end positions. A person touches
+    when the distance between the centres comes below ``limit`` (robot radius plus person
+    radius: :func:`free_space` below 0) at some point of the step; the contact *begins* in
+    the step when they did not overlap at its start. A person with an unknown start
+    (NaN: not there before) or who moved further than ``max_move`` (a track re-assigned to
+    someone elsewhere) is taken at their end position for the whole step.
+
+    Args:
+        robot_start: The robot's centre(s) at the start ``(..., 2)`` [m].
+        robot_end: ... and at the end ``(..., 2)`` [m].
+        people_start: The people's centres at the start ``(..., n, 2)`` [m].
+        people_end: ... and at the end ``(..., n, 2)`` [m].
+        limit: Robot radius plus each person's radius ``(..., n)`` or one value [m].
+        max_move: A person moving further than this in one step is not swept [m] (1.5).
+
+    Returns:
+        ``(touching, began)``, boolean arrays of shape ``(..., n)``.
+    """
+    r0 = np.asarray(robot_start, dtype=float)[..., None, :]
+    r1 = np.asarray(robot_end, dtype=float)[..., None, :]
+    lim = np.asarray(limit, dtype=float)
+    with np.errstate(invalid="ignore", over="ignore"):
+        start = np.asarray(people_start, dtype=float)
+        end = np.asarray(people_end, dtype=float)
+        moved = np.hypot(end[..., 0] - start[..., 0], end[..., 1] - start[..., 1])
+        d0 = start - r0
+        d1 = end - r1
+        start_known = np.all(np.isfinite(d0), axis=-1) & ~(moved > max_move)
+        d0 = np.where(start_known[..., None], d0, d1)
+        dd = d1 - d0
+        denom = np.maximum(np.einsum("...i,...i->...", dd, dd), 1e-12)
+        s = np.clip(-np.einsum("...i,...i->...", d0, dd) / denom, 0.0, 1.0)
+        closest = d0 + s[..., None] * dd
+        touching: NDArray[np.bool_] = np.einsum("...i,...i->...", closest, closest) < lim * lim
+        overlapping = start_known & (np.einsum("...i,...i->...", d0, d0) < lim * lim)
+    began: NDArray[np.bool_] = touching & ~overlapping
+    return touching, began
 
 
 def _stat(values: Sequence[float]) -> Stat:
@@ -619,7 +710,7 @@ def contacts_at_fault(
     closing: ArrayLike,
     *,
     speed_threshold: float = CONTACT_SPEED_THRESHOLD,
-    closing_threshold: float = CONTACT_CLOSING_THRESHOLD,
+    closing_threshold: float = FAULT_CLOSING_THRESHOLD,
 ) -> NDArray[np.bool_]:
     """Which contacts were the robot's fault (the array form of :func:`classify_contact`).
 
@@ -654,7 +745,7 @@ def classify_contact(
     closing: float,
     *,
     speed_threshold: float = CONTACT_SPEED_THRESHOLD,
-    closing_threshold: float = CONTACT_CLOSING_THRESHOLD,
+    closing_threshold: float = FAULT_CLOSING_THRESHOLD,
 ) -> ContactKind:
     """Whether one contact with a person was the robot's fault or passive.
 

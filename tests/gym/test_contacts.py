@@ -11,6 +11,7 @@ from heyrobot.errors import ConfigError
 from heyrobot.metrics import (
     CONTACT_CLOSING_THRESHOLD,
     CONTACT_SPEED_THRESHOLD,
+    FAULT_CLOSING_THRESHOLD,
     classify_contact,
     closing_speed,
     contacts_at_fault,
@@ -23,7 +24,8 @@ from heyrobot.metrics import (
         (0.8, 0.8, "at_fault"),  # driving into the person
         (0.8, -0.8, "at_fault"),  # moving fast, even away from them
         (-0.3, 0.0, "at_fault"),  # reversing counts as moving
-        (0.05, 0.05, "at_fault"),  # slow, but closing on the person
+        (0.05, 0.08, "at_fault"),  # slow, but closing on the person
+        (0.05, 0.05, "passive"),  # closing no faster than a robot at rest measures
         (0.05, -0.05, "passive"),  # slow and moving away
         (0.1, 0.0, "passive"),  # exactly at the threshold is not above it
         (0.0, 0.0, "passive"),  # standing still: the person walked into the robot
@@ -34,7 +36,9 @@ def test_classify_contact(speed: float, closing: float, kind: str) -> None:
 
 
 def test_thresholds_are_the_documented_ones() -> None:
-    assert (CONTACT_SPEED_THRESHOLD, CONTACT_CLOSING_THRESHOLD) == (0.1, 0.0)
+    assert (CONTACT_SPEED_THRESHOLD, FAULT_CLOSING_THRESHOLD) == (0.1, 0.05)
+    assert CONTACT_CLOSING_THRESHOLD == 0.0  # the strictest, for callers who want it
+    assert classify_contact(0.03, 0.03, closing_threshold=CONTACT_CLOSING_THRESHOLD) == "at_fault"
     assert classify_contact(0.3, 0.0, speed_threshold=0.5) == "passive"
     assert classify_contact(0.05, 0.05, closing_threshold=0.1) == "passive"
 

@@ -125,8 +125,12 @@ def test_driving_into_a_person_is_the_robots_fault() -> None:
 
 def test_creeping_towards_a_person_is_the_robots_fault_too() -> None:
     env = HeyRobotEnv("headon", scenario_options=HEADON)
-    infos = _walk_into(env, speed=0.05)  # below 0.1 m/s, but closing on the person
+    infos = _walk_into(env, speed=0.08)  # below 0.1 m/s, but closing on the person
     assert (infos[-1]["contacts_at_fault"], infos[-1]["contacts_passive"]) == (1, 0)
+    # Closing more slowly than 0.05 m/s is standing (what a robot at rest measures): the
+    # same rule as every report's (heyrobot.metrics.FAULT_CLOSING_THRESHOLD).
+    infos = _walk_into(env, speed=0.03)
+    assert (infos[-1]["contacts_at_fault"], infos[-1]["contacts_passive"]) == (0, 1)
     env.close()
 
 

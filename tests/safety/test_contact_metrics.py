@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from heyrobot.metrics import (
+    CONTACT_CLOSING_THRESHOLD,
     FAULT_CLOSING_THRESHOLD,
     SAFETY_COLUMNS,
     EpisodeMetrics,
@@ -46,9 +47,10 @@ def test_creeping_below_the_closing_threshold_is_passive_and_above_it_is_not() -
     # Below the 0.1 m/s speed threshold but closing in at 0.08 m/s: the robot's fault.
     closing = _line(0.08 * 0.1 * np.arange(21), np.full(21, 0.08), person)
     assert closing.at_fault_contacts == 1
-    # The gym's classification keeps its own (stricter) default closing threshold.
+    # One classification everywhere: the gym's reward uses the same default threshold.
     assert classify_contact(0.08, 0.08) == "at_fault"
-    assert classify_contact(0.03, 0.03) == "at_fault"
+    assert classify_contact(0.03, 0.03) == "passive"
+    assert classify_contact(0.03, 0.03, closing_threshold=CONTACT_CLOSING_THRESHOLD) == "at_fault"
 
 
 def test_a_contact_between_two_samples_is_found() -> None:
@@ -63,14 +65,21 @@ def test_a_contact_between_two_samples_is_found() -> None:
     assert episode_metrics(t, states, np.zeros((1, 2)), humans).passive_contacts == 0
 
 
-def test_collision_flags_gate_the_person_contacts() -> None:
+def test_collision_flags_never_hide_a_contact_with_a_person() -> None:
+    # A backend whose flag cannot see the people (the Turtlebot's bumper with tracked people)
+    # flags nothing: the robot driving into the person is still a contact, and a collision.
     x = np.linspace(0.0, 2.0, 21)
     t = 0.1 * np.arange(21)
     states = np.stack([x, np.zeros(21), np.zeros(21), np.ones(21)], 1)
     humans = np.tile([[[2.0, 0.0]]], (21, 1, 1))
-    flags = np.zeros(21, dtype=bool)  # the simulator saw no contact (noisy observations)
+    flags = np.zeros(21, dtype=bool)
     m = episode_metrics(t, states, np.zeros((20, 2)), humans, collisions=flags)
-    assert m.at_fault_contacts == m.passive_contacts == 0
+    assert (m.at_fault_contacts, m.passive_contacts, m.collisions) == (1, 0, 1)
+    assert m.min_distance < 0.0
+    # A flagged step in which nobody touches is a collision too (a wall), counted apart.
+    flags[3:5] = True
+    m = episode_metrics(t, states, np.zeros((20, 2)), humans, collisions=flags)
+    assert (m.at_fault_contacts, m.collisions) == (1, 2)
 
 
 def test_intimate_time_and_summary_and_table() -> None:

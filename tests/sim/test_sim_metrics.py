@@ -69,8 +69,9 @@ def test_collisions_count_contact_events() -> None:
     m = episode_metrics(t, states, commands, humans)
     assert m.collisions == 2
     assert m.min_distance == pytest.approx(-0.2)
-    flags = [False, False, True, True, True, False]
-    assert episode_metrics(t, states, commands, humans, collisions=flags).collisions == 1
+    # Flags of the same contacts add nothing: they never hide one, nor count it twice.
+    flags = [False, True, True, True, True, False]
+    assert episode_metrics(t, states, commands, humans, collisions=flags).collisions == 2
 
 
 def test_absent_humans_and_per_human_radii() -> None:

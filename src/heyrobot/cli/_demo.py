@@ -182,7 +182,15 @@ def _make_navigator(args: argparse.Namespace, *, clock: str, recorder: Any = Non
 
     robot = scenarios.make(args.scenario, seed=args.seed)
     config = NavigatorConfig(clock="wall" if clock == "wall" else "simulated")
-    mpc = MPCConfig(limits=robot.model.limits, planner=args.planner)
+    # The simulated robot's own radii: the gap and the contacts the reports show are then
+    # the ones the simulator's collision check sees.
+    sim = robot.config
+    mpc = MPCConfig(
+        limits=robot.model.limits,
+        planner=args.planner,
+        robot_radius=sim.robot_radius,
+        human_radius=sim.human_radius,
+    )
     return Navigator(
         robot,
         llm=open_llm(args),
@@ -194,18 +202,24 @@ def _make_navigator(args: argparse.Namespace, *, clock: str, recorder: Any = Non
 
 
 def _status(nav: Navigator) -> str:
+    import numpy as np
+
+    from heyrobot.metrics import free_space
+
     obs = nav.observation
     robot = obs.robot
-    nearest = min(
-        (
-            ((h.x - robot.x) ** 2 + (h.y - robot.y) ** 2) ** 0.5
-            - h.radius
-            - nav.mpc_config.robot_radius
-            for h in obs.humans
-        ),
-        default=float("inf"),
-    )
-    near = "nobody near" if nearest == float("inf") else f"nearest person {nearest:4.1f} m"
+    nearest = float("inf")
+    if obs.humans:
+        people = np.array([(h.x, h.y) for h in obs.humans], dtype=float)
+        radii = np.array([h.radius for h in obs.humans], dtype=float)
+        gaps = free_space((robot.x, robot.y), people, radii, nav.mpc_config.robot_radius)
+        nearest = float(np.nanmin(gaps)) if np.any(np.isfinite(gaps)) else nearest
+    if nearest == float("inf"):
+        near = "nobody near"
+    elif nearest < 0.0:
+        near = f"nearest person {nearest:4.1f} m (in contact)"
+    else:
+        near = f"nearest person {nearest:4.1f} m"
     line = f"t={obs.time:5.1f} s  v={robot.v:4.2f} m/s  {near}  (behaviour v{nav.version})"
     unmet = nav.unmet
     return line if unmet is None else f"{line}  note: {unmet}"
@@ -218,8 +232,8 @@ def _safety_line(episode: Any) -> str:
     m = episode.metrics()
     return (
         f"safety: {m.at_fault_contacts} at-fault contact(s) (the robot moving or closing in), "
-        f"{m.passive_contacts} passive (walked into while standing); "
-        f"{m.intimate_s:.1f} s inside 0.45 m of someone"
+        f"{m.passive_contacts} passive (walked into while standing); closest "
+        f"{m.min_distance:.2f} m of free space; {m.intimate_s:.1f} s inside 0.45 m of someone"
     )
 
 

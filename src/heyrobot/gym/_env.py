@@ -17,7 +17,13 @@ from heyrobot.errors import ConfigError, MissingExtraError
 from heyrobot.gym._features import ObservationLayout, PathTracker, encode_observation, task_mode
 from heyrobot.gym._render import TopView
 from heyrobot.gym._reward import RewardWeights
-from heyrobot.metrics import INTIMATE_DISTANCE, closing_speed, contacts_at_fault
+from heyrobot.metrics import (
+    INTIMATE_DISTANCE,
+    closing_speed,
+    contacts_at_fault,
+    free_space,
+    step_contacts,
+)
 from heyrobot.robots import Command, HumanState, Observation, RobotState
 from heyrobot.robots.sim import SimRobot
 
@@ -194,7 +200,6 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
         self._contacts_at_fault = 0
         self._contacts_passive = 0
         self._wall_contacts = 0
-        self._in_contact: set[int] = set()
         self._wall_in_contact = False
         self._success_paid = False
         self._episode_progress = 0.0
@@ -391,7 +396,6 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
         self._contacts_at_fault = 0
         self._contacts_passive = 0
         self._wall_contacts = 0
-        self._in_contact = set()
         self._wall_in_contact = False
         self._success_paid = False
         self._episode_progress = 0.0
@@ -462,11 +466,13 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
         return progress
 
     def _min_gap(self, state: RobotState, humans: Sequence[HumanState]) -> float:
+        """The free space to the closest person (:func:`heyrobot.metrics.free_space`)."""
         if not humans:
             return math.inf
-        people = np.array([(h.x, h.y, h.radius) for h in humans], dtype=float)
-        centre = np.hypot(people[:, 0] - state.x, people[:, 1] - state.y)
-        return float(np.min(centre - people[:, 2])) - self._robot.config.robot_radius
+        people = np.array([(h.x, h.y) for h in humans], dtype=float)
+        radii = np.array([h.radius for h in humans], dtype=float)
+        gaps = free_space((state.x, state.y), people, radii, self._robot.config.robot_radius)
+        return float(np.min(gaps))
 
     def _person_contacts(
         self,
@@ -475,32 +481,28 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
         old: Mapping[int, tuple[float, float]],
         humans: Sequence[HumanState],
     ) -> tuple[int, int]:
-        """Contacts with people that began during the last step: (at fault, passive)."""
+        """Contacts with people that began during the last step: (at fault, passive).
+
+        The library's one definition (:func:`heyrobot.metrics.step_contacts`, classified by
+        :func:`heyrobot.metrics.contacts_at_fault` with its default thresholds), applied to
+        the true world.
+        """
         if not humans:
-            self._in_contact = set()
             return 0, 0
-        ids = [h.id for h in humans]
         new = np.array([(h.x, h.y) for h in humans], dtype=float)
-        start = np.array([old.get(i, (h.x, h.y)) for i, h in zip(ids, humans, strict=True)])
+        nowhere = (math.nan, math.nan)  # not there before: the step counts from where it is
+        start = np.array([old.get(h.id, nowhere) for h in humans], dtype=float)
         radii = np.array([h.radius for h in humans], dtype=float)
         p0 = np.array([before.x, before.y])
         p1 = np.array([after.x, after.y])
-        # The relative motion is linear within a step: the closest approach over the step.
-        d0 = start - p0
-        dd = (new - p1) - d0
-        denom = np.maximum(np.einsum("ij,ij->i", dd, dd), 1e-12)
-        s = np.clip(-np.einsum("ij,ij->i", d0, dd) / denom, 0.0, 1.0)
-        closest = d0 + s[:, None] * dd
-        limit = radii + self._robot.config.robot_radius
-        touching = np.einsum("ij,ij->i", closest, closest) < limit * limit
-        now = {ids[k] for k in np.flatnonzero(touching)}
-        began = [k for k in np.flatnonzero(touching) if ids[k] not in self._in_contact]
-        self._in_contact = now
-        if not began:
+        _, began_mask = step_contacts(p0, p1, start, new, radii + self._robot.config.robot_radius)
+        began = np.flatnonzero(began_mask)
+        if not len(began):
             return 0, 0
         v0 = np.array([math.cos(before.theta), math.sin(before.theta)]) * before.v
         v1 = np.array([math.cos(after.theta), math.sin(after.theta)]) * after.v
-        closing = np.maximum(closing_speed(p0, v0, start[began]), closing_speed(p1, v1, new[began]))
+        known = np.where(np.isfinite(start[began]), start[began], new[began])
+        closing = np.maximum(closing_speed(p0, v0, known), closing_speed(p1, v1, new[began]))
         speed = max(abs(before.v), abs(after.v))
         fault = contacts_at_fault(np.full(len(began), speed), closing)
         at_fault = int(np.count_nonzero(fault))

@@ -29,6 +29,7 @@ import numpy as np
 from heyrobot._typing import FloatArray as FloatArray
 from heyrobot._validate import is_int
 from heyrobot.errors import ConfigError, MissingExtraError
+from heyrobot.viz._rerun_data import ContactWatch
 from heyrobot.viz._rerun_data import _Query as _Query
 from heyrobot.viz._rerun_data import _query_of as _query_of
 from heyrobot.viz._rerun_data import _Scene as _Scene
@@ -175,6 +176,7 @@ class RerunRecorder(_EntityLogger):
         self._people: set[str] = set()
         self._styled: set[str] = set()
         self._tick_seq = 0
+        self._contacts = ContactWatch()
         from heyrobot.viz._terms import PlanTermEvaluator
 
         self._terms = PlanTermEvaluator()  # used by the logging thread only

@@ -1,8 +1,9 @@
 """Plain data the Rerun recorder's logging thread draws, and the geometry it needs.
 
 The navigator's frames and query events become the frozen records here (:class:`_Tick`,
-:class:`_Scene`, :class:`_Query`) on the logging thread; :func:`closest_gap` and
-:func:`corridor_polygon` are the plain geometry of the view. Nothing here imports Rerun.
+:class:`_Scene`, :class:`_Query`) on the logging thread; :func:`people_gap`, :func:`wall_gap`,
+:func:`corridor_polygon` and :class:`ContactWatch` are the plain geometry of the view (the
+gap and the contacts by :mod:`heyrobot.metrics`' one definition). Nothing here imports Rerun.
 """
 
 from __future__ import annotations
@@ -144,6 +145,35 @@ def _query_of(
     )
 
 
+def people_gap(
+    x: float, y: float, robot_radius: float, people: list[tuple[int, float, float, float]]
+) -> float:
+    """Free space between the robot's disc and the nearest person's [m]
+    (:func:`heyrobot.metrics.free_space`, the gap every report uses); ``inf`` with nobody
+    around, negative when overlapping."""
+    from heyrobot.metrics import free_space
+
+    if not people:
+        return math.inf
+    xy = np.array([(px, py) for _, px, py, _ in people], dtype=float)
+    radii = np.array([pr for *_, pr in people], dtype=float)
+    return float(np.min(free_space((x, y), xy, radii, robot_radius)))
+
+
+def wall_gap(x: float, y: float, robot_radius: float, walls: FloatArray) -> float:
+    """Free space between the robot's disc and the nearest wall segment [m] (``inf`` without
+    walls, negative when overlapping)."""
+    if not len(walls):
+        return math.inf
+    a, b = walls[:, 0, :], walls[:, 1, :]
+    d = b - a
+    p = np.array([x, y])
+    length2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-12)
+    t = np.clip(np.einsum("ij,ij->i", p - a, d) / length2, 0.0, 1.0)
+    nearest = a + t[:, None] * d
+    return float(np.min(np.hypot(*(nearest - p).T))) - robot_radius
+
+
 def closest_gap(
     x: float,
     y: float,
@@ -155,18 +185,65 @@ def closest_gap(
 
     ``inf`` when there is nothing around; negative when overlapping.
     """
-    best = math.inf
-    for _, px, py, pr in people:
-        best = min(best, math.hypot(px - x, py - y) - pr - robot_radius)
-    if len(walls):
-        a, b = walls[:, 0, :], walls[:, 1, :]
-        d = b - a
-        p = np.array([x, y])
-        length2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-12)
-        t = np.clip(np.einsum("ij,ij->i", p - a, d) / length2, 0.0, 1.0)
-        nearest = a + t[:, None] * d
-        best = min(best, float(np.min(np.hypot(*(nearest - p).T))) - robot_radius)
-    return best
+    return min(people_gap(x, y, robot_radius, people), wall_gap(x, y, robot_radius, walls))
+
+
+class ContactWatch:
+    """Finds the contacts with people that begin at each logged tick, by the library's one
+    definition (:func:`heyrobot.metrics.step_contacts`, classified as the metrics do), from
+    the previous tick to this one."""
+
+    def __init__(self) -> None:
+        self._last: tuple[FloatArray, dict[int, tuple[float, float]]] | None = None
+
+    def reset(self) -> None:
+        """A new episode: no previous tick."""
+        self._last = None
+
+    def step(
+        self, state: FloatArray, robot_radius: float, people: list[tuple[int, float, float, float]]
+    ) -> list[tuple[int, str, float]]:
+        """The contacts that begin here: ``(track id, "at_fault" or "passive", gap)``."""
+        from heyrobot.metrics import closing_speed, contacts_at_fault, free_space, step_contacts
+
+        last = self._last
+        known = bool(np.all(np.isfinite(state[:4])))
+        here = {pid: (px, py) for pid, px, py, _ in people if pid >= 0}
+        self._last = (np.array(state[:4], dtype=float), here) if known else None
+        if not known or not here:
+            return []
+        ids = [pid for pid, *_ in people if pid >= 0]
+        end = np.array([here[i] for i in ids], dtype=float)
+        radii = np.array([pr for pid, _, _, pr in people if pid >= 0], dtype=float)
+        p1 = state[:2]
+        if last is None:
+            p0, start = p1, np.full_like(end, np.nan)
+        else:
+            p0 = last[0][:2]
+            nowhere = (math.nan, math.nan)
+            start = np.array([last[1].get(i, nowhere) for i in ids], dtype=float)
+        _, began = step_contacts(p0, p1, start, end, radii + robot_radius)
+        if not np.any(began):
+            return []
+        before = last[0] if last is not None else state
+        speed = max(abs(float(before[3])), abs(float(state[3])))
+
+        def velocity(s: FloatArray) -> FloatArray:
+            heading, speed = float(s[2]), float(s[3])
+            return np.array([speed * math.cos(heading), speed * math.sin(heading)], dtype=float)
+
+        at = np.flatnonzero(began)
+        seen = np.where(np.isfinite(start[at]), start[at], end[at])
+        closing = np.maximum(
+            closing_speed(before[:2], velocity(before), seen),
+            closing_speed(p1, velocity(state), end[at]),
+        )
+        fault = contacts_at_fault(np.full(len(at), speed), closing)
+        gaps = free_space(p1, end[at], radii[at], robot_radius)
+        return [
+            (ids[k], "at_fault" if f else "passive", float(g))
+            for k, f, g in zip(at.tolist(), fault.tolist(), gaps.tolist(), strict=True)
+        ]
 
 
 def corridor_polygon(halfspaces: FloatArray, center: FloatArray, span: float = 12.0) -> FloatArray:

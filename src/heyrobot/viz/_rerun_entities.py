@@ -16,11 +16,13 @@ import numpy as np
 
 from heyrobot._typing import FloatArray
 from heyrobot.viz._rerun_data import (
+    ContactWatch,
     _Query,
     _Scene,
     _Tick,
-    closest_gap,
     corridor_polygon,
+    people_gap,
+    wall_gap,
 )
 
 ROBOT_COLOR = (230, 85, 13)
@@ -66,6 +68,7 @@ class _EntityLogger:
     _people: set[str]
     _styled: set[str]
     _tick_seq: int
+    _contacts: ContactWatch
     logged_ticks: int
 
     def _log(self, path: str, item: Any, *, static: bool = False) -> None:
@@ -92,6 +95,7 @@ class _EntityLogger:
             )
         )
         self._scene = data
+        self._contacts.reset()
         self._log(
             "world/walls",
             rr.LineStrips2D([w for w in data.walls], colors=[WALL_COLOR], radii=[0.05]),
@@ -199,7 +203,8 @@ class _EntityLogger:
                     rr.LineStrips2D([polygon], colors=[CORRIDOR_COLOR], radii=[0.02]),
                 )
         walls = scene.walls if scene is not None else np.zeros((0, 2, 2))
-        gap = closest_gap(x, y, radius, tick.people, walls)
+        gap = people_gap(x, y, radius, tick.people)
+        clearance = wall_gap(x, y, radius, walls)
         if "timeseries/motion" not in self._styled:
             self._styled.add("timeseries/motion")
             self._log(
@@ -209,7 +214,17 @@ class _EntityLogger:
             )
         self._log("timeseries/motion", rr.Scalars([v, float(tick.a), float(tick.omega)]))
         if math.isfinite(gap):
-            self._log("timeseries/gap", rr.Scalars(gap))
+            self._log("timeseries/gap/people", rr.Scalars(gap))
+        if math.isfinite(clearance):
+            self._log("timeseries/gap/walls", rr.Scalars(clearance))
+        for pid, kind, overlap in self._contacts.step(tick.state, radius, tick.people):
+            who = "the robot's fault" if kind == "at_fault" else "passive"
+            self._log(
+                "events/contacts",
+                rr.TextLog(
+                    f"contact with #{pid} ({who}; free space {overlap:.2f} m)", level="WARN"
+                ),
+            )
         self._log("timeseries/solver/solve_ms", rr.Scalars(1e3 * tick.solve_time_s))
         if math.isfinite(tick.cost):
             self._log("timeseries/solver/cost", rr.Scalars(float(tick.cost)))

@@ -12,12 +12,12 @@ def _blueprint(rr: Any) -> Any:
         rrb.Horizontal(
             rrb.Vertical(
                 rrb.Spatial2DView(origin="world", name="world (top view)"),
-                rrb.TextLogView(origin="events", name="queries and plan events"),
+                rrb.TextLogView(origin="events", name="queries, plan events, contacts"),
                 row_shares=[3, 1],
             ),
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="timeseries/motion", name="v, a, omega"),
-                rrb.TimeSeriesView(origin="timeseries/gap", name="closest gap [m]"),
+                rrb.TimeSeriesView(origin="timeseries/gap", name="free space to people, walls [m]"),
                 rrb.Tabs(
                     rrb.TimeSeriesView(origin="timeseries/weights", name="weights"),
                     rrb.TimeSeriesView(
