@@ -243,3 +243,25 @@ def test_closing_the_assistants_during_a_query_is_never_an_unexpected_failure(
         assert not thread.is_alive()
     assert unexpected == []
     assert [r.getMessage() for r in caplog.records] == []
+
+
+def test_the_daemon_pool_survives_whatever_a_call_raises_and_stops_cleanly() -> None:
+    from heyrobot._threads import DaemonPool
+
+    pool = DaemonPool(1, "heyrobot-test-pool")
+    gate = threading.Event()
+    failed = pool.submit(lambda: (_ for _ in ()).throw(_Custom("boom")))
+    blocked = pool.submit(gate.wait, 10)
+    queued = pool.submit(lambda: "never")
+    with pytest.raises(_Custom):
+        failed.result(timeout=10)
+    assert all(t.daemon for t in threading.enumerate() if t.name.startswith("heyrobot-test-pool"))
+    deadline = time.monotonic() + 10
+    while not blocked.running() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    pool.shutdown()  # does not wait for the call in flight; cancels what is queued
+    assert queued.cancelled()
+    with pytest.raises(RuntimeError):
+        pool.submit(lambda: None)
+    gate.set()
+    assert blocked.result(timeout=10) is True
