@@ -33,7 +33,7 @@ from heyrobot.costs import CostLimits
 from heyrobot.errors import HeyRobotError, ReconfigurationError
 from heyrobot.llm import CallStats, Message
 from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
-from heyrobot.robots import TaskContext
+from heyrobot.task import Task
 
 
 class _Custom(BaseException):
@@ -211,7 +211,7 @@ def test_closing_the_assistants_during_a_query_is_never_an_unexpected_failure(
     # traceback (about 4 trials in 10 hit the window here before the fix).
     caplog.set_level(logging.ERROR, logger="heyrobot")
     limits = CostLimits()
-    behavior = initial_behavior(TaskContext(path=np.array([[0.0, 0.0], [10.0, 0.0]])), limits)
+    behavior = initial_behavior(Task(path=np.array([[0.0, 0.0], [10.0, 0.0]])), limits)
     llm = StubClient()
     unexpected: list[BaseException] = []
     for trial in range(40):

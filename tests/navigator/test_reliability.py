@@ -183,12 +183,6 @@ class _FaultyRobot:
         if self.corrupt == "speed_out_of_range":
             robot = dataclasses.replace(obs.robot, v=1e7)
             return dataclasses.replace(obs, robot=robot)
-        if self.corrupt == "far_goal":
-            task = dataclasses.replace(obs.task, goal=(2e6, 0.0))
-            return dataclasses.replace(obs, task=task)
-        if self.corrupt == "far_path":
-            path = np.array([[0.0, 0.0], [2e6, 0.0]])
-            return dataclasses.replace(obs, task=dataclasses.replace(obs.task, path=path))
         if self.corrupt == "far_person":  # irrelevant: planned without, not a fault
             far = HumanState(id=95, x=2e6, y=0.0, vx=1e7)
             return dataclasses.replace(obs, humans=(*obs.humans, far))
@@ -228,13 +222,12 @@ class _FaultyRobot:
         "huge_radius",
         "pose_out_of_range",
         "speed_out_of_range",
-        "far_goal",
-        "far_path",
     ],
 )
 def test_a_faulty_observation_brakes_the_robot_and_the_loop_survives(corrupt: str) -> None:
     robot = _FaultyRobot(corrupt)
-    with Navigator(robot, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
+    task = robot.inner.scene.task
+    with Navigator(robot, task=task, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
         episode = nav.run(max_time=2.0)
         ticks = episode.ticks
         assert len(ticks) == 20  # max_time still ends the run with a faulty clock
@@ -256,7 +249,8 @@ def test_a_person_far_beyond_the_workspace_is_left_out_and_reported_once(
 ) -> None:
     caplog.set_level(logging.WARNING, logger="heyrobot.control")
     robot = _FaultyRobot("far_person")
-    with Navigator(robot, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
+    task = robot.inner.scene.task
+    with Navigator(robot, task=task, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
         episode = nav.run(max_time=2.0)
     ticks = episode.ticks
     assert len(ticks) == 20
@@ -274,6 +268,24 @@ class _WildPredictor:
         return np.full((horizon + 1, len(humans), 2), 5e6)
 
 
+@pytest.mark.parametrize(
+    ("fields", "match"),
+    [
+        ({"goal": (2e6, 0.0)}, "within 1e.06 m"),
+        ({"path": [[0.0, 0.0], [2e6, 0.0]]}, "within 1e.06 m"),
+        ({"path": [[1.0, 2.0], [1.0, 2.0], [1.0, 2.0]]}, "two distinct way-points"),
+    ],
+)
+def test_a_task_the_mpc_cannot_take_is_refused_when_it_is_made(
+    fields: dict[str, Any], match: str
+) -> None:
+    # It used to reach the MPC, whose context refused it with SolverError at every tick.
+    from heyrobot.task import Task
+
+    with pytest.raises(ConfigError, match=match):
+        Task(**fields)
+
+
 def test_a_prediction_the_mpc_refuses_brakes_instead_of_raising() -> None:
     robot = scenarios.make("crossing", seed=1)
     config = NavigatorConfig(clock="simulated")
@@ -288,7 +300,8 @@ def test_a_prediction_the_mpc_refuses_brakes_instead_of_raising() -> None:
 
 def test_a_faulty_clock_cannot_hold_back_scheduled_queries() -> None:
     robot = _FaultyRobot("nan_clock", start=1, stop=1000)
-    with Navigator(robot, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
+    task = robot.inner.scene.task
+    with Navigator(robot, task=task, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
         future = nav.schedule("Drive carefully.", at=0.5)
         nav.run(max_time=1.5)
         assert future.done()
@@ -297,7 +310,8 @@ def test_a_faulty_clock_cannot_hold_back_scheduled_queries() -> None:
 
 def test_an_exception_from_the_robot_backend_becomes_a_robot_error() -> None:
     robot = _FaultyRobot("raises")
-    with Navigator(robot, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
+    task = robot.inner.scene.task
+    with Navigator(robot, task=task, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
         with pytest.raises(RobotError, match="serial device vanished") as info:
             nav.run(max_time=2.0)
         assert isinstance(info.value.__cause__, OSError)
@@ -305,7 +319,8 @@ def test_an_exception_from_the_robot_backend_becomes_a_robot_error() -> None:
 
 def test_a_state_of_the_wrong_type_is_a_fault_not_a_crash() -> None:
     robot = _FaultyRobot("nan_pose")
-    with Navigator(robot, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
+    task = robot.inner.scene.task
+    with Navigator(robot, task=task, config=NavigatorConfig(clock="simulated"), seed=2) as nav:
         nav.run(max_time=0.6)
         assert nav.faults and "not finite" in nav.faults[0]
         assert isinstance(nav.observation.robot, RobotState)
@@ -345,7 +360,9 @@ def test_a_cost_undefined_where_the_robot_can_drive_is_refused(expr: str) -> Non
 
 
 def test_the_observation_checks_use_the_mpc_s_own_range() -> None:
+    from heyrobot import task
     from heyrobot.control import _faults
     from heyrobot.mpc import _context, _plan
 
     assert _faults._MAX_COORDINATE == _context.MAX_COORDINATE == _plan.MAX_STATE
+    assert task._MAX_COORDINATE == _context.MAX_COORDINATE

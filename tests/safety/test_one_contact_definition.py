@@ -22,9 +22,10 @@ from heyrobot.episodes import Episode, saved_metrics
 from heyrobot.metrics import free_space, step_contacts
 from heyrobot.mpc import MPCConfig
 from heyrobot.navigator import Navigator, NavigatorConfig
-from heyrobot.robots import HumanState, TaskContext
+from heyrobot.robots import HumanState
 from heyrobot.robots.tracking import ScriptedHumanSource
 from heyrobot.robots.turtlebot import emulated_turtlebot
+from heyrobot.task import Task
 from heyrobot.viz._rerun_data import ContactWatch
 
 
@@ -44,12 +45,13 @@ def test_a_person_walking_into_the_emulated_turtlebot_is_one_contact_in_every_re
     walls = [[[-5.0, 0.6], [5.0, 0.6]], [[-5.0, -0.6], [5.0, -0.6]]]
     with emulated_turtlebot(
         humans=ScriptedHumanSource([walker], clock=clock),
-        task=TaskContext(goal=(0.0, 0.0)),
         obstacles=walls,
         feedback_timeout_s=1.0,
     ) as robot:
         mpc = MPCConfig(limits=robot.limits)
-        with Navigator(robot, mpc=mpc, config=NavigatorConfig(clock="wall")) as nav:
+        config = NavigatorConfig(clock="wall")
+        task = Task(goal=(0.0, 0.0))
+        with Navigator(robot, mpc=mpc, config=config, task=task) as nav:
             statuses: list[str] = []
             started.append(time.monotonic())
             episode = nav.run(

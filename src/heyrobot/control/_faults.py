@@ -57,10 +57,10 @@ def observation_faults(obs: Observation) -> list[str]:
     Faults: a robot state that is not numbers, not finite or beyond what the MPC plans from
     (1e6); a tracked person that is not numbers, not finite or with a non-positive radius;
     a person near the robot (within :data:`FAR_PERSON_M`) moving faster than
-    :data:`MAX_PERSON_SPEED_M_S` or wider than :data:`MAX_PERSON_RADIUS_M`; a goal or
-    reference path the MPC cannot take (not finite, beyond 1e6 m, or a path of one point
-    repeated). People farther than :data:`FAR_PERSON_M` are not faults (see
-    :func:`relevant_people`).
+    :data:`MAX_PERSON_SPEED_M_S` or wider than :data:`MAX_PERSON_RADIUS_M`. People farther
+    than :data:`FAR_PERSON_M` are not faults (see :func:`relevant_people`). A task's path and
+    goal are checked when the :class:`~heyrobot.task.Task` is made (within 1e6 m, a path of
+    two distinct way-points).
     """
     faults: list[str] = []
     robot = obs.robot
@@ -80,7 +80,6 @@ def observation_faults(obs: Observation) -> list[str]:
         except (TypeError, ValueError, AttributeError, OverflowError):
             return [*faults, "a tracked person is not a HumanState of numbers"]
         faults.extend(_people_faults(obs, people, state))
-    faults.extend(_task_faults(obs))
     return faults
 
 
@@ -115,27 +114,6 @@ def _people_faults(obs: Observation, people: np.ndarray, state: np.ndarray) -> l
     return faults
 
 
-def _task_faults(obs: Observation) -> list[str]:
-    faults: list[str] = []
-    goal = obs.task.goal
-    if goal is not None:
-        try:
-            xy = np.array(goal, dtype=float).reshape(-1)
-        except (TypeError, ValueError, OverflowError):
-            xy = np.full(3, np.nan)
-        if xy.shape != (2,) or not np.all(np.abs(xy) <= _MAX_COORDINATE):
-            faults.append(
-                f"the task's goal is not a point within {_MAX_COORDINATE:g} m: {goal!r:.80}"
-            )
-    path = obs.task.path
-    if len(path):
-        if not np.all(np.abs(path) <= _MAX_COORDINATE):
-            faults.append(f"the reference path has points beyond {_MAX_COORDINATE:g} m")
-        elif len(path) >= 2 and not np.any(np.abs(np.diff(path, axis=0)) > 0.0):
-            faults.append("the reference path has no two distinct way-points")
-    return faults
-
-
 def relevant_people(obs: Observation) -> tuple[Observation, tuple[HumanState, ...]]:
     """``obs`` without the people farther than :data:`FAR_PERSON_M` from the robot, and those.
 
@@ -153,8 +131,12 @@ def relevant_people(obs: Observation) -> tuple[Observation, tuple[HumanState, ..
     return dataclasses.replace(obs, humans=kept), left_out
 
 
-def brake_plan(cfg: MPCConfig, obs: Observation, faults: tuple[str, ...]) -> Plan:
-    """A straight stop at maximum deceleration, without the solver."""
+def brake_plan(
+    cfg: MPCConfig, obs: Observation, reasons: tuple[str, ...], *, fault: bool = True
+) -> Plan:
+    """A straight stop at maximum deceleration, without the solver; ``reasons`` (the
+    observation's faults, or with ``fault=False`` why there is nothing to plan) go into the
+    plan's message."""
     from heyrobot.dynamics import UnicycleModel
     from heyrobot.mpc import Plan, brake_inputs, rollout
 
@@ -178,6 +160,8 @@ def brake_plan(cfg: MPCConfig, obs: Observation, faults: tuple[str, ...]) -> Pla
         cost=math.nan,
         iterations=0,
         solve_time_s=time.perf_counter() - start,
-        message="braking (observation fault: " + "; ".join(faults) + ")",
+        message=("braking (observation fault: " if fault else "braking (")
+        + "; ".join(reasons)
+        + ")",
         solver="brake",
     )

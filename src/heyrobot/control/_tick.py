@@ -23,6 +23,7 @@ from heyrobot.control._faults import FAR_PERSON_M, brake_plan, relevant_people
 from heyrobot.costs import Behavior, BlendedCost, WeightedCost
 from heyrobot.errors import SolverError
 from heyrobot.robots import HumanState, Observation
+from heyrobot.task import Task
 
 if TYPE_CHECKING:
     from heyrobot.mpc import MPCConfig, MPCContext, Plan, Planner
@@ -153,12 +154,14 @@ def uses_followed(behavior: WeightedCost) -> bool:
     return "followed_" in behavior.spec.to_source()
 
 
-def followed_person(obs: Observation, current: Any) -> tuple[int | None, Any]:
+def followed_person(
+    obs: Observation, current: Any, task: Task | None = None
+) -> tuple[int | None, Any]:
     """Who to follow in ``obs``: ``(index in obs.humans, track id)``, ``(None, None)`` if
     nobody can be.
 
     The person followed so far (``current``, a track id) while tracked; else the task's
-    :attr:`~heyrobot.robots.TaskContext.follow_id` if tracked; else the person closest to the
+    :attr:`~heyrobot.task.Task.follow_id` if tracked; else the person closest to the
     robot now. The navigator (and the gym policy) call this every tick with the id it
     returned, so the person is chosen once and kept.
     """
@@ -167,7 +170,7 @@ def followed_person(obs: Observation, current: Any) -> tuple[int | None, Any]:
         return ids.index(current), current
     if not obs.humans:
         return None, None
-    wanted = obs.task.follow_id
+    wanted = None if task is None else task.follow_id
     if wanted is not None and wanted in ids:
         return ids.index(wanted), wanted
     best: tuple[float, int] | None = None
@@ -182,6 +185,9 @@ def followed_person(obs: Observation, current: Any) -> tuple[int | None, Any]:
         return None, None
     return best[1], ids[best[1]]
 
+
+NO_TASK = "no task: holding position"
+"""Why a tick brakes when its task asks for nothing (no path, goal or person to follow)."""
 
 _NEAR_M = 0.3
 """Someone within the distance in effect plus this [m] counts as holding the robot up."""
@@ -253,6 +259,7 @@ class TickPlanner:
         # on a fault (rolled out from a state that could not be trusted).
         self._seed: Plan | None = None
         self._reported: set[str] = set()
+        self._planner_failure: str | None = None
 
     @property
     def followed_id(self) -> Any:
@@ -281,8 +288,9 @@ class TickPlanner:
         self,
         obs: Observation,
         behavior: WeightedCost,
-        solver: Planner,
+        planner: Planner,
         *,
+        task: Task,
         faults: tuple[str, ...] = (),
         now: float | None = None,
     ) -> TickPlan:
@@ -293,30 +301,43 @@ class TickPlanner:
         refuses (a custom predictor's prediction beyond ``MAX_COORDINATE``, say), the tick
         brakes with that as its fault: an observation never makes this raise.
 
+        A task with nothing to do (no path, goal or person to follow: ``task.kind`` is
+        ``"none"``) brakes to a stop too, without a fault: the robot holds its position until
+        it is given a task.
+
         Args:
             obs: The latest observation.
             behavior: The behaviour in effect.
-            solver: The planner to solve with.
+            planner: The planner to solve with.
+            task: The task in effect (its path, goal and person to follow).
             faults: Why the observation cannot be trusted (braking without the solver).
             now: The tick's time for log lines (default ``obs.time``).
         """
         when = obs.time if now is None else now
-        if faults:
-            return self._brake(obs, behavior, faults, when)
+        if faults or task.kind == "none":
+            reasons = faults or (NO_TASK,)
+            return self._brake(obs, behavior, reasons, when, task, fault=bool(faults))
         seen, left_out = relevant_people(obs)
         if left_out:
             self._report_left_out(left_out, when)
         planned = self._keeper.apply(seen, behavior)
-        followed = self._update_followed(seen, planned, when)
+        followed = self._update_followed(seen, planned, when, task)
         try:
-            context = self.context(seen, followed)
+            context = self.context(seen, task, followed)
         except SolverError as exc:
             fault = f"the observation cannot be planned with: {exc}"
             if len(self._reported) < 64 and fault not in self._reported:
                 self._reported.add(fault)
                 logger.warning("t=%.2f s: %s; braking", when, fault)
-            return self._brake(obs, behavior, (fault,), when, left_out=left_out)
-        plan = solver.solve(seen.robot, context, planned)
+            return self._brake(obs, behavior, (fault,), when, task, left_out=left_out)
+        try:
+            plan = planner.solve(seen.robot, context, planned)
+        except Exception as exc:  # a planner that breaks the protocol must not stop the robot
+            reason = f"the planner raised {type(exc).__name__}: {exc}"
+            if reason != self._planner_failure:
+                self._planner_failure = reason
+                logger.warning("t=%.2f s: %s; braking", when, reason, exc_info=True)
+            plan = brake_plan(self._mpc, obs, (reason,), fault=False)
         self._last_plan = self._seed = plan
         if followed is not None and left_out:
             chosen = seen.humans[followed]
@@ -329,21 +350,24 @@ class TickPlanner:
         self,
         obs: Observation,
         behavior: WeightedCost,
-        faults: tuple[str, ...],
+        reasons: tuple[str, ...],
         when: float,
+        task: Task,
         *,
+        fault: bool = True,
         left_out: tuple[HumanState, ...] = (),
     ) -> TickPlan:
-        followed = self._update_followed(obs, behavior, when)
-        plan = brake_plan(self._mpc, obs, faults)
+        followed = self._update_followed(obs, behavior, when, task)
+        plan = brake_plan(self._mpc, obs, reasons, fault=fault)
         self._last_plan = plan
-        self._seed = None
+        if fault:
+            self._seed = None  # rolled out from a state that could not be trusted
         return TickPlan(
             plan=plan,
             behavior=behavior,
             context=None,
             followed=followed,
-            faults=faults,
+            faults=reasons if fault else (),
             left_out=left_out,
         )
 
@@ -364,8 +388,9 @@ class TickPlanner:
                 FAR_PERSON_M,
             )
 
-    def context(self, obs: Observation, followed: int | None = None) -> MPCContext:
-        """The MPC context of ``obs``: predictions, radii, corridor, path, goal, followed."""
+    def context(self, obs: Observation, task: Task, followed: int | None = None) -> MPCContext:
+        """The MPC context of ``obs`` and ``task``: predictions, radii, corridor, path,
+        goal, followed."""
         from heyrobot.mpc import MPCContext, safe_flight_corridor
 
         cfg = self._mpc
@@ -380,13 +405,13 @@ class TickPlanner:
                 n_halfspaces=cfg.n_halfspaces,
                 clearance=cfg.wall_clearance,
             )
-        path = obs.task.path if len(obs.task.path) >= 2 else None
+        path = task.path if len(task.path) >= 2 else None
         return MPCContext(
             humans=predictions,
             human_radii=radii,
             halfspaces=halfspaces,
             path=path,
-            goal=obs.task.goal,
+            goal=task.goal,
             followed=followed,
         )
 
@@ -412,13 +437,15 @@ class TickPlanner:
             self._follows[key] = known
         return known
 
-    def _update_followed(self, obs: Observation, behavior: WeightedCost, now: float) -> int | None:
+    def _update_followed(
+        self, obs: Observation, behavior: WeightedCost, now: float, task: Task
+    ) -> int | None:
         """The index in ``obs.humans`` of the followed person (choosing one if needed)."""
         if not self._uses_followed(behavior):
             self._followed_id = None
             return None
         lost = self._followed_id
-        index, self._followed_id = followed_person(obs, lost)
+        index, self._followed_id = followed_person(obs, lost, task)
         if self._followed_id != lost and self._followed_id is not None:
             if lost is None:
                 logger.info("t=%.2f s: following person %s", now, self._followed_id)

@@ -3,20 +3,12 @@ query, and the :class:`Episode` that metrics, plots, replays and files are made 
 
 :meth:`Episode.save` writes an episode file (a versioned ``.npz`` with a JSON header, see
 ``docs/viz.md``); :meth:`Episode.load` reads one back with bounded, checked parsing, into a
-:class:`SavedTicks` sequence that builds each tick record when it is read. The file's limits
-(``MAX_EPISODE_TICKS``, ``MAX_PEOPLE_PER_TICK``, ...) are importable from here.
+:class:`SavedTicks` sequence that builds each tick record when it is read; a file holds at
+most :data:`MAX_EPISODE_TICKS` ticks (the other limits are in ``docs/viz.md``).
 """
 
-from heyrobot.episodes._columns import MAX_PEOPLE_PER_TICK as MAX_PEOPLE_PER_TICK
-from heyrobot.episodes._columns import MAX_PLAN_COLUMNS as MAX_PLAN_COLUMNS
-from heyrobot.episodes._columns import MAX_PLAN_ROWS as MAX_PLAN_ROWS
-from heyrobot.episodes._columns import SavedTicks as SavedTicks
-from heyrobot.episodes._file import EPISODE_FORMAT as EPISODE_FORMAT
-from heyrobot.episodes._file import EPISODE_FORMAT_VERSION
-from heyrobot.episodes._file import MAX_EPISODE_QUERIES as MAX_EPISODE_QUERIES
-from heyrobot.episodes._file import MAX_EPISODE_TICKS as MAX_EPISODE_TICKS
-from heyrobot.episodes._file import MAX_PATH_POINTS as MAX_PATH_POINTS
-from heyrobot.episodes._file import MAX_WALLS as MAX_WALLS
+from heyrobot.episodes._columns import SavedTicks
+from heyrobot.episodes._file import EPISODE_FORMAT, EPISODE_FORMAT_VERSION, MAX_EPISODE_TICKS
 from heyrobot.episodes._records import (
     Episode,
     QueryOutcome,
@@ -27,11 +19,14 @@ from heyrobot.episodes._records import (
 )
 
 __all__ = [
+    "EPISODE_FORMAT",
     "EPISODE_FORMAT_VERSION",
+    "MAX_EPISODE_TICKS",
     "Episode",
     "QueryOutcome",
     "QueryRecord",
     "QueryStatus",
+    "SavedTicks",
     "TickRecord",
     "saved_metrics",
 ]

@@ -52,6 +52,7 @@ from heyrobot.episodes._columns import (
 )
 from heyrobot.episodes._records import QueryOutcome, QueryRecord, QueryStatus, TickRecord
 from heyrobot.errors import ConfigError, HeyRobotError
+from heyrobot.task import MAX_PATH_POINTS
 
 if TYPE_CHECKING:
     from heyrobot.episodes._records import Episode
@@ -90,8 +91,6 @@ MAX_EPISODE_TICKS = 1_000_000
 """Most ticks an episode file may hold (more than a day at 10 Hz)."""
 MAX_EPISODE_QUERIES = 10_000
 """Most queries an episode file may hold (a request every 10 s for a day is 8,640)."""
-MAX_PATH_POINTS = 1_000_000
-"""Most way-points of the reference path."""
 MAX_WALLS = 100_000
 """Most wall segments of the scene."""
 
