@@ -14,7 +14,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "heyrobot"
 
 PUBLIC_MODULES = {
     "heyrobot": 16,
-    "heyrobot.assistants": 26,
+    "heyrobot.assistants": 29,
     "heyrobot.assistants.offline": 8,
     "heyrobot.cli": 3,
     "heyrobot.control": 15,
@@ -25,8 +25,8 @@ PUBLIC_MODULES = {
     "heyrobot.experiments": 34,
     "heyrobot.gym": 8,
     "heyrobot.images": 4,
-    "heyrobot.llm": 20,
-    "heyrobot.llm_spec": 2,
+    "heyrobot.llm": 21,
+    "heyrobot.llm_spec": 3,
     "heyrobot.metrics": 23,
     "heyrobot.mpc": 22,
     "heyrobot.mpc.corridor": 3,
@@ -106,7 +106,7 @@ def test_every_exported_name_is_documented() -> None:
 def test_the_surface_has_the_documented_size() -> None:
     sizes = {name: len(importlib.import_module(name).__all__) for name in PUBLIC_MODULES}
     assert sizes == PUBLIC_MODULES
-    assert sum(sizes.values()) == 383
+    assert sum(sizes.values()) == 388
 
 
 def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:

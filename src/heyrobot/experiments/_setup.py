@@ -9,6 +9,7 @@ from typing import Literal
 from heyrobot.errors import ConfigError
 from heyrobot.experiments._fanout import EpisodeJob, OptionValue, QueryProtocol, seed_range
 from heyrobot.experiments._preset import paper_mpc_config, paper_planner
+from heyrobot.llm_spec import mask_spec
 from heyrobot.mpc import MPCConfig, PlannerFactory, planner_label
 
 __all__ = ["ExperimentSetup"]
@@ -65,6 +66,7 @@ class ExperimentSetup:
         """The setup as JSON-ready values (the planner by its label, the options as a
         mapping)."""
         values = dataclasses.asdict(self)
+        values["llm"] = mask_spec(self.llm)  # a base URL's credentials never reach a file
         values["options"] = dict(self.options)
         values["planner"] = None if self.planner is None else planner_label(self.planner)
         return values

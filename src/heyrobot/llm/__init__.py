@@ -26,6 +26,7 @@ from heyrobot.llm._schema import strict_json_schema as strict_json_schema
 from heyrobot.llm._scripted import ScriptedClient, ScriptedRequest, ScriptedResponse
 from heyrobot.llm._types import CallLog, CallStats, LLMClient, Message
 from heyrobot.llm._types import image_mime_type as image_mime_type
+from heyrobot.llm._url import mask_url
 
 __all__ = [
     "DEFAULT_BASE_URL",
@@ -46,6 +47,7 @@ __all__ = [
     "image_mime_type",
     "list_prompts",
     "load_prompt",
+    "mask_url",
     "parse_answer",
     "strict_json_schema",
 ]
