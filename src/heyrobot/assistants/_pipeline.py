@@ -12,10 +12,11 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import CancelledError, Future
 from dataclasses import dataclass
 from typing import Any, Literal, get_args
 
+from heyrobot._threads import DaemonPool
 from heyrobot._validate import is_int
 from heyrobot.assistants._base import DEFAULT_MAX_RETRIES, Asked, check_retries, cost_context
 from heyrobot.assistants._camera import CameraAssistant, checked_image
@@ -198,7 +199,9 @@ class Pipeline:
         self._max_retries = max_retries
         self._history: deque[str] = deque(maxlen=max_history)
         self._lock = threading.Lock()
-        self._pool: ThreadPoolExecutor | None = None
+        self._pool_lock = threading.Lock()
+        self._pool: DaemonPool | None = None
+        self._closed = False
 
     @property
     def history(self) -> tuple[str, ...]:
@@ -227,10 +230,16 @@ class Pipeline:
         return False
 
     def close(self) -> None:
-        """Stop the worker threads (speculative calls still running finish first)."""
-        pool, self._pool = self._pool, None
+        """Stop the worker threads; a speculative call in flight is not waited for.
+
+        A query still being processed finishes without speculation (a speculative call
+        cancelled here is made on its own thread instead), and so does every later one.
+        """
+        with self._pool_lock:
+            self._closed = True
+            pool, self._pool = self._pool, None
         if pool is not None:
-            pool.shutdown(wait=False, cancel_futures=True)
+            pool.shutdown(cancel_futures=True)
 
     def __enter__(self) -> Pipeline:
         return self
@@ -291,11 +300,17 @@ class Pipeline:
 
     # -- internals ---------------------------------------------------------------------------
 
-    def _executor(self) -> ThreadPoolExecutor:
-        if self._pool is None:
-            # room for discarded speculative calls still running from earlier queries
-            self._pool = ThreadPoolExecutor(max_workers=6, thread_name_prefix="heyrobot-llm")
-        return self._pool
+    def _speculate(
+        self, route: Route, query: str, behavior: Behavior, history: tuple[str, ...]
+    ) -> Future[_Outcome] | None:
+        """Start ``route``'s answer on the pool; ``None`` once the pipeline is closed."""
+        with self._pool_lock:  # close() cannot shut the pool between the check and the submit
+            if self._closed:
+                return None
+            if self._pool is None:
+                # room for discarded speculative calls still running from earlier queries
+                self._pool = DaemonPool(6, "heyrobot-llm")
+            return self._pool.submit(self._answer, route, query, behavior, history, fall_back=False)
 
     def speculation(self, query: str, behavior: Behavior) -> tuple[Route, ...]:
         """The routes whose work :meth:`process` starts before the Capability answer.
@@ -339,9 +354,9 @@ class Pipeline:
             )
         else:
             for guessed in self.speculation(query, behavior):
-                started_early[guessed] = self._executor().submit(
-                    self._answer, guessed, query, behavior, history, fall_back=False
-                )
+                future = self._speculate(guessed, query, behavior, history)
+                if future is not None:
+                    started_early[guessed] = future
             try:
                 decided = self.capability.ask(query, behavior, history=history)
             except BaseException:
@@ -359,6 +374,9 @@ class Pipeline:
             else:
                 try:
                     outcome = early.result()
+                except CancelledError:  # the pipeline closed before it started: ask now
+                    early = None
+                    outcome = self._answer(route, query, behavior, history)
                 except AssistantError as exc:
                     if route == "update":
                         raise

@@ -294,7 +294,8 @@ class Navigator:
         While any fault is present the navigator does not plan: it brakes to a stop (see
         :meth:`step`). Faults come from the backend (:attr:`Observation.faults`, e.g. stale
         people tracking) or from the navigator's own checks (non-finite state, people or
-        clock, a non-positive radius).
+        clock, a non-positive radius, values out of the MPC's range, an implausibly fast
+        or wide person near the robot).
         """
         return self._faults
 
@@ -357,8 +358,10 @@ class Navigator:
 
         The future resolves with the :class:`~heyrobot.assistants.Reconfiguration` as soon as
         the new behaviour is ready (its solver built); the behaviour takes effect at a later
-        tick (see the class docs; :attr:`history` tells when). On any failure the future
-        raises :class:`~heyrobot.errors.ReconfigurationError` and the behaviour stays.
+        tick (see the class docs; :attr:`history` tells when). On any failure (whatever the
+        model client raised) the future raises :class:`~heyrobot.errors.ReconfigurationError`
+        and the behaviour stays. The future's done-callbacks run on the navigator's callback
+        thread, never on the worker: a callback may wait for a follow-up query.
 
         Raises:
             ConfigError: If ``text`` is empty or the navigator is closed.
@@ -366,7 +369,7 @@ class Navigator:
         self._check_open()
         if not isinstance(text, str) or not text.strip():
             raise ConfigError("the query must be a non-empty string")
-        future: Future[Reconfiguration] = Future()
+        future = self._queue.new_future()
         self._queue.submit(text.strip(), future, self._now)
         return future
 
@@ -381,7 +384,7 @@ class Navigator:
             raise ConfigError("the query must be a non-empty string")
         if not is_number(at) or not math.isfinite(at):
             raise ConfigError(f"at must be a finite time in seconds, got {at!r}")
-        future: Future[Reconfiguration] = Future()
+        future = self._queue.new_future()
         self._queue.schedule(text.strip(), float(at), future)
         return future
 
@@ -439,7 +442,7 @@ class Navigator:
         spec = behavior.spec if isinstance(behavior, Behavior) else behavior
         name = label if label is not None else "cost " + ", ".join(t.name for t in spec.terms)
         text = f"{MANUAL_PREFIX}{' '.join(name.split())[:MAX_LABEL_CHARS]}"
-        future: Future[Reconfiguration] = Future()
+        future = self._queue.new_future()
         if at is None:
             self._queue.submit(text, future, self._now, manual=behavior)
         else:
@@ -505,10 +508,12 @@ class Navigator:
 
         The observation is checked first. While it carries a fault (the backend's
         :attr:`~heyrobot.robots.Observation.faults`, or a non-finite robot state, person or
-        clock, or a person with a non-positive radius) the navigator does not plan with it:
+        clock, a person with a non-positive radius, or a value the MPC cannot plan with: see
+        :func:`~heyrobot.control.observation_faults`) the navigator does not plan with it:
         it sends a braking command (straight stop at maximum deceleration), records the
         faults in the tick and logs each distinct fault once. Planning resumes with the
-        first trustworthy observation.
+        first trustworthy observation. People far beyond reach are left out of planning,
+        not faults (``docs/architecture.md``, faults).
 
         Raises:
             ConfigError: If the navigator is closed.
@@ -550,7 +555,7 @@ class Navigator:
             collision=next_obs.collision,
             plan_states=plan.states,
             human_ids=tuple(h.id if is_int(h.id) else -1 for h in obs.humans),
-            faults=faults,
+            faults=planned.faults,
         )
         self._ticks.append(record)
         self._tick_count += 1
