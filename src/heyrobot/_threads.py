@@ -17,6 +17,7 @@ from __future__ import annotations
 import logging
 import queue
 import threading
+import weakref
 from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import dataclass, field
@@ -46,6 +47,15 @@ class _Worker:
     done: threading.Event = field(default_factory=threading.Event)
 
 
+@dataclass
+class _Shared:
+    """What a pool's threads share with it; they hold no reference to the pool itself, so a
+    pool nobody shut down is still collected, and its finalizer ends its threads."""
+
+    lock: threading.Lock = field(default_factory=threading.Lock)
+    idle: int = 0
+
+
 class DaemonPool:
     """Run calls on up to ``max_workers`` daemon threads, in submission order.
 
@@ -58,10 +68,12 @@ class DaemonPool:
         self._max_workers = max_workers
         self._name = name
         self._queue: queue.SimpleQueue[_Item | None] = queue.SimpleQueue()
-        self._lock = threading.Lock()
+        self._shared = _Shared()
+        self._lock = self._shared.lock
         self._workers: list[_Worker] = []
-        self._idle = 0
         self._closed = False
+        # A pool dropped without shutdown() (an owner never closed) still ends its threads.
+        weakref.finalize(self, _wake_all, self._queue, self._workers)
 
     @property
     def closed(self) -> bool:
@@ -79,8 +91,8 @@ class DaemonPool:
             if self._closed:
                 raise RuntimeError("cannot schedule new calls after shutdown")
             self._queue.put(_Item(future=future, call=lambda: fn(*args, **kwargs)))
-            if self._idle > 0:
-                self._idle -= 1
+            if self._shared.idle > 0:
+                self._shared.idle -= 1
             elif len(self._workers) < self._max_workers:
                 self._start_worker()
         return future
@@ -88,27 +100,13 @@ class DaemonPool:
     def _start_worker(self) -> None:
         worker = _Worker()
         worker.thread = threading.Thread(
-            target=self._run, args=(worker,), name=f"{self._name}_{len(self._workers)}", daemon=True
+            target=_work,
+            args=(self._queue, self._shared, worker),
+            name=f"{self._name}_{len(self._workers)}",
+            daemon=True,
         )
         self._workers.append(worker)
         worker.thread.start()
-
-    def _run(self, worker: _Worker) -> None:
-        try:
-            while True:
-                item = self._queue.get()
-                if item is None:
-                    return
-                worker.busy = True
-                try:
-                    _run_item(item)
-                finally:
-                    worker.busy = False
-                    del item
-                    with self._lock:
-                        self._idle += 1
-        finally:
-            worker.done.set()
 
     def shutdown(self, *, cancel_futures: bool = True) -> None:
         """Stop the threads: queued calls are cancelled, a call in flight finishes on its own.
@@ -134,6 +132,31 @@ class DaemonPool:
         for worker in workers:
             if worker.thread is not threading.current_thread() and not worker.busy:
                 worker.done.wait(JOIN_IDLE_S)
+
+
+def _work(jobs: queue.SimpleQueue[_Item | None], shared: _Shared, worker: _Worker) -> None:
+    """A pool thread: run queued calls until a ``None`` arrives."""
+    try:
+        while True:
+            item = jobs.get()
+            if item is None:
+                return
+            worker.busy = True
+            try:
+                _run_item(item)
+            finally:
+                worker.busy = False
+                del item
+                with shared.lock:
+                    shared.idle += 1
+    finally:
+        worker.done.set()
+
+
+def _wake_all(jobs: queue.SimpleQueue[_Item | None], workers: list[_Worker]) -> None:
+    """Finalizer of a collected pool: one ``None`` per thread, so each exits."""
+    for _ in workers:
+        jobs.put(None)
 
 
 def _run_item(item: _Item) -> None:

@@ -265,3 +265,26 @@ def test_the_daemon_pool_survives_whatever_a_call_raises_and_stops_cleanly() -> 
         pool.submit(lambda: None)
     gate.set()
     assert blocked.result(timeout=10) is True
+
+
+def test_a_pool_nobody_shut_down_ends_its_threads_when_it_is_dropped() -> None:
+    # An owner that is never closed (a Pipeline left to the garbage collector) must not
+    # leave its idle threads behind for the life of the process.
+    import gc
+
+    from heyrobot._threads import DaemonPool
+
+    def use_and_drop() -> None:
+        pool = DaemonPool(3, "heyrobot-dropped")
+        assert [f.result(timeout=5) for f in [pool.submit(abs, -i) for i in range(6)]] == list(
+            range(6)
+        )
+
+    use_and_drop()
+    gc.collect()
+    deadline = time.monotonic() + 5.0
+    alive = ["x"]
+    while alive and time.monotonic() < deadline:
+        alive = [t.name for t in threading.enumerate() if t.name.startswith("heyrobot-dropped")]
+        time.sleep(0.02)
+    assert alive == []

@@ -70,7 +70,7 @@ def test_an_abandoned_query_is_never_the_base_of_the_next_one(
     # loaded machine: the abandoned query is held, whatever the timeout.
     caplog.set_level(logging.INFO, logger="heyrobot.navigator")
     llm = _HeldOn("Follow")
-    config = NavigatorConfig(latency=FixedLatency(seconds=0.1), wait_timeout_s=2.0)
+    config = NavigatorConfig(latency=FixedLatency(seconds=0.1), wait_timeout_s=2.5)
     with Navigator(scenarios.make("corridor", seed=1), llm=llm, config=config, seed=1) as nav:
         start_key = nav.behavior.spec.structure_key()
         abandoned = nav.schedule("Follow the closest human.", at=0.2)
@@ -79,7 +79,7 @@ def test_an_abandoned_query_is_never_the_base_of_the_next_one(
         finally:
             llm.release.set()
         assert llm.held >= 1
-        with pytest.raises(ReconfigurationError, match="abandoned"):
+        with pytest.raises(ReconfigurationError, match=r"longer than 2\.5 s; it was abandoned"):
             abandoned.result(timeout=5)
         # The abandoned query finishes in the background (its assistants, then the build
         # of its planner); the single worker thread is free once it is done with it.

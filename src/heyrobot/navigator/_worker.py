@@ -485,7 +485,7 @@ class ReconfigurationQueue:
     def _abandon(self, pending: Pending) -> None:
         error = ReconfigurationError(
             f"the query {pending.record.text!r} took longer than "
-            f"{self._config.wait_timeout_s:.0f} s; it was abandoned and the behaviour is unchanged"
+            f"{self._config.wait_timeout_s:g} s; it was abandoned and the behaviour is unchanged"
         )
         with self._lock:
             if pending.done.is_set():
