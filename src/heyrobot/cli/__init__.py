@@ -38,6 +38,7 @@ exit status: 0 done; 1 the run failed (one line 'heyrobot: error: ...'); 2 bad a
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``heyrobot`` command."""
     from heyrobot.cli._bench import register as register_bench
+    from heyrobot.cli._chat import register as register_chat
     from heyrobot.cli._cost import register as register_cost
     from heyrobot.cli._demo import register as register_demo
     from heyrobot.cli._reproduce import register as register_reproduce
@@ -60,6 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     register_cost(commands)
     register_demo(commands)
+    register_chat(commands)
     register_bench(commands)
     register_reproduce(commands)
     register_replay(commands)
