@@ -29,6 +29,7 @@ from heyrobot.cli._args import (
     usage_errors,
 )
 from heyrobot.cli._llm import add_llm_options, open_llm, shown_spec, waiting_notice
+from heyrobot.cli._outcome import changed_nothing, failure_reason, reports_query_failures
 from heyrobot.cli._ros2 import add_mcap_option, check_mcap_option, write_mcap
 from heyrobot.cli._viz import add_recorder_options, recorder_from, serve_until_interrupted
 from heyrobot.errors import ConfigError, HeyRobotError
@@ -257,17 +258,22 @@ def run_demo(args: argparse.Namespace) -> int:
                 printed.add(index)
                 if query.status == "applied" and query.reconfiguration is not None:
                     rec = query.reconfiguration
+                    what = "changed nothing" if changed_nothing(rec) else f"-> {rec.route}"
                     print(
-                        f"[t={query.applied_at:5.1f} s] {query.text!r} -> {rec.route} "
+                        f"[t={query.applied_at:5.1f} s] {query.text!r} {what} "
                         f"({rec.round_trips} round trip(s), asked at t={query.issued_at:.1f} s)"
                     )
                     print(f"    {rec.summary}")
                 else:
-                    print(f"[t={record.time:5.1f} s] {query.text!r} failed: {query.error}")
+                    reason = failure_reason(query.text, query.error)
+                    print(
+                        f"[t={record.time:5.1f} s] {query.text!r} failed; the behaviour is "
+                        f"unchanged: {reason}"
+                    )
             if record.index % 50 == 0:
                 print(f"  {_status(nav)}", file=sys.stderr)
 
-        with waiting_notice(_pending_wait(nav)):
+        with waiting_notice(_pending_wait(nav)), reports_query_failures():
             episode = nav.run(max_time=args.max_time, on_tick=on_tick)
         wall = time.perf_counter() - started
         metrics = episode.metrics()
@@ -282,7 +288,7 @@ def run_demo(args: argparse.Namespace) -> int:
         )
         print(_safety_line(episode))
         _write_outputs(args, episode, title=f"heyrobot demo: {args.scenario}")
-        return _queries_status(nav)
+        return _queries_status(nav, reported=printed)
 
 
 def _pending_wait(nav: Navigator) -> Callable[[], float | None]:
@@ -302,11 +308,15 @@ def _pending_wait(nav: Navigator) -> Callable[[], float | None]:
     return waited
 
 
-def _queries_status(nav: Navigator) -> int:
-    """0 when every query asked was applied; else one line per query that was not, and 1."""
-    missed = [q for q in nav.history if q.status != "applied"]
-    for query in missed:
-        reason = query.error or f"still {query.status} when the run ended"
+def _queries_status(nav: Navigator, *, reported: set[int] | None = None) -> int:
+    """0 when every query asked was applied, else 1; a line for each query that was not
+    and whose end was not printed during the run (``reported``: indices in the history)."""
+    missed = [(i, q) for i, q in enumerate(nav.history) if q.status != "applied"]
+    for index, query in missed:
+        if reported is not None and index in reported:
+            continue  # its failure was printed when it happened
+        reason = failure_reason(query.text, query.error) if query.error else None
+        reason = reason or f"still {query.status} when the run ended"
         print(f"heyrobot: the query {query.text!r} was not applied: {reason}", file=sys.stderr)
     return 1 if missed else 0
 

@@ -473,6 +473,23 @@ class Navigator:
             start = initial_behavior(task, self._cost_limits)
             self.set_behavior(carry_over(start, self._active.behavior), label=f"task: {task.kind}")
 
+    def hold(self, held: bool = True) -> None:
+        """Brake to a stop at the next tick and hold there, no model asked (``False``: drive
+        on); thread-safe. The behaviour, the task and the queued queries stay; a held tick
+        plans as with no task (its plan says so)."""
+        self._tasks.held = bool(held)
+
+    @property
+    def held(self) -> bool:
+        """Whether :meth:`hold` holds the robot."""
+        return self._tasks.held
+
+    def cancel(self) -> tuple[QueryRecord, ...]:
+        """Cancel every query still waiting for its answer (status ``"pending"``; thread-safe):
+        its record becomes ``"cancelled"``, its future is cancelled, a late answer is dropped
+        and the behaviour stays. Returns the records cancelled."""
+        return self._queue.cancel_pending("cancelled before its answer came")
+
     def _validate_cost(self, spec: CostSpec) -> None:
         """Worker thread: check a cost as a new solver would (raises CostSpecError)."""
         from heyrobot.costs import compile_cost
@@ -533,7 +550,7 @@ class Navigator:
             behavior = self._active.effective(now)
             blending = self._active.blending
             planned = self._tick.plan(
-                obs, behavior, self._active.planner, task=self._tasks.task, faults=faults, now=now
+                obs, behavior, self._active.planner, task=self._tasks.active, faults=faults, now=now
             )
             plan, behavior, context = planned.plan, planned.behavior, planned.context
         with self._robot_lock:

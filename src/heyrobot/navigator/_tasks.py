@@ -14,6 +14,9 @@ __all__ = ["TaskSlot"]
 
 logger = logging.getLogger("heyrobot.navigator")
 
+_HOLD = Task()
+"""The task planned for while held: nothing to do, so the tick brakes to a stop and holds."""
+
 
 class TaskSlot:
     """The task in effect (read by the control thread) and the next one (written by any).
@@ -35,6 +38,13 @@ class TaskSlot:
         """The task in effect."""
         self._next: Task | None = None
         self._lock = threading.Lock()
+        self.held = False
+        """Whether the robot is held (``Navigator.hold``): it plans as with no task."""
+
+    @property
+    def active(self) -> Task:
+        """The task a tick plans for: the one in effect, or none while held."""
+        return _HOLD if self.held else self.task
 
     def offer(self, task: Task) -> Task:
         """Hand in the next task (any thread); returns the task it replaces (the one in

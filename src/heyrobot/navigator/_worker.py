@@ -499,6 +499,29 @@ class ReconfigurationQueue:
         self._on_event(self._clock(), pending.record, "failed")
         resolve(pending.future, error=error)
 
+    def cancel_pending(self, reason: str) -> tuple[QueryRecord, ...]:
+        """Cancel every query still waiting for its answer (status ``"pending"``).
+
+        The worker discards an answer that arrives for one of them (they never become the
+        base of a later query); their futures are cancelled. Returns their records.
+        """
+        with self._lock:
+            if self._closed:
+                return ()
+            cancelled = [p for p in self._pending if not p.done.is_set()]
+            for pending in cancelled:
+                pending.failed = True  # unwanted: the worker drops its result
+                pending.record.status = "cancelled"
+                pending.record.error = reason
+                self._pending.remove(pending)
+                pending.done.set()
+        now = self._clock()
+        for pending in cancelled:
+            logger.info("query %r cancelled: %s", pending.record.text, reason)
+            self._on_event(now, pending.record, "cancelled")
+            pending.future.cancel()
+        return tuple(p.record for p in cancelled)
+
     def mark_applied(self, pending: Pending, now: float, version: int) -> None:
         """Record that ``pending`` took effect at ``now`` as behaviour ``version``."""
         with self._lock:
