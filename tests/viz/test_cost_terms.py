@@ -33,6 +33,20 @@ def rows(chunks: list, name: str) -> list:
     return values
 
 
+def series(chunks: dict[str, list], name: str) -> dict[int, float]:
+    """One named series of ``/timeseries/cost`` (its instance found by the static series
+    names), by tick; ticks where it is NaN (absent) left out."""
+    entity = chunks["/timeseries/cost"]
+    names = [n for n in rows(entity, "SeriesLines:names") if n][0]
+    index = names.index(name)
+    out: dict[int, float] = {}
+    for tick, values in zip(rows(entity, "tick"), rows(entity, "Scalars:scalars"), strict=False):
+        if tick is not None and values is not None and index < len(values):
+            if math.isfinite(values[index]):
+                out[tick] = values[index]
+    return out
+
+
 class Tee:
     """Forwards to the Rerun recorder and keeps every frame (for the checks)."""
 
@@ -107,30 +121,22 @@ def test_every_term_has_one_finite_value_per_planned_tick(recorded) -> None:
     assert all(set(f.behavior.weights) == names for f in frames)  # one structure throughout
     planned = [f.record.index for f in frames if f.context is not None]
     assert len(planned) == len(episode.ticks) > 20
+    assert "/timeseries/cost" in chunks
     for name in names:
-        for prefix in ("terms", "weighted_terms"):
-            entity = f"/timeseries/{prefix}/{name}"
-            assert entity in chunks, entity
-            ticks = rows(chunks[entity], "tick")
-            assert sorted(ticks) == planned, entity
-            values = [row[0] for row in rows(chunks[entity], "Scalars:scalars")]
-            assert len(values) == len(planned)
-            assert all(math.isfinite(v) for v in values), entity
+        for kind in ("value", "weighted", "weight"):
+            logged = series(chunks, f"{name} {kind}")
+            assert sorted(logged) == planned, (name, kind)
+            assert all(math.isfinite(v) for v in logged.values()), (name, kind)
 
 
 def test_term_values_equal_an_evaluation_on_the_plan_and_sum_to_the_objective(recorded) -> None:
     _, frames, path, _ = recorded
     chunks = read_rrd(path)
 
-    def logged(prefix: str, name: str) -> dict[int, float]:
-        entity = chunks[f"/timeseries/{prefix}/{name}"]
-        ticks = rows(entity, "tick")
-        values = [row[0] for row in rows(entity, "Scalars:scalars")]
-        return dict(zip(ticks, values, strict=True))
-
     names = frames[0].behavior.weights
-    values = {name: logged("terms", name) for name in names}
-    weighted = {name: logged("weighted_terms", name) for name in names}
+    values = {name: series(chunks, f"{name} value") for name in names}
+    weighted = {name: series(chunks, f"{name} weighted") for name in names}
+    weights = {name: series(chunks, f"{name} weight") for name in names}
     blended = [f for f in frames if f.record.blending]
     assert blended, "the query's weights should blend"
     checked = [frames[0], blended[len(blended) // 2], frames[-1]]
@@ -140,6 +146,7 @@ def test_term_values_equal_an_evaluation_on_the_plan_and_sum_to_the_objective(re
         for name in names:
             assert values[name][seq] == pytest.approx(expected[name], rel=1e-6, abs=1e-9)
             w = frame.weights[name]
+            assert weights[name][seq] == pytest.approx(w)
             assert weighted[name][seq] == pytest.approx(w * expected[name], rel=1e-6, abs=1e-9)
     optimal = [f for f in frames if f.plan.status == "optimal"]
     assert len(optimal) > len(frames) // 2
@@ -171,8 +178,9 @@ def test_a_brake_without_a_state_logs_no_terms_and_no_error(recorded, tmp_path: 
     recorder.close()
     assert recorder.errors == 0 and recorder.logged_ticks == 3
     chunks = read_rrd(target)
-    assert sorted(rows(chunks["/timeseries/terms/contour"], "tick")) == [0, 2]
-    assert sorted(rows(chunks["/timeseries/motion"], "tick")) == [0, 1, 2]
+    assert sorted(series(chunks, "contour value")) == [0, 2]  # NaN on the brake
+    assert sorted(series(chunks, "contour weight")) == [0, 1, 2]
+    assert sorted(rows(chunks["/timeseries/robot"], "tick")) == [0, 1, 2]
 
 
 def test_the_compiled_cost_is_built_once_per_structure(recorded) -> None:

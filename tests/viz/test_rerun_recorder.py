@@ -58,38 +58,45 @@ def test_the_recording_has_the_scene_people_plan_tmpc_scalars_and_events(recorde
     ids = {i for t in episode.ticks for i in t.human_ids}
     weights = set(episode.queries[0].reconfiguration.behavior.weights)
     expected = {
+        "/world",
+        "/world/grid",
+        "/world/grid/scale",
         "/world/walls",
         "/world/path",
         "/world/goal",
         "/world/robot",
-        "/world/robot/heading",
+        "/world/people",
         "/world/plan",
         "/world/tmpc/candidates",
-        "/world/tmpc/chosen",
         "/world/corridor",
-        "/timeseries/motion",
-        "/timeseries/gap/people",
-        "/timeseries/gap/walls",
-        "/timeseries/solver/solve_ms",
+        "/timeseries/robot",
+        "/timeseries/cost",
         "/events/queries",
         "/behavior/cost",
         "/camera/image",
-        *(f"/world/people/{i}" for i in ids),
-        *(f"/world/people/{i}/prediction" for i in ids),
-        *(f"/timeseries/weights/{w}" for w in weights),
     }
     assert expected <= set(chunks), expected - set(chunks)
     assert all(c.is_static for c in chunks["/world/walls"])
     walls = column(chunks["/world/walls"], "LineStrips2D:strips")[0]  # one row: every wall
     assert len(walls) == len(episode.walls)
     # One robot row per tick, on both timelines, at the ticks' robot times.
-    ticks = column(chunks["/world/robot"], "tick")
-    times = [t.total_seconds() for t in column(chunks["/world/robot"], "sim_time")]
+    ticks = [t for t in column(chunks["/world/robot"], "tick") if t is not None]
+    times = [t.total_seconds() for t in column(chunks["/world/robot"], "sim_time") if t is not None]
     assert sorted(ticks) == list(range(len(episode.ticks)))
     assert times == pytest.approx([t.time for t in episode.ticks])
-    motion = column(chunks["/timeseries/motion"], "Scalars:scalars")
-    assert len(motion) == len(episode.ticks)
-    assert [row[0] for row in motion] == pytest.approx([t.state.v for t in episode.ticks])
+    series = column(chunks["/timeseries/robot"], "Scalars:scalars")
+    assert len(series) == len(episode.ticks)
+    assert [row[0] for row in series] == pytest.approx([t.state.v for t in episode.ticks])
+    # The people: one batch per tick, a disc of each person's radius, the track id as the
+    # class id; the heading is an arrow of the robot's own entity (one chunk per send).
+    people = column(chunks["/world/people"], "Points2D:class_ids")
+    assert {i for row in people if row for i in row} == ids
+    assert len(column(chunks["/world/people"], "LineStrips2D:strips")) == len(episode.ticks)
+    assert len(column(chunks["/world/robot"], "Arrows2D:vectors")) == len(episode.ticks)
+    names = [n for n in column(chunks["/timeseries/cost"], "SeriesLines:names") if n][0]
+    assert {f"{w} weight" for w in weights} <= set(names)
+    # Few chunks: one per entity and send, not one per entity and tick.
+    assert len(chunks["/world/people"]) < len(episode.ticks) / 4
     assert recorder.dropped == 0 and recorder.errors == 0
     assert recorder.logged_ticks == len(episode.ticks)
 

@@ -1,37 +1,34 @@
 """RerunRecorder(serve=True): the web viewer served on 127.0.0.1, opened in headless Chromium.
 
-The recording is served by a child process (started and ended here); Chromium may resolve no
-name but 127.0.0.1, so neither the page nor the viewer reaches outside this machine. The
-screenshot must show the viewer with the robot drawn in its colour, not a blank or loading page.
+The recording is served by a child process (started and ended here); Chromium (driven over
+``--remote-debugging-pipe``, no port) may resolve no name but 127.0.0.1, so neither the page
+nor the viewer reaches outside this machine. The test waits until the viewer's own state
+says it holds the last tick, then takes one screenshot: it must show the viewer, the robot
+in its colour, the metric grid, and the whole scene fitted to the top view (both ends of
+the corridor, not a thin strip cut off at one end).
 """
 
 from __future__ import annotations
 
-import asyncio
-import base64
 import io
-import json
-import shutil
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("rerun", reason="the viz tests need rerun-sdk (extra viz)")
-tornado_websocket = pytest.importorskip("tornado.websocket", reason="CDP client (tornado)")
-Image = pytest.importorskip("PIL.Image", reason="Pillow decodes the screenshot").Image
-from PIL import Image as PILImage  # noqa: E402
+PILImage = pytest.importorskip("PIL.Image", reason="Pillow decodes the screenshot")
 
-from heyrobot.viz._rerun import ROBOT_COLOR  # noqa: E402
+from heyrobot.cli._bench.chromium import HeadlessChromium, timeline_ranges  # noqa: E402
+from heyrobot.viz._rerun_entities import GRID_MAJOR_COLOR, ROBOT_COLOR, WALL_COLOR  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 SERVER = """
-import sys, time
+import sys
 from heyrobot.navigator import Episode
 from heyrobot.viz import RerunRecorder
 recorder = RerunRecorder(serve=True)
@@ -43,79 +40,24 @@ recorder.shutdown()
 """
 
 
-async def _screenshots(url: str, profile: str, deadline: float):
-    """Start Chromium on ``url`` and yield screenshots (PNG bytes) every few seconds."""
-    import httpx
-
-    assert CHROMIUM is not None
-    args = [
-        CHROMIUM,
-        "--headless=new",
-        "--no-sandbox",
-        "--no-first-run",
-        "--enable-unsafe-swiftshader",
-        "--use-angle=swiftshader",
-        "--disable-background-networking",
-        "--disable-sync",
-        "--disable-component-update",
-        "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1",
-        "--window-size=1280,800",
-        "--remote-debugging-port=0",
-        f"--user-data-dir={profile}",
-        url,
-    ]
-    browser = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        port_file = Path(profile) / "DevToolsActivePort"
-        while not port_file.exists():
-            if time.monotonic() > deadline or browser.poll() is not None:
-                raise AssertionError("Chromium did not start its debugging port")
-            await asyncio.sleep(0.2)
-        port = int(port_file.read_text().split()[0])
-        pages = httpx.get(f"http://127.0.0.1:{port}/json/list", timeout=10).json()
-        target = next(p["webSocketDebuggerUrl"] for p in pages if p["type"] == "page")
-        ws = await tornado_websocket.websocket_connect(target, max_message_size=64 << 20)
-        try:
-            n = 0
-            while time.monotonic() < deadline:
-                await asyncio.sleep(3.0)
-                n += 1
-                ws.write_message(
-                    json.dumps(
-                        {"id": n, "method": "Page.captureScreenshot", "params": {"format": "png"}}
-                    )
-                )
-                while True:
-                    message = json.loads(await ws.read_message())
-                    if message.get("id") == n:
-                        break
-                yield base64.b64decode(message["result"]["data"])
-        finally:  # also when the caller stops early
-            ws.close()
-    finally:
-        browser.terminate()
-        try:
-            browser.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            browser.kill()
-            browser.wait()
+def _mask(picture: np.ndarray, color: tuple[int, int, int], tolerance: int) -> np.ndarray:
+    return np.all(np.abs(picture.astype(int) - np.array(color)) < tolerance, axis=2)
 
 
-def _robot_pixels(png: bytes) -> int:
-    picture = PILImage.open(io.BytesIO(png)).convert("RGB")
-    r, g, b = ROBOT_COLOR
-    pixels = 0
-    for count, color in picture.getcolors(1 << 24) or []:
-        assert isinstance(color, tuple)  # an RGB picture's colours are (r, g, b)
-        pr, pg, pb = color
-        if abs(pr - r) < 25 and abs(pg - g) < 25 and abs(pb - b) < 25:
-            pixels += count
-    return pixels
+def _longest_run(row: np.ndarray) -> tuple[int, int]:
+    """``(start, stop)`` of the longest run of true values in a row of pixels."""
+    padded = np.concatenate([[False], row, [False]])
+    edges = np.flatnonzero(padded[1:] != padded[:-1])
+    if not len(edges):
+        return 0, 0
+    starts, stops = edges[::2], edges[1::2]
+    best = int(np.argmax(stops - starts))
+    return int(starts[best]), int(stops[best])
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium: apt-get install chromium")
-def test_the_served_web_viewer_shows_the_run(tmp_path: Path) -> None:
+def test_the_served_web_viewer_shows_the_whole_run(tmp_path: Path, require_tool) -> None:
+    chromium = require_tool("chromium", "chromium-browser", hint="Debian: apt-get install chromium")
     server = subprocess.Popen(
         [sys.executable, "-c", SERVER, str(DATA / "episode_v1.npz")],
         stdin=subprocess.PIPE,
@@ -129,26 +71,40 @@ def test_the_served_web_viewer_shows_the_run(tmp_path: Path) -> None:
         assert url.startswith("http://127.0.0.1:"), server.stderr.read()[-2000:]
         assert "analytics=off" in url
         # Software rendering in a headless browser: WebGL through SwiftShader.
-        page = url + "&renderer=webgl"
-        deadline = time.monotonic() + 150.0
-        last = b""
-        found = 0
-
-        async def watch() -> None:
-            nonlocal last, found
-            with tempfile.TemporaryDirectory() as profile:
-                async for png in _screenshots(page, profile, deadline):
-                    last = png
-                    found = _robot_pixels(png)
-                    if found > 30:
-                        return
-
-        asyncio.run(watch())
-        (tmp_path / "viewer.png").write_bytes(last)
-        picture = PILImage.open(io.BytesIO(last)).convert("L")
-        assert picture.size[0] == 1280 and picture.size[1] > 500
-        assert len(picture.getcolors(1 << 16) or []) > 50, "the page is blank"
-        assert found > 30, f"the robot is not drawn (screenshot kept in {tmp_path})"
+        with HeadlessChromium(url + "&renderer=webgl", executable=chromium) as browser:
+            deadline = time.monotonic() + 150.0
+            held = None
+            while held is None or held[1] < 29:  # the file's 30 ticks, 0..29
+                assert time.monotonic() < deadline, f"the viewer held ticks {held} at the end"
+                time.sleep(0.2)
+                state = browser.evaluate(
+                    "window._handle ? Array.from(window._handle.viewer_state()) : null"
+                )
+                held = timeline_ranges(bytes(state)).get("tick") if state else None
+            time.sleep(2.0)  # a few frames to draw what was loaded
+            png = browser.screenshot()
+        (tmp_path / "viewer.png").write_bytes(png)
+        picture = np.asarray(PILImage.open(io.BytesIO(png)).convert("RGB"))
+        height, width = picture.shape[:2]
+        assert width == 1280 and height > 500
+        colours = len(np.unique(picture.reshape(-1, 3), axis=0))
+        assert colours > 50, f"the page is blank (screenshot kept in {tmp_path})"
+        assert _mask(picture, ROBOT_COLOR, 25).sum() > 30, f"no robot ({tmp_path})"
+        assert _mask(picture, GRID_MAJOR_COLOR, 6).sum() > 200, f"no grid ({tmp_path})"
+        # The corridor's long walls are rows of wall-coloured pixels, its ends columns: both
+        # ends lie where the long walls end, and the scene is not a thin strip.
+        walls = _mask(picture, WALL_COLOR, 12)
+        runs = [_longest_run(row) for row in walls]
+        rows = [y for y, (start, stop) in enumerate(runs) if stop - start > 150]
+        assert len(rows) >= 2, f"no corridor walls drawn ({tmp_path})"
+        left = min(runs[y][0] for y in rows)
+        right = max(runs[y][1] for y in rows) - 1
+        assert right - left > 0.35 * width, f"the scene is not fitted to the view ({tmp_path})"
+        inside = walls[min(rows) : max(rows) + 1, left : right + 1]
+        ends = left + np.flatnonzero(inside.sum(axis=0) > 20)
+        assert ends.size and ends.min() <= left + 12 and ends.max() >= right - 12, (
+            f"an end of the corridor is cut off ({tmp_path})"
+        )
     finally:
         server.stdin.close()
         try:

@@ -51,6 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=_EPILOG,
     )
     parser.add_argument(
+        "--version", action="version", version=_version(), help="print the version and exit"
+    )
+    parser.add_argument(
         "-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)"
     )
     parser.add_argument(
@@ -67,6 +70,20 @@ def build_parser() -> argparse.ArgumentParser:
     register_replay(commands)
     register_ros2(commands)
     return parser
+
+
+def _version() -> str:
+    """``heyrobot X.Y.Z (Python A.B.C)``: the installed distribution's version."""
+    import platform
+    from importlib import metadata
+
+    import heyrobot
+
+    try:
+        version = metadata.version("heyrobot")
+    except metadata.PackageNotFoundError:  # run from a source tree that is not installed
+        version = heyrobot.__version__
+    return f"heyrobot {version} (Python {platform.python_version()})"
 
 
 def _debug_from_env() -> bool:

@@ -33,6 +33,7 @@ if TYPE_CHECKING:
     from heyrobot.mpc import PlannerFactory
 
 __all__ = [
+    "EPISODE_SUFFIX",
     "MAX_JSON_DEPTH",
     "MAX_MESSAGE_CHARS",
     "MAX_ROBOT_TIME_S",
@@ -41,6 +42,7 @@ __all__ = [
     "NamedSpec",
     "check_output_dir",
     "dask_address",
+    "episode_file",
     "float_in",
     "input_file",
     "int_in",
@@ -362,6 +364,27 @@ def output_file(text: str) -> Path:
     if path.exists() and not os.access(path, os.W_OK):
         _fail(f"{shown} exists and is not writable")
     _probe_directory(folder, shown)
+    return path
+
+
+EPISODE_SUFFIX = ".npz"
+"""What the name of an episode file (``Episode.save``) ends in."""
+
+
+@_path_type
+def episode_file(text: str) -> Path:
+    """An argparse type: an episode file to write (:func:`output_file`, ending in ``.npz``).
+
+    A name with another suffix is refused, with the name it could have: ``Episode.save``
+    writes an ``.npz`` archive whatever the name says.
+    """
+    path = output_file(text)
+    if path.suffix.lower() != EPISODE_SUFFIX:
+        stem = path.with_suffix("") if path.suffix else path
+        _fail(
+            f"{_shown(text)}: an episode file is an .npz archive and its name ends in .npz, "
+            f"e.g. {str(stem) + '.episode.npz'!r}"
+        )
     return path
 
 

@@ -17,6 +17,7 @@ from heyrobot.cli._args import (
     MAX_SPEC_BYTES,
     PLANNER_CHOICES,
     NamedSpec,
+    episode_file,
     named_spec_file,
     non_negative_float,
     output_file,
@@ -129,9 +130,9 @@ def register(commands: Any) -> None:
     )
     demo.add_argument(
         "--episode",
-        type=output_file,
+        type=episode_file,
         metavar="FILE.npz",
-        help="save the episode for `heyrobot replay` (checked before the run)",
+        help="save the episode for `heyrobot replay`, a name ending in .npz (checked first)",
     )
     add_recorder_options(demo)
     add_mcap_option(demo, "the episode")

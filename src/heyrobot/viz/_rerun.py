@@ -17,18 +17,18 @@ import os
 import socket
 import sys
 import threading
+import time
 import urllib.parse
 import uuid
 from collections import deque
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 # Re-exported (``as``) so every name of this module before the split stays importable here.
 from heyrobot._typing import FloatArray as FloatArray
-from heyrobot._validate import is_int
+from heyrobot._validate import is_int, is_number
 from heyrobot.errors import ConfigError, MissingExtraError
+from heyrobot.viz._rerun_columns import ColumnBatch
 from heyrobot.viz._rerun_data import ContactWatch
 from heyrobot.viz._rerun_data import _Query as _Query
 from heyrobot.viz._rerun_data import _query_of as _query_of
@@ -49,7 +49,7 @@ from heyrobot.viz._rerun_entities import WALL_COLOR as WALL_COLOR
 from heyrobot.viz._rerun_entities import _EntityLogger
 from heyrobot.viz._rerun_entities import _markdown_source as _markdown_source
 from heyrobot.viz._rerun_entities import person_color as person_color
-from heyrobot.viz._rerun_layout import _blueprint as _blueprint
+from heyrobot.viz._rerun_layout import blueprint
 
 if TYPE_CHECKING:
     from heyrobot.navigator import Episode, QueryEvent, QueryRecord, SceneInfo, TickFrame
@@ -61,7 +61,17 @@ logger = logging.getLogger(__name__)
 INSTALL_HINT = 'pip install "heyrobot[viz]"'
 
 POLL_S = 0.02
-"""How often the logging thread looks at the queue [s] (the live view's added latency)."""
+"""How often the logging thread looks at the queue [s]."""
+SEND_S = 0.2
+"""Rows gathered for at most this long are sent in columns [s] to the native viewer
+(``spawn``: the live view's added latency, the SDK's own batching interval)."""
+WEB_SEND_S = 1.0
+"""The same with the web viewer (``serve``): a browser takes in a limited number of chunks
+per frame (a few per second with software rendering), so fewer, larger ones keep it live."""
+FILE_SEND_S = 5.0
+"""The same when the recording only goes to a file (fewer, larger chunks: it loads faster)."""
+MAX_BATCH_ROWS = 50_000
+"""Rows (entities times ticks) sent at once at most, however far behind the thread is."""
 
 
 def require_rerun() -> Any:
@@ -109,6 +119,11 @@ class RerunRecorder(_EntityLogger):
         web_port: Port of the web viewer (``serve``); 0 picks a free one.
         open_browser: With ``serve``, open the web viewer in the default browser.
         recording_id: The Rerun recording id (a fresh UUID by default).
+        labels: Write each person's track id beside their disc (and "goal" by the goal);
+            off by default, the id shows on hover as the point's class id.
+        send_interval_s: How long the logging thread gathers rows before it sends them in
+            columns [s]; by default 0.2 with ``spawn``, 1.0 with ``serve`` (a browser takes
+            in few chunks per frame), 5.0 for a file alone.
 
     Raises:
         MissingExtraError: If ``rerun-sdk`` is not installed.
@@ -129,10 +144,16 @@ class RerunRecorder(_EntityLogger):
         web_port: int = 0,
         open_browser: bool = False,
         recording_id: str | None = None,
+        labels: bool = False,
+        send_interval_s: float | None = None,
     ) -> None:
         rr = require_rerun()
         if not (spawn or save is not None or serve):
             raise ConfigError("RerunRecorder needs an output: spawn=True, save=PATH or serve=True")
+        if send_interval_s is not None and not (
+            is_number(send_interval_s) and 0.0 < send_interval_s <= 60.0
+        ):
+            raise ConfigError(f"send_interval_s must be in (0, 60] s, got {send_interval_s!r}")
         if not is_int(queue_size) or queue_size < 1:
             raise ConfigError(f"queue_size must be a positive integer, got {queue_size!r}")
         for name, port in (("grpc_port", grpc_port), ("web_port", web_port)):
@@ -173,10 +194,16 @@ class RerunRecorder(_EntityLogger):
         self._closed = False
         self._shut = False
         self._scene: _Scene | None = None
-        self._people: set[str] = set()
         self._styled: set[str] = set()
         self._tick_seq = 0
         self._contacts = ContactWatch()
+        self._batch = ColumnBatch()
+        self._labels = bool(labels)
+        self._terms_shown: tuple[str, ...] = ()
+        self._bounds: tuple[float, float, float, float] | None = None
+        self._backlog = 0
+        default_send = WEB_SEND_S if serve else SEND_S if spawn else FILE_SEND_S
+        self._send_s = default_send if send_interval_s is None else float(send_interval_s)
         from heyrobot.viz._terms import PlanTermEvaluator
 
         self._terms = PlanTermEvaluator()  # used by the logging thread only
@@ -192,7 +219,8 @@ class RerunRecorder(_EntityLogger):
             sinks.append(rr.FileSink(os.fspath(self._save)))
         server = None
         if serve:
-            server = rr.GrpcServerSink(bind_ip="127.0.0.1", port=grpc_port or _free_port())
+            sink = getattr(rr, "RelayServerSink", None) or rr.GrpcServerSink  # renamed in 0.47
+            server = sink(bind_ip="127.0.0.1", port=grpc_port or _free_port())
             sinks.append(server)
             self.grpc_url = str(server.uri)
         if spawn:
@@ -208,7 +236,7 @@ class RerunRecorder(_EntityLogger):
             rr.spawn(port=port, connect=False, recording=self._stream)
             sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
             self.grpc_url = self.grpc_url or f"rerun+http://127.0.0.1:{port}/proxy"
-        self._stream.set_sinks(*sinks, default_blueprint=_blueprint(rr))
+        self._stream.set_sinks(*sinks, default_blueprint=blueprint(rr))
         if server is not None:
             port = web_port or _free_port()
             rr.serve_web_viewer(web_port=port, open_browser=open_browser, connect_to=server.uri)
@@ -245,6 +273,10 @@ class RerunRecorder(_EntityLogger):
             self._closing = True
             self._cond.notify()
         self._thread.join(timeout=60.0)
+        try:
+            self._send_layout()  # a scene without ticks still gets its layout
+        except Exception:
+            logger.debug("sending the Rerun layout failed", exc_info=True)
         if self._thread.is_alive():
             logger.warning("the Rerun logging thread did not finish within 60 s")
         try:
@@ -293,54 +325,10 @@ class RerunRecorder(_EntityLogger):
         """Log a finished (for example a loaded) episode: scene, ticks and query events.
 
         Without the live-only parts (predictions, T-MPC candidates, weights, cost terms,
-        images).
+        images). The whole episode is one entry of the queue; the logging thread sends it in
+        columns (a few chunks per entity, however long the episode).
         """
-        self._put(
-            "scene",
-            _Scene(
-                walls=np.asarray(episode.walls, dtype=float).reshape(-1, 2, 2),
-                path=np.asarray(episode.path, dtype=float).reshape(-1, 2),
-                goal=episode.goal,
-                robot_radius=episode.robot_radius,
-                planner="",
-                cost_source="",
-            ),
-        )
-        events: list[tuple[float, int, str, Any]] = []
-        for record in episode.queries:
-            events.append((record.issued_at, 0, "asked", record))
-            if record.ready_at is not None:
-                events.append((record.ready_at, 1, "ready", record))
-            if record.applied_at is not None:
-                events.append((record.applied_at, 2, "applied", record))
-            if record.status in ("failed", "cancelled"):
-                last = episode.ticks[-1].time if episode.ticks else record.issued_at
-                events.append((last, 3, record.status, record))
-        events.sort(key=lambda e: (e[0], e[1]))
-        for t, _, event, record in events:
-            self._put("query", (t, record, event, record.version, record.error))
-        for tick in episode.ticks:
-            ids = list(tick.human_ids) + [-1] * (len(tick.humans) - len(tick.human_ids))
-            plan = np.asarray(tick.plan_states, dtype=float)
-            self._put(
-                "data",
-                _Tick(
-                    index=tick.index,
-                    time=tick.time,
-                    state=tick.state.as_array(),
-                    a=tick.command.a,
-                    omega=tick.command.omega,
-                    status=tick.status,
-                    cost=tick.cost,
-                    solve_time_s=tick.solve_time_s,
-                    faults=tick.faults,
-                    people=[
-                        (int(ids[j]), float(p[0]), float(p[1]), float(tick.human_radii[j]))
-                        for j, p in enumerate(np.asarray(tick.humans, dtype=float))
-                    ],
-                    plan=plan[:, :2] if plan.ndim == 2 and len(plan) else np.zeros((0, 2)),
-                ),
-            )
+        self._put("episode", episode)
 
     # ---- the queue ------------------------------------------------------------------------
     def _put(self, kind: str, payload: Any) -> None:
@@ -354,16 +342,25 @@ class RerunRecorder(_EntityLogger):
             # No notify: waking the logging thread here would hand it the interpreter lock
             # in the middle of the control tick. It polls instead (POLL_S).
 
+    @property
+    def backlog(self) -> int:
+        """Entries (ticks, events) queued or being logged, not yet sent to the outputs."""
+        with self._cond:
+            return len(self._queue) + self._backlog
+
     def _run(self) -> None:
         reported = False
+        last_send = time.monotonic()
         while True:
             with self._cond:
                 while not self._queue and not self._closing:
                     self._cond.wait(POLL_S)
-                if not self._queue and self._closing:
-                    return
+                    if self._batch.rows and time.monotonic() - last_send >= self._send_s:
+                        break
+                done = not self._queue and self._closing
                 batch = list(self._queue)
                 self._queue.clear()
+                self._backlog = len(batch)
             for kind, payload in batch:
                 try:
                     self._handle(kind, payload)
@@ -372,12 +369,31 @@ class RerunRecorder(_EntityLogger):
                     if not reported:
                         reported = True
                         logger.warning("the Rerun recorder could not log a %s", kind, exc_info=True)
+                with self._cond:
+                    self._backlog -= 1
+                if self._batch.rows >= MAX_BATCH_ROWS:
+                    last_send = self._send(reported)
+            if self._batch.rows and (done or time.monotonic() - last_send >= self._send_s):
+                last_send = self._send(reported)
+            if done:
+                return
+
+    def _send(self, reported: bool) -> float:
+        """Send the gathered rows in columns; returns when."""
+        try:
+            self._batch.send(self._rr, self._stream)
+        except Exception:  # a viewer that went away, a row Rerun refuses: counted, not raised
+            self.errors += 1
+            self._batch = ColumnBatch()
+            if not reported:
+                logger.warning("the Rerun recorder could not send its columns", exc_info=True)
+        return time.monotonic()
 
     def _handle(self, kind: str, payload: Any) -> None:
         if kind == "tick":
             self._log_tick(_tick_of_frame(payload, self._terms))
-        elif kind == "data":
-            self._log_tick(payload)
+        elif kind == "episode":
+            self._log_saved(payload)
         elif kind == "scene":
             self._log_scene(payload)
         elif kind == "query":

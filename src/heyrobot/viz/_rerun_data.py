@@ -4,7 +4,8 @@ The navigator's frames and query events become the frozen records here (:class:`
 :class:`_Scene`, :class:`_Query`) on the logging thread; :func:`people_gap`, :func:`wall_gap`,
 :func:`corridor_polygon` (from :mod:`heyrobot.mpc.corridor`) and :class:`ContactWatch` are
 the plain geometry of the view (the gap and the contacts by :mod:`heyrobot.metrics`' one
-definition). Nothing here imports Rerun.
+definition), and :func:`scene_bounds`, :func:`grid_lines`, :func:`grid_labels` and
+:func:`convex_fill` what the top view is drawn with. Nothing here imports Rerun.
 """
 
 from __future__ import annotations
@@ -246,3 +247,95 @@ class ContactWatch:
             (ids[k], "at_fault" if f else "passive", float(g))
             for k, f, g in zip(at.tolist(), fault.tolist(), gaps.tolist(), strict=True)
         ]
+
+
+def scene_bounds(scene: _Scene) -> tuple[float, float, float, float] | None:
+    """``(x_min, x_max, y_min, y_max)`` of the walls, the path and the goal [m] (``None`` for
+    a scene with none of them); at least 4 m each way."""
+    parts = [np.asarray(scene.walls, dtype=float).reshape(-1, 2)]
+    parts.append(np.asarray(scene.path, dtype=float).reshape(-1, 2))
+    if scene.goal is not None:
+        parts.append(np.asarray(scene.goal, dtype=float).reshape(1, 2))
+    cloud = np.concatenate(parts)
+    cloud = cloud[np.all(np.isfinite(cloud), axis=1)]
+    if not len(cloud):
+        return None
+    low, high = cloud.min(axis=0), cloud.max(axis=0)
+    centre, half = (low + high) / 2.0, np.maximum((high - low) / 2.0, 2.0)
+    return (
+        float(centre[0] - half[0]),
+        float(centre[0] + half[0]),
+        float(centre[1] - half[1]),
+        float(centre[1] + half[1]),
+    )
+
+
+def grid_lines(
+    bounds: tuple[float, float, float, float], step: float = 1.0
+) -> tuple[list[FloatArray], list[FloatArray]]:
+    """The lines of a metric grid over ``bounds`` (a whole metre every ``step`` metres):
+    ``(minor, major)``, the major ones every 5 steps (and through 0)."""
+    x_min, x_max, y_min, y_max = bounds
+    minor: list[FloatArray] = []
+    major: list[FloatArray] = []
+    for x in np.arange(math.ceil(x_min), math.floor(x_max) + step / 2, step):
+        line = np.array([[x, y_min], [x, y_max]], dtype=float)
+        (major if round(x / step) % 5 == 0 else minor).append(line)
+    for y in np.arange(math.ceil(y_min), math.floor(y_max) + step / 2, step):
+        line = np.array([[x_min, y], [x_max, y]], dtype=float)
+        (major if round(y / step) % 5 == 0 else minor).append(line)
+    return minor, major
+
+
+def grid_labels(
+    bounds: tuple[float, float, float, float], every: float = 5.0
+) -> tuple[FloatArray, list[str]]:
+    """Where the grid's scale is written (below the bottom edge and left of the left edge)
+    and what: ``"5 m"`` at x = 5 m, ``"y 2 m"`` at y = 2 m."""
+    x_min, x_max, y_min, y_max = bounds
+    x_every = every if x_max - x_min > 12.0 else 1.0
+    y_every = every if y_max - y_min > 12.0 else 1.0
+    points: list[tuple[float, float]] = []
+    labels: list[str] = []
+    for x in np.arange(math.ceil(x_min / x_every) * x_every, x_max + 1e-9, x_every):
+        points.append((float(x), y_min - 0.45))
+        labels.append(f"{x:g} m")
+    for y in np.arange(math.ceil(y_min / y_every) * y_every, y_max + 1e-9, y_every):
+        points.append((x_min - 0.6, float(y)))
+        labels.append(f"y {y:g} m")
+    return np.array(points, dtype=float).reshape(-1, 2), labels
+
+
+def convex_fill(polygon: FloatArray, step: float = 0.2) -> list[FloatArray]:
+    """Segments that fill a convex polygon ``(k, 2)`` (closed or not) when drawn ``step``
+    wide: parallel to its longer side, ``step`` apart (a filled polygon in a 2D view that
+    only draws lines)."""
+    poly = np.asarray(polygon, dtype=float).reshape(-1, 2)
+    if len(poly) >= 2 and np.allclose(poly[0], poly[-1]):
+        poly = poly[:-1]
+    if len(poly) < 3 or not np.all(np.isfinite(poly)):
+        return []
+    spans = np.ptp(poly, axis=0)
+    axis = 1 if spans[0] >= spans[1] else 0  # scan across the shorter extent
+    other = 1 - axis
+    low, high = float(poly[:, axis].min()), float(poly[:, axis].max())
+    edges = np.stack([poly, np.roll(poly, -1, axis=0)], axis=1)
+    segments: list[FloatArray] = []
+    for c in np.arange(low + step / 2, high, step):
+        a, b = edges[:, 0], edges[:, 1]
+        da = a[:, axis] - c
+        db = b[:, axis] - c
+        crossing = (da * db <= 0.0) & (np.abs(b[:, axis] - a[:, axis]) > 1e-12)
+        if not np.any(crossing):
+            continue
+        t = da[crossing] / (a[crossing, axis] - b[crossing, axis])
+        hits = a[crossing, other] + t * (b[crossing, other] - a[crossing, other])
+        # The strokes' round ends reach step / 2 past their end points: keep them inside.
+        lo, hi = float(hits.min()) + step / 2, float(hits.max()) - step / 2
+        if hi - lo < 1e-9:
+            continue
+        segment = np.empty((2, 2))
+        segment[:, axis] = c
+        segment[:, other] = (lo, hi)
+        segments.append(segment)
+    return segments

@@ -14,7 +14,17 @@ from heyrobot.cli._args import float_in, planner_factory, usage_errors
 
 def register(commands: Any) -> None:
     """Add the ``bench`` subcommand and its benchmarks."""
-    from heyrobot.cli._bench import assistants, episode, loop, mpc, ros2, safety, sim, tmpc
+    from heyrobot.cli._bench import (
+        assistants,
+        episode,
+        loop,
+        mpc,
+        ros2,
+        safety,
+        sim,
+        tmpc,
+        viewer,
+    )
 
     parser: argparse.ArgumentParser = commands.add_parser(
         "bench", help="run a benchmark on this machine and print the figures"
@@ -36,6 +46,11 @@ def register(commands: Any) -> None:
         ("assistants", assistants, "assistant pipeline: wall time and round trips per route"),
         ("loop", loop, "wall-clock tick gaps while the worker parses hostile answers or rebuilds"),
         ("episode", episode, "saving and loading an episode file: time and peak memory"),
+        (
+            "viewer",
+            viewer,
+            "the served Rerun web viewer in headless Chromium: load time, live lag (needs [viz])",
+        ),
         (
             "safety",
             safety,
