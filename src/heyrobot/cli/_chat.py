@@ -26,7 +26,7 @@ from heyrobot.cli._outcome import (
     reports_query_failures,
     result_line,
 )
-from heyrobot.cli._viz import add_recorder_options, recorder_from
+from heyrobot.cli._viz import add_recorder_options, finish_recording, recorder_from
 
 if TYPE_CHECKING:
     from heyrobot.assistants import Reconfiguration
@@ -280,6 +280,7 @@ def run_chat(args: argparse.Namespace) -> int:
             nav.stop()
             thread.join(timeout=5.0)
             console.close()
+            finish_recording(recorder)
     if errors:
         raise errors[0]
     return 0

@@ -32,7 +32,12 @@ from heyrobot.cli._args import (
 from heyrobot.cli._llm import add_llm_options, open_llm, shown_spec, waiting_notice
 from heyrobot.cli._outcome import changed_nothing, failure_reason, reports_query_failures
 from heyrobot.cli._ros2 import add_mcap_option, check_mcap_option, write_mcap
-from heyrobot.cli._viz import add_recorder_options, recorder_from, serve_until_interrupted
+from heyrobot.cli._viz import (
+    add_recorder_options,
+    finish_recording,
+    recorder_from,
+    serve_until_interrupted,
+)
 from heyrobot.errors import ConfigError, HeyRobotError
 
 if TYPE_CHECKING:
@@ -289,6 +294,7 @@ def run_demo(args: argparse.Namespace) -> int:
         )
         print(_safety_line(episode))
         _write_outputs(args, episode, title=f"heyrobot demo: {args.scenario}")
+        finish_recording(recorder)
         return _queries_status(nav, reported=printed)
 
 

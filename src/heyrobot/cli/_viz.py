@@ -3,14 +3,29 @@
 from __future__ import annotations
 
 import argparse
+import sys
+import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-from heyrobot.cli._args import float_in, input_file, int_in, output_file, usage_errors
+from heyrobot.cli._args import (
+    float_in,
+    input_file,
+    int_in,
+    output_file,
+    plot_file,
+    usage_errors,
+)
 
-__all__ = ["add_recorder_options", "recorder_from", "register", "serve_until_interrupted"]
+__all__ = [
+    "add_recorder_options",
+    "finish_recording",
+    "recorder_from",
+    "register",
+    "serve_until_interrupted",
+]
 
 
 def add_recorder_options(parser: argparse.ArgumentParser) -> None:
@@ -43,6 +58,34 @@ def recorder_from(args: argparse.Namespace) -> Any:
         return make_recorder(rerun=args.rerun, save=args.rerun_save, serve=args.rerun_serve)
 
 
+def finish_recording(recorder: Any, *, every_s: float = 0.5) -> None:
+    """Close ``recorder`` (drain its queue, write its outputs), showing the progress on
+    standard error while that takes more than a moment, then say where the file went."""
+    if recorder is None:
+        return
+    closing = threading.Thread(target=recorder.close, name="heyrobot-rerun-close", daemon=True)
+    started = time.monotonic()
+    closing.start()
+    tty = sys.stderr.isatty()
+    shown = False
+    while closing.is_alive():
+        closing.join(every_s)
+        if closing.is_alive():
+            waited = time.monotonic() - started
+            text = (
+                f"  writing the Rerun recording: {recorder.backlog} entries left ({waited:.0f} s)"
+            )
+            print(
+                f"\r{text}" if tty else text, end="" if tty else "\n", file=sys.stderr, flush=True
+            )
+            shown = True
+    if shown and tty:
+        print(file=sys.stderr, flush=True)
+    path = getattr(recorder, "save_path", None)
+    if path is not None:
+        print(f"wrote {path} (open with: rerun {path})", flush=True)
+
+
 @contextmanager
 def serve_until_interrupted(recorder: Any) -> Iterator[None]:
     """After the body, keep a served web viewer up until Ctrl-C, then shut it down."""
@@ -69,7 +112,7 @@ def register(commands: Any) -> None:
         help="replay a saved episode in the Rerun viewer or as an animation",
         description=(
             "Replay an episode saved with Episode.save (or demo --episode FILE): in the Rerun "
-            "viewer, as a Rerun recording, or as an animated GIF / MP4."
+            "viewer, as a Rerun recording, as an animated GIF / MP4, or as a trajectory plot."
         ),
     )
     parser.add_argument(
@@ -80,6 +123,12 @@ def register(commands: Any) -> None:
     out.add_argument("--gif", type=output_file, metavar="OUT.gif", help="write an animated GIF")
     out.add_argument(
         "--mp4", type=output_file, metavar="OUT.mp4", help="write an MP4 (needs ffmpeg)"
+    )
+    parser.add_argument(
+        "--plot",
+        type=plot_file,
+        metavar="OUT.png",
+        help="draw the trajectories (robot, people, queries) into an image (needs [plot])",
     )
     add_mcap_option(parser, "the episode")
     parser.add_argument(
@@ -98,20 +147,21 @@ def run_replay(args: argparse.Namespace) -> int:
     """Replay ``args.file``."""
     from heyrobot.cli._ros2 import replay_to_mcap
 
-    wrote_mcap = replay_to_mcap(args)
-    if wrote_mcap and not (
-        args.rerun or args.rerun_save or args.rerun_serve or args.gif or args.mp4
-    ):
-        return 0
-    from heyrobot.viz import replay
-
-    if not (args.rerun or args.rerun_save or args.rerun_serve or args.gif or args.mp4):
+    viewers = args.rerun or args.rerun_save or args.rerun_serve
+    files = args.gif or args.mp4 or args.plot
+    if not (viewers or files or getattr(args, "mcap", None)):
         with usage_errors(args):
             from heyrobot.errors import ConfigError
 
             raise ConfigError(
-                "say where to replay: --rerun, --rerun-save, --rerun-serve, --gif, --mp4 or --mcap"
+                "say where to replay: --rerun, --rerun-save, --rerun-serve, --gif, --mp4, "
+                "--plot or --mcap"
             )
+    wrote_mcap = replay_to_mcap(args)
+    if wrote_mcap and not (viewers or files):
+        return 0
+    from heyrobot.viz import replay
+
     recorder = recorder_from(args)
     with serve_until_interrupted(recorder):
         replay(
@@ -119,11 +169,13 @@ def run_replay(args: argparse.Namespace) -> int:
             rerun=recorder if recorder is not None else False,
             gif=args.gif,
             mp4=args.mp4,
+            plot=args.plot,
             fps=args.fps,
             max_frames=args.max_frames,
             width_px=args.width,
         )
-        for path in (args.gif, args.mp4, args.rerun_save):
+        for path in (args.gif, args.mp4, args.plot):
             if path is not None:
                 print(f"wrote {path}")
+        finish_recording(recorder)  # closed by replay already: says where the file went
     return 0

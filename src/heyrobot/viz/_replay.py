@@ -22,6 +22,7 @@ def replay(
     rerun: bool | RerunRecorder = False,
     gif: str | os.PathLike[str] | None = None,
     mp4: str | os.PathLike[str] | None = None,
+    plot: str | os.PathLike[str] | None = None,
     fps: float = 10.0,
     max_frames: int = 150,
     width_px: int = 800,
@@ -37,6 +38,8 @@ def replay(
             :meth:`~RerunRecorder.shutdown`).
         gif: Write an animated GIF here.
         mp4: Write an MP4 here (needs ``ffmpeg`` on ``PATH``).
+        plot: Draw the trajectories into this image
+            (:func:`heyrobot.plotting.plot_episode`; needs matplotlib, extra ``plot``).
         fps: Frames per second of the animations.
         max_frames: At most this many frames per animation.
         width_px: Width of the animation frames [px].
@@ -53,8 +56,10 @@ def replay(
     from heyrobot.navigator import Episode
     from heyrobot.viz._animate import animate_episode
 
-    if rerun is False and gif is None and mp4 is None:
-        raise ConfigError("replay needs an output: rerun=True (or a RerunRecorder), gif or mp4")
+    if rerun is False and gif is None and mp4 is None and plot is None:
+        raise ConfigError(
+            "replay needs an output: rerun=True (or a RerunRecorder), gif, mp4 or plot"
+        )
     _check_regular_file(path)
     episode = Episode.load(path)
     caption = Path(path).name if title is None else title
@@ -66,6 +71,10 @@ def replay(
         animate_episode(
             episode, mp4, fps=fps, max_frames=max_frames, width_px=width_px, title=caption
         )
+    if plot is not None:
+        from heyrobot.plotting import plot_episode
+
+        plot_episode(episode, plot, title=caption)
     if rerun is not False:
         from heyrobot.viz._rerun import RerunRecorder
 

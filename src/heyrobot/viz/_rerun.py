@@ -343,6 +343,11 @@ class RerunRecorder(_EntityLogger):
             # in the middle of the control tick. It polls instead (POLL_S).
 
     @property
+    def save_path(self) -> Path | None:
+        """The ``.rrd`` file the recording is written to (``save``), or ``None``."""
+        return self._save
+
+    @property
     def backlog(self) -> int:
         """Entries (ticks, events) queued or being logged, not yet sent to the outputs."""
         with self._cond:
