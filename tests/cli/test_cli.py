@@ -135,7 +135,7 @@ def test_chat_takes_requests_while_the_simulation_runs(tmp_path: Path) -> None:
         for command, shows in (
             ("help", "never sent to the model"),
             ("cost", "behaviour v1:"),
-            ("history", "applied   'Drive carefully.'"),
+            ("history", "applied (v1)     'Drive carefully.' -> update"),
         ):
             proc.stdin.write(command + "\n")
             proc.stdin.flush()

@@ -100,13 +100,14 @@ class Chat:
     def status(self) -> str:
         """The status line: robot, behaviour, a request out for long, the hold."""
         nav = self.nav
-        parts = [f"episode {self.episode}  {_demo._status(nav)}"]
+        parts = []  # what needs the user first: a line too long for the terminal is cut
+        if nav.held:
+            parts.append("STOPPED ('go' drives on)")
         waited = self.waiting()
         if waited is not None:
             text, seconds = waited
             parts.append(f"waiting for the model ({seconds:.0f} s): {text!r}")
-        if nav.held:
-            parts.append("stopped ('go' drives on)")
+        parts.append(f"episode {self.episode}  {_demo._status(nav)}")
         return "  |  ".join(parts)
 
     def waiting(self) -> tuple[str, float] | None:

@@ -26,6 +26,7 @@ __all__ = [
 NO_CHANGE = "Changed nothing"
 """How the summary of a request that changed nothing starts (``docs/navigator.md``)."""
 _WORKER_LOGGER = "heyrobot.navigator._worker"
+_CLIENT_LOGGER = "heyrobot.llm"
 
 
 def changed_nothing(result: Reconfiguration) -> bool:
@@ -59,14 +60,23 @@ def result_line(text: str, result: Reconfiguration) -> str:
 
 
 class _HoldBack(logging.Filter):
+    """Holds back the navigator's warning about a failed request and the model client's
+    notes about a retry (the command shows the wait and prints the request's end)."""
+
     def filter(self, record: logging.LogRecord) -> bool:
-        return not (record.name == _WORKER_LOGGER and record.levelno == logging.WARNING)
+        if record.levelno != logging.WARNING:
+            return True
+        if record.name == _WORKER_LOGGER:
+            return False
+        retry = isinstance(record.msg, str) and record.msg.startswith("attempt ")
+        return not (record.name.startswith(_CLIENT_LOGGER) and retry)
 
 
 @contextlib.contextmanager
 def reports_query_failures() -> Iterator[None]:
     """While inside, the command prints every request's end: the navigator's warning about a
-    failed request is held back (at the default verbosity), so a failure shows once."""
+    failed request and the client's retry notes are held back (at the default verbosity),
+    so a failure shows once."""
     root = logging.getLogger()
     if root.getEffectiveLevel() < logging.WARNING:  # -v: every log line is wanted
         yield
