@@ -41,7 +41,7 @@ def test_hold_brakes_now_and_keeps_the_behaviour_and_task() -> None:
         assert moving > 0.5
         behavior, task, version = nav.behavior, nav.task, nav.version
         nav.hold()
-        assert nav.held
+        assert [nav.held] == [True]  # (a list: mypy would narrow the property for good)
         first = nav.step()
         assert first.status == "brake" and first.command.a < 0.0  # braking from this tick
         assert nav.last_plan is not None and "no task" in nav.last_plan.message
@@ -51,7 +51,7 @@ def test_hold_brakes_now_and_keeps_the_behaviour_and_task() -> None:
         assert record.faults == ()  # holding is not a fault
         assert (nav.behavior, nav.task, nav.version) == (behavior, task, version)
         nav.hold(False)
-        assert not nav.held
+        assert [nav.held] == [False]
         for _ in range(10):
             record = nav.step()
         assert record.status == "optimal" and record.state.v > 0.2  # driving on
