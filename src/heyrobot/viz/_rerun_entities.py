@@ -306,6 +306,7 @@ class _EntityLogger:
         )
         self._log_people(tick)
         self._log_plans(tick)
+        time.sleep(0)
         self._log_corridor(tick, x, y, placed)
         self._log_series(tick, radius, v)
         if tick.status != "optimal" or tick.faults:
@@ -314,6 +315,7 @@ class _EntityLogger:
         self._tick_seq += 1
         self.logged_ticks += 1
         self._send_layout()
+        time.sleep(0)  # hand the interpreter lock over after each tick's rows
 
     def _send_layout(self) -> None:
         """Send the layout if the scene's bounds or the cost terms changed (once per run,
