@@ -8,6 +8,7 @@ constraints within tolerance and a small enough dynamics defect.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -34,6 +35,9 @@ CONVERGED_GAP_TOL = 1e-3
 """Largest dynamics defect of a plan from a converging solver."""
 COLD_RTI_ITERATIONS = 10
 """RTI iterations at a cold start (or after a failed tick) before the plan is checked."""
+RTI_STEP_TOL = 0.01
+"""A usable RTI iterate counts as converged once a step changes no entry of the plan by more
+than this [m, rad, m/s, m/s^2, rad/s] (see :attr:`MPCConfig.rti_iterations`)."""
 WARM_RTI_ITERATIONS = 5
 """RTI iterations of a warm tick at most: further steps only run while the iterate still
 violates a collision constraint and each step shrinks the violation (the constraints are
@@ -126,6 +130,8 @@ class SolverRunner:
         self._z_in_pad = np.zeros((n + 1) * (NX + NU))
         self._z_out_pad = np.zeros((n + 1) * (NX + NU))
         self.io = SolverIO(problem, self._z_in_pad, self._z_out_pad)
+        self._expected: dict[str, float] = {}
+        """How long each converging solver took lately [s] (see :meth:`attempt`)."""
 
     def call(self, name: NLPSolverName, guess: FloatArray) -> tuple[float, float, float]:
         """Run one solver from ``guess``; the solution lands in the output buffer.
@@ -170,9 +176,36 @@ class SolverRunner:
             return flat
         return None
 
-    def attempt(self, name: NLPSolverName, guess: FloatArray, *, rti_steps: int) -> Attempt:
-        """Run solver ``name`` from ``guess`` (RTI: up to ``rti_steps`` steps) and check it."""
-        tol = self._config.constraint_tol
+    def attempt(
+        self,
+        name: NLPSolverName,
+        guess: FloatArray,
+        *,
+        rti_steps: int,
+        deadline: float | None = None,
+    ) -> Attempt:
+        """Run solver ``name`` from ``guess`` and check the result.
+
+        RTI takes up to ``rti_steps`` steps while its iterate is not usable yet (the
+        violation shrinking), and up to :attr:`MPCConfig.rti_iterations` while a usable
+        iterate still changes by more than :data:`RTI_STEP_TOL` per step; a step that
+        breaks down (NaN, or a usable iterate made unusable) leaves the last usable one. No
+        step is started that would end past ``deadline`` (a ``time.perf_counter()`` value),
+        judged by the steps taken so far; a converging solver is not started at all when its
+        previous runs took longer than what is left.
+        """
+        if deadline is not None and name != "rti":
+            expected = self._expected.get(name)
+            left = deadline - time.perf_counter()
+            if expected is not None and expected > left:
+                return Attempt(
+                    guess,
+                    math.nan,
+                    0,
+                    False,
+                    f"not started: {1e3 * max(left, 0.0):.0f} ms left before the tick's "
+                    f"deadline, its runs take about {1e3 * expected:.0f} ms",
+                )
         begin = self.start_point(name, guess)
         if begin is None:
             return Attempt(
@@ -183,44 +216,88 @@ class SolverRunner:
                 "not started: the cost or its derivatives are not finite at the warm start "
                 "nor along a stop from the current state",
             )
-        guess = begin
-        repeats = rti_steps if name == "rti" else 1
-        iterations = 0
-        z = guess
-        last = (math.nan, math.inf, math.inf)
+        if name == "rti":
+            return self._rti(begin, rti_steps, deadline)
+        started = time.perf_counter()
         try:
-            previous = math.inf
-            for step in range(repeats):
-                cost, violation, gap = self.call(name, z)
-                if (
-                    name == "rti"
-                    and step > 0
-                    and not (math.isfinite(cost) and np.all(np.isfinite(self._z_out_pad)))
-                ):
-                    # A further step broke down: keep the last usable iterate.
-                    cost, violation, gap = last
-                    break
-                z = self._z_out_pad.copy()
-                if name != "rti" or not math.isfinite(cost):
-                    break
+            cost, violation, gap = self.call(name, begin)
+        except RuntimeError as exc:
+            return Attempt(begin, math.nan, 0, False, f"raised {exc}")
+        took = time.perf_counter() - started
+        previous = self._expected.get(name)
+        # The estimate follows a slow run at once and forgets it slowly.
+        self._expected[name] = took if previous is None else max(took, 0.8 * previous)
+        z = self._z_out_pad.copy()
+        stats = self.io.buffers[name].stats()
+        iterations = int(stats.get("iter_count", 0))
+        if not stats.get("success", False):
+            status = stats.get("return_status", stats.get("unified_return_status", "?"))
+            return Attempt(z, cost, iterations, False, f"not converged ({status})")
+        return self._judge(z, cost, violation, gap, iterations, CONVERGED_GAP_TOL)
+
+    def _rti(self, guess: FloatArray, steps: int, deadline: float | None) -> Attempt:
+        """Iterated RTI from ``guess`` (see :meth:`attempt`)."""
+        tol = self._config.constraint_tol
+        most = max(steps, self._config.rti_iterations)
+        z = guess
+        best: tuple[FloatArray, float, float, float] | None = None  # last usable iterate
+        last = (math.nan, math.inf, math.inf)
+        previous = math.inf
+        iterations = 0
+        stopped = ""
+        started = time.perf_counter()
+        try:
+            for step in range(most):
+                if step > 0 and deadline is not None:
+                    now = time.perf_counter()
+                    if now + (now - started) / step > deadline:
+                        stopped = f" (stopped at the tick's deadline after {step} steps)"
+                        break
+                cost, violation, gap = self.call("rti", z)
+                out = self._z_out_pad
+                if not (math.isfinite(cost) and np.all(np.isfinite(out))):
+                    if step == 0:
+                        return Attempt(out.copy(), cost, 1, False, "non-finite result")
+                    break  # a further step broke down: keep the last iterate
+                iterations += 1
+                usable = violation <= tol and gap <= RTI_GAP_TOL
+                if best is not None and not usable:
+                    break  # the previous iterate was usable and this one is not
+                moved = float(np.max(np.abs(out - z)))
+                z = out.copy()
                 last = (cost, violation, gap)
-                iterations += self._config.rti_iterations
-                # Iterated RTI stops once the iterate is usable, or when the collision
-                # violation stops shrinking (an infeasible QP will not recover).
-                if (violation <= tol and gap <= RTI_GAP_TOL) or violation > 0.9 * previous:
+                if usable:
+                    best = (z, cost, violation, gap)
+                    if iterations >= self._config.rti_iterations or moved <= RTI_STEP_TOL:
+                        break
+                    continue
+                # Not usable yet: go on while the collision violation shrinks (an
+                # infeasible QP will not recover).
+                if iterations >= steps or violation > 0.9 * previous:
                     break
                 previous = max(violation, tol)
         except RuntimeError as exc:
-            return Attempt(guess, math.nan, iterations, False, f"raised {exc}")
-        if name == "rti":
-            gap_tol = RTI_GAP_TOL
+            return Attempt(z, math.nan, iterations, False, f"raised {exc}")
+        if best is not None:
+            z, cost, violation, gap = best
         else:
-            stats = self.io.buffers[name].stats()
-            iterations += int(stats.get("iter_count", 0))
-            if not stats.get("success", False):
-                status = stats.get("return_status", stats.get("unified_return_status", "?"))
-                return Attempt(z, cost, iterations, False, f"not converged ({status})")
-            gap_tol = CONVERGED_GAP_TOL
+            cost, violation, gap = last
+        attempt = self._judge(z, cost, violation, gap, iterations, RTI_GAP_TOL)
+        if stopped and not attempt.ok:
+            attempt.message += stopped
+        return attempt
+
+    def _judge(
+        self,
+        z: FloatArray,
+        cost: float,
+        violation: float,
+        gap: float,
+        iterations: int,
+        gap_tol: float,
+    ) -> Attempt:
+        """Accept or reject a result: finite, collision-free within tolerance, consistent."""
+        tol = self._config.constraint_tol
         if not (math.isfinite(cost) and np.all(np.isfinite(z))):
             return Attempt(z, cost, iterations, False, "non-finite result")
         if violation > tol:

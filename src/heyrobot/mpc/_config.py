@@ -32,6 +32,7 @@ _REAL_FIELDS = (
     "human_deviation_speed",
     "human_deviation_acceleration",
 )
+_OPTIONAL_REAL_FIELDS = ("brake_deceleration",)
 
 NLPSolverName = Literal["rti", "fatrop", "ipopt"]
 """Names of the NLP solvers an MPC can run on (:attr:`MPCConfig.nlp_solver`)."""
@@ -82,11 +83,18 @@ class MPCConfig:
     the solver never starting fatrop from a point where the cost or its derivatives are not
     finite, bound its calls)."""
     max_wall_time: float = 0.5
-    """Wall-time cap [s] of the solvers of one tick: ipopt stops after this long (its
-    ``max_wall_time``), and once a tick has spent this long no further solver is tried (the
-    fallback plan is used)."""
+    """The tick's deadline [s]: a planner returns within about this long of being called.
+    RTI steps stop when the next one would end past it, a converging solver is only started
+    when its previous runs say it can finish in time (ipopt also stops after this long, its
+    ``max_wall_time``), the topology-guided planner starts no candidate after it; whatever
+    did not finish leaves the tick's best safe plan (an accepted plan, the shifted previous
+    plan or the braking manoeuvre)."""
     rti_iterations: int = 1
-    """SQP iterations per tick in ``"rti"`` mode."""
+    """RTI steps a warm tick takes at most in ``"rti"`` mode: one, and further ones while the
+    plan still changes by more than a centimetre (or a hundredth of a radian, of a m/s)
+    per step and the deadline allows. More steps converge the plan further (the authors'
+    acados planner iterates up to 10 per tick within its time budget); one is the classic
+    real-time iteration."""
     qp_max_iter: int = 50
     """Iteration cap of the hpipm QP solver inside the RTI step."""
     constraint_tol: float = 1e-3
@@ -100,6 +108,17 @@ class MPCConfig:
     human_deviation_acceleration: float = 1.5
     """How hard a person may accelerate away from their predicted motion [m/s^2] (see
     :meth:`stop_clearance`; people in the simulator turn round at up to about 5 m/s^2)."""
+    terminal_stop: bool = True
+    """Whether every plan must end in a collision-free straight stop (the terminal
+    constraints of passive motion safety, docs/safety.md). ``False`` drops them, as the
+    authors' planner has none."""
+    brake_deceleration: float | None = None
+    """Deceleration [m/s^2] of the braking plan used when no plan is accepted; ``None``:
+    ``|a_min|``. The authors' robot brakes at 3 m/s^2, beyond its planner's bound
+    (``deceleration_at_infeasible``); the base must be able to follow it."""
+    brake_turns: bool = True
+    """Whether that braking plan may turn (the clearest of five braking manoeuvres) or goes
+    straight (as the authors' robot does)."""
 
     def __post_init__(self) -> None:
         for name in _INTEGER_FIELDS:
@@ -110,6 +129,13 @@ class MPCConfig:
             value = getattr(self, name)
             if not is_real(value):
                 raise ConfigError(f"{name} must be a number, got {value!r}")
+        for name in _OPTIONAL_REAL_FIELDS:
+            value = getattr(self, name)
+            if value is not None and not is_real(value):
+                raise ConfigError(f"{name} must be a number or None, got {value!r}")
+        for name in ("terminal_stop", "brake_turns"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name} must be a bool, got {getattr(self, name)!r}")
         if not isinstance(self.limits, UnicycleLimits):
             raise ConfigError(f"limits must be a UnicycleLimits, got {type(self.limits).__name__}")
         if self.horizon < 2:
@@ -165,6 +191,11 @@ class MPCConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 20.0):
                 raise ConfigError(f"{name} must be from 0 to 20 {unit}, got {value!r}")
+        brake = self.brake_deceleration
+        if brake is not None and not (math.isfinite(brake) and 0.0 < brake <= 20.0):
+            raise ConfigError(
+                f"brake_deceleration must be from 0 to 20 m/s^2 (or None), got {brake!r}"
+            )
 
     @property
     def plan_v_max(self) -> float:
@@ -200,6 +231,14 @@ class MPCConfig:
         c1, c2 = self.stop_clearance_coefficients
         magnitude = abs(speed)
         return c1 * magnitude + c2 * magnitude * magnitude
+
+    @property
+    def braking(self) -> float:
+        """The deceleration of the braking plan [m/s^2]: :attr:`brake_deceleration`, else
+        ``|a_min|``."""
+        if self.brake_deceleration is not None:
+            return float(self.brake_deceleration)
+        return -self.limits.a_min
 
     @property
     def wall_clearance(self) -> float:

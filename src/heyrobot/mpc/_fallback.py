@@ -80,7 +80,9 @@ def best_stop(
     Straight, or turning at full or half angular speed to either side while braking (a
     small set of braking manoeuvres, as in passive-safety planners): the one whose
     closest approach to a person (or an obstacle plane) while the robot still moves is
-    the largest; straight on a tie. Once at rest, the robot stays.
+    the largest; straight on a tie. Once at rest, the robot stays. With
+    ``config.brake_turns`` off it is always straight; ``model`` brakes at its ``a_min``
+    (the solver hands it a model whose ``a_min`` is ``-config.braking``).
 
     Returns:
         States ``(N + 1, 4)``, inputs ``(N, 2)`` and the angular speed turned at.
@@ -93,7 +95,7 @@ def best_stop(
     omega_max = cfg.limits.omega_max
     last = int(np.count_nonzero(moving)) + 1
     turns: tuple[float, ...] = (0.0,)  # at rest already: nothing to turn
-    if abs(float(x0[3])) >= 1e-9:
+    if abs(float(x0[3])) >= 1e-9 and cfg.brake_turns:
         turns = (0.0, omega_max, -omega_max, 0.5 * omega_max, -0.5 * omega_max)
     best: tuple[float, FloatArray, FloatArray, float] = (math.inf, base, base, 0.0)
     for turn in turns:

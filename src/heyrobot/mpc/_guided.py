@@ -32,6 +32,7 @@ class GuidedSolver(MPCSolver):
     add up."""
 
     _warm_rti_iterations = 2
+    _plans_fallback = False
 
     def set_guidance(self, z: FloatArray) -> None:
         """Start the next tick from ``z`` ``(N + 1, NX + NU)`` instead of the warm start.

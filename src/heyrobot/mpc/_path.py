@@ -19,7 +19,7 @@ import numpy as np
 from heyrobot._typing import FloatArray
 from heyrobot.errors import SolverError
 
-__all__ = ["SEGMENT_WIDTH", "Polyline"]
+__all__ = ["SEGMENT_WIDTH", "Polyline", "reference_polyline"]
 
 
 SEGMENT_WIDTH = 5
@@ -151,3 +151,33 @@ class Polyline:
         sv = np.asarray(s, dtype=float).reshape(-1, 1)
         out: FloatArray = seg[:, 0:2] + seg[:, 2:4] * sv
         return out
+
+
+def reference_polyline(
+    x0: FloatArray,
+    path: FloatArray | None,
+    goal: FloatArray | tuple[float, float] | None,
+    last_points: FloatArray | None,
+    last: Polyline | None,
+) -> tuple[Polyline, FloatArray | None, bool]:
+    """The reference of a tick: ``path`` as a polyline (``last`` again when the path is the
+    one it was made from, ``last_points``), else a straight line from the robot to ``goal``,
+    else a ray along the robot's heading.
+
+    Returns:
+        The polyline, the path points it was made from (``None`` without a path) and whether
+        it is ``last``.
+    """
+    if path is not None:
+        same = last_points is not None and (
+            last_points is path
+            or (last_points.shape == path.shape and np.array_equal(last_points, path))
+        )
+        if same and last is not None:
+            return last, last_points, True
+        return Polyline.from_points(path), path, False
+    if goal is not None:
+        target = np.asarray(goal)
+        if float(np.hypot(*(target - x0[:2]))) > 1e-3:
+            return Polyline.from_points(np.stack([x0[:2], target])), None, False
+    return Polyline.ray(x0[:2], float(x0[2])), None, False

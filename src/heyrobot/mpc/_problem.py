@@ -352,7 +352,9 @@ def _solver_options(config: MPCConfig, name: NLPSolverName) -> tuple[str, dict[s
     return "sqpmethod", {
         **common,
         "qpsol": "hpipm",
-        "max_iter": config.rti_iterations,
+        # One SQP step per call: the solver iterates them itself (MPCConfig.rti_iterations)
+        # and checks the deadline in between.
+        "max_iter": 1,
         "max_iter_ls": 0,
         "hessian_approximation": "exact",
         "convexify_strategy": "eigen-clip",
@@ -492,10 +494,11 @@ def build_problem(
     model = UnicycleModel(limits=config.limits)
     dyn = _extended_dynamics(model, config.dt)
     stage_constraints = _stage_constraints(config, layout)
-    terminal_constraints = _terminal_constraints(config, layout)
+    # Without the terminal stop (MPCConfig.terminal_stop) the problem has no terminal rows.
+    terminal_constraints = _terminal_constraints(config, layout) if config.terminal_stop else None
     stage_objective = _stage_objective(cost, layout)
     n_own = k_h + n_hs  # own constraints of a stage: humans, halfspaces
-    n_term = terminal_constraints.size1_out(0)
+    n_term = 0 if terminal_constraints is None else terminal_constraints.size1_out(0)
 
     opti = ca.Opti()
     xs: list[Any] = []
@@ -533,7 +536,7 @@ def build_problem(
         g = ca.vertcat(gaps[:, 0], xs[0] - x_init, ca.vec(middle), own[:, n - 1])
     else:
         g = ca.vertcat(gaps[:, 0], xs[0] - x_init, ca.vec(gaps[:, 1:]))
-    if n_term:
+    if terminal_constraints is not None and n_term:
         g = ca.vertcat(g, terminal_constraints(xs[n], stages[:, n - 1], stages[:, n]))
     lbg = np.full(rows_of.size, -math.inf)
     ubg = np.zeros(rows_of.size)

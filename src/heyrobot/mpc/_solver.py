@@ -14,6 +14,7 @@ from heyrobot._typing import FloatArray
 from heyrobot.dynamics import UnicycleModel
 from heyrobot.errors import CostSpecError, SolverError
 from heyrobot.mpc._attempt import COLD_RTI_ITERATIONS, WARM_RTI_ITERATIONS, Attempt, SolverRunner
+from heyrobot.mpc._cascade import Pending, attempt_order, failed_plan, optimal_plan
 from heyrobot.mpc._config import MPCConfig, NLPSolverName
 from heyrobot.mpc._context import MPCContext, check_context
 from heyrobot.mpc._escape import escape_guess, relax_halfspaces
@@ -24,7 +25,7 @@ from heyrobot.mpc._fallback import (
     stored_trajectory,
     terminal_violation,
 )
-from heyrobot.mpc._path import Polyline
+from heyrobot.mpc._path import Polyline, reference_polyline
 from heyrobot.mpc._plan import Plan, PlanStatus, state_is_usable, state_vector
 from heyrobot.mpc._planner import Planner, WarmStart, frozen_copy
 from heyrobot.mpc._problem import NU, NX, ParameterLayout, build_problem
@@ -40,8 +41,6 @@ logger = logging.getLogger(__name__)
 
 _TRIVIAL_B = 1e3
 """Right-hand side of the padding halfspace rows ``0 . p <= 1000``."""
-_FALLBACK_EVERY = 3
-"""While ticks keep failing, the converging fallback runs on every third failed tick."""
 
 
 class MPCSolver:
@@ -73,6 +72,9 @@ class MPCSolver:
 
     _warm_rti_iterations = WARM_RTI_ITERATIONS
     """RTI steps a warm tick may take (see ``WARM_RTI_ITERATIONS``)."""
+    _plans_fallback = True
+    """Whether a failed tick computes the fallback plan (a guided candidate that fails is
+    never executed and skips it)."""
 
     def __init__(
         self,
@@ -111,6 +113,13 @@ class MPCSolver:
         self._cost_limits: CostLimits = cost.limits  # rebuild() validates with the same limits
         self._keys = keys | {cost.spec.structure_key()}
         self._model = UnicycleModel(limits=config.limits)
+        # The braking plan may decelerate harder than the planner's bound (brake_deceleration).
+        braking = config.braking
+        self._brake_model = (
+            self._model
+            if braking <= -config.limits.a_min
+            else UnicycleModel(limits=replace(config.limits, a_min=-braking))
+        )
         primary: NLPSolverName = config.nlp_solver
         fallback = config.fallback_nlp_solver
         names: list[NLPSolverName] = [primary]
@@ -152,6 +161,7 @@ class MPCSolver:
         self._outside_logged = False
         self._blind = False
         self._blind_speed = math.nan
+        self._pending: Pending | None = None
         self.build_time_s = time.perf_counter() - start
         """Time it took to compile the cost and build the solver(s) [s]."""
         logger.debug("built MPC (%s) in %.1f ms", ", ".join(names), 1e3 * self.build_time_s)
@@ -290,7 +300,13 @@ class MPCSolver:
         self._blind_speed = math.nan
 
     def solve(
-        self, state: FloatArray | RobotState, context: MPCContext, behavior: WeightedCost
+        self,
+        state: FloatArray | RobotState,
+        context: MPCContext,
+        behavior: WeightedCost,
+        *,
+        deadline: float | None = None,
+        defer_converging: bool = False,
     ) -> Plan:
         """Plan from ``state`` for this tick's ``context`` under ``behavior``.
 
@@ -299,6 +315,12 @@ class MPCSolver:
             context: Human predictions, corridor halfspaces, path and goal.
             behavior: Weights and parameter values; its cost structure must be the one the
                 solver was built for.
+            deadline: When the plan must be ready (``time.perf_counter()``); by default
+                ``MPCConfig.max_wall_time`` after the call (see there).
+            defer_converging: If the primary solver fails, return a provisional failed plan
+                (status ``"brake"``, not to be executed) and leave the converging fallback
+                to :meth:`finish_deferred` (the topology-guided planner calls it when no
+                candidate succeeded).
 
         Returns:
             The plan; numerical failures are reported in its status, never raised. A state
@@ -315,6 +337,7 @@ class MPCSolver:
                 (build a new solver with :meth:`rebuild` off the control thread, then swap).
         """
         start = time.perf_counter()
+        self._pending = None
         x0 = state_vector(state)
         check_context(context)
         self._apply_behavior(behavior)
@@ -333,8 +356,6 @@ class MPCSolver:
             logger.warning("MPC: %s; braking", reason)
             return self._fallback_plan(x0, 0, start, reason)
 
-        attempts: list[str] = []
-        iterations = 0
         relaxed = self._relax_halfspaces(x0)
         if relaxed:
             # The robot is already closer to an obstacle plane than its clearance (after a
@@ -348,14 +369,66 @@ class MPCSolver:
                 order.append((self._fallback, escape))
         else:
             order = [(name, guess) for name in self._attempt_order()]
-        deadline = start + self._config.max_wall_time
+        if deadline is None:
+            deadline = start + self._config.max_wall_time
+        later: list[tuple[NLPSolverName, FloatArray]] = []
+        if defer_converging:
+            later = [(name, g) for name, g in order if name != self._primary]
+            order = [(name, g) for name, g in order if name == self._primary]
+        plan, attempts, iterations = self._try(order, x0, start, deadline, relaxed, [], 0)
+        if plan is not None:
+            return plan
+        self._converge_next = True
+        self._failed_ticks += 1
+        reason = "; ".join(attempts) or "no solver attempted"
+        if defer_converging:
+            self._pending = Pending(x0, start, later, attempts, iterations, relaxed)
+            return failed_plan(self._config, self._guess, start, iterations, reason)
+        if not self._plans_fallback:
+            return failed_plan(self._config, self._guess, start, iterations, reason)
+        logger.debug("MPC solvers failed (%s)", reason)
+        return self._fallback_plan(x0, iterations, start, reason)
+
+    def finish_deferred(self, deadline: float | None = None) -> Plan:
+        """After a failed ``solve(..., defer_converging=True)``: the deferred converging
+        solver's plan if it succeeds before ``deadline``, else the fallback plan.
+
+        Raises:
+            SolverError: If the last :meth:`solve` left nothing deferred.
+        """
+        if (pending := self._pending) is None:
+            raise SolverError("nothing deferred: the last solve succeeded or deferred nothing")
+        self._pending = None
+        end = pending.start + self._config.max_wall_time if deadline is None else deadline
+        x0, start, iterations = pending.x0, pending.start, pending.iterations
+        plan, attempts, iterations = self._try(
+            pending.order, x0, start, end, pending.relaxed, pending.attempts, iterations
+        )
+        reason = "; ".join(attempts) or "no solver attempted"
+        return plan if plan is not None else self._fallback_plan(x0, iterations, start, reason)
+
+    def drop_deferred(self) -> None:
+        """Forget what the last :meth:`solve` deferred (another plan was executed)."""
+        self._pending = None
+
+    def _try(
+        self,
+        order: list[tuple[NLPSolverName, FloatArray]],
+        x0: FloatArray,
+        start: float,
+        deadline: float,
+        relaxed: bool,
+        attempts: list[str],
+        iterations: int,
+    ) -> tuple[Plan | None, list[str], int]:
+        """Attempts in ``order`` until one is accepted: the plan (or ``None``), what the failed
+        ones said, the iterations spent."""
+        attempts = list(attempts)
         for name, start_from in order:
             if attempts and time.perf_counter() > deadline:
-                attempts.append(
-                    f"{name}: not tried (the tick has used its {self._config.max_wall_time:g} s)"
-                )
+                attempts.append(f"{name}: not tried (the tick's deadline has passed)")
                 break
-            attempt = self._attempt(name, start_from)
+            attempt = self._attempt(name, start_from, deadline)
             iterations += attempt.iterations
             if attempt.ok:
                 self._converge_next = False
@@ -367,23 +440,14 @@ class MPCSolver:
                         message=f"{name} with the corridor clearance relaxed to the current "
                         "one (the robot is closer to an obstacle than its clearance)",
                     )
-                return plan
+                return plan, attempts, iterations
             attempts.append(f"{name}{' (relaxed)' if relaxed else ''}: {attempt.message}")
-        self._converge_next = True
-        self._failed_ticks += 1
-        reason = "; ".join(attempts) or "no solver attempted"
-        logger.debug("MPC solvers failed (%s)", reason)
-        return self._fallback_plan(x0, iterations, start, reason)
+        return None, attempts, iterations
 
     def _blind_brake(self, x0: FloatArray, start: float | None = None) -> Plan:
-        """The plan for a state that cannot be planned from (NaN, inf or out of range).
-
-        A straight stop at maximum deceleration, computed without any solver. The speed it
-        brakes from is the measured one if that is finite, else the speed the previous plan
-        (or the previous stop) predicted for now, else ``v_max`` (the worst case). Planned
-        positions and headings are NaN where the state is unknown. The warm start is
-        forgotten: the next tick starts cold.
-        """
+        """The plan for a state that cannot be planned from (NaN, inf or out of range): a
+        straight stop without any solver (see :func:`~heyrobot.mpc._fallback.blind_stop`);
+        the warm start is forgotten, the next tick starts cold."""
         begin = time.perf_counter() if start is None else start
         n = self._config.horizon
         prev = self._prev_z
@@ -413,20 +477,15 @@ class MPCSolver:
         """Log once when the robot leaves the region its cost was validated in."""
         if self._outside_logged:
             return
-        x_min, x_max, y_min, y_max = self._cost.limits.workspace
-        if x_min <= x0[0] <= x_max and y_min <= x0[1] <= y_max:
+        box = self._cost.limits.workspace
+        if box[0] <= x0[0] <= box[1] and box[2] <= x0[1] <= box[3]:
             return
         self._outside_logged = True
         logger.warning(
             "MPC: the robot at (%.2f, %.2f) is outside the workspace x in [%g, %g], y in "
             "[%g, %g] its cost was validated for; the cost may be undefined here (set "
             "CostLimits.workspace to the scene, e.g. CostLimits.with_workspace_around)",
-            x0[0],
-            x0[1],
-            x_min,
-            x_max,
-            y_min,
-            y_max,
+            *(float(x0[0]), float(x0[1]), *box),
         )
 
     # ---- per-tick packing -----------------------------------------------------------
@@ -571,23 +630,12 @@ class MPCSolver:
 
     def _path_for(self, x0: FloatArray, context: MPCContext) -> tuple[Polyline, bool]:
         """The reference polyline and whether it is the same as at the previous tick."""
-        path = context.path
-        if path is not None:
-            last = self._path_points
-            same = last is not None and (
-                last is path or (last.shape == path.shape and np.array_equal(last, path))
-            )
-            if same and self._polyline is not None:
-                return self._polyline, True
-            polyline = Polyline.from_points(path)
-            self._polyline, self._path_points = polyline, path
-            return polyline, False
-        self._polyline = self._path_points = None
-        if context.goal is not None:
-            goal = np.asarray(context.goal)
-            if float(np.hypot(*(goal - x0[:2]))) > 1e-3:
-                return Polyline.from_points(np.stack([x0[:2], goal])), False
-        return Polyline.ray(x0[:2], float(x0[2])), False
+        polyline, points, same = reference_polyline(
+            x0, context.path, context.goal, self._path_points, self._polyline
+        )
+        self._polyline = None if points is None else polyline
+        self._path_points = points
+        return polyline, same
 
     def _fill_path_and_guess(self, x0: FloatArray, context: MPCContext) -> FloatArray:
         n = self._config.horizon
@@ -649,48 +697,24 @@ class MPCSolver:
 
     # ---- solving --------------------------------------------------------------------
     def _attempt_order(self) -> list[NLPSolverName]:
-        """Warm: the primary solver, then the fallback. After a failed tick: the converging
-        fallback first, then the primary. With no warm start at all (first tick, after a
-        reset) RTI is iterated first (cheap from the constant-velocity guess), then the
-        fallback. While ticks keep failing (typically an infeasible problem, where an
-        interior-point fallback spends tens of milliseconds before giving up), the fallback
-        runs only on every ``_FALLBACK_EVERY``-th failed tick."""
-        if self._fallback is None:
-            return [self._primary]
-        if self._failed_ticks and self._failed_ticks % _FALLBACK_EVERY:
-            return [self._primary]
-        if self._converge_next and self._prev_z is not None:
-            return [self._fallback, self._primary]
-        return [self._primary, self._fallback]
+        return attempt_order(
+            self._primary,
+            self._fallback,
+            failed_ticks=self._failed_ticks,
+            converge_next=self._converge_next,
+            warm=self._prev_z is not None,
+        )
 
-    def _attempt(self, name: NLPSolverName, guess: FloatArray) -> Attempt:
+    def _attempt(self, name: NLPSolverName, guess: FloatArray, deadline: float) -> Attempt:
         steps = COLD_RTI_ITERATIONS if self._converge_next else self._warm_rti_iterations
-        return self._runner.attempt(name, guess, rti_steps=steps)
+        return self._runner.attempt(name, guess, rti_steps=steps, deadline=deadline)
 
     def _plan_from_z(self, attempt: Attempt, name: str, iterations: int, start: float) -> Plan:
         n = self._config.horizon
         z = attempt.z.reshape(n + 1, NX + NU)
-        xs = z[:, :NX]
-        us = z[:n, NX:]
         self._prev_z = z
-        self._prev_inputs = us
-        lim = self._config.limits
-        command = Command(
-            a=min(max(float(us[0, 0]), lim.a_min), lim.a_max),
-            omega=min(max(float(us[0, 1]), -lim.omega_max), lim.omega_max),
-        )
-        return Plan(
-            command=command,
-            states=xs[:, :4].copy(),
-            inputs=us.copy(),
-            status="optimal",
-            cost=attempt.cost,
-            iterations=iterations,
-            solve_time_s=time.perf_counter() - start,
-            message=name,
-            progress=xs[:, 4].copy(),
-            solver=name,
-        )
+        self._prev_inputs = z[:n, NX:]
+        return optimal_plan(self._config, attempt, name, iterations, start)
 
     def _fallback_plan(self, x0: FloatArray, iterations: int, start: float, reason: str) -> Plan:
         if self._prev_inputs is not None:
@@ -714,7 +738,7 @@ class MPCSolver:
                     "shifted",
                 )
         states, inputs, turn = best_stop(
-            self._model, self._config, x0, self._v_hxy, self._v_inv_r2, self._v_hs
+            self._brake_model, self._config, x0, self._v_hxy, self._v_inv_r2, self._v_hs
         )
         how = "" if turn == 0.0 else f", turning {'left' if turn > 0 else 'right'}"
         return self._stored_plan(

@@ -46,7 +46,7 @@ from heyrobot.mpc._config import MPCConfig, TopologySettings
 from heyrobot.mpc._context import MPCContext, check_context
 from heyrobot.mpc._guidance import GuidanceCandidate, class_label, guidance_candidates
 from heyrobot.mpc._guided import GuidedSolver, Slot, assign_slots, guided_context
-from heyrobot.mpc._path import Polyline
+from heyrobot.mpc._path import Polyline, reference_polyline
 from heyrobot.mpc._plan import Plan, state_is_usable, state_vector
 from heyrobot.mpc._planner import Planner, WarmStart, frozen_copy
 from heyrobot.mpc._ranking import CandidateResult, TopologyChoice, rank_candidates, sides_of
@@ -461,25 +461,16 @@ class TopologyPlanner:
 
     # ---- guidance -------------------------------------------------------------------------
     def _reference(self, x0: FloatArray, context: MPCContext) -> tuple[Polyline, float]:
-        path = context.path
-        if path is not None:
-            last = self._path_points
-            same = last is not None and (
-                last is path or (last.shape == path.shape and np.array_equal(last, path))
-            )
-            if not same or self._polyline is None:
-                self._polyline = Polyline.from_points(path)
-                self._path_points = path
-                self._s_hint = None
-            polyline = self._polyline
-            return polyline, polyline.project(x0[:2], self._s_hint)
-        self._polyline = self._path_points = None
-        if context.goal is not None:
-            goal = np.asarray(context.goal)
-            if float(np.hypot(*(goal - x0[:2]))) > 1e-3:
-                polyline = Polyline.from_points(np.stack([x0[:2], goal]))
-                return polyline, 0.0
-        return Polyline.ray(x0[:2], float(x0[2])), 0.0
+        polyline, points, same = reference_polyline(
+            x0, context.path, context.goal, self._path_points, self._polyline
+        )
+        self._polyline = None if points is None else polyline
+        self._path_points = points
+        if points is None:
+            return polyline, 0.0
+        if not same:
+            self._s_hint = None
+        return polyline, polyline.project(x0[:2], self._s_hint)
 
     def _clearances(self, context: MPCContext) -> FloatArray:
         cfg = self._config
