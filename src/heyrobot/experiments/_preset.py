@@ -14,7 +14,16 @@ from __future__ import annotations
 from heyrobot.mpc import MPCConfig, PlannerKind, TopologyPlanner, TopologySettings
 from heyrobot.scenarios import PAPER_LIMITS, PAPER_ROBOT_RADIUS
 
-__all__ = ["PAPER_HUMAN_INFLATION", "PAPER_HUMAN_RADIUS", "paper_mpc_config", "paper_planner"]
+__all__ = [
+    "PAPER_BRAKING",
+    "PAPER_DEADLINE",
+    "PAPER_HUMAN_INFLATION",
+    "PAPER_HUMAN_RADIUS",
+    "PAPER_RTI_ITERATIONS",
+    "PAPER_SETTINGS",
+    "paper_mpc_config",
+    "paper_planner",
+]
 
 PAPER_HUMAN_RADIUS = 0.3
 """A person's radius in the authors' metric [m] (``jackal_socialsim/scripts/metrics.py``:
@@ -25,22 +34,44 @@ PAPER_HUMAN_INFLATION = 0.1
 (``obstacle_radius: 0.4`` in the planner settings)."""
 
 
+PAPER_BRAKING = 3.0
+"""How hard the authors' robot brakes when its MPC finds no plan [m/s^2]
+(``deceleration_at_infeasible: 3.0``, ``mpc_planner_jackalsimulator/config/settings.yaml``
+33), straight (``cmd.angular.z = 0``, ``src/ros1_jackalsimulator.cpp`` 190-201)."""
+
+PAPER_RTI_ITERATIONS = 10
+"""SQP-RTI iterations the authors' solver takes per tick at most, stopping earlier when the
+planning time runs out (``solver_settings: acados: iterations: 10``, ``settings.yaml``
+17-18; ``mpc_planner_solver/src/acados_solver_interface.cpp`` 99-116)."""
+
+PAPER_DEADLINE = 0.03
+"""The tick's deadline of the paper preset [s]. The authors' solvers stop iterating when the
+planning time (1 / 20 Hz, less 6 ms and what the tick used before) would run out
+(``guidance_constraints.cpp`` 331-333, ``acados_solver_interface.cpp`` 111-116); ours at 10
+Hz keeps 30 ms, so a tick stays well inside the authors' 50 ms."""
+
+
 def paper_mpc_config(*, n_humans: int = 8) -> MPCConfig:
-    """The authors' planning problem: horizon N = 30 of 0.2 s (6 s), their bounds and radii.
+    """The authors' planning problem: horizon N = 30 of 0.2 s (6 s), their bounds, radii and
+    solver settings (``tud-amr/mpc_planner``, ``mpc_planner_jackalsimulator``).
 
     The people's radii come from the observations (0.3 m in the paper scenarios); the 0.1 m
     by which the authors' planner inflates them is the ``safety_margin``, so the collision
-    constraint keeps the centres ``0.325 + 0.3 + 0.1 = 0.725`` m apart, the authors'
-    ``r = r_r + r_h`` with ``r_h = 0.4``. (``MPCConfig`` has one margin for people and walls:
-    the walls get the same 0.1 m.) Where ``MPCConfig`` has a speed-dependent clearance from
-    people (``human_deviation_speed``, ``human_deviation_acceleration``), the preset turns
-    both off: the authors' planner keeps the fixed clearance only. The terminal stop of
-    passive motion safety (docs/safety.md) is not a setting and stays. Their planner is
-    :func:`paper_planner`.
+    constraint keeps the centres ``0.325 + 0.3 + 0.1 = 0.725`` m apart at every node, the
+    authors' ``r = r_r + r_h`` with ``r_h = 0.4`` (deterministic predictions:
+    ``pedestrian_simulator/config/configuration.yaml`` 21, ``process_noise: [0.0, 0.0]``; the
+    ellipsoid constraint, ``mpc_planner_modules/scripts/ellipsoid_constraints.py`` 100).
+    (``MPCConfig`` has one margin for people and walls: the walls get the same 0.1 m.) What
+    heyrobot's MPC adds for passive motion safety (docs/safety.md) is off, as the authors'
+    planner has none of it: no clearance growing with the robot's speed
+    (``human_deviation_*``), no inflation between nodes, no terminal stop. When no plan is
+    found the robot brakes straight at :data:`PAPER_BRAKING`; RTI takes up to
+    :data:`PAPER_RTI_ITERATIONS` steps per tick within the tick's deadline
+    (:data:`PAPER_DEADLINE`). Their planner is :func:`paper_planner`.
 
     Args:
-        n_humans: Human slots of the MPC (the authors use up to 12; 8 people share the
-            paper corridor).
+        n_humans: Human slots of the MPC (the authors use up to 12, filled with dummies; 8
+            people share the paper corridor).
 
     Raises:
         ConfigError: For a bad slot count.
@@ -53,16 +84,43 @@ def paper_mpc_config(*, n_humans: int = 8) -> MPCConfig:
         human_radius=PAPER_HUMAN_RADIUS,
         safety_margin=PAPER_HUMAN_INFLATION,
         n_humans=n_humans,
-        # The authors' planner keeps a fixed clearance from people, not one that grows with
-        # the robot's speed (the terminal stop of passive safety stays: no setting lifts it).
         human_deviation_speed=0.0,
         human_deviation_acceleration=0.0,
+        inflate_between_nodes=False,
+        terminal_stop=False,
+        brake_deceleration=PAPER_BRAKING,
+        brake_turns=False,
+        rti_iterations=PAPER_RTI_ITERATIONS,
+        max_wall_time=PAPER_DEADLINE,
     )
 
 
+PAPER_SETTINGS = TopologySettings(
+    n_guided=4,
+    class_rows=8,
+    class_constraints="linearized",
+    consistency_bonus=0.25,
+    consistency_unguided=False,
+    corridor_constraints=False,
+    avoid_dead_ends=False,
+)
+"""The authors' T-MPC++ as :class:`~heyrobot.mpc.TopologySettings` (``tud-amr/mpc_planner``):
+4 guided MPCs plus the unguided one (``n_paths: 4``, ``use_t-mpc++: true``); each guided
+MPC is kept in its class by one halfspace per person and stage, the plane 1 mm plus the
+robot's radius from the person's centre facing the guidance
+(``mpc_planner_modules/scripts/guidance_constraints.py`` 37-41,
+``src/linearized_constraints.cpp`` 20-22 and 61-105; 8 rows for the 8 people of the paper
+corridor, the authors' other 4 of ``max_obstacles: 12`` being dummies); the guided
+candidate of the class executed last tick has its objective multiplied by 0.75
+(``config/guidance_planner.yaml`` 36-37, ``src/guidance_constraints.cpp`` 358-359; none
+after the unguided plan was executed, ``guidance_planner`` ``src/global_guidance.cpp``
+714-739) and the cheapest feasible plan wins (``guidance_constraints.cpp`` 416-434); the
+MPCs have no static constraints (``scripts/generate_jackalsimulator_solver.py`` 36-58 and
+94-103, ``linearized_constraints: add_halfspaces: 0``, ``settings.yaml`` 42-43): the
+corridor only bounds the guidance."""
+
+
 def paper_planner() -> PlannerKind:
-    """The authors' planner as a value: the topology-guided MPC executing the cheapest
-    feasible candidate, as the authors' does (``TopologySettings(avoid_dead_ends=False)``;
-    ranking unguided plans that head into a squeeze last is this library's addition,
-    docs/safety.md). Build it with ``paper_planner()(paper_mpc_config())``."""
-    return PlannerKind(TopologyPlanner, settings=TopologySettings(avoid_dead_ends=False))
+    """The authors' planner as a value: the topology-guided MPC with
+    :data:`PAPER_SETTINGS`. Build it with ``paper_planner()(paper_mpc_config())``."""
+    return PlannerKind(TopologyPlanner, settings=PAPER_SETTINGS)

@@ -7,6 +7,8 @@ import math
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from heyrobot._typing import FloatArray
 from heyrobot.mpc._attempt import Attempt
 from heyrobot.mpc._config import MPCConfig, NLPSolverName
@@ -14,7 +16,14 @@ from heyrobot.mpc._plan import Plan
 from heyrobot.mpc._problem import NU, NX
 from heyrobot.state import Command
 
-__all__ = ["FALLBACK_EVERY", "Pending", "attempt_order", "failed_plan", "optimal_plan"]
+__all__ = [
+    "FALLBACK_EVERY",
+    "Pending",
+    "attempt_order",
+    "failed_plan",
+    "optimal_plan",
+    "start_guess",
+]
 
 FALLBACK_EVERY = 3
 """While ticks keep failing, the converging fallback runs on every third failed tick."""
@@ -111,3 +120,59 @@ def failed_plan(
         progress=guess[:, 4].copy(),
         solver="none",
     )
+
+
+def start_guess(
+    z: FloatArray,
+    x0: FloatArray,
+    s0: float,
+    previous: FloatArray | None,
+    dt: float,
+    initial: tuple[FloatArray, FloatArray] | None = None,
+) -> None:
+    """Write the tick's start point into ``z`` ``(N + 1, NX + NU)``.
+
+    The previous plan ``previous`` shifted by one stage (its last stage extrapolated with the
+    last inputs, the progress moved to ``s0``, the heading unwrapped to the robot's), or a
+    constant-velocity guess along the heading without one; stage 0 is the state ``x0`` at
+    progress ``s0``. An ``initial`` guess (states ``(N + 1, 4)``, inputs ``(N, 2)``, e.g. a
+    guidance trajectory) replaces it, its progress following its arc length.
+    """
+    n = z.shape[0] - 1
+    if previous is not None:
+        z[:-1] = previous[1:]
+        x, y, th, v, s = previous[-1, :NX].tolist()
+        a, om = previous[-2, NX:].tolist()
+        z[-1] = (
+            x + dt * v * math.cos(th),
+            y + dt * v * math.sin(th),
+            th + dt * om,
+            v + dt * a,
+            s + dt * v,
+            a,
+            om,
+        )
+        z[-2, NX:] = (a, om)
+        z[:, 4] += s0 - z[0, 4]
+        turns = round((x0[2] - z[0, 2]) / (2.0 * math.pi))
+        if turns:
+            z[:, 2] += 2.0 * math.pi * turns
+    else:
+        t = dt * np.arange(n + 1)
+        v0 = max(float(x0[3]), 0.0)
+        z[:, 0] = x0[0] + v0 * t * math.cos(x0[2])
+        z[:, 1] = x0[1] + v0 * t * math.sin(x0[2])
+        z[:, 2] = x0[2]
+        z[:, 3] = x0[3]
+        z[:, 4] = s0 + v0 * t
+        z[:, NX:] = 0.0
+    z[0, :NX] = (x0[0], x0[1], x0[2], x0[3], s0)
+    if initial is not None:
+        states, inputs = initial
+        z[:, :4] = states
+        z[0, :4] = x0
+        step = np.hypot(np.diff(z[:, 0]), np.diff(z[:, 1]))
+        z[0, 4] = s0
+        z[1:, 4] = s0 + np.cumsum(step)
+        z[:n, NX:] = inputs
+        z[n, NX:] = inputs[-1]

@@ -10,7 +10,7 @@ from heyrobot._validate import is_int, is_real
 from heyrobot.dynamics import UnicycleLimits
 from heyrobot.errors import ConfigError
 
-__all__ = ["MPCConfig", "NLPSolverName", "TopologySettings"]
+__all__ = ["ClassConstraints", "MPCConfig", "NLPSolverName", "TopologySettings"]
 
 _INTEGER_FIELDS = (
     "horizon",
@@ -36,6 +36,8 @@ _OPTIONAL_REAL_FIELDS = ("brake_deceleration",)
 
 NLPSolverName = Literal["rti", "fatrop", "ipopt"]
 """Names of the NLP solvers an MPC can run on (:attr:`MPCConfig.nlp_solver`)."""
+ClassConstraints = Literal["tangent", "linearized"]
+"""How a guided MPC is kept in its homotopy class (:attr:`TopologySettings.class_constraints`)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -108,6 +110,11 @@ class MPCConfig:
     human_deviation_acceleration: float = 1.5
     """How hard a person may accelerate away from their predicted motion [m/s^2] (see
     :meth:`stop_clearance`; people in the simulator turn round at up to about 5 m/s^2)."""
+    inflate_between_nodes: bool = True
+    """Whether each node's clearance from a person grows with the chord the robot and the
+    person travel to the next node, so their discs cannot overlap between nodes (see
+    docs/mpc.md). ``False`` keeps the clearance at the nodes only, as the authors' planner
+    does."""
     terminal_stop: bool = True
     """Whether every plan must end in a collision-free straight stop (the terminal
     constraints of passive motion safety, docs/safety.md). ``False`` drops them, as the
@@ -133,7 +140,7 @@ class MPCConfig:
             value = getattr(self, name)
             if value is not None and not is_real(value):
                 raise ConfigError(f"{name} must be a number or None, got {value!r}")
-        for name in ("terminal_stop", "brake_turns"):
+        for name in ("inflate_between_nodes", "terminal_stop", "brake_turns"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be a bool, got {getattr(self, name)!r}")
         if not isinstance(self.limits, UnicycleLimits):
@@ -297,6 +304,22 @@ class TopologySettings:
     unguided MPC. Off by default: the hand-over costs more than it saves (closed-loop
     median step 2.25 ms against 1.86 ms here); the guidance then runs first and the
     threads are only used from three solves per tick."""
+    class_constraints: ClassConstraints = "tangent"
+    """How a guided MPC is kept in its class, with ``class_rows`` halfspace rows per stage:
+    ``"tangent"``: one for each of the class's nearest people, the tangent of the person's
+    disc facing the guidance, where the guidance comes within 2 m of the disc;
+    ``"linearized"`` (the authors' T-MPC): one for every person (nearest the guidance
+    first), the plane ``robot_radius + 1 mm`` from the person's centre facing the guidance
+    trajectory, at every stage (the collision constraint keeps the clearance)."""
+    consistency_unguided: bool = True
+    """Whether the unguided plan is credited the consistency bonus too when it passes the
+    people as the plan executed last tick did. ``False`` (the authors'): only the guided
+    candidate of the class executed last tick gets it, and only after a guided plan was
+    executed."""
+    corridor_constraints: bool = True
+    """Whether the MPCs keep the robot inside the corridor's halfspaces. ``False`` (the
+    authors' T-MPC, whose solvers have no static constraints): the corridor only bounds the
+    guidance."""
 
     def __post_init__(self) -> None:
         for name, low in (("n_guided", 0), ("class_rows", 0), ("max_humans", 1)):
@@ -321,6 +344,16 @@ class TopologySettings:
             _is_real(interval) and math.isfinite(interval) and interval > 0.0
         ):
             raise ConfigError(f"switch_interval must be positive or None, got {interval!r}")
-        for name in ("avoid_dead_ends", "overlap_guidance"):
+        if self.class_constraints not in ("tangent", "linearized"):
+            raise ConfigError(
+                "class_constraints must be 'tangent' or 'linearized', got "
+                f"{self.class_constraints!r}"
+            )
+        for name in (
+            "avoid_dead_ends",
+            "overlap_guidance",
+            "consistency_unguided",
+            "corridor_constraints",
+        ):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be a bool, got {getattr(self, name)!r}")

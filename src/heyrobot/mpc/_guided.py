@@ -14,14 +14,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from heyrobot._typing import FloatArray
-from heyrobot.mpc._config import MPCConfig
+from heyrobot.mpc._config import ClassConstraints, MPCConfig
 from heyrobot.mpc._context import MPCContext
 from heyrobot.mpc._guidance import GuidanceCandidate, guidance_states
 from heyrobot.mpc._problem import NX
 from heyrobot.mpc._ranking import consistent, warm_sides
 from heyrobot.mpc._solver import MPCSolver
 
-__all__ = ["GuidedSolver", "Slot", "assign_slots", "guided_context"]
+__all__ = ["LINEARIZED_RADIUS", "GuidedSolver", "Slot", "assign_slots", "guided_context"]
 
 
 class GuidedSolver(MPCSolver):
@@ -119,6 +119,12 @@ def assign_slots(
     return pairs
 
 
+LINEARIZED_RADIUS = 1e-3
+"""Radius [m] of a person in the ``"linearized"`` class rows: the authors' guided MPCs keep
+``robot_radius + 1 mm`` from a person's centre on the guidance's side
+(``mpc_planner_modules/src/linearized_constraints.cpp``, ``_use_guidance``)."""
+
+
 def guided_context(
     config: MPCConfig,
     context: MPCContext,
@@ -128,6 +134,8 @@ def guided_context(
     class_rows: int,
     clearances: FloatArray,
     margin: float,
+    mode: ClassConstraints = "tangent",
+    corridor: bool = True,
 ) -> MPCContext:
     """The context with the class's halfspaces appended to the corridor rows.
 
@@ -136,32 +144,49 @@ def guided_context(
         context: This tick's context.
         candidate: The class to keep the plan in.
         x0: The current state.
-        class_rows: Rows appended per stage (the nearest people of the class get one each).
+        class_rows: Rows appended per stage.
         clearances: The guidance's clearance per person (``robot_radius + safety_margin +
             margin + human radius``).
         margin: The guidance's extra clearance from people.
+        mode: ``"tangent"``: the class's nearest people, the tangent of their disc facing
+            the guidance, near it; ``"linearized"``: every person (nearest the guidance
+            first), a plane :data:`LINEARIZED_RADIUS` plus the robot's radius from their
+            centre facing the guidance, at every stage (see
+            :attr:`TopologySettings.class_constraints`).
+        corridor: Whether the corridor rows are kept (else only the class rows).
     """
     cfg = config
     n1 = cfg.horizon + 1
     k_rows = class_rows
-    corridor = context.halfspaces
-    h_rows = 0 if corridor is None else corridor.shape[1]
+    walls = context.halfspaces if corridor else None
+    h_rows = 0 if walls is None else walls.shape[1]
     merged = np.empty((n1, h_rows + k_rows, 3))
-    if corridor is not None:
-        merged[:, :h_rows] = corridor
+    if walls is not None:
+        merged[:, :h_rows] = walls
     merged[:, h_rows:] = (0.0, 0.0, 1e3)  # trivially satisfied padding
-    idx = list(candidate.humans[:k_rows])
+    humans = context.humans
+    full = cfg.wall_clearance  # the solver subtracts it from every row's b
+    if mode == "linearized":
+        d_all = humans - candidate.positions[:, None, :]
+        near = np.einsum("snj,snj->sn", d_all, d_all).min(axis=0)
+        idx = [int(j) for j in np.argsort(near, kind="stable")[:k_rows]]
+    else:
+        idx = list(candidate.humans[:k_rows])
     if idx:
-        radii = clearances[idx] - (cfg.robot_radius + cfg.safety_margin + margin)
-        full = cfg.wall_clearance
-        h = context.humans[:, idx]  # (S, r, 2)
+        h = humans[:, idx]  # (S, r, 2)
         d = h - candidate.positions[:, None, :]
         dist = np.sqrt(np.einsum("srj,srj->sr", d, d))
-        # Only where the guidance is near the person: far away the tangent is irrelevant.
-        use = (dist > 1e-6) & (dist < radii + full + 2.0)
-        use[0] = False
         a = d / np.maximum(dist, 1e-6)[..., None]
-        b = np.einsum("srj,srj->sr", a, h) - radii
+        if mode == "linearized":
+            # a . p <= a . o - (robot_radius + 1 mm) once the solver subtracts `full`.
+            use = dist > 1e-6
+            b = np.einsum("srj,srj->sr", a, h) + (full - cfg.robot_radius - LINEARIZED_RADIUS)
+        else:
+            radii = clearances[idx] - (cfg.robot_radius + cfg.safety_margin + margin)
+            # Only where the guidance is near the person: far away the tangent is irrelevant.
+            use = (dist > 1e-6) & (dist < radii + full + 2.0)
+            b = np.einsum("srj,srj->sr", a, h) - radii
+        use[0] = False
         # A plane the robot is already within its clearance of (or beyond) would make
         # the problem infeasible at the first stages, or the solver relax the corridor
         # and try an escape manoeuvre: such a row is moved out to just the clearance
@@ -172,7 +197,7 @@ def guided_context(
         rows[..., 0:2] = np.where(use[..., None], a, 0.0)
         rows[..., 2] = np.where(use, b, 1e3)
     return MPCContext(
-        humans=context.humans,
+        humans=humans,
         human_radii=context.human_radii,
         halfspaces=merged,
         path=context.path,

@@ -113,6 +113,7 @@ def rank_candidates(
     last_sides: dict[int, int] | None,
     bonus: float,
     avoid_dead_ends: bool,
+    unguided_bonus: bool = True,
 ) -> tuple[int, list[CandidateResult]]:
     """The index of the plan to execute, and every candidate's result.
 
@@ -125,6 +126,8 @@ def rank_candidates(
         last_sides: The class executed at the previous tick, if any.
         bonus: The consistency bonus (a fraction of the cost).
         avoid_dead_ends: Rank an unguided plan into a class without guidance last.
+        unguided_bonus: Whether the unguided plan may get the bonus too (else only the
+            guided candidates).
     """
     considered = candidates[0].humans if candidates else ()
     results: list[CandidateResult] = []
@@ -154,8 +157,10 @@ def rank_candidates(
         score = math.inf
         if plan.status == "optimal" and math.isfinite(plan.cost):
             score = plan.cost
-            if last_sides is not None and sides is not None and same_class(sides, last_sides):
-                score -= bonus * abs(plan.cost)
+            credited = i > 0 or unguided_bonus
+            if credited and last_sides is not None and sides is not None:
+                if same_class(sides, last_sides):
+                    score -= bonus * abs(plan.cost)
         results.append(
             CandidateResult(
                 label=label,

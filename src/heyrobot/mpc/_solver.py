@@ -14,7 +14,13 @@ from heyrobot._typing import FloatArray
 from heyrobot.dynamics import UnicycleModel
 from heyrobot.errors import CostSpecError, SolverError
 from heyrobot.mpc._attempt import COLD_RTI_ITERATIONS, WARM_RTI_ITERATIONS, Attempt, SolverRunner
-from heyrobot.mpc._cascade import Pending, attempt_order, failed_plan, optimal_plan
+from heyrobot.mpc._cascade import (
+    Pending,
+    attempt_order,
+    failed_plan,
+    optimal_plan,
+    start_guess,
+)
 from heyrobot.mpc._config import MPCConfig, NLPSolverName
 from heyrobot.mpc._context import MPCContext, check_context
 from heyrobot.mpc._escape import escape_guess, relax_halfspaces
@@ -28,7 +34,7 @@ from heyrobot.mpc._fallback import (
 from heyrobot.mpc._path import Polyline, reference_polyline
 from heyrobot.mpc._plan import Plan, PlanStatus, state_is_usable, state_vector
 from heyrobot.mpc._planner import Planner, WarmStart, frozen_copy
-from heyrobot.mpc._problem import NU, NX, ParameterLayout, build_problem
+from heyrobot.mpc._problem import NU, NX, CompiledProblem, ParameterLayout, build_problem
 from heyrobot.state import Command, RobotState
 
 if TYPE_CHECKING:
@@ -94,18 +100,30 @@ class MPCSolver:
         self._setup(config, compiled, {spec.structure_key()}, start)
 
     @classmethod
-    def from_compiled(cls, config: MPCConfig, cost: CompiledCost) -> MPCSolver:
+    def from_compiled(
+        cls, config: MPCConfig, cost: CompiledCost, *, like: MPCSolver | None = None
+    ) -> MPCSolver:
         """Build a solver for an already compiled cost (compiled with ``config.n_humans``).
 
         The solver keeps the limits the cost was compiled with (``cost.limits``), so
-        :meth:`rebuild` validates a new cost against the same limits.
+        :meth:`rebuild` validates a new cost against the same limits. With ``like`` (a
+        solver of the same configuration and cost) it shares that solver's compiled
+        problem, with buffers and warm start of its own: building takes microseconds, and
+        both may solve at the same time in different threads.
         """
         start = time.perf_counter()
         solver = cls.__new__(cls)
-        solver._setup(config, cost, set(), start)
+        solver._setup(config, cost, set(), start, None if like is None else like._problem)
         return solver
 
-    def _setup(self, config: MPCConfig, cost: CompiledCost, keys: set[str], start: float) -> None:
+    def _setup(
+        self,
+        config: MPCConfig,
+        cost: CompiledCost,
+        keys: set[str],
+        start: float,
+        problem: CompiledProblem | None = None,
+    ) -> None:
         if not isinstance(config, MPCConfig):
             raise SolverError(f"config must be an MPCConfig, got {type(config).__name__}")
         self._config = config
@@ -127,7 +145,9 @@ class MPCSolver:
             names.append(fallback)
         self._primary = primary
         self._fallback: NLPSolverName | None = fallback if fallback != primary else None
-        self._problem = build_problem(config, cost, tuple(names))
+        if problem is None:
+            problem = build_problem(config, cost, tuple(names))
+        self._problem = problem
         layout = self._layout = self._problem.layout
         n = config.horizon
         self._runner = SolverRunner(self._problem, config, self._model)
@@ -575,6 +595,8 @@ class MPCSolver:
         half = self._half[:, :count]
         half[1:] = chord
         np.maximum(half[1:-1], chord[1:], out=half[1:-1])
+        if not cfg.inflate_between_nodes:
+            half[:] = 0.0
         base = cfg.robot_radius + cfg.safety_margin
         r: float | FloatArray = base + (cfg.human_radius if radii is None else radii)
         self._v_inv_r2[:, :count] = 1.0 / (r * r + 0.25 * half * half)
@@ -638,7 +660,6 @@ class MPCSolver:
         return polyline, same
 
     def _fill_path_and_guess(self, x0: FloatArray, context: MPCContext) -> FloatArray:
-        n = self._config.horizon
         dt = self._config.dt
         polyline, same = self._path_for(x0, context)
         prev = self._prev_z
@@ -647,44 +668,8 @@ class MPCSolver:
             hint = float(prev[1, 4])  # s at stage 1 of the previous plan
         s0 = polyline.project(x0[:2], hint)
         z = self._guess
-        if prev is not None:
-            z[:-1] = prev[1:]
-            x, y, th, v, s = prev[-1, :NX].tolist()
-            a, om = prev[-2, NX:].tolist()
-            z[-1] = (
-                x + dt * v * math.cos(th),
-                y + dt * v * math.sin(th),
-                th + dt * om,
-                v + dt * a,
-                s + dt * v,
-                a,
-                om,
-            )
-            z[-2, NX:] = (a, om)
-            z[:, 4] += s0 - z[0, 4]
-            turns = round((x0[2] - z[0, 2]) / (2.0 * math.pi))
-            if turns:
-                z[:, 2] += 2.0 * math.pi * turns
-        else:
-            t = dt * np.arange(n + 1)
-            v = max(float(x0[3]), 0.0)
-            z[:, 0] = x0[0] + v * t * math.cos(x0[2])
-            z[:, 1] = x0[1] + v * t * math.sin(x0[2])
-            z[:, 2] = x0[2]
-            z[:, 3] = x0[3]
-            z[:, 4] = s0 + v * t
-            z[:, NX:] = 0.0
-        z[0, :NX] = (x0[0], x0[1], x0[2], x0[3], s0)
-        if self._initial_guess is not None:
-            states, inputs = self._initial_guess
-            self._initial_guess = None
-            z[:, :4] = states
-            z[0, :4] = x0
-            step = np.hypot(np.diff(z[:, 0]), np.diff(z[:, 1]))
-            z[0, 4] = s0
-            z[1:, 4] = s0 + np.cumsum(step)
-            z[:n, NX:] = inputs
-            z[n, NX:] = inputs[-1]
+        start_guess(z, x0, s0, prev, dt, self._initial_guess)
+        self._initial_guess = None
         xs = z[:, :NX]
         layout = self._layout
         polyline.stage_segments(xs[:, 4], out=self._v_seg)

@@ -165,16 +165,22 @@ class TopologyPlanner:
         self._cost_limits = limits
         spec = cost_spec if cost_spec is not None else default_cost_spec(limits)
         compiled = compile_cost(spec, n_humans=config.n_humans, limits=limits)
-        self._unguided = MPCSolver.from_compiled(config, compiled)
+        # Without corridor constraints the MPCs get no corridor rows (the guidance still
+        # keeps inside the corridor).
+        walls = config.n_halfspaces if settings.corridor_constraints else 0
+        self._unguided = MPCSolver.from_compiled(replace(config, n_halfspaces=walls), compiled)
         guided_config = replace(
-            config, n_halfspaces=config.n_halfspaces + settings.class_rows, fallback_nlp_solver=None
+            config, n_halfspaces=walls + settings.class_rows, fallback_nlp_solver=None
         )
         self._guided_config = guided_config
         self._slots: list[Slot] = []
+        first: GuidedSolver | None = None
         for _ in range(settings.n_guided):
-            solver = GuidedSolver.from_compiled(guided_config, compiled)
+            # The guided solvers share one compiled problem (each has its own buffers).
+            solver = GuidedSolver.from_compiled(guided_config, compiled, like=first)
             if not isinstance(solver, GuidedSolver):  # pragma: no cover - invariant
                 raise SolverError("internal error: guided solver of the wrong type")
+            first = first or solver
             self._slots.append(Slot(solver=solver))
         workers = settings.workers
         n_workers = workers if workers is not None else (os.cpu_count() or 1)
@@ -186,6 +192,7 @@ class TopologyPlanner:
             )
             weakref.finalize(self, _shutdown, self._pool)
         self._last_sides: dict[int, int] | None = None
+        self._last_guided = False
         self._last_choice: TopologyChoice | None = None
         self._polyline: Polyline | None = None
         self._path_points: FloatArray | None = None
@@ -355,6 +362,17 @@ class TopologyPlanner:
             )
         if not state_is_usable(x0):
             return self._blind_brake(x0, context, behavior, start)
+        deadline = start + self._config.max_wall_time
+        settings = self._settings
+        own = context
+        if not settings.corridor_constraints and context.halfspaces is not None:
+            own = MPCContext(
+                humans=context.humans,
+                human_radii=context.human_radii,
+                path=context.path,
+                goal=context.goal,
+                followed=context.followed,
+            )
         job_sides: list[dict[int, int] | None] = [None]
         prepared: list[tuple[list[GuidanceCandidate], list[tuple[Slot, GuidanceCandidate]]]] = []
 
@@ -377,26 +395,36 @@ class TopologyPlanner:
                     context,
                     candidate,
                     x0,
-                    class_rows=self._settings.class_rows,
+                    class_rows=settings.class_rows,
                     clearances=self._clearances(context),
-                    margin=self._settings.guidance_margin,
+                    margin=settings.guidance_margin,
+                    mode=settings.class_constraints,
+                    corridor=settings.corridor_constraints,
                 )
                 extra.append((slot.solver, guided))
                 job_sides.append(dict(zip(candidate.humans, candidate.sides, strict=True)))
             return extra
 
-        plans = self._run(x0, context, behavior, prepare)
+        plans = self._run(x0, own, behavior, prepare, deadline)
+        if any(plan.status == "optimal" for plan in plans):
+            self._unguided.drop_deferred()
+        elif plans[0].solver == "none":
+            # Nothing succeeded: the unguided MPC's converging fallback (if the tick has
+            # time for it), else its fallback plan (the shifted previous plan, a brake).
+            plans[0] = self._unguided.finish_deferred(deadline)
         candidates, used = prepared[0]
         considered = candidates[0].humans if candidates else ()
+        credit = settings.consistency_unguided or self._last_guided
         chosen, results = rank_candidates(
             plans,
             job_sides,
             [candidate.label for _, candidate in used],
             candidates,
             context.humans,
-            last_sides=self._last_sides,
-            bonus=self._settings.consistency_bonus,
-            avoid_dead_ends=self._settings.avoid_dead_ends,
+            last_sides=self._last_sides if credit else None,
+            bonus=settings.consistency_bonus,
+            avoid_dead_ends=settings.avoid_dead_ends,
+            unguided_bonus=settings.consistency_unguided,
         )
         for (slot, _), plan in zip(used, plans[1:], strict=True):
             if plan.status != "optimal":
@@ -414,6 +442,7 @@ class TopologyPlanner:
             job_sides[chosen] if chosen > 0 else sides_of(best.states, considered, context.humans)
         )
         self._last_sides = sides if best.status == "optimal" else None
+        self._last_guided = chosen > 0
         self._last_states = np.asarray(best.states)
         self._s_hint = float(best.progress[1]) if best.progress.shape[0] > 1 else None
         label = results[chosen].label
@@ -516,6 +545,7 @@ class TopologyPlanner:
         context: MPCContext,
         behavior: WeightedCost,
         prepare: Callable[[], list[tuple[MPCSolver, MPCContext]]],
+        deadline: float,
     ) -> list[Plan]:
         """Solve the unguided MPC and the guided ones ``prepare`` returns.
 
@@ -523,7 +553,9 @@ class TopologyPlanner:
         ``overlap_guidance``), a worker starts on the unguided MPC at once while this
         thread computes the guidance (``prepare``); then this thread and the workers take
         the guided solves from a shared queue. Without ``overlap_guidance`` the guidance
-        runs first and the pool is only used from ``_PARALLEL_FROM`` solves.
+        runs first and the pool is only used from ``_PARALLEL_FROM`` solves. Every solve
+        stops at ``deadline``; a guided one not started by then is skipped (the unguided
+        MPC, first in the queue, defers its converging fallback to the caller).
         """
         jobs: list[tuple[MPCSolver, MPCContext]] = [(self._unguided, context)]
         results: dict[int, Plan | BaseException] = {}
@@ -531,8 +563,12 @@ class TopologyPlanner:
 
         def work(i: int) -> None:
             solver, ctx = jobs[i]
+            if i > 0 and time.perf_counter() > deadline:
+                return  # skipped: the tick's deadline has passed
             try:
-                results[i] = solver.solve(x0, ctx, behavior)
+                results[i] = solver.solve(
+                    x0, ctx, behavior, deadline=deadline, defer_converging=i == 0
+                )
             except BaseException as exc:  # re-raised on the calling thread
                 results[i] = exc
 
@@ -585,8 +621,12 @@ class TopologyPlanner:
             if isinstance(result, Plan):
                 plans.append(result)
                 continue
-            if i == 0 or result is None:  # pragma: no cover - invariant
+            if i == 0:  # pragma: no cover - invariant
                 raise SolverError("internal error: a candidate produced no plan")
+            if result is None:
+                message = "not solved: the tick's deadline had passed"
+                plans.append(replace(first, status="brake", cost=math.nan, message=message))
+                continue
             if isinstance(result, SolverError):
                 raise result
             logger.warning("guided candidate %d failed: %s", i, result)
