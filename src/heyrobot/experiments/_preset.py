@@ -16,7 +16,7 @@ from heyrobot.scenarios import PAPER_LIMITS, PAPER_ROBOT_RADIUS
 
 __all__ = [
     "PAPER_BRAKING",
-    "PAPER_DEADLINE",
+    "PAPER_GUIDED_ITERATIONS",
     "PAPER_HUMAN_INFLATION",
     "PAPER_HUMAN_RADIUS",
     "PAPER_RTI_ITERATIONS",
@@ -44,12 +44,6 @@ PAPER_RTI_ITERATIONS = 10
 planning time runs out (``solver_settings: acados: iterations: 10``, ``settings.yaml``
 17-18; ``mpc_planner_solver/src/acados_solver_interface.cpp`` 99-116)."""
 
-PAPER_DEADLINE = 0.03
-"""The tick's deadline of the paper preset [s]. The authors' solvers stop iterating when the
-planning time (1 / 20 Hz, less 6 ms and what the tick used before) would run out
-(``guidance_constraints.cpp`` 331-333, ``acados_solver_interface.cpp`` 111-116); ours at 10
-Hz keeps 30 ms, so a tick stays well inside the authors' 50 ms."""
-
 
 def paper_mpc_config(*, n_humans: int = 8) -> MPCConfig:
     """The authors' planning problem: horizon N = 30 of 0.2 s (6 s), their bounds, radii and
@@ -66,8 +60,11 @@ def paper_mpc_config(*, n_humans: int = 8) -> MPCConfig:
     planner has none of it: no clearance growing with the robot's speed
     (``human_deviation_*``), no inflation between nodes, no terminal stop. When no plan is
     found the robot brakes straight at :data:`PAPER_BRAKING`; RTI takes up to
-    :data:`PAPER_RTI_ITERATIONS` steps per tick within the tick's deadline
-    (:data:`PAPER_DEADLINE`). Their planner is :func:`paper_planner`.
+    :data:`PAPER_RTI_ITERATIONS` steps per tick and there is no converging fallback solver
+    (the authors' acados SQP-RTI has none). The tick's deadline stays the library's
+    (``max_wall_time``, 0.5 s), so that a run on the simulated clock is the same on a busy
+    machine; on a real base, set it to the period's budget. Their planner is
+    :func:`paper_planner`.
 
     Args:
         n_humans: Human slots of the MPC (the authors use up to 12, filled with dummies; 8
@@ -91,12 +88,20 @@ def paper_mpc_config(*, n_humans: int = 8) -> MPCConfig:
         brake_deceleration=PAPER_BRAKING,
         brake_turns=False,
         rti_iterations=PAPER_RTI_ITERATIONS,
-        max_wall_time=PAPER_DEADLINE,
+        fallback_nlp_solver=None,
     )
 
 
+PAPER_GUIDED_ITERATIONS = 3
+"""RTI steps a guided MPC of the paper preset takes per tick at most. The authors' take up to
+:data:`PAPER_RTI_ITERATIONS`, each planner on its own thread of a desktop processor
+(``#pragma omp parallel for num_threads(8)``, ``guidance_constraints.cpp`` 279); on two cores
+five candidates of ten steps each would not fit a tick, so a guided candidate goes on from
+its iterate at the next tick instead."""
+
 PAPER_SETTINGS = TopologySettings(
     n_guided=4,
+    guided_iterations=PAPER_GUIDED_ITERATIONS,
     class_rows=8,
     class_constraints="linearized",
     consistency_bonus=0.25,

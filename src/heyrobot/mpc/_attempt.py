@@ -35,7 +35,7 @@ CONVERGED_GAP_TOL = 1e-3
 """Largest dynamics defect of a plan from a converging solver."""
 COLD_RTI_ITERATIONS = 10
 """RTI iterations at a cold start (or after a failed tick) before the plan is checked."""
-RTI_STEP_TOL = 0.01
+RTI_STEP_TOL = 0.05
 """A usable RTI iterate counts as converged once a step changes no entry of the plan by more
 than this [m, rad, m/s, m/s^2, rad/s] (see :attr:`MPCConfig.rti_iterations`)."""
 WARM_RTI_ITERATIONS = 5
@@ -183,12 +183,14 @@ class SolverRunner:
         *,
         rti_steps: int,
         deadline: float | None = None,
+        converge_steps: int | None = None,
     ) -> Attempt:
         """Run solver ``name`` from ``guess`` and check the result.
 
         RTI takes up to ``rti_steps`` steps while its iterate is not usable yet (the
-        violation shrinking), and up to :attr:`MPCConfig.rti_iterations` while a usable
-        iterate still changes by more than :data:`RTI_STEP_TOL` per step; a step that
+        violation shrinking), and up to ``converge_steps`` (by default
+        :attr:`MPCConfig.rti_iterations`) while a usable iterate still changes by more than
+        :data:`RTI_STEP_TOL` per step; a step that
         breaks down (NaN, or a usable iterate made unusable) leaves the last usable one. No
         step is started that would end past ``deadline`` (a ``time.perf_counter()`` value),
         judged by the steps taken so far; a converging solver is not started at all when its
@@ -217,7 +219,8 @@ class SolverRunner:
                 "nor along a stop from the current state",
             )
         if name == "rti":
-            return self._rti(begin, rti_steps, deadline)
+            more = self._config.rti_iterations if converge_steps is None else converge_steps
+            return self._rti(begin, rti_steps, more, deadline)
         started = time.perf_counter()
         try:
             cost, violation, gap = self.call(name, begin)
@@ -235,10 +238,10 @@ class SolverRunner:
             return Attempt(z, cost, iterations, False, f"not converged ({status})")
         return self._judge(z, cost, violation, gap, iterations, CONVERGED_GAP_TOL)
 
-    def _rti(self, guess: FloatArray, steps: int, deadline: float | None) -> Attempt:
+    def _rti(self, guess: FloatArray, steps: int, more: int, deadline: float | None) -> Attempt:
         """Iterated RTI from ``guess`` (see :meth:`attempt`)."""
         tol = self._config.constraint_tol
-        most = max(steps, self._config.rti_iterations)
+        most = max(steps, more)
         z = guess
         best: tuple[FloatArray, float, float, float] | None = None  # last usable iterate
         last = (math.nan, math.inf, math.inf)
@@ -268,7 +271,7 @@ class SolverRunner:
                 last = (cost, violation, gap)
                 if usable:
                     best = (z, cost, violation, gap)
-                    if iterations >= self._config.rti_iterations or moved <= RTI_STEP_TOL:
+                    if iterations >= more or moved <= RTI_STEP_TOL:
                         break
                     continue
                 # Not usable yet: go on while the collision violation shrinks (an

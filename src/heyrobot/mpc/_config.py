@@ -93,8 +93,8 @@ class MPCConfig:
     plan or the braking manoeuvre)."""
     rti_iterations: int = 1
     """RTI steps a warm tick takes at most in ``"rti"`` mode: one, and further ones while the
-    plan still changes by more than a centimetre (or a hundredth of a radian, of a m/s)
-    per step and the deadline allows. More steps converge the plan further (the authors'
+    plan still changes by more than 5 cm (or 0.05 rad, 0.05 m/s) per step and the deadline
+    allows. More steps converge the plan further (the authors'
     acados planner iterates up to 10 per tick within its time budget); one is the classic
     real-time iteration."""
     qp_max_iter: int = 50
@@ -316,6 +316,11 @@ class TopologySettings:
     people as the plan executed last tick did. ``False`` (the authors'): only the guided
     candidate of the class executed last tick gets it, and only after a guided plan was
     executed."""
+    guided_iterations: int | None = None
+    """RTI steps a guided MPC takes per tick at most, from its guidance or warm (``None``:
+    as the unguided MPC, up to 10 from a guidance, ``MPCConfig.rti_iterations`` warm). A
+    candidate not usable yet within them goes on from its iterate at the next tick (up to
+    two ticks, then from its guidance again): the work of a tick stays bounded."""
     corridor_constraints: bool = True
     """Whether the MPCs keep the robot inside the corridor's halfspaces. ``False`` (the
     authors' T-MPC, whose solvers have no static constraints): the corridor only bounds the
@@ -344,6 +349,9 @@ class TopologySettings:
             _is_real(interval) and math.isfinite(interval) and interval > 0.0
         ):
             raise ConfigError(f"switch_interval must be positive or None, got {interval!r}")
+        steps = self.guided_iterations
+        if steps is not None and (not is_int(steps) or not 1 <= steps <= 100):
+            raise ConfigError(f"guided_iterations must be from 1 to 100 or None, got {steps!r}")
         if self.class_constraints not in ("tangent", "linearized"):
             raise ConfigError(
                 "class_constraints must be 'tangent' or 'linearized', got "

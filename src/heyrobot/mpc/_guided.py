@@ -34,6 +34,11 @@ class GuidedSolver(MPCSolver):
     _warm_rti_iterations = 2
     _plans_fallback = False
 
+    def set_step_cap(self, steps: int | None) -> None:
+        """At most ``steps`` RTI steps per tick, cold or warm (``None``: the solver's own
+        caps); a candidate not usable yet goes on from its iterate at the next tick."""
+        self._step_cap = steps
+
     def set_guidance(self, z: FloatArray) -> None:
         """Start the next tick from ``z`` ``(N + 1, NX + NU)`` instead of the warm start.
 
@@ -51,6 +56,8 @@ class Slot:
     solver: GuidedSolver
     sides: dict[int, int] | None = None
     """The class the slot's warm start is in (``None``: no usable warm start)."""
+    failures: int = 0
+    """Ticks in a row the slot's candidate was not usable (it goes on from its iterate)."""
 
 
 def assign_slots(
@@ -115,6 +122,7 @@ def assign_slots(
         )
         slot.solver.set_guidance(z)
         slot.sides = dict(zip(candidate.humans, candidate.sides, strict=True))
+        slot.failures = 0
         pairs.append((slot, candidate))
     return pairs
 

@@ -67,6 +67,11 @@ class TopologyChoice:
     """Number of optimal candidates."""
     candidates: tuple[CandidateResult, ...]
     """Every optimisation of the tick; index 0 is the unguided MPC."""
+    phases: tuple[tuple[str, float], ...] = ()
+    """Wall time of the tick's phases [s], in order: ``"guidance"`` (classes, guidance
+    trajectories, solver assignment, class rows), ``"solve"`` (the candidates, in
+    parallel), ``"fallback"`` (the deferred converging solver or the fallback plan, when no
+    candidate succeeded), ``"rank"`` (choosing and bookkeeping)."""
 
 
 def same_class(a: dict[int, int], b: dict[int, int]) -> bool:

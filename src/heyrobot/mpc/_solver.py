@@ -78,6 +78,8 @@ class MPCSolver:
 
     _warm_rti_iterations = WARM_RTI_ITERATIONS
     """RTI steps a warm tick may take (see ``WARM_RTI_ITERATIONS``)."""
+    _step_cap: int | None = None
+    """RTI steps per tick at most, whatever the state (``None``: the caps above)."""
     _plans_fallback = True
     """Whether a failed tick computes the fallback plan (a guided candidate that fails is
     never executed and skips it)."""
@@ -395,7 +397,7 @@ class MPCSolver:
         if defer_converging:
             later = [(name, g) for name, g in order if name != self._primary]
             order = [(name, g) for name, g in order if name == self._primary]
-        plan, attempts, iterations = self._try(order, x0, start, deadline, relaxed, [], 0)
+        plan, attempts, iterations, last = self._try(order, x0, start, deadline, relaxed, [], 0)
         if plan is not None:
             return plan
         self._converge_next = True
@@ -405,7 +407,13 @@ class MPCSolver:
             self._pending = Pending(x0, start, later, attempts, iterations, relaxed)
             return failed_plan(self._config, self._guess, start, iterations, reason)
         if not self._plans_fallback:
-            return failed_plan(self._config, self._guess, start, iterations, reason)
+            # A candidate that is never executed when it fails: the next tick goes on from
+            # where its iterations got (RTI over ticks), if that is a finite trajectory.
+            n = self._config.horizon
+            z = self._guess if last is None else last.z.reshape(n + 1, NX + NU)
+            if last is not None and np.all(np.isfinite(z)):
+                self._prev_z, self._prev_inputs = z.copy(), z[:n, NX:].copy()
+            return failed_plan(self._config, z, start, iterations, reason)
         logger.debug("MPC solvers failed (%s)", reason)
         return self._fallback_plan(x0, iterations, start, reason)
 
@@ -421,7 +429,7 @@ class MPCSolver:
         self._pending = None
         end = pending.start + self._config.max_wall_time if deadline is None else deadline
         x0, start, iterations = pending.x0, pending.start, pending.iterations
-        plan, attempts, iterations = self._try(
+        plan, attempts, iterations, _ = self._try(
             pending.order, x0, start, end, pending.relaxed, pending.attempts, iterations
         )
         reason = "; ".join(attempts) or "no solver attempted"
@@ -440,10 +448,11 @@ class MPCSolver:
         relaxed: bool,
         attempts: list[str],
         iterations: int,
-    ) -> tuple[Plan | None, list[str], int]:
+    ) -> tuple[Plan | None, list[str], int, Attempt | None]:
         """Attempts in ``order`` until one is accepted: the plan (or ``None``), what the failed
-        ones said, the iterations spent."""
+        ones said, the iterations spent, the last attempt."""
         attempts = list(attempts)
+        attempt: Attempt | None = None
         for name, start_from in order:
             if attempts and time.perf_counter() > deadline:
                 attempts.append(f"{name}: not tried (the tick's deadline has passed)")
@@ -460,9 +469,9 @@ class MPCSolver:
                         message=f"{name} with the corridor clearance relaxed to the current "
                         "one (the robot is closer to an obstacle than its clearance)",
                     )
-                return plan, attempts, iterations
+                return plan, attempts, iterations, attempt
             attempts.append(f"{name}{' (relaxed)' if relaxed else ''}: {attempt.message}")
-        return None, attempts, iterations
+        return None, attempts, iterations, attempt
 
     def _blind_brake(self, x0: FloatArray, start: float | None = None) -> Plan:
         """The plan for a state that cannot be planned from (NaN, inf or out of range): a
@@ -692,7 +701,12 @@ class MPCSolver:
 
     def _attempt(self, name: NLPSolverName, guess: FloatArray, deadline: float) -> Attempt:
         steps = COLD_RTI_ITERATIONS if self._converge_next else self._warm_rti_iterations
-        return self._runner.attempt(name, guess, rti_steps=steps, deadline=deadline)
+        cap = self._step_cap
+        more = None if cap is None else min(cap, self._config.rti_iterations)
+        steps = steps if cap is None else min(steps, cap)
+        return self._runner.attempt(
+            name, guess, rti_steps=steps, deadline=deadline, converge_steps=more
+        )
 
     def _plan_from_z(self, attempt: Attempt, name: str, iterations: int, start: float) -> Plan:
         n = self._config.horizon

@@ -63,6 +63,9 @@ logger = logging.getLogger(__name__)
 
 _PARALLEL_FROM = 3
 """Solves per tick from which they are spread over the worker threads."""
+_WARMING_TICKS = 2
+"""Ticks a guided candidate that is not usable yet goes on from its iterate (RTI over
+ticks) before it starts again from its guidance."""
 
 
 Sides = tuple[tuple[int, int], ...]
@@ -180,6 +183,7 @@ class TopologyPlanner:
             solver = GuidedSolver.from_compiled(guided_config, compiled, like=first)
             if not isinstance(solver, GuidedSolver):  # pragma: no cover - invariant
                 raise SolverError("internal error: guided solver of the wrong type")
+            solver.set_step_cap(settings.guided_iterations)
             first = first or solver
             self._slots.append(Slot(solver=solver))
         workers = settings.workers
@@ -376,7 +380,10 @@ class TopologyPlanner:
         job_sides: list[dict[int, int] | None] = [None]
         prepared: list[tuple[list[GuidanceCandidate], list[tuple[Slot, GuidanceCandidate]]]] = []
 
+        phases: list[tuple[str, float]] = []
+
         def prepare() -> list[tuple[MPCSolver, MPCContext]]:
+            begin = time.perf_counter()
             found = self._candidates(x0, context, behavior) if self._slots else []
             pairs = assign_slots(
                 self._slots,
@@ -403,15 +410,21 @@ class TopologyPlanner:
                 )
                 extra.append((slot.solver, guided))
                 job_sides.append(dict(zip(candidate.humans, candidate.sides, strict=True)))
+            phases.append(("guidance", time.perf_counter() - begin))
             return extra
 
+        begin = time.perf_counter()
         plans = self._run(x0, own, behavior, prepare, deadline)
+        phases.append(("solve", time.perf_counter() - begin - phases[0][1]))
         if any(plan.status == "optimal" for plan in plans):
             self._unguided.drop_deferred()
         elif plans[0].solver == "none":
             # Nothing succeeded: the unguided MPC's converging fallback (if the tick has
             # time for it), else its fallback plan (the shifted previous plan, a brake).
+            begin = time.perf_counter()
             plans[0] = self._unguided.finish_deferred(deadline)
+            phases.append(("fallback", time.perf_counter() - begin))
+        begin = time.perf_counter()
         candidates, used = prepared[0]
         considered = candidates[0].humans if candidates else ()
         credit = settings.consistency_unguided or self._last_guided
@@ -427,8 +440,13 @@ class TopologyPlanner:
             unguided_bonus=settings.consistency_unguided,
         )
         for (slot, _), plan in zip(used, plans[1:], strict=True):
-            if plan.status != "optimal":
+            if plan.status == "optimal":
+                slot.failures = 0
+            elif plan.solver == "none" and slot.failures < _WARMING_TICKS:
+                slot.failures += 1  # not usable yet: it goes on from its iterate next tick
+            else:
                 slot.sides = None  # its warm start is not in the class any more
+                slot.failures = 0
         busy = {id(slot) for slot, _ in used}
         for slot in self._slots:
             if id(slot) not in busy:
@@ -449,12 +467,14 @@ class TopologyPlanner:
         if chosen == 0 and considered and sides:
             label = f"unguided ({class_label(tuple(sides), tuple(sides.values()))})"
         n_feasible = sum(r.status == "optimal" for r in results)
+        phases.append(("rank", time.perf_counter() - begin))
         self._last_choice = TopologyChoice(
             label=label,
             sides=tuple(sorted((sides or {}).items())),
             chosen=chosen,
             n_feasible=n_feasible,
             candidates=tuple(results),
+            phases=tuple(phases),
         )
         message = f"tmpc {label} ({n_feasible}/{len(results)} optimal): {best.message}"
         iterations = sum(p.iterations for p in plans)
@@ -625,7 +645,9 @@ class TopologyPlanner:
                 raise SolverError("internal error: a candidate produced no plan")
             if result is None:
                 message = "not solved: the tick's deadline had passed"
-                plans.append(replace(first, status="brake", cost=math.nan, message=message))
+                plans.append(
+                    replace(first, status="brake", cost=math.nan, message=message, solver="skipped")
+                )
                 continue
             if isinstance(result, SolverError):
                 raise result

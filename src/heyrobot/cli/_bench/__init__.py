@@ -14,7 +14,7 @@ from heyrobot.cli._args import float_in, planner_factory, usage_errors
 
 def register(commands: Any) -> None:
     """Add the ``bench`` subcommand and its benchmarks."""
-    from heyrobot.cli._bench import assistants, loop, mpc, safety, sim, tmpc
+    from heyrobot.cli._bench import assistants, loop, mpc, realtime, safety, sim, tmpc
 
     parser: argparse.ArgumentParser = commands.add_parser(
         "bench", help="run a benchmark on this machine and print the figures"
@@ -32,6 +32,11 @@ def register(commands: Any) -> None:
     for name, module, text in (
         ("mpc", mpc, "closed-loop MPC in a 40 m corridor with pedestrians"),
         ("tmpc", tmpc, "single MPC against topology-guided MPC on the same seeded scenarios"),
+        (
+            "realtime",
+            realtime,
+            "the planner's time per tick at the paper's settings, slow ticks by phase",
+        ),
         ("sim", sim, "simulator step time with a crowd"),
         ("assistants", assistants, "assistant pipeline: wall time and round trips per route"),
         ("loop", loop, "wall-clock tick gaps while the worker parses hostile answers or rebuilds"),
