@@ -131,7 +131,8 @@ class SolverRunner:
         self._z_out_pad = np.zeros((n + 1) * (NX + NU))
         self.io = SolverIO(problem, self._z_in_pad, self._z_out_pad)
         self._expected: dict[str, float] = {}
-        """How long each converging solver took lately [s] (see :meth:`attempt`)."""
+        """How long each converging solver takes, a moving average of its runs [s] (see
+        :meth:`attempt`)."""
 
     def call(self, name: NLPSolverName, guess: FloatArray) -> tuple[float, float, float]:
         """Run one solver from ``guess``; the solution lands in the output buffer.
@@ -194,7 +195,7 @@ class SolverRunner:
         breaks down (NaN, or a usable iterate made unusable) leaves the last usable one. No
         step is started that would end past ``deadline`` (a ``time.perf_counter()`` value),
         judged by the steps taken so far; a converging solver is not started at all when its
-        previous runs took longer than what is left.
+        runs take longer on average than what is left.
         """
         if deadline is not None and name != "rti":
             expected = self._expected.get(name)
@@ -228,8 +229,8 @@ class SolverRunner:
             return Attempt(begin, math.nan, 0, False, f"raised {exc}")
         took = time.perf_counter() - started
         previous = self._expected.get(name)
-        # The estimate follows a slow run at once and forgets it slowly.
-        self._expected[name] = took if previous is None else max(took, 0.8 * previous)
+        # A moving average of its runs (a failing run takes the longest, up to max_iter).
+        self._expected[name] = took if previous is None else previous + 0.3 * (took - previous)
         z = self._z_out_pad.copy()
         stats = self.io.buffers[name].stats()
         iterations = int(stats.get("iter_count", 0))

@@ -351,6 +351,10 @@ def _solver_options(config: MPCConfig, name: NLPSolverName) -> tuple[str, dict[s
         }
     return "sqpmethod", {
         **common,
+        # Nor is the gradient of the Lagrangian the base class would build for them: RTI
+        # has its derivatives (differentiating the whole problem took most of its build
+        # time). fatrop needs it.
+        "no_nlp_grad": True,
         "qpsol": "hpipm",
         # One SQP step per call: the solver iterates them itself (MPCConfig.rti_iterations)
         # and checks the deadline in between.
