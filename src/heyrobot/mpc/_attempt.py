@@ -56,6 +56,10 @@ class Attempt:
     ok: bool
     """Whether the result may be used as this tick's plan."""
     message: str
+    violation: float = math.nan
+    """The largest collision-constraint value of the result (``nan`` if not checked)."""
+    gap: float = math.nan
+    """Its largest dynamics defect (``nan`` if not checked)."""
 
 
 class SolverIO:
@@ -305,7 +309,9 @@ class SolverRunner:
         if not (math.isfinite(cost) and np.all(np.isfinite(z))):
             return Attempt(z, cost, iterations, False, "non-finite result")
         if violation > tol:
-            return Attempt(z, cost, iterations, False, f"collision constraint {violation:.2g}")
+            message = f"collision constraint {violation:.2g}"
+            return Attempt(z, cost, iterations, False, message, violation, gap)
         if gap > gap_tol:
-            return Attempt(z, cost, iterations, False, f"dynamics defect {gap:.2g}")
-        return Attempt(z, cost, iterations, True, "ok")
+            message = f"dynamics defect {gap:.2g}"
+            return Attempt(z, cost, iterations, False, message, violation, gap)
+        return Attempt(z, cost, iterations, True, "ok", violation, gap)

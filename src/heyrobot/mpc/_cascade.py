@@ -10,9 +10,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from heyrobot._typing import FloatArray
+from heyrobot.errors import SolverError
 from heyrobot.mpc._attempt import Attempt
 from heyrobot.mpc._config import MPCConfig, NLPSolverName
-from heyrobot.mpc._plan import Plan
+from heyrobot.mpc._fallback import stored_trajectory
+from heyrobot.mpc._plan import Plan, PlanStatus
 from heyrobot.mpc._problem import NU, NX
 from heyrobot.state import Command
 
@@ -23,6 +25,7 @@ __all__ = [
     "failed_plan",
     "optimal_plan",
     "start_guess",
+    "stored_plan",
 ]
 
 FALLBACK_EVERY = 3
@@ -176,3 +179,34 @@ def start_guess(
         z[1:, 4] = s0 + np.cumsum(step)
         z[:n, NX:] = inputs
         z[n, NX:] = inputs[-1]
+
+
+def stored_plan(
+    config: MPCConfig,
+    s0: float,
+    states: FloatArray,
+    inputs: FloatArray,
+    status: PlanStatus,
+    iterations: int,
+    start: float,
+    message: str,
+    solver: str,
+) -> tuple[Plan, FloatArray]:
+    """A plan made without a solver (the shifted previous plan, a stop) and its decision
+    vector ``(N + 1, NX + NU)``, the next warm start."""
+    if config.horizon != inputs.shape[0]:  # pragma: no cover - internal invariant
+        raise SolverError("internal error: plan length mismatch")
+    z, progress = stored_trajectory(states, inputs, s0, config.dt)
+    plan = Plan(
+        command=Command(a=float(inputs[0, 0]), omega=float(inputs[0, 1])),
+        states=states,
+        inputs=inputs,
+        status=status,
+        cost=math.nan,
+        iterations=iterations,
+        solve_time_s=time.perf_counter() - start,
+        message=message,
+        progress=progress,
+        solver=solver,
+    )
+    return plan, z

@@ -321,6 +321,13 @@ class TopologySettings:
     as the unguided MPC, up to 10 from a guidance, ``MPCConfig.rti_iterations`` warm). A
     candidate not usable yet within them goes on from its iterate at the next tick (up to
     two ticks, then from its guidance again): the work of a tick stays bounded."""
+    slack: float = 0.0
+    """When no candidate is optimal, execute the one whose RTI iterate violates the
+    collision constraints least, if by at most this much (in ``constraint_tol``'s units:
+    ``1 - d^2 / r^2`` for people, metres for halfspaces), as status ``"fallback"``, instead
+    of the shifted previous plan or a brake. ``0``: never. A plan keeping ``sqrt(1 - slack)``
+    of the clearance (0.05: 97.5 %) still keeps most of the safety margin, while braking in
+    front of people who do not make way lets them walk into the robot."""
     corridor_constraints: bool = True
     """Whether the MPCs keep the robot inside the corridor's halfspaces. ``False`` (the
     authors' T-MPC, whose solvers have no static constraints): the corridor only bounds the
@@ -349,6 +356,9 @@ class TopologySettings:
             _is_real(interval) and math.isfinite(interval) and interval > 0.0
         ):
             raise ConfigError(f"switch_interval must be positive or None, got {interval!r}")
+        slack = self.slack
+        if not (_is_real(slack) and math.isfinite(slack) and 0.0 <= slack <= 0.5):
+            raise ConfigError(f"slack must be from 0 to 0.5, got {slack!r}")
         steps = self.guided_iterations
         if steps is not None and (not is_int(steps) or not 1 <= steps <= 100):
             raise ConfigError(f"guided_iterations must be from 1 to 100 or None, got {steps!r}")

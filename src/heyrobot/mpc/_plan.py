@@ -16,7 +16,14 @@ from heyrobot._typing import FloatArray
 from heyrobot.errors import SolverError
 from heyrobot.state import Command, RobotState
 
-__all__ = ["MAX_STATE", "Plan", "PlanStatus", "state_is_usable", "state_vector"]
+__all__ = [
+    "MAX_STATE",
+    "Plan",
+    "PlanStatus",
+    "outside_workspace",
+    "state_is_usable",
+    "state_vector",
+]
 
 
 PlanStatus = Literal["optimal", "fallback", "brake"]
@@ -80,3 +87,17 @@ def state_is_usable(x: FloatArray) -> bool:
     """Whether a plan can start from ``x``: finite, and a position within ``MAX_STATE``."""
     total = float(x[0] + x[1] + x[2] + x[3])  # NaN or inf if any entry is
     return math.isfinite(total) and max(abs(x[0]), abs(x[1]), abs(x[2]), abs(x[3])) <= MAX_STATE
+
+
+def outside_workspace(x: FloatArray, workspace: tuple[float, float, float, float]) -> str | None:
+    """Why the cost may be undefined at ``x`` (outside the ``(x_min, x_max, y_min, y_max)``
+    region it was validated for), or ``None`` inside it."""
+    x_min, x_max, y_min, y_max = workspace
+    if x_min <= x[0] <= x_max and y_min <= x[1] <= y_max:
+        return None
+    return (
+        f"the robot at ({float(x[0]):.2f}, {float(x[1]):.2f}) is outside the workspace x in "
+        f"[{x_min:g}, {x_max:g}], y in [{y_min:g}, {y_max:g}] its cost was validated for; the "
+        "cost may be undefined here (set CostLimits.workspace to the scene, e.g. "
+        "CostLimits.with_workspace_around)"
+    )

@@ -20,6 +20,7 @@ from heyrobot.mpc._cascade import (
     failed_plan,
     optimal_plan,
     start_guess,
+    stored_plan,
 )
 from heyrobot.mpc._config import MPCConfig, NLPSolverName
 from heyrobot.mpc._context import MPCContext, check_context
@@ -28,11 +29,10 @@ from heyrobot.mpc._fallback import (
     best_stop,
     blind_stop,
     shifted_plan,
-    stored_trajectory,
     terminal_violation,
 )
 from heyrobot.mpc._path import Polyline, reference_polyline
-from heyrobot.mpc._plan import Plan, PlanStatus, state_is_usable, state_vector
+from heyrobot.mpc._plan import Plan, PlanStatus, outside_workspace, state_is_usable, state_vector
 from heyrobot.mpc._planner import Planner, WarmStart, frozen_copy
 from heyrobot.mpc._problem import NU, NX, CompiledProblem, ParameterLayout, build_problem
 from heyrobot.state import Command, RobotState
@@ -184,6 +184,7 @@ class MPCSolver:
         self._blind = False
         self._blind_speed = math.nan
         self._pending: Pending | None = None
+        self._last_failed: Attempt | None = None
         self.build_time_s = time.perf_counter() - start
         """Time it took to compile the cost and build the solver(s) [s]."""
         logger.debug("built MPC (%s) in %.1f ms", ", ".join(names), 1e3 * self.build_time_s)
@@ -359,7 +360,7 @@ class MPCSolver:
                 (build a new solver with :meth:`rebuild` off the control thread, then swap).
         """
         start = time.perf_counter()
-        self._pending = None
+        self._pending = self._last_failed = None
         x0 = state_vector(state)
         check_context(context)
         self._apply_behavior(behavior)
@@ -400,6 +401,7 @@ class MPCSolver:
         plan, attempts, iterations, last = self._try(order, x0, start, deadline, relaxed, [], 0)
         if plan is not None:
             return plan
+        self._last_failed = last
         self._converge_next = True
         self._failed_ticks += 1
         reason = "; ".join(attempts) or "no solver attempted"
@@ -437,7 +439,7 @@ class MPCSolver:
 
     def drop_deferred(self) -> None:
         """Forget what the last :meth:`solve` deferred (another plan was executed)."""
-        self._pending = None
+        self._pending = self._last_failed = None
 
     def _try(
         self,
@@ -504,18 +506,9 @@ class MPCSolver:
 
     def _check_workspace(self, x0: FloatArray) -> None:
         """Log once when the robot leaves the region its cost was validated in."""
-        if self._outside_logged:
-            return
-        box = self._cost.limits.workspace
-        if box[0] <= x0[0] <= box[1] and box[2] <= x0[1] <= box[3]:
-            return
-        self._outside_logged = True
-        logger.warning(
-            "MPC: the robot at (%.2f, %.2f) is outside the workspace x in [%g, %g], y in "
-            "[%g, %g] its cost was validated for; the cost may be undefined here (set "
-            "CostLimits.workspace to the scene, e.g. CostLimits.with_workspace_around)",
-            *(float(x0[0]), float(x0[1]), *box),
-        )
+        if not self._outside_logged and (why := outside_workspace(x0, self._cost.limits.workspace)):
+            self._outside_logged = True
+            logger.warning("MPC: %s", why)
 
     # ---- per-tick packing -----------------------------------------------------------
     def _apply_behavior(self, behavior: WeightedCost) -> None:
@@ -761,24 +754,28 @@ class MPCSolver:
         message: str,
         solver: str,
     ) -> Plan:
-        if self._config.horizon != inputs.shape[0]:  # pragma: no cover - internal invariant
-            raise SolverError("internal error: plan length mismatch")
         s0 = float(self._p[self._layout.x0][4])
-        z, progress = stored_trajectory(states, inputs, s0, self._config.dt)
-        self._prev_z = z
-        self._prev_inputs = inputs
-        return Plan(
-            command=Command(a=float(inputs[0, 0]), omega=float(inputs[0, 1])),
-            states=states,
-            inputs=inputs,
-            status=status,
-            cost=math.nan,
-            iterations=iterations,
-            solve_time_s=time.perf_counter() - start,
-            message=message,
-            progress=progress,
-            solver=solver,
+        plan, self._prev_z = stored_plan(
+            self._config, s0, states, inputs, status, iterations, start, message, solver
         )
+        self._prev_inputs = inputs
+        return plan
+
+    def take_iterate(self, message: str) -> Plan:
+        """After a failed :meth:`solve`: its last attempt (:attr:`last_failed_attempt`, a
+        caller judged it good enough) as the tick's plan, status ``"fallback"``."""
+        last = self._last_failed
+        if last is None:
+            raise SolverError("take_iterate needs a failed solve")
+        self._pending = self._last_failed = None
+        self._converge_next, self._failed_ticks = False, 0
+        plan = self._plan_from_z(last, "rti", last.iterations, time.perf_counter())
+        return replace(plan, status="fallback", message=message)
+
+    @property
+    def last_failed_attempt(self) -> Attempt | None:
+        """The last attempt of the last :meth:`solve` if it failed."""
+        return self._last_failed
 
 
 def default_cost_limits(config: MPCConfig) -> CostLimits:

@@ -42,6 +42,7 @@ import numpy as np
 from heyrobot._switch import lowered
 from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError, SolverError
+from heyrobot.mpc._attempt import RTI_GAP_TOL
 from heyrobot.mpc._config import MPCConfig, TopologySettings
 from heyrobot.mpc._context import MPCContext, check_context
 from heyrobot.mpc._guidance import GuidanceCandidate, class_label, guidance_candidates
@@ -416,8 +417,13 @@ class TopologyPlanner:
         begin = time.perf_counter()
         plans = self._run(x0, own, behavior, prepare, deadline)
         phases.append(("solve", time.perf_counter() - begin - phases[0][1]))
+        candidates, used = prepared[0]
+        near = None
         if any(plan.status == "optimal" for plan in plans):
             self._unguided.drop_deferred()
+        elif (near := self._nearly_feasible(plans, used)) is not None:
+            if near > 0:
+                self._unguided.drop_deferred()
         elif plans[0].solver == "none":
             # Nothing succeeded: the unguided MPC's converging fallback (if the tick has
             # time for it), else its fallback plan (the shifted previous plan, a brake).
@@ -425,7 +431,6 @@ class TopologyPlanner:
             plans[0] = self._unguided.finish_deferred(deadline)
             phases.append(("fallback", time.perf_counter() - begin))
         begin = time.perf_counter()
-        candidates, used = prepared[0]
         considered = candidates[0].humans if candidates else ()
         credit = settings.consistency_unguided or self._last_guided
         chosen, results = rank_candidates(
@@ -439,6 +444,8 @@ class TopologyPlanner:
             avoid_dead_ends=settings.avoid_dead_ends,
             unguided_bonus=settings.consistency_unguided,
         )
+        if near is not None:
+            chosen = near
         for (slot, _), plan in zip(used, plans[1:], strict=True):
             if plan.status == "optimal":
                 slot.failures = 0
@@ -484,6 +491,36 @@ class TopologyPlanner:
             iterations=iterations,
             solve_time_s=time.perf_counter() - start,
         )
+
+    def _nearly_feasible(
+        self, plans: list[Plan], used: list[tuple[Slot, GuidanceCandidate]]
+    ) -> int | None:
+        """With no candidate optimal: the one whose RTI iterate violates the collision
+        constraints least, if by at most ``settings.slack`` (and is otherwise consistent);
+        its plan replaces the failed one in ``plans`` (status ``"fallback"``)."""
+        slack = self._settings.slack
+        if slack <= 0.0:
+            return None
+        solvers: list[MPCSolver] = [self._unguided, *(slot.solver for slot, _ in used)]
+        best: tuple[float, int] | None = None
+        for i, (plan, solver) in enumerate(zip(plans, solvers, strict=True)):
+            attempt = solver.last_failed_attempt
+            if plan.solver != "none" or attempt is None:
+                continue  # skipped, or not this tick's
+            violation = attempt.violation
+            if not (violation <= slack and attempt.gap <= RTI_GAP_TOL):
+                continue
+            if np.all(np.isfinite(attempt.z)) and (best is None or violation < best[0]):
+                best = (violation, i)
+        if best is None:
+            return None
+        violation, i = best
+        label = "unguided" if i == 0 else used[i - 1][1].label
+        plans[i] = solvers[i].take_iterate(
+            f"nearly feasible {label} (collision constraint {violation:.2g} within the slack "
+            f"{slack:g})"
+        )
+        return i
 
     def _blind_brake(
         self, x0: FloatArray, context: MPCContext, behavior: WeightedCost, start: float

@@ -13,7 +13,8 @@ and times the gap between consecutive tick starts in three phases:
   (or, with ``--planner tmpc``, several) while the loop runs.
 
 It prints the median, 99th percentile and maximum gap per phase; the target is a maximum
-below 0.2 s on a 2-core machine.
+below 0.2 s on a 2-core machine, 0.12 s at the paper's settings (``--preset paper``:
+``paper_corridor``, N = 30 and dt = 0.2 s, the authors' T-MPC).
 """
 
 from __future__ import annotations
@@ -125,6 +126,7 @@ def _phase(
     seconds: float,
     seed: int,
     base_url: str | None,
+    preset: Literal["default", "paper"] = "default",
 ) -> dict[str, Any]:
     from heyrobot import scenarios
     from heyrobot.llm import LLMClient, OpenAIClient
@@ -147,13 +149,21 @@ def _phase(
         queries = _REBUILD_QUERIES * 100
     starts: list[float] = []
     outcomes = {"applied": 0, "failed": 0}
-    robot = scenarios.make("corridor", seed=seed)
     config = NavigatorConfig(clock="wall", max_retries=2)
     from heyrobot.cli._args import planner_factory
 
-    with Navigator(
-        robot, llm=llm, planner=planner_factory(planner), config=config, seed=seed
-    ) as nav:
+    factory: Any = planner_factory(planner)
+    mpc = None
+    if preset == "paper":
+        # The paper's setup: its corridor, N = 30 and dt = 0.2 s, the authors' T-MPC++.
+        from heyrobot.experiments import paper_mpc_config, paper_planner
+
+        robot = scenarios.make("paper_corridor", seed=seed)
+        mpc = paper_mpc_config()
+        factory = paper_planner() if planner == "tmpc" else factory
+    else:
+        robot = scenarios.make("corridor", seed=seed)
+    with Navigator(robot, llm=llm, mpc=mpc, planner=factory, config=config, seed=seed) as nav:
         done = threading.Event()
 
         def ask_in_turn() -> None:
@@ -182,7 +192,11 @@ def _phase(
 
 
 def measure(
-    *, planner: Literal["single", "tmpc"] = "single", seconds: float = 8.0, seed: int = 1
+    *,
+    planner: Literal["single", "tmpc"] = "single",
+    seconds: float = 8.0,
+    seed: int = 1,
+    preset: Literal["default", "paper"] = "default",
 ) -> dict[str, Any]:
     """Time the tick gaps of a wall-clock navigator in each phase.
 
@@ -190,25 +204,43 @@ def measure(
         planner: ``"single"`` or ``"tmpc"``.
         seconds: Wall time per phase [s].
         seed: Scenario seed.
+        preset: ``"default"`` (the ``corridor`` scenario, the navigator's default MPC) or
+            ``"paper"`` (``paper_corridor``, :func:`~heyrobot.experiments.paper_mpc_config`
+            and, for ``tmpc``, :func:`~heyrobot.experiments.paper_planner`).
 
     Returns:
-        ``{"planner", "seconds", "period_s", "phases": [{"phase", "ticks", "median_s",
-        "p99_s", "max_s", "model_calls", "applied", "failed"}, ...]}``.
+        ``{"planner", "preset", "seconds", "period_s", "phases": [{"phase", "ticks",
+        "median_s", "p99_s", "max_s", "model_calls", "applied", "failed"}, ...]}``.
 
     Raises:
-        ConfigError: For a bad planner or duration.
+        ConfigError: For a bad planner, preset or duration.
     """
     if planner != "single" and planner != "tmpc":
         raise ConfigError(f"planner must be 'single' or 'tmpc', got {planner!r}")
+    if preset != "default" and preset != "paper":
+        raise ConfigError(f"preset must be 'default' or 'paper', got {preset!r}")
     if not (isinstance(seconds, (int, float)) and 0.5 <= seconds <= 3600):
         raise ConfigError(f"seconds must be between 0.5 and 3600, got {seconds!r}")
     phases = []
     with hostile_answer_server() as base_url:
         for phase in PHASES:
             phases.append(
-                _phase(phase, planner=planner, seconds=seconds, seed=seed, base_url=base_url)
+                _phase(
+                    phase,
+                    planner=planner,
+                    seconds=seconds,
+                    seed=seed,
+                    base_url=base_url,
+                    preset=preset,
+                )
             )
-    return {"planner": planner, "seconds": seconds, "period_s": 0.1, "phases": phases}
+    return {
+        "planner": planner,
+        "preset": preset,
+        "seconds": seconds,
+        "period_s": 0.1,
+        "phases": phases,
+    }
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -225,6 +257,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="wall time per phase in seconds, 0.5..3600 (8)",
     )
     parser.add_argument("--seed", type=seed, default=1, help="scenario seed (1)")
+    parser.add_argument(
+        "--preset",
+        choices=("default", "paper"),
+        default="default",
+        help="default: the corridor scenario and the navigator's MPC; paper: paper_corridor, "
+        "N=30, dt=0.2 s and the authors' T-MPC (default: default)",
+    )
     parser.add_argument(
         "--json",
         type=output_file,
@@ -245,10 +284,11 @@ def run(args: argparse.Namespace, write: Callable[[str], Any] | None = None) -> 
         The exit status, 0.
     """
     out = write if write is not None else sys.stdout.write
-    result = measure(planner=args.planner, seconds=args.seconds, seed=args.seed)
+    result = measure(planner=args.planner, seconds=args.seconds, seed=args.seed, preset=args.preset)
+    target = 0.12 if args.preset == "paper" else 0.2
     lines = [
-        f"wall-clock tick gaps, planner {result['planner']}, period 0.100 s, "
-        f"{result['seconds']:.0f} s per phase (target: max < 0.200 s)"
+        f"wall-clock tick gaps, planner {result['planner']} ({result['preset']} preset), "
+        f"period 0.100 s, {result['seconds']:.0f} s per phase (target: max <= {target:.3f} s)"
     ]
     for row in result["phases"]:
         lines.append(
