@@ -18,7 +18,7 @@ PUBLIC_MODULES = {
     "heyrobot.assistants.offline": 8,
     "heyrobot.cli": 3,
     "heyrobot.control": 11,
-    "heyrobot.costs": 39,
+    "heyrobot.costs": 42,
     "heyrobot.dynamics": 2,
     "heyrobot.episodes": 8,
     "heyrobot.errors": 21,
@@ -106,7 +106,7 @@ def test_every_exported_name_is_documented() -> None:
 def test_the_surface_has_the_documented_size() -> None:
     sizes = {name: len(importlib.import_module(name).__all__) for name in PUBLIC_MODULES}
     assert sizes == PUBLIC_MODULES
-    assert sum(sizes.values()) == 375
+    assert sum(sizes.values()) == 378
 
 
 def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:

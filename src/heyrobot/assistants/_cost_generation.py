@@ -29,11 +29,13 @@ from heyrobot.costs import (
     CompiledCost,
     CostLimits,
     CostSpec,
+    TemplateScaling,
     builtin_param,
     compile_cost,
     library_terms,
     normalize_spec,
     symbol_reference,
+    template_formula,
 )
 from heyrobot.errors import ConfigError
 from heyrobot.llm import LLMClient, Message
@@ -155,6 +157,7 @@ class CostGenerationAssistant(AssistantBase):
         self._limits = limits
         self._n_humans = n_humans
         self.templates: TemplateSet = templates
+        self._scaling: TemplateScaling = "paper" if templates == "paper" else "library"
         """The template set offered."""
 
     def messages(
@@ -167,7 +170,11 @@ class CostGenerationAssistant(AssistantBase):
             "history": list(history),
             "cost": behavior_context(behavior),
             "templates": [
-                {"name": t.template, "formula": t.formula, "description": t.description}
+                {
+                    "name": t.template,
+                    "formula": template_formula(t.template, self._scaling),
+                    "description": t.description,
+                }
                 for t in library_terms()
                 if t.template in self._offered
             ],
@@ -234,6 +241,9 @@ class CostGenerationAssistant(AssistantBase):
                 "a custom expression"
             )
         spec = answer.to_spec()
+        if self.templates == "paper":
+            # The paper's templates as the authors offered them: normalised blocks.
+            spec = spec.model_copy(update={"scaling": "paper"})
         compile_cached(spec, n_humans=self._n_humans, limits=self._limits)
         normalized = normalize_spec(spec, limits=self._limits, n_humans=self._n_humans)
         return GeneratedCost(answer=answer, spec=normalized)

@@ -198,13 +198,13 @@ def _out(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _paper_planner(name: str) -> Any:
+def _paper_planner(name: str, faithful: bool = False) -> Any:
     """``--planner``: the authors' T-MPC (``tmpc``) or the single MPC, both on the authors'
     problem (:func:`~heyrobot.experiments.paper_mpc_config`)."""
     from heyrobot.experiments import paper_planner
     from heyrobot.mpc import MPCSolver
 
-    return paper_planner() if name == "tmpc" else MPCSolver
+    return paper_planner(faithful=faithful) if name == "tmpc" else MPCSolver
 
 
 def _planner(parser: argparse.ArgumentParser) -> None:
@@ -214,6 +214,13 @@ def _planner(parser: argparse.ArgumentParser) -> None:
         default="tmpc",
         help="tmpc: topology-guided MPC, as in the paper (default); single: one MPC. Both "
         "with the authors' settings (N=30, dt=0.2 s, their bounds and radii)",
+    )
+    parser.add_argument(
+        "--faithful",
+        action="store_true",
+        help="the authors' planner settings where the paper preset keeps heyrobot's (no "
+        "walls in the MPCs, a class constraint for every person, straight braking, up to 10 "
+        "RTI steps, the clearance at the nodes only); see docs/reproducing.md",
     )
 
 
@@ -297,8 +304,8 @@ def run_navigation(args: argparse.Namespace) -> int:
             scenario=args.scenario,
             max_time=args.max_time,
             llm=args.llm,
-            mpc=paper_mpc_config(),
-            planner=_paper_planner(args.planner),
+            mpc=paper_mpc_config(faithful=args.faithful),
+            planner=_paper_planner(args.planner, args.faithful),
             protocol=args.protocol,
             templates=args.templates,
             answers=args.answers,
@@ -347,8 +354,8 @@ def run_tasks(args: argparse.Namespace) -> int:
             variants=variants,
             max_time=args.max_time,
             llm=args.llm,
-            mpc=paper_mpc_config(),
-            planner=_paper_planner(args.planner),
+            mpc=paper_mpc_config(faithful=args.faithful),
+            planner=_paper_planner(args.planner, args.faithful),
             protocol=args.protocol,
             templates=args.templates,
         )

@@ -20,8 +20,11 @@ from heyrobot.costs._expr import FUNCTIONS
 from heyrobot.costs._expr import compile_expression as compile_expression
 from heyrobot.costs._library import (
     BUILTIN_PARAMS,
+    PAPER_SCALES,
     TEMPLATE_NAMES,
+    TemplateScaling,
     library_terms,
+    template_formula,
     template_role,
 )
 from heyrobot.costs._library import LibraryTerm as LibraryTerm
@@ -63,6 +66,7 @@ __all__ = [
     "MANDATORY_TEMPLATES",
     "MAX_RATING",
     "MIN_MANDATORY_RATING",
+    "PAPER_SCALES",
     "TEMPLATE_NAMES",
     "Behavior",
     "BlendedCost",
@@ -76,6 +80,7 @@ __all__ = [
     "SymbolInfo",
     "TemplateName",
     "TemplateRole",
+    "TemplateScaling",
     "TermSpec",
     "WeightedCost",
     "builtin_param",
@@ -91,6 +96,7 @@ __all__ = [
     "reference_spec",
     "reference_specs",
     "symbol_reference",
+    "template_formula",
     "template_role",
     "template_term",
     "weights_from_ratings",

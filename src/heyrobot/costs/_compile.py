@@ -14,7 +14,14 @@ from numpy.typing import NDArray
 
 from heyrobot._typing import FloatArray
 from heyrobot.costs._expr import FUNCTIONS, _compile, canonical_expression, expression_names
-from heyrobot.costs._library import BUILTIN_PARAMS, TemplateName, library_term, library_terms
+from heyrobot.costs._library import (
+    BUILTIN_PARAMS,
+    TemplateName,
+    TemplateScaling,
+    library_term,
+    library_terms,
+    template_formula,
+)
 from heyrobot.costs._limits import DEFAULT_LIMITS, CostLimits, is_number
 from heyrobot.costs._spec import CostSpec, ParamSpec, TermSpec
 from heyrobot.costs._symbols import (
@@ -47,9 +54,9 @@ def _reserved(name: str, layout: ContextLayout) -> str | None:
     return None
 
 
-def _term_source(term: TermSpec) -> str:
+def _term_source(term: TermSpec, scaling: TemplateScaling = "library") -> str:
     if term.template is not None:
-        return library_term(term.template).formula
+        return template_formula(term.template, scaling)
     return term.expr or ""
 
 
@@ -164,7 +171,7 @@ def normalize_spec(
         raise CostSpecError(
             f"the cost has {len(params)} parameters, more than the limit of {limits.max_params}"
         )
-    return CostSpec(terms=tuple(terms), params=tuple(params))
+    return CostSpec(terms=tuple(terms), params=tuple(params), scaling=spec.scaling)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -532,7 +539,7 @@ def _compile_normalized(normalized: CostSpec, n_humans: int, limits: CostLimits)
     values = []
     for term in normalized.terms:
         try:
-            value, _ = _compile(_term_source(term), table)
+            value, _ = _compile(_term_source(term, normalized.scaling), table)
         except CostSpecError as exc:
             raise CostSpecError(f"term {term.name!r}: {exc}") from None
         if term.template is None and not ca.depends_on(value, z):

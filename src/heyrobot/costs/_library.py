@@ -22,13 +22,16 @@ __all__ = [
     "BUILTIN_PARAMS",
     "FOLLOW_STANDOFF_SCALE",
     "INVERSE_DISTANCE_EPS",
+    "PAPER_SCALES",
     "SAFE_DISTANCE_SCALE",
     "TEMPLATE_NAMES",
     "LibraryTerm",
     "TemplateName",
     "TemplateRole",
+    "TemplateScaling",
     "library_term",
     "library_terms",
+    "template_formula",
     "template_role",
 ]
 
@@ -219,3 +222,38 @@ def template_role(template: str) -> TemplateRole | None:
     """
     term = _LIBRARY.get(template) if isinstance(template, str) else None
     return None if term is None else term.role
+
+
+TemplateScaling = Literal["library", "paper"]
+"""How a cost's library terms are scaled (:attr:`~heyrobot.costs.CostSpec.scaling`): as the
+library writes them, or normalised as the authors' cost generation offered them
+(:data:`PAPER_SCALES`)."""
+
+PAPER_SCALES: Mapping[str, float] = {
+    "contour": 1.0 / 80.0,
+    "lag": 1.0 / 80.0,
+    "goal": 1.0 / 400.0,
+    "velocity": 1.0 / 9.0,
+}
+"""The factor each library term gets under the ``"paper"`` scaling (1 for the others): the
+authors' cost generation offers normalised blocks (``dmartinezbaselga/hey-robot``,
+``assistants/code_generation_assistant.py`` 13-58): contour and lag ``w / 5 * (e / 4)**2``,
+the goal ``(d / 20)**2``, the velocity ``((v - v_ref) / 3)**2``; acceleration and angular
+velocity go through their solver model's ``get_cost`` (line 125), whose normalisation is not
+published."""
+
+
+def template_formula(template: str, scaling: TemplateScaling = "library") -> str:
+    """The formula of a library term under ``scaling``: the library's, times its
+    :data:`PAPER_SCALES` factor for ``"paper"`` (``"0.0125 * (...)"``).
+
+    Args:
+        template: A template name (see ``TEMPLATE_NAMES``).
+        scaling: ``"library"`` or ``"paper"``.
+
+    Raises:
+        CostSpecError: For an unknown template.
+    """
+    formula = library_term(template).formula
+    scale = PAPER_SCALES.get(template, 1.0) if scaling == "paper" else 1.0
+    return formula if scale == 1.0 else f"{scale!r} * ({formula})"

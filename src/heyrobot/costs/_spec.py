@@ -16,7 +16,12 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from heyrobot.costs._expr import canonical_expression
-from heyrobot.costs._library import TEMPLATE_NAMES, TemplateName, library_term
+from heyrobot.costs._library import (
+    TEMPLATE_NAMES,
+    TemplateName,
+    TemplateScaling,
+    template_formula,
+)
 from heyrobot.errors import CostSpecError
 
 __all__ = ["CostSpec", "ParamSpec", "TermSpec", "parse_source"]
@@ -182,6 +187,14 @@ class CostSpec(_Frozen):
             "bounds of v_ref and d_safe are fixed by the robot's configuration."
         )
     )
+    scaling: TemplateScaling = Field(
+        default="library",
+        description=(
+            "How the library templates are scaled: 'library' as the library writes them, "
+            "'paper' normalised as the authors' cost generation offered them (contour and "
+            "lag / 80, goal / 400, velocity / 9). Set by the cost generation assistant."
+        ),
+    )
 
     @classmethod
     def from_json(cls, data: str | bytes) -> CostSpec:
@@ -247,6 +260,8 @@ class CostSpec(_Frozen):
         lines = [
             "# Stage cost: J = sum of w_<term> * (<term expression>), at every MPC stage.",
         ]
+        if self.scaling != "library":
+            lines.append(f"scaling {self.scaling}  # the templates' formulas are scaled so")
         for param in self.params:
             lines.append(
                 f"param {param.name} = {param.value!r}  # bounds [{param.min!r}, {param.max!r}], "
@@ -254,7 +269,7 @@ class CostSpec(_Frozen):
             )
         for term in self.terms:
             if term.template is not None:
-                formula = library_term(term.template).formula
+                formula = template_formula(term.template, self.scaling)
                 kind = f"template {term.template}"
             else:
                 expr = term.expr or ""
@@ -287,6 +302,8 @@ class CostSpec(_Frozen):
             else:
                 parts.append([term.name, "template", term.template])
         parts.append([param.name for param in self.params])
+        if self.scaling != "library":
+            parts.append(["scaling", self.scaling])
         digest = hashlib.sha256(json.dumps(parts, separators=(",", ":")).encode())
         return digest.hexdigest()
 
@@ -323,12 +340,19 @@ def parse_source(source: str, *, keep_templates: bool = True) -> CostSpec:
         raise CostSpecError("the source must be a string")
     terms: list[TermSpec] = []
     params: list[ParamSpec] = []
+    scaling: TemplateScaling = "library"
     try:
         for line_no, raw in enumerate(source.splitlines(), start=1):
             line = raw.strip()
             if not line or line.startswith("#"):
                 continue
-            if line.startswith("param "):
+            if line.startswith("scaling "):
+                value = line.removeprefix("scaling ").split("#", 1)[0].strip()
+                if value not in ("library", "paper"):
+                    raise CostSpecError(f"line {line_no}: unknown scaling {value!r}")
+                # Rendered as expressions, the formulas carry their scale already.
+                scaling = "paper" if value == "paper" and keep_templates else "library"
+            elif line.startswith("param "):
                 match = _PARAM_LINE.match(line)
                 if match is None:
                     raise CostSpecError(f"line {line_no}: not a valid 'param' line: {line[:80]!r}")
@@ -379,7 +403,7 @@ def parse_source(source: str, *, keep_templates: bool = True) -> CostSpec:
                     f"line {line_no}: expected a line starting with 'param ' or 'term ', got "
                     f"{line[:80]!r}"
                 )
-        return CostSpec(terms=tuple(terms), params=tuple(params))
+        return CostSpec(terms=tuple(terms), params=tuple(params), scaling=scaling)
     except pydantic.ValidationError as exc:
         raise CostSpecError(f"the source describes an invalid cost: {exc}") from None
     except json.JSONDecodeError as exc:
