@@ -234,13 +234,19 @@ PAPER_SCALES: Mapping[str, float] = {
     "lag": 1.0 / 80.0,
     "goal": 1.0 / 400.0,
     "velocity": 1.0 / 9.0,
+    "acceleration": 1.0 / 16.0,
+    "angular_velocity": 1.0 / 2.56,
 }
 """The factor each library term gets under the ``"paper"`` scaling (1 for the others): the
 authors' cost generation offers normalised blocks (``dmartinezbaselga/hey-robot``,
 ``assistants/code_generation_assistant.py`` 13-58): contour and lag ``w / 5 * (e / 4)**2``,
-the goal ``(d / 20)**2``, the velocity ``((v - v_ref) / 3)**2``; acceleration and angular
-velocity go through their solver model's ``get_cost`` (line 125), whose normalisation is not
-published."""
+the goal ``(d / 20)**2``, the velocity ``((v - v_ref) / 3)**2``. Acceleration and angular
+velocity go through their solver model's ``get_cost`` ("a quadratic weight and
+normalization", line 125), which is not published; the factors here assume it divides by the
+input's range, as the velocity's 3 is the speed's (``tud-amr/mpc_planner``,
+``solver_generator/solver_model.py`` 204-205: ``a`` in [-2, 2], ``w`` in [-0.8, 0.8], ``v`` in
+[-0.01, 3]) and as the public ``mpc_planner_modules/scripts/mpc_base.py`` 55 reads the range
+in a line left commented out: ``(a / 4)**2`` and ``(omega / 1.6)**2``."""
 
 
 def template_formula(template: str, scaling: TemplateScaling = "library") -> str:

@@ -192,7 +192,8 @@ class CostSpec(_Frozen):
         description=(
             "How the library templates are scaled: 'library' as the library writes them, "
             "'paper' normalised as the authors' cost generation offered them (contour and "
-            "lag / 80, goal / 400, velocity / 9). Set by the cost generation assistant."
+            "lag / 80, goal / 400, velocity / 9, acceleration / 16, angular velocity / "
+            "2.56). Set by the cost generation assistant."
         ),
     )
 
