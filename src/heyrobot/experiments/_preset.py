@@ -19,6 +19,7 @@ from heyrobot.scenarios import PAPER_LIMITS, PAPER_ROBOT_RADIUS
 __all__ = [
     "FAITHFUL_SETTINGS",
     "PAPER_BRAKING",
+    "PAPER_GUIDED_ITERATIONS",
     "PAPER_HUMAN_INFLATION",
     "PAPER_HUMAN_RADIUS",
     "PAPER_RTI_ITERATIONS",
@@ -104,8 +105,16 @@ def paper_mpc_config(*, n_humans: int = 8, faithful: bool = False) -> MPCConfig:
     )
 
 
+PAPER_GUIDED_ITERATIONS = 5
+"""RTI steps a guided MPC of the paper preset takes per tick at most. The authors' take up to
+:data:`PAPER_RTI_ITERATIONS`, each planner on its own thread of a desktop processor
+(``#pragma omp parallel for num_threads(8)``, ``guidance_constraints.cpp`` 279); on two cores
+five candidates of ten steps each do not fit a tick, so a guided candidate not usable yet
+goes on from its iterate at the next tick."""
+
 PAPER_SETTINGS = TopologySettings(
     n_guided=4,
+    guided_iterations=PAPER_GUIDED_ITERATIONS,
     consistency_bonus=0.25,
     consistency_unguided=False,
     avoid_dead_ends=False,

@@ -9,7 +9,8 @@ model, the task's own behaviour) with the paper preset
 radii), and prints per scenario the median, 95th and 99th percentile and maximum of the
 planner's time per tick (``solve``: the wall time of ``Planner.solve``) and of the whole tick
 (``tick``: predictions, corridor, solve and the simulator's step), the ticks over 50 ms (the
-authors' period), the plans that were not optimal and the contacts the robot caused. The
+authors' period), the CPU time of each solve (every solver thread's, summed: what a busy
+machine changes least), the plans that were not optimal and the contacts the robot caused. The
 slowest ticks are broken down by phase (guidance, candidates, fallback, ranking) with each
 candidate's time, steps and status, when the planner reports them
 (:class:`~heyrobot.mpc.TopologyChoice`).
@@ -51,6 +52,41 @@ def _stats(values_ms: Sequence[float]) -> dict[str, float]:
         "max": float(v.max()),
         "over": int(np.count_nonzero(v > SLOW_MS)),
     }
+
+
+class _Timed:
+    """A planner that records the CPU time of each ``solve`` (every thread of the process:
+    the T-MPC's workers included), a figure a busy machine changes far less than the wall
+    time. Everything else is the wrapped planner's."""
+
+    def __init__(self, planner: Any, cpu: list[float]) -> None:
+        self._planner = planner
+        self._cpu = cpu
+        self.build_time_s = planner.build_time_s
+
+    def solve(self, state: Any, context: Any, behavior: Any) -> Any:
+        start = time.process_time()
+        try:
+            return self._planner.solve(state, context, behavior)
+        finally:
+            self._cpu.append(time.process_time() - start)
+
+    def rebuild(self, cost_spec: Any, *, cost_limits: Any = None) -> _Timed:
+        return _Timed(self._planner.rebuild(cost_spec, cost_limits=cost_limits), self._cpu)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._planner, name)
+
+
+def _timed_factory(factory: Any, cpu: list[float]) -> Any:
+    from heyrobot.mpc import MPCSolver
+
+    build = MPCSolver if factory is None else factory
+
+    def make(config: Any, cost_spec: Any = None, *, cost_limits: Any = None) -> _Timed:
+        return _Timed(build(config, cost_spec, cost_limits=cost_limits), cpu)
+
+    return make
 
 
 def _breakdown(diagnostics: object) -> dict[str, Any] | None:
@@ -102,8 +138,10 @@ def _episode(
     factory: Any = paper_planner() if planner == "tmpc" else None
     clock = NavigatorConfig(clock="simulated", latency=FixedLatency(seconds=0.0))
     slowest: list[tuple[float, int, dict[str, Any] | None]] = []
+    cpu: list[float] = []
+    timed = _timed_factory(factory, cpu)
     with Navigator(
-        robot, llm=offline_client(), mpc=mpc, planner=factory, config=clock, seed=seed
+        robot, llm=offline_client(), mpc=mpc, planner=timed, config=clock, seed=seed
     ) as nav:
 
         def on_tick(record: Any) -> None:
@@ -122,6 +160,7 @@ def _episode(
         "ticks": len(ticks),
         "solve_ms": [1e3 * t.solve_time_s for t in ticks],
         "tick_ms": [1e3 * t.tick_time_s for t in ticks],
+        "cpu_ms": [1e3 * v for v in cpu[-len(ticks) :]],
         "non_optimal": int(sum(t.status != "optimal" for t in ticks)),
         "success": bool(metrics.success),
         "at_fault": int(getattr(metrics, "at_fault_contacts", 0)),
@@ -182,6 +221,7 @@ def measure(
                 "ticks": int(sum(e["ticks"] for e in mine)),
                 "solve": _stats([v for e in mine for v in e["solve_ms"]]),
                 "tick": _stats([v for e in mine for v in e["tick_ms"]]),
+                "cpu": _stats([v for e in mine for v in e["cpu_ms"]]),
                 "non_optimal": int(sum(e["non_optimal"] for e in mine)),
                 "success": int(sum(e["success"] for e in mine)),
                 "at_fault": int(sum(e["at_fault"] for e in mine)),
@@ -200,7 +240,7 @@ def measure(
         "rows": rows,
         "slowest": slowest,
         "episodes": [
-            {k: v for k, v in e.items() if k not in ("solve_ms", "tick_ms", "slowest")}
+            {k: v for k, v in e.items() if k not in ("solve_ms", "tick_ms", "cpu_ms", "slowest")}
             for e in episodes
         ],
     }
@@ -217,18 +257,23 @@ def format_report(result: dict[str, Any]) -> str:
         f"{result['load_average'][0]:.2f} before, {result['load_average'][1]:.2f} after",
         "",
         "| scenario | ticks | solve median | p95 | p99 | max | > 50 ms | tick median | p95 "
-        "| p99 | max | > 50 ms | not optimal | success | at fault |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| p99 | max | > 50 ms | CPU median | p99 | max | not optimal | success | at fault |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in result["rows"]:
-        s, t = r["solve"], r["tick"]
+        s, t, c = r["solve"], r["tick"], r["cpu"]
         lines.append(
             f"| {r['scenario']} | {r['ticks']} | {s['median']:.1f} | {s['p95']:.1f} | "
             f"{s['p99']:.1f} | {s['max']:.1f} | {s['over']} | {t['median']:.1f} | "
             f"{t['p95']:.1f} | {t['p99']:.1f} | {t['max']:.1f} | {t['over']} | "
+            f"{c['median']:.1f} | {c['p99']:.1f} | {c['max']:.1f} | "
             f"{r['non_optimal']} | {r['success']}/{r['episodes']} | {r['at_fault']} |"
         )
-    lines += ["", "(times in ms; solve: Planner.solve; tick: the whole tick with the simulator)"]
+    lines += [
+        "",
+        "(times in ms; solve: the wall time of Planner.solve; tick: the whole tick with the "
+        "simulator; CPU: the process's CPU time of solve, every solver thread's summed)",
+    ]
     if result["slowest"]:
         lines += ["", "slowest ticks:"]
     for s in result["slowest"]:
