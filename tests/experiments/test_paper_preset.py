@@ -30,7 +30,7 @@ def test_the_preset_runs_the_authors_planner_without_heyrobots_terminal_stop() -
     assert settings == PAPER_SETTINGS
     assert settings.consistency_bonus == 0.25 and settings.consistency_unguided is False
     assert settings.avoid_dead_ends is False and settings.n_guided == 4
-    assert settings.guided_iterations == PAPER_GUIDED_ITERATIONS
+    assert settings.guided_iterations == PAPER_GUIDED_ITERATIONS and settings.cold_starts == 2
     assert settings.class_constraints == "tangent" and settings.corridor_constraints
 
 

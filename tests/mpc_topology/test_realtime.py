@@ -218,9 +218,25 @@ def test_a_guided_candidate_not_usable_yet_goes_on_from_its_iterate(
     assert all(slot.failures <= 2 for slot in planner._slots)
 
 
+def test_cold_starts_bound_the_new_classes_of_a_tick(
+    behavior: Behavior, planners: list[TopologyPlanner]
+) -> None:
+    planner = _planner(behavior, n_guided=4, cold_starts=1)
+    planners.append(planner)
+    x = np.array([0.0, 0.0, 0.0, 1.5])
+    context = _two_people()
+    planner.solve(x, context, behavior)
+    choice = planner.last_choice
+    assert choice is not None and len(choice.candidates) == 2  # unguided + one new class
+    planner.solve(x, context, behavior)
+    choice = planner.last_choice
+    assert choice is not None and 2 <= len(choice.candidates) <= 3  # one more at most
+
+
 @pytest.mark.parametrize(
     ("option", "value"),
     [
+        ("cold_starts", -1),
         ("class_constraints", "round"),
         ("consistency_unguided", 1),
         ("corridor_constraints", "no"),

@@ -115,6 +115,7 @@ goes on from its iterate at the next tick."""
 PAPER_SETTINGS = TopologySettings(
     n_guided=4,
     guided_iterations=PAPER_GUIDED_ITERATIONS,
+    cold_starts=2,
     consistency_bonus=0.25,
     consistency_unguided=False,
     avoid_dead_ends=False,
@@ -126,7 +127,9 @@ objective multiplied by 0.75 (``guidance_planner.yaml`` 36-37,
 ``mpc_planner_modules/src/guidance_constraints.cpp`` 358-359; none after the unguided plan
 was executed, ``guidance_planner`` ``src/global_guidance.cpp`` 714-739) and the cheapest
 feasible plan wins (``guidance_constraints.cpp`` 416-434). The class constraints and the
-walls stay heyrobot's (:data:`FAITHFUL_SETTINGS` has the authors')."""
+walls stay heyrobot's (:data:`FAITHFUL_SETTINGS` has the authors'). For the time per tick on
+two cores, a guided MPC takes :data:`PAPER_GUIDED_ITERATIONS` RTI steps per tick at most and
+at most two new classes start from their guidance per tick (the others wait a tick)."""
 
 FAITHFUL_SETTINGS = replace(
     PAPER_SETTINGS,

@@ -321,6 +321,9 @@ class TopologySettings:
     as the unguided MPC, up to 10 from a guidance, ``MPCConfig.rti_iterations`` warm). A
     candidate not usable yet within them goes on from its iterate at the next tick (up to
     two ticks, then from its guidance again): the work of a tick stays bounded."""
+    cold_starts: int | None = None
+    """Guided MPCs started from their guidance (a new class, the costliest solves of a tick)
+    per tick at most; the other new classes wait for a later tick. ``None``: no limit."""
     slack: float = 0.0
     """When no candidate is optimal, execute the one whose RTI iterate violates the
     collision constraints least, if by at most this much (in ``constraint_tol``'s units:
@@ -356,6 +359,9 @@ class TopologySettings:
             _is_real(interval) and math.isfinite(interval) and interval > 0.0
         ):
             raise ConfigError(f"switch_interval must be positive or None, got {interval!r}")
+        starts = self.cold_starts
+        if starts is not None and (not is_int(starts) or starts < 0):
+            raise ConfigError(f"cold_starts must be an integer >= 0 or None, got {starts!r}")
         slack = self.slack
         if not (_is_real(slack) and math.isfinite(slack) and 0.0 <= slack <= 0.5):
             raise ConfigError(f"slack must be from 0 to 0.5, got {slack!r}")

@@ -69,6 +69,7 @@ def assign_slots(
     last_sides: dict[int, int] | None,
     last_states: FloatArray | None,
     config: MPCConfig,
+    cold_starts: int | None = None,
 ) -> list[tuple[Slot, GuidanceCandidate]]:
     """Give the best classes a solver each: the class executed last tick first, slots
     that stayed in their class keep their warm start, the others start from guidance.
@@ -82,6 +83,8 @@ def assign_slots(
         last_states: The executed plan's states, if any (the unguided MPC continues from
             it, so its class needs no guided solver).
         config: The guided solvers' configuration.
+        cold_starts: At most this many classes start from their guidance (``None``: as
+            many as there are free solvers); the others wait for a later tick.
     """
     if not candidates:
         return []
@@ -111,6 +114,8 @@ def assign_slots(
             free.remove(keep)
             pairs.append((keep, candidate))
     lim = config.limits
+    if cold_starts is not None:
+        fresh = fresh[:cold_starts]
     for candidate, slot in zip(fresh, free, strict=False):
         z = guidance_states(
             candidate,

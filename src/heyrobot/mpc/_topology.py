@@ -394,6 +394,7 @@ class TopologyPlanner:
                 last_sides=self._last_sides,
                 last_states=self._last_states,
                 config=self._guided_config,
+                cold_starts=settings.cold_starts,
             )
             prepared.append((found, pairs))
             extra: list[tuple[MPCSolver, MPCContext]] = []
