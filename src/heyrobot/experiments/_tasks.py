@@ -34,6 +34,7 @@ from heyrobot.experiments._fanout import (
     run_episode,
 )
 from heyrobot.experiments._setup import ExperimentSetup
+from heyrobot.llm_spec import mask_spec
 
 __all__ = [
     "TASKS",
@@ -293,7 +294,7 @@ class TasksResult:
         return (
             "# Tasks: follow the reference path vs follow the closest human\n\n"
             f"{self.setup.scenario} (variants {', '.join(self.setup.variants)}), llm "
-            f"{self.setup.llm!r}, {planner}, protocol {self.setup.protocol}, "
+            f"{mask_spec(self.setup.llm)!r}, {planner}, protocol {self.setup.protocol}, "
             f"{self.setup.runs} run(s) per task (seeds {seeds[0]}..{seeds[-1]}), time limit "
             f"{self.setup.max_time:g} s, wall time {self.wall_s:.1f} s.\n\n"
             + self.summary()

@@ -7,6 +7,7 @@ import logging
 import math
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
 from types import TracebackType
@@ -19,6 +20,7 @@ from heyrobot._validate import is_int, is_number
 from heyrobot.control import (
     ActiveBehavior,
     TickPlanner,
+    carry_over,
     close_quietly,
     initial_behavior,
     observation_faults,
@@ -199,7 +201,8 @@ class Navigator:
         self._tick = TickPlanner(
             mpc, self._predictor, float(robot.dt), relax_distance=self._config.relax_distance
         )
-        self._ticks: list[TickRecord] = []
+        self._ticks: deque[TickRecord] = deque(maxlen=self._config.keep_ticks)
+        self._tick_count = 0
         self._next_wall: float | None = None
         self._pipeline = Pipeline(
             self._llm,
@@ -291,7 +294,8 @@ class Navigator:
         While any fault is present the navigator does not plan: it brakes to a stop (see
         :meth:`step`). Faults come from the backend (:attr:`Observation.faults`, e.g. stale
         people tracking) or from the navigator's own checks (non-finite state, people or
-        clock, a non-positive radius).
+        clock, a non-positive radius, values out of the MPC's range, an implausibly fast
+        or wide person near the robot).
         """
         return self._faults
 
@@ -354,8 +358,10 @@ class Navigator:
 
         The future resolves with the :class:`~heyrobot.assistants.Reconfiguration` as soon as
         the new behaviour is ready (its solver built); the behaviour takes effect at a later
-        tick (see the class docs; :attr:`history` tells when). On any failure the future
-        raises :class:`~heyrobot.errors.ReconfigurationError` and the behaviour stays.
+        tick (see the class docs; :attr:`history` tells when). On any failure (whatever the
+        model client raised) the future raises :class:`~heyrobot.errors.ReconfigurationError`
+        and the behaviour stays. The future's done-callbacks run on the navigator's callback
+        thread, never on the worker: a callback may wait for a follow-up query.
 
         Raises:
             ConfigError: If ``text`` is empty or the navigator is closed.
@@ -363,7 +369,7 @@ class Navigator:
         self._check_open()
         if not isinstance(text, str) or not text.strip():
             raise ConfigError("the query must be a non-empty string")
-        future: Future[Reconfiguration] = Future()
+        future = self._queue.new_future()
         self._queue.submit(text.strip(), future, self._now)
         return future
 
@@ -378,7 +384,7 @@ class Navigator:
             raise ConfigError("the query must be a non-empty string")
         if not is_number(at) or not math.isfinite(at):
             raise ConfigError(f"at must be a finite time in seconds, got {at!r}")
-        future: Future[Reconfiguration] = Future()
+        future = self._queue.new_future()
         self._queue.schedule(text.strip(), float(at), future)
         return future
 
@@ -436,7 +442,7 @@ class Navigator:
         spec = behavior.spec if isinstance(behavior, Behavior) else behavior
         name = label if label is not None else "cost " + ", ".join(t.name for t in spec.terms)
         text = f"{MANUAL_PREFIX}{' '.join(name.split())[:MAX_LABEL_CHARS]}"
-        future: Future[Reconfiguration] = Future()
+        future = self._queue.new_future()
         if at is None:
             self._queue.submit(text, future, self._now, manual=behavior)
         else:
@@ -450,8 +456,10 @@ class Navigator:
         The task takes effect at the next tick. When what it asks for changes kind (say from
         holding position to a goal, or from a path to following a person), the task's
         starting behaviour is set too, through the query path (:meth:`set_behavior`,
-        recorded in :attr:`history` as ``"set by hand: task: <kind>"``); a new goal or path
-        of the same kind keeps the behaviour in effect (its speed, its distances). Costs
+        recorded in :attr:`history` as ``"set by hand: task: <kind>"``), keeping what the
+        user asked that still applies (the ratings of the terms both costs have, the values
+        of the parameters both declare: "drive slowly" holds for the new goal); a new goal
+        or path of the same kind keeps the behaviour in effect. Costs
         were checked over the workspace the navigator started with: a task far outside it
         is driven to but logged once.
 
@@ -462,7 +470,8 @@ class Navigator:
         self._check_open()
         previous = self._tasks.offer(task)
         if task.kind != previous.kind:
-            self.set_behavior(initial_behavior(task, self._cost_limits), label=f"task: {task.kind}")
+            start = initial_behavior(task, self._cost_limits)
+            self.set_behavior(carry_over(start, self._active.behavior), label=f"task: {task.kind}")
 
     def _validate_cost(self, spec: CostSpec) -> None:
         """Worker thread: check a cost as a new solver would (raises CostSpecError)."""
@@ -499,10 +508,12 @@ class Navigator:
 
         The observation is checked first. While it carries a fault (the backend's
         :attr:`~heyrobot.robots.Observation.faults`, or a non-finite robot state, person or
-        clock, or a person with a non-positive radius) the navigator does not plan with it:
+        clock, a person with a non-positive radius, or a value the MPC cannot plan with: see
+        :func:`~heyrobot.control.observation_faults`) the navigator does not plan with it:
         it sends a braking command (straight stop at maximum deceleration), records the
         faults in the tick and logs each distinct fault once. Planning resumes with the
-        first trustworthy observation.
+        first trustworthy observation. People far beyond reach are left out of planning,
+        not faults (``docs/architecture.md``, faults).
 
         Raises:
             ConfigError: If the navigator is closed.
@@ -529,7 +540,7 @@ class Navigator:
             next_obs = robot_call("step", self._robot.step, plan.command)
         humans, radii = human_arrays(obs)
         record = TickRecord(
-            index=len(self._ticks),
+            index=self._tick_count,
             time=now,
             state=obs.robot,
             command=plan.command,
@@ -544,9 +555,10 @@ class Navigator:
             collision=next_obs.collision,
             plan_states=plan.states,
             human_ids=tuple(h.id if is_int(h.id) else -1 for h in obs.humans),
-            faults=faults,
+            faults=planned.faults,
         )
         self._ticks.append(record)
+        self._tick_count += 1
         self._recorder.tick(record, obs, plan, behavior, context, self._active.planner)
         self._observe(next_obs)
         if plan.status != "optimal":
@@ -646,7 +658,8 @@ class Navigator:
             obs = robot_call("reset", self._robot.reset, seed=seed)
         self._now = initial_time(obs)
         self._observe(obs)
-        self._ticks = []
+        self._ticks.clear()
+        self._tick_count = 0
         self._next_wall = None
         self._tick.reset()
         self._active.planner.reset_warm_start()

@@ -14,7 +14,17 @@ from heyrobot.cli._args import float_in, planner_factory, usage_errors
 
 def register(commands: Any) -> None:
     """Add the ``bench`` subcommand and its benchmarks."""
-    from heyrobot.cli._bench import assistants, loop, mpc, realtime, safety, sim, tmpc
+    from heyrobot.cli._bench import (
+        assistants,
+        episode,
+        loop,
+        mpc,
+        realtime,
+        ros2,
+        safety,
+        sim,
+        tmpc,
+    )
 
     parser: argparse.ArgumentParser = commands.add_parser(
         "bench", help="run a benchmark on this machine and print the figures"
@@ -40,10 +50,16 @@ def register(commands: Any) -> None:
         ("sim", sim, "simulator step time with a crowd"),
         ("assistants", assistants, "assistant pipeline: wall time and round trips per route"),
         ("loop", loop, "wall-clock tick gaps while the worker parses hostile answers or rebuilds"),
+        ("episode", episode, "saving and loading an episode file: time and peak memory"),
         (
             "safety",
             safety,
             "contacts the robot causes: scenarios x behaviours (a hostile cost too) x planners",
+        ),
+        (
+            "ros2",
+            ros2,
+            "ROS 2 bridge: cost per tick, odometry-to-command latency across processes, maps",
         ),
     ):
         sub = benches.add_parser(name, help=text, description=text)
