@@ -18,7 +18,7 @@ PUBLIC_MODULES = {
     "heyrobot.assistants.offline": 8,
     "heyrobot.cli": 3,
     "heyrobot.control": 16,
-    "heyrobot.costs": 39,
+    "heyrobot.costs": 42,
     "heyrobot.dynamics": 2,
     "heyrobot.episodes": 10,
     "heyrobot.errors": 22,
@@ -107,7 +107,7 @@ def test_every_exported_name_is_documented() -> None:
 def test_the_surface_has_the_documented_size() -> None:
     sizes = {name: len(importlib.import_module(name).__all__) for name in PUBLIC_MODULES}
     assert sizes == PUBLIC_MODULES
-    assert sum(sizes.values()) == 407
+    assert sum(sizes.values()) == 410
 
 
 def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:

@@ -67,6 +67,11 @@ class TopologyChoice:
     """Number of optimal candidates."""
     candidates: tuple[CandidateResult, ...]
     """Every optimisation of the tick; index 0 is the unguided MPC."""
+    phases: tuple[tuple[str, float], ...] = ()
+    """Wall time of the tick's phases [s], in order: ``"guidance"`` (classes, guidance
+    trajectories, solver assignment, class rows), ``"solve"`` (the candidates, in
+    parallel), ``"fallback"`` (the deferred converging solver or the fallback plan, when no
+    candidate succeeded), ``"rank"`` (choosing and bookkeeping)."""
 
 
 def same_class(a: dict[int, int], b: dict[int, int]) -> bool:
@@ -113,6 +118,7 @@ def rank_candidates(
     last_sides: dict[int, int] | None,
     bonus: float,
     avoid_dead_ends: bool,
+    unguided_bonus: bool = True,
 ) -> tuple[int, list[CandidateResult]]:
     """The index of the plan to execute, and every candidate's result.
 
@@ -125,6 +131,8 @@ def rank_candidates(
         last_sides: The class executed at the previous tick, if any.
         bonus: The consistency bonus (a fraction of the cost).
         avoid_dead_ends: Rank an unguided plan into a class without guidance last.
+        unguided_bonus: Whether the unguided plan may get the bonus too (else only the
+            guided candidates).
     """
     considered = candidates[0].humans if candidates else ()
     results: list[CandidateResult] = []
@@ -154,8 +162,10 @@ def rank_candidates(
         score = math.inf
         if plan.status == "optimal" and math.isfinite(plan.cost):
             score = plan.cost
-            if last_sides is not None and sides is not None and same_class(sides, last_sides):
-                score -= bonus * abs(plan.cost)
+            credited = i > 0 or unguided_bonus
+            if credited and last_sides is not None and sides is not None:
+                if same_class(sides, last_sides):
+                    score -= bonus * abs(plan.cost)
         results.append(
             CandidateResult(
                 label=label,
