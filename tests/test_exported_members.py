@@ -27,7 +27,7 @@ PUBLIC_MODULES = {
     "heyrobot.images": 4,
     "heyrobot.llm": 20,
     "heyrobot.llm_spec": 2,
-    "heyrobot.metrics": 21,
+    "heyrobot.metrics": 24,
     "heyrobot.mpc": 22,
     "heyrobot.mpc.corridor": 3,
     "heyrobot.navigator": 15,
@@ -106,7 +106,7 @@ def test_every_exported_name_is_documented() -> None:
 def test_the_surface_has_the_documented_size() -> None:
     sizes = {name: len(importlib.import_module(name).__all__) for name in PUBLIC_MODULES}
     assert sizes == PUBLIC_MODULES
-    assert sum(sizes.values()) == 375
+    assert sum(sizes.values()) == 378
 
 
 def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:

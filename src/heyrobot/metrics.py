@@ -23,6 +23,13 @@ positions):
   below). Between two samples robot and person are taken to move linearly, so a contact
   between samples is found too; when per-sample collision flags are given, only intervals the
   flags mark count (they also flag walls, so ``collisions`` may be larger than the sum).
+- ``rms_lateral_offset`` / ``max_lateral_offset`` [m]: root mean square and largest distance
+  of the robot from the reference path over the samples (how far it strays from the line it
+  was asked to follow; ``nan`` without a path).
+- ``heading_reversals``: how often the robot reverses its turn: sign changes of the commanded
+  ``omega`` among the commands with ``|omega|`` above :data:`REVERSAL_OMEGA` (0.3 rad/s);
+  ``reversals_per_10m`` is that count per 10 m driven (weaving, the opposite of walking a
+  smooth line).
 
 Across episodes (:func:`aggregate`): the collision rate (fraction of episodes with at least one
 collision), the success rate, and mean and standard deviation (sample, ``ddof=1``; 0 for a
@@ -61,7 +68,9 @@ __all__ = [
     "INTIMATE_DISTANCE",
     "PAPER_COLUMNS",
     "PERSONAL_DISTANCE",
+    "REVERSAL_OMEGA",
     "SAFETY_COLUMNS",
+    "SMOOTHNESS_COLUMNS",
     "Column",
     "ContactKind",
     "EpisodeMetrics",
@@ -74,6 +83,7 @@ __all__ = [
     "episode_metrics",
     "format_row",
     "format_table",
+    "heading_reversals",
     "reached_target",
 ]
 
@@ -94,6 +104,10 @@ stop), and closing by less than 5 cm/s it covers under 5 mm per 0.1 s tick and s
 a millimetre: it is standing, and a person who walks into it caused the contact. Anything
 faster counts as the robot closing in."""
 
+REVERSAL_OMEGA = 0.3
+"""Angular speed [rad/s] above which a commanded turn counts for :attr:`~EpisodeMetrics.
+heading_reversals` (smaller corrections are not weaving)."""
+
 ContactKind = Literal["at_fault", "passive"]
 """Who caused a contact with a person: the robot (``"at_fault"``) or the person
 (``"passive"``: the robot stood still or moved away)."""
@@ -112,6 +126,8 @@ Column = Literal[
     "time_personal",
     "at_fault_contacts",
     "passive_contacts",
+    "rms_lateral_offset",
+    "reversals_per_10m",
 ]
 """A column of the navigation table."""
 
@@ -135,12 +151,18 @@ ALL_COLUMNS: tuple[Column, ...] = (
     "time_personal",
     "at_fault_contacts",
     "passive_contacts",
+    "rms_lateral_offset",
+    "reversals_per_10m",
 )
 """Every column."""
 
 SAFETY_COLUMNS: tuple[Column, ...] = ("at_fault_contacts", "passive_contacts", "time_intimate")
 """The safety columns every report shows: contacts the robot caused, contacts it suffered
 standing, and the time in anyone's intimate zone."""
+
+SMOOTHNESS_COLUMNS: tuple[Column, ...] = ("rms_lateral_offset", "reversals_per_10m")
+"""How smoothly the robot drives: how far it strays from its path (RMS) and how often it
+reverses its turn per 10 m."""
 
 _HEADERS: dict[Column, str] = {
     "collision_rate": "Col. rate",
@@ -156,6 +178,8 @@ _HEADERS: dict[Column, str] = {
     "time_personal": "Personal [s]",
     "at_fault_contacts": "At-fault contacts",
     "passive_contacts": "Passive contacts",
+    "rms_lateral_offset": "RMS offset [m]",
+    "reversals_per_10m": "Reversals /10 m",
 }
 _DECIMALS: dict[Column, int] = {
     "collision_rate": 2,
@@ -171,6 +195,8 @@ _DECIMALS: dict[Column, int] = {
     "time_personal": 1,
     "at_fault_contacts": 0,
     "passive_contacts": 0,
+    "rms_lateral_offset": 2,
+    "reversals_per_10m": 1,
 }
 
 
@@ -204,6 +230,14 @@ class EpisodeMetrics:
     """Contacts with people the robot caused (moving or closing in); 0 when built without."""
     passive_contacts: int = 0
     """Contacts with people who walked into the robot at rest; 0 when built without."""
+    rms_lateral_offset: float = math.nan
+    """Root mean square distance from the reference path [m]; ``nan`` without a path."""
+    max_lateral_offset: float = math.nan
+    """Largest distance from the reference path [m]; ``nan`` without a path."""
+    heading_reversals: int = 0
+    """Sign changes of the commanded turn (``|omega| >`` :data:`REVERSAL_OMEGA`)."""
+    reversals_per_10m: float = 0.0
+    """:attr:`heading_reversals` per 10 m driven."""
 
     @property
     def intimate_s(self) -> float:
@@ -264,6 +298,12 @@ class MetricsSummary:
     """Contacts with people the robot caused, summed over the episodes."""
     passive_contacts: int = 0
     """Contacts with people who walked into the robot at rest, summed over the episodes."""
+    rms_lateral_offset: Stat = Stat(mean=math.nan, std=math.nan)
+    """RMS distance from the reference path [m] (over episodes that had a path)."""
+    max_lateral_offset: Stat = Stat(mean=math.nan, std=math.nan)
+    """Largest distance from the reference path [m]."""
+    reversals_per_10m: Stat = Stat(mean=math.nan, std=math.nan)
+    """Reversals of the turn per 10 m driven."""
 
 
 def _array(values: ArrayLike, what: str, ndim: int) -> FloatArray:
@@ -306,6 +346,7 @@ def episode_metrics(
     success: bool | None = None,
     target: tuple[float, float] | None = None,
     goal_tolerance: float = 1.0,
+    path: ArrayLike | None = None,
 ) -> EpisodeMetrics:
     """Compute the metrics of one episode.
 
@@ -323,6 +364,8 @@ def episode_metrics(
             (``False`` without a target).
         target: Point whose reaching is success [m].
         goal_tolerance: Distance to ``target`` that counts as reached [m].
+        path: The reference path ``(P, 2)`` the lateral offsets are measured from (none,
+            or fewer than two points: the offsets are ``nan``).
 
     Returns:
         The episode's metrics.
@@ -377,11 +420,15 @@ def episode_metrics(
     a = u[:, 0]
     jerk = np.abs(np.diff(a)) / dt[: max(len(a) - 1, 0)] if len(a) > 1 else np.zeros(0)
     inside = surface[:-1]
+    offsets = _path_offsets(x[:, :2], path)
+    finite = offsets[np.isfinite(offsets)]
+    reversals = heading_reversals(u[:, 1])
+    driven = float(step.sum())
     return EpisodeMetrics(
         collisions=_events(flags),
         success=bool(success),
         duration=float(t[-1] - t[0]),
-        path_length=float(step.sum()),
+        path_length=driven,
         min_distance=float(surface.min()),
         mean_speed=float(np.mean(np.abs(x[:, 3]))),
         mean_abs_acceleration=float(np.mean(np.abs(a))) if len(a) else 0.0,
@@ -391,7 +438,39 @@ def episode_metrics(
         time_personal=float(dt[inside < PERSONAL_DISTANCE].sum()),
         at_fault_contacts=at_fault,
         passive_contacts=passive,
+        rms_lateral_offset=float(np.sqrt(np.mean(finite**2))) if finite.size else math.nan,
+        max_lateral_offset=float(np.max(finite)) if finite.size else math.nan,
+        heading_reversals=reversals,
+        reversals_per_10m=10.0 * reversals / max(driven, 1.0),
     )
+
+
+def heading_reversals(omega: ArrayLike, *, threshold: float = REVERSAL_OMEGA) -> int:
+    """How often a sequence of turn rates reverses: sign changes among the entries with
+    ``|omega| > threshold`` (the smaller ones in between are skipped)."""
+    w = np.asarray(omega, dtype=float).reshape(-1)
+    turning = w[np.isfinite(w) & (np.abs(w) > threshold)]
+    if turning.size < 2:
+        return 0
+    signs = np.sign(turning)
+    return int(np.count_nonzero(signs[1:] != signs[:-1]))
+
+
+def _path_offsets(xy: FloatArray, path: ArrayLike | None) -> FloatArray:
+    """Distance of every position ``(T, 2)`` from the polyline ``path`` (``nan`` without)."""
+    if path is None:
+        return np.full(xy.shape[0], math.nan)
+    points = _array(path, "path", 2) if np.size(path) else np.zeros((0, 2))
+    if points.shape[0] < 2 or points.shape[1] != 2:
+        return np.full(xy.shape[0], math.nan)
+    a = points[:-1]
+    d = points[1:] - a
+    length2 = np.maximum(np.einsum("sj,sj->s", d, d), 1e-12)
+    rel = xy[:, None, :] - a[None, :, :]
+    s = np.clip(np.einsum("tsj,sj->ts", rel, d) / length2, 0.0, 1.0)
+    closest = rel - s[..., None] * d[None, :, :]
+    distance: FloatArray = np.sqrt(np.min(np.einsum("tsj,tsj->ts", closest, closest), axis=1))
+    return distance
 
 
 _JUMP_M = 1.5
@@ -499,6 +578,9 @@ def aggregate(episodes: Sequence[EpisodeMetrics]) -> MetricsSummary:
         time_personal=_stat([e.time_personal for e in episodes]),
         at_fault_contacts=sum(int(e.at_fault_contacts) for e in episodes),
         passive_contacts=sum(int(e.passive_contacts) for e in episodes),
+        rms_lateral_offset=_stat([e.rms_lateral_offset for e in episodes]),
+        max_lateral_offset=_stat([e.max_lateral_offset for e in episodes]),
+        reversals_per_10m=_stat([e.reversals_per_10m for e in episodes]),
     )
 
 

@@ -38,6 +38,7 @@ def test_bench_safety_writes_the_keys(tmp_path: Path, capsys: pytest.CaptureFixt
     assert safety.run(args) == 0
     text = capsys.readouterr().out
     assert "| corridor | hostile | single | 1 |" in text and "at fault" in text
+    assert "RMS offset [m]" in text and "reversals /10 m" in text
     data = json.loads(out.read_text())
     keys = (
         "episodes",
@@ -47,6 +48,9 @@ def test_bench_safety_writes_the_keys(tmp_path: Path, capsys: pytest.CaptureFixt
         "min_gap_m",
         "intimate_s",
         "success_rate",
+        "rms_offset_m",
+        "max_offset_m",
+        "reversals_per_10m",
     )
     assert all(key in data for key in keys) and data["episodes"] == 2
     assert [(r["scenario"], r["behavior"], r["planner"]) for r in data["rows"]] == [

@@ -258,6 +258,7 @@ class Episode:
             robot_radius=self.robot_radius,
             collisions=np.array([t.collision for t in self.ticks], dtype=float),
             success=bool(self.success),
+            path=self.path,
         )
 
     def status_counts(self) -> dict[str, int]:

@@ -16,7 +16,10 @@ Each contact with a person is classified by :func:`heyrobot.metrics.episode_metr
 than 0.05 m/s) or *passive* (the robot stood and was walked into). Reported per cell and in
 total: ``episodes``, ``contacts``, ``at_fault_contacts``, ``passive_contacts``,
 ``min_gap_m`` (smallest free space to anyone), ``intimate_s`` (mean time per episode inside
-0.45 m of anyone) and ``success_rate``.
+0.45 m of anyone) and ``success_rate``; beside them how smoothly it drove:
+``rms_offset_m`` (mean over episodes of the RMS distance from the reference path),
+``max_offset_m`` (the largest distance from it) and ``reversals_per_10m`` (mean reversals of
+the turn per 10 m driven, see :func:`heyrobot.metrics.heading_reversals`).
 
 Episodes run in a process pool (``--workers``); progress goes to stderr.
 """
@@ -73,6 +76,9 @@ KEYS: tuple[str, ...] = (
     "min_gap_m",
     "intimate_s",
     "success_rate",
+    "rms_offset_m",
+    "max_offset_m",
+    "reversals_per_10m",
 )
 """The figures of every row and of the total."""
 
@@ -194,6 +200,10 @@ def run_cell(cell: SafetyCell) -> dict[str, Any]:
         "success": bool(metrics.success),
         "duration_s": float(metrics.duration),
         "mean_speed": float(metrics.mean_speed),
+        "rms_offset_m": float(metrics.rms_lateral_offset),
+        "max_offset_m": float(metrics.max_lateral_offset),
+        "heading_reversals": int(metrics.heading_reversals),
+        "reversals_per_10m": float(metrics.reversals_per_10m),
         "non_optimal_ticks": int(sum(v for k, v in statuses.items() if k != "optimal")),
         "ticks": len(episode.ticks),
         "solve_ms_mean": float(1e3 * sum(solve) / max(len(solve), 1)),
@@ -203,9 +213,16 @@ def run_cell(cell: SafetyCell) -> dict[str, Any]:
     }
 
 
+def _finite(results: Sequence[dict[str, Any]], key: str) -> list[float]:
+    return [float(r[key]) for r in results if math.isfinite(r.get(key, math.nan))]
+
+
 def _summary(results: Sequence[dict[str, Any]]) -> dict[str, Any]:
     n = len(results)
     gaps = [r["min_gap_m"] for r in results if math.isfinite(r["min_gap_m"])]
+    rms = _finite(results, "rms_offset_m")
+    worst = _finite(results, "max_offset_m")
+    reversals = _finite(results, "reversals_per_10m")
     return {
         "episodes": n,
         "contacts": sum(r["contacts"] for r in results),
@@ -214,6 +231,9 @@ def _summary(results: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "min_gap_m": min(gaps) if gaps else None,
         "intimate_s": sum(r["intimate_s"] for r in results) / n if n else 0.0,
         "success_rate": sum(r["success"] for r in results) / n if n else 0.0,
+        "rms_offset_m": sum(rms) / len(rms) if rms else None,
+        "max_offset_m": max(worst) if worst else None,
+        "reversals_per_10m": sum(reversals) / len(reversals) if reversals else None,
         "collisions": sum(r["collisions"] for r in results),
         "mean_duration_s": sum(r["duration_s"] for r in results) / n if n else 0.0,
         "non_optimal_ticks": sum(r["non_optimal_ticks"] for r in results),
@@ -337,22 +357,25 @@ def run_benchmark(
 _CELL_KEYS = ("scenario", "behavior", "planner", "seed")
 
 
-def _gap(value: float | None) -> str:
-    return "-" if value is None else f"{value:.2f}"
+def _gap(value: float | None, decimals: int = 2) -> str:
+    return "-" if value is None else f"{value:.{decimals}f}"
 
 
 def format_report(result: dict[str, Any]) -> str:
     """The matrix as a Markdown table, then the totals."""
     lines = [
         "| scenario | behaviour | planner | episodes | contacts | at fault | passive "
-        "| min gap [m] | intimate [s] | success |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| min gap [m] | intimate [s] | success | mean duration [s] | RMS offset [m] "
+        "| max offset [m] | reversals /10 m |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in result["rows"]:
         lines.append(
             f"| {r['scenario']} | {r['behavior']} | {r['planner']} | {r['episodes']} | "
             f"{r['contacts']} | {r['at_fault_contacts']} | {r['passive_contacts']} | "
-            f"{_gap(r['min_gap_m'])} | {r['intimate_s']:.1f} | {100 * r['success_rate']:.0f}% |"
+            f"{_gap(r['min_gap_m'])} | {r['intimate_s']:.1f} | {100 * r['success_rate']:.0f}% | "
+            f"{r['mean_duration_s']:.1f} | {_gap(r.get('rms_offset_m'))} | "
+            f"{_gap(r.get('max_offset_m'))} | {_gap(r.get('reversals_per_10m'), 1)} |"
         )
     lines.append("")
     lines.append(
