@@ -31,6 +31,9 @@ _REAL_FIELDS = (
     "park_distance",
     "human_deviation_speed",
     "human_deviation_acceleration",
+    "human_deviation_lateral",
+    "human_deviation_ahead",
+    "yield_time",
 )
 
 NLPSolverName = Literal["rti", "fatrop", "ipopt"]
@@ -100,6 +103,19 @@ class MPCConfig:
     human_deviation_acceleration: float = 1.5
     """How hard a person may accelerate away from their predicted motion [m/s^2] (see
     :meth:`stop_clearance`; people in the simulator turn round at up to about 5 m/s^2)."""
+    human_deviation_lateral: float = 0.3
+    """Share, from 0 to 1, of that clearance kept across the direction a walking person is
+    predicted to move (the full clearance stays along it, and around someone standing): a
+    walker can stop or turn back at once but departs sideways from their line only by
+    turning (docs/safety.md). 1 keeps a disc around everyone."""
+    human_deviation_ahead: float = 0.3
+    """Share, from 0 to 1, of that clearance kept in front of a walking person (where they
+    are predicted to go: they can hardly speed up; behind them, where they get when they
+    stop or turn back, the full clearance stays). 1 keeps the full clearance there too."""
+    yield_time: float = 3.0
+    """How long after the robot would come to rest its rest point must stay out of the
+    predicted path of everyone [s]: a robot that stops, or is about to, moves out of the
+    way of people walking at it (sidesteps, backs off) when it can. 0 turns it off."""
 
     def __post_init__(self) -> None:
         for name in _INTEGER_FIELDS:
@@ -165,6 +181,12 @@ class MPCConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 20.0):
                 raise ConfigError(f"{name} must be from 0 to 20 {unit}, got {value!r}")
+        for name in ("human_deviation_lateral", "human_deviation_ahead"):
+            share = getattr(self, name)
+            if not (math.isfinite(share) and 0.0 <= share <= 1.0):
+                raise ConfigError(f"{name} must be from 0 to 1, got {share!r}")
+        if not (math.isfinite(self.yield_time) and 0.0 <= self.yield_time <= 10.0):
+            raise ConfigError(f"yield_time must be from 0 to 10 s, got {self.yield_time!r}")
 
     @property
     def plan_v_max(self) -> float:

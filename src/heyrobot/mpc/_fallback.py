@@ -33,6 +33,9 @@ def shifted_plan(
     inv_r2: FloatArray,
     halfspaces: FloatArray,
     terminal: Callable[[FloatArray], float],
+    *,
+    axes: FloatArray | None = None,
+    shares: tuple[FloatArray, FloatArray] | None = None,
 ) -> tuple[FloatArray, FloatArray] | None:
     """The previous plan's inputs shifted by one step, re-simulated from ``x0``, if clear.
 
@@ -46,6 +49,9 @@ def shifted_plan(
         halfspaces: This tick's normalised halfspace rows ``(N + 1, H, 3)``.
         terminal: The terminal-constraint value at a plan's last state
             (see :func:`terminal_violation`).
+        axes: Each person's direction of motion per stage ``(N + 1, K, 2)``.
+        shares: The shares of the speed-dependent clearance kept across it and in front
+            of the person ``(N + 1, K)`` each.
 
     Returns:
         States ``(N + 1, 4)`` and inputs ``(N, 2)``, or ``None`` if they collide.
@@ -59,6 +65,8 @@ def shifted_plan(
         halfspaces,
         speeds=states[:, 3],
         stop_clearance=config.stop_clearance_coefficients,
+        axes=axes,
+        shares=shares,
     )
     if violation <= config.constraint_tol:
         violation = max(violation, terminal(states[-1]))

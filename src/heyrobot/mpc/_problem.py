@@ -30,7 +30,7 @@ from heyrobot.errors import SolverError
 from heyrobot.mpc._config import MPCConfig, NLPSolverName
 from heyrobot.mpc._derivatives import ConstraintRows, structured_derivatives
 from heyrobot.mpc._path import SEGMENT_WIDTH
-from heyrobot.mpc._safety import SPEED_SMOOTHING
+from heyrobot.mpc._safety import SPEED_SMOOTHING, human_row
 
 __all__ = ["NU", "NX", "CompiledProblem", "ParameterLayout", "build_problem"]
 
@@ -79,7 +79,7 @@ class ParameterLayout:
     @property
     def stride(self) -> int:
         """Length of one per-stage block."""
-        return 4 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 3
+        return 9 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 4
 
     # Columns inside one per-stage block.
     @property
@@ -115,6 +115,40 @@ class ParameterLayout:
         return slice(start, start + 3)
 
     @property
+    def human_axis(self) -> slice:
+        """Direction of each person's predicted motion ``e_x0, e_y0, e_x1, ...`` (a unit
+        vector; ``(1, 0)`` for someone standing or a parked slot)."""
+        start = 4 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 3
+        return slice(start, start + 2 * self.n_humans)
+
+    @property
+    def human_lateral(self) -> slice:
+        """Share of the speed-dependent clearance kept across each person's direction of
+        motion (1 for someone standing, see :func:`~heyrobot.mpc._safety.lateral_share`)."""
+        start = 6 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 3
+        return slice(start, start + self.n_humans)
+
+    @property
+    def human_ahead(self) -> slice:
+        """Share of the speed-dependent clearance kept in front of each person (1 for
+        someone standing, see :func:`~heyrobot.mpc._safety.deviation_shares`)."""
+        start = 8 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 4
+        return slice(start, start + self.n_humans)
+
+    @property
+    def human_yield(self) -> slice:
+        """1.0 where the robot's rest point must keep out of the person's predicted path
+        (read at the last stage only, see :func:`_terminal_constraints`)."""
+        start = 7 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 3
+        return slice(start, start + self.n_humans)
+
+    @property
+    def arrive(self) -> int:
+        """1.0 when the robot is to stop at the goal: the reference speed tapers to what it
+        can stop from in the distance left (see :func:`arrival_speed`)."""
+        return 8 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 3
+
+    @property
     def size(self) -> int:
         """Length of the whole parameter vector."""
         return self.stages_start + (self.horizon + 1) * self.stride
@@ -137,15 +171,19 @@ def _extended_dynamics(model: UnicycleModel, dt: float) -> ca.Function:
 def _stage_constraints(config: MPCConfig, layout: ParameterLayout) -> ca.Function:
     """A stage's own constraints ``(x, stage_column) -> c``.
 
-    Rows: ``(1 + m(v) / r_i)^2 - |p - o_i|^2 / r_i^2`` per human slot (the clearance
-    ``r_i`` grows by ``m(v) = config.stop_clearance(|v|)``, ``|v|`` smoothed at 0) and
-    ``a_j . p - b_j`` per halfspace (both ``<= 0`` when clear).
+    Rows: :func:`human_row` per human slot (the clearance grows by ``m(v) =
+    config.stop_clearance(|v|)``, ``|v|`` smoothed at 0, along the person's predicted motion
+    and by a share of it across) and ``a_j . p - b_j`` per halfspace (both ``<= 0`` when
+    clear).
     """
     k_h, n_hs = config.n_humans, config.n_halfspaces
     x = ca.SX.sym("x", NX)
     col = ca.SX.sym("stage", layout.stride)
     hxy = col[layout.human_xy]
     inv_r2 = col[layout.human_inv_r2]
+    axis = col[layout.human_axis]
+    lateral = col[layout.human_lateral]
+    ahead = col[layout.human_ahead]
     hs = col[layout.halfspaces]
     rows: list[Any] = []
     c1, c2 = config.stop_clearance_coefficients
@@ -154,8 +192,12 @@ def _stage_constraints(config: MPCConfig, layout: ParameterLayout) -> ca.Functio
     for i in range(k_h):
         dx = x[0] - hxy[2 * i]
         dy = x[1] - hxy[2 * i + 1]
-        lead = (1 + grow * ca.sqrt(inv_r2[i])) ** 2 if c1 > 0.0 or c2 > 0.0 else 1
-        rows.append(lead - (dx * dx + dy * dy) * inv_r2[i])
+        if c1 > 0.0 or c2 > 0.0:
+            pair = (axis[2 * i], axis[2 * i + 1])
+            shares = (lateral[i], ahead[i])
+            rows.append(human_row(dx, dy, pair, shares, inv_r2[i], grow))
+        else:
+            rows.append(1 - (dx * dx + dy * dy) * inv_r2[i])
     for j in range(n_hs):
         rows.append(hs[3 * j] * x[0] + hs[3 * j + 1] * x[1] - hs[3 * j + 2])
     out = ca.vertcat(*rows) if rows else ca.SX(0, 1)
@@ -192,6 +234,9 @@ def _terminal_constraints(config: MPCConfig, layout: ParameterLayout) -> ca.Func
     hxy = col[layout.human_xy]
     hxy_prev = prev[layout.human_xy]
     inv_r2 = col[layout.human_inv_r2]
+    axis = col[layout.human_axis]
+    lateral = col[layout.human_lateral]
+    ahead = col[layout.human_ahead]
     hs = col[layout.halfspaces]
     c1, c2 = config.stop_clearance_coefficients
     rows: list[Any] = []
@@ -213,14 +258,19 @@ def _terminal_constraints(config: MPCConfig, layout: ParameterLayout) -> ca.Func
             dx = qx - (ox + ux * tau * f)
             dy = qy - (oy + uy * tau * f)
             grow = c1 * v_j + c2 * v_j * v_j
-            lead = (1 + grow * ca.sqrt(q2)) ** 2 if c1 > 0.0 or c2 > 0.0 else 1
-            rows.append(lead - (dx * dx + dy * dy) * q2)
+            if c1 > 0.0 or c2 > 0.0:
+                pair = (axis[2 * i], axis[2 * i + 1])
+                rows.append(human_row(dx, dy, pair, (lateral[i], ahead[i]), q2, grow))
+            else:
+                rows.append(1 - (dx * dx + dy * dy) * q2)
         if j == STOP_POINTS:
             # Stage N's free space is convex and holds p_N: if it holds the stop point, it
             # holds the whole straight stop (intermediate points would only add rows that
             # are nearly parallel, which the QP solver handles badly).
             for h in range(n_hs):
                 rows.append(hs[3 * h] * qx + hs[3 * h + 1] * qy - hs[3 * h + 2])
+            if config.yield_time > 0.0:
+                rows.extend(_yield_rows(config, layout, qx, qy, tau, prev, col))
         last_f = f
     out = ca.vertcat(*rows) if rows else ca.SX(0, 1)
     return ca.Function(
@@ -228,8 +278,66 @@ def _terminal_constraints(config: MPCConfig, layout: ParameterLayout) -> ca.Func
     )
 
 
+YIELD_POINTS = 6
+"""Points of a person's predicted path after the robot's rest that the rest point must keep
+out of (spread over ``MPCConfig.yield_time``)."""
+
+
+def _yield_rows(
+    config: MPCConfig,
+    layout: ParameterLayout,
+    qx: Any,
+    qy: Any,
+    tau: Any,
+    prev: Any,
+    col: Any,
+) -> list[Any]:
+    """Rows keeping the rest point ``(qx, qy)``, reached ``tau`` after the last stage, out
+    of the path each flagged person is predicted to walk over the ``yield_time`` after it.
+
+    One row per person and point: ``y (1 - |q - o_j|^2 / r_j^2) - (1 - y) <= 0`` with ``y``
+    the person's flag (0: the row always holds), ``o_j`` the last predicted position
+    extrapolated at the last predicted velocity to ``tau + j yield_time / YIELD_POINTS`` and
+    ``r_j`` the stage-N radius inflated by the person's step between two points.
+    """
+    rows: list[Any] = []
+    hxy = col[layout.human_xy]
+    hxy_prev = prev[layout.human_xy]
+    inv_r2 = col[layout.human_inv_r2]
+    flags = col[layout.human_yield]
+    spacing = config.yield_time / YIELD_POINTS
+    for i in range(config.n_humans):
+        ox, oy = hxy[2 * i], hxy[2 * i + 1]
+        ux = (ox - hxy_prev[2 * i]) / config.dt
+        uy = (oy - hxy_prev[2 * i + 1]) / config.dt
+        step2 = (ux * ux + uy * uy) * spacing * spacing
+        q2 = 1.0 / (1.0 / inv_r2[i] + 0.25 * step2)
+        flag = flags[i]
+        for j in range(1, YIELD_POINTS + 1):
+            t = tau + j * spacing
+            dx = qx - (ox + ux * t)
+            dy = qy - (oy + uy * t)
+            rows.append(flag * (1 - (dx * dx + dy * dy) * q2) - (1 - flag))
+    return rows
+
+
+ARRIVAL_SMOOTHING = 0.05
+"""Lengths [m] and speeds [m/s] below which :func:`arrival_speed` is smoothed (finite
+derivatives at the goal)."""
+
+
+def arrival_speed(dx: Any, dy: Any, config: MPCConfig) -> Any:
+    """The speed [m/s] from which the robot stops in the distance ``|(dx, dy)|`` left to its
+    goal at half its braking deceleration: ``sqrt(2 b d)``, ``b = |a_min| / 2``, smoothed
+    at the goal (CasADi)."""
+    eps = ARRIVAL_SMOOTHING
+    distance = ca.sqrt(dx * dx + dy * dy + eps * eps) - eps
+    brake = -0.5 * config.limits.a_min
+    return ca.sqrt(2.0 * brake * distance + eps * eps) - eps
+
+
 def _stage_objective(
-    cost: CompiledCost, layout: ParameterLayout, *, guard: bool = False
+    cost: CompiledCost, layout: ParameterLayout, config: MPCConfig, *, guard: bool = False
 ) -> ca.Function:
     """The stage cost ``(x, u, stage_column, globals) -> l`` with its context wired up.
 
@@ -272,6 +380,15 @@ def _stage_objective(
     ctx = ca.vertcat(*[fields[name] for name in cost.layout.names])
     w = glob[2 : 2 + layout.n_weights]
     theta = glob[2 + layout.n_weights :]
+    if "v_ref" in cost.param_names:
+        # Arriving: the speed the cost tracks is at most the one the robot can still stop
+        # from, comfortably, in the distance left to the goal.
+        i = cost.param_names.index("v_ref")
+        v_ref = theta[i]
+        taper = ca.fmin(v_ref, arrival_speed(x[0] - glob[0], x[1] - glob[1], config))
+        flag = col[layout.arrive]
+        tracked = flag * taper + (1 - flag) * v_ref
+        theta = ca.vertcat(*[tracked if j == i else theta[j] for j in range(layout.n_params)])
     if guard:
         value = _guard(cost, x, u, ctx, w, theta)
     else:
@@ -493,7 +610,7 @@ def build_problem(
     dyn = _extended_dynamics(model, config.dt)
     stage_constraints = _stage_constraints(config, layout)
     terminal_constraints = _terminal_constraints(config, layout)
-    stage_objective = _stage_objective(cost, layout)
+    stage_objective = _stage_objective(cost, layout, config)
     n_own = k_h + n_hs  # own constraints of a stage: humans, halfspaces
     n_term = terminal_constraints.size1_out(0)
 
@@ -580,7 +697,9 @@ def build_problem(
     built: dict[str, ca.Function] = {}
     converging = [name for name in dict.fromkeys(solvers) if name != "rti"]
     has_custom = any(term.template is None for term in cost.spec.terms)
-    guarded = _stage_objective(cost, layout, guard=True) if converging and has_custom else None
+    guarded = None
+    if converging and has_custom:
+        guarded = _stage_objective(cost, layout, config, guard=True)
     for name in dict.fromkeys(solvers):
         plugin, options = _solver_options(config, name)
         options["equality"] = equality

@@ -25,6 +25,7 @@ from heyrobot.mpc._fallback import (
     terminal_violation,
 )
 from heyrobot.mpc._path import Polyline
+from heyrobot.mpc._people import HumanSlots
 from heyrobot.mpc._plan import Plan, PlanStatus, state_is_usable, state_vector
 from heyrobot.mpc._planner import Planner, WarmStart, frozen_copy
 from heyrobot.mpc._problem import NU, NX, ParameterLayout, build_problem
@@ -125,16 +126,10 @@ class MPCSolver:
         self._p = self._runner.io.p
         self._stages = self._p[layout.stages_start :].reshape(n + 1, layout.stride)
         # Views into the per-stage parameter blocks, written in place each tick.
-        k_h, n_hs = config.n_humans, config.n_halfspaces
-        self._v_hxy = self._stages[:, layout.human_xy].reshape(n + 1, k_h, 2)
-        self._v_inv_r2 = self._stages[:, layout.human_inv_r2]
-        self._v_active = self._stages[:, layout.human_active]
+        n_hs = config.n_halfspaces
+        self._people = HumanSlots(config, layout, self._stages, cost.layout.parked_position)
         self._v_hs = self._stages[:, layout.halfspaces].reshape(n + 1, n_hs, 3)
         self._v_seg = self._stages[:, layout.segment]
-        self._v_followed = self._stages[:, layout.followed]
-        self._v_followed[:, 0:2] = cost.layout.parked_position
-        self._following = False
-        self._half = np.zeros((n + 1, k_h))
         self._guess = np.zeros((n + 1, NX + NU))
         self._guess_flat = self._guess.reshape(-1)
         self._parked_inv_r2 = 1.0 / config.min_distance**2
@@ -324,7 +319,7 @@ class MPCSolver:
         self._blind_speed = math.nan
         self._check_workspace(x0)
         guess = self._fill_path_and_guess(x0, context)
-        self._fill_humans(x0, context, guess)
+        self._people.fill(x0, context, guess, cold=self._prev_z is None)
         self._fill_halfspaces(context)
         if not np.isfinite(self._p).all():  # e.g. halfspace rows too extreme to normalise
             self.reset_warm_start()
@@ -343,18 +338,25 @@ class MPCSolver:
             # closer than now). Standing still facing the obstacle is a stationary point,
             # so the converging solver starts from a guess that turns away first.
             escape = self._escape_guess(x0)
-            order = [(self._primary, escape)]
+            plain: list[tuple[NLPSolverName, FloatArray]] = [(self._primary, escape)]
             if self._fallback is not None:
-                order.append((self._fallback, escape))
+                plain.append((self._fallback, escape))
         else:
-            order = [(name, guess) for name in self._attempt_order()]
+            plain = [(name, guess) for name in self._attempt_order()]
+        order = [(name, start_from, False) for name, start_from in plain]
+        if self._people.yielding:
+            # Out of people's way first, when a plan can be: the first solver with the
+            # rest point kept out of their predicted paths, then the whole cascade without.
+            order.insert(0, (plain[0][0], plain[0][1], True))
         deadline = start + self._config.max_wall_time
-        for name, start_from in order:
+        for name, start_from, yielding in order:
             if attempts and time.perf_counter() > deadline:
                 attempts.append(
                     f"{name}: not tried (the tick has used its {self._config.max_wall_time:g} s)"
                 )
                 break
+            if not yielding and self._people.yielding:
+                self._people.set_yield(False)
             attempt = self._attempt(name, start_from)
             iterations += attempt.iterations
             if attempt.ok:
@@ -367,8 +369,11 @@ class MPCSolver:
                         message=f"{name} with the corridor clearance relaxed to the current "
                         "one (the robot is closer to an obstacle than its clearance)",
                     )
+                elif yielding:
+                    plan = replace(plan, message=f"{name} (rest point out of people's way)")
                 return plan
-            attempts.append(f"{name}{' (relaxed)' if relaxed else ''}: {attempt.message}")
+            how = " (relaxed)" if relaxed else " (out of people's way)" if yielding else ""
+            attempts.append(f"{name}{how}: {attempt.message}")
         self._converge_next = True
         self._failed_ticks += 1
         reason = "; ".join(attempts) or "no solver attempted"
@@ -454,71 +459,6 @@ class MPCSolver:
         self._p[layout.weights] = weights
         self._p[layout.params] = params
         self._behavior = behavior
-
-    def _fill_humans(self, x0: FloatArray, context: MPCContext, guess: FloatArray) -> None:
-        cfg = self._config
-        n = cfg.horizon
-        k_slots = cfg.n_humans
-        humans = context.humans
-        if humans.shape[0] != n + 1:
-            raise SolverError(
-                f"context.humans has {humans.shape[0]} stages but the solver plans N + 1 = "
-                f"{n + 1}; predict the people over the solver's horizon"
-            )
-        count = humans.shape[1]
-        radii = context.human_radii
-        followed = self._v_followed
-        if context.followed is not None:
-            followed[:, 0:2] = humans[:, context.followed]
-            followed[:, 2] = 1.0
-            self._following = True
-        elif self._following:
-            followed[:, 0:2] = self._cost.layout.parked_position
-            followed[:, 2] = 0.0
-            self._following = False
-        if count > k_slots:
-            # Keep the people who come closest to the warm start over the horizon (not
-            # just the closest now): someone catching up fast must not be left out.
-            path = guess.reshape(n + 1, NX + NU)[:, None, :2]
-            d = humans - path
-            closest = np.min(d[..., 0] ** 2 + d[..., 1] ** 2, axis=0)
-            keep = np.argsort(closest, kind="stable")[:k_slots]
-            humans = humans[:, keep]
-            radii = None if radii is None else radii[keep]
-            count = k_slots
-        pos = self._v_hxy
-        pos[:, :count] = humans
-        if count < k_slots:
-            pos[:, count:] = (
-                x0[0] - cfg.park_distance * math.cos(x0[2]),
-                x0[1] - cfg.park_distance * math.sin(x0[2]),
-            )
-        if count != self._active_count:
-            self._v_active[:, :count] = 1.0
-            self._v_active[:, count:] = 0.0
-            self._v_inv_r2[:, count:] = self._parked_inv_r2
-            self._active_count = count
-        if count == 0:
-            return
-        # Constraints hold at the nodes only. Between two nodes the robot and a person move
-        # (relative to each other) along a chord of length at most L = |robot step| +
-        # |person step|; if both ends are at least sqrt(r^2 + (L/2)^2) apart, the whole
-        # chord stays at least r apart. So the radius of each node is inflated by the
-        # longer of its two adjacent chords, estimated from the warm start.
-        xy = guess.reshape(n + 1, NX + NU)[:, :2]
-        step = np.diff(xy, axis=0)
-        robot_step = np.hypot(step[:, 0], step[:, 1])
-        if self._prev_z is None:
-            np.maximum(robot_step, cfg.limits.v_max * cfg.dt, out=robot_step)
-        moves = np.diff(humans, axis=0)
-        chord = np.hypot(moves[:, :, 0], moves[:, :, 1])
-        chord += robot_step[:, None]  # (N, count)
-        half = self._half[:, :count]
-        half[1:] = chord
-        np.maximum(half[1:-1], chord[1:], out=half[1:-1])
-        base = cfg.robot_radius + cfg.safety_margin
-        r: float | FloatArray = base + (cfg.human_radius if radii is None else radii)
-        self._v_inv_r2[:, :count] = 1.0 / (r * r + 0.25 * half * half)
 
     def _fill_halfspaces(self, context: MPCContext) -> None:
         cfg = self._config
@@ -643,8 +583,10 @@ class MPCSolver:
         self._p[layout.x0] = (x0[0], x0[1], x0[2], x0[3], s0)
         if context.goal is not None:
             self._p[layout.goal] = context.goal
+            self._stages[:, layout.arrive] = 1.0
         else:
             self._p[layout.goal] = polyline.points[-1]
+            self._stages[:, layout.arrive] = 0.0
         return self._guess_flat
 
     # ---- solving --------------------------------------------------------------------
@@ -694,15 +636,19 @@ class MPCSolver:
 
     def _fallback_plan(self, x0: FloatArray, iterations: int, start: float, reason: str) -> Plan:
         if self._prev_inputs is not None:
+            people = self._people
+            people.set_yield(False)
             shifted = shifted_plan(
                 self._model,
                 self._config,
                 x0,
                 self._prev_inputs,
-                self._v_hxy,
-                self._v_inv_r2,
+                people.xy,
+                people.inv_r2,
                 self._v_hs,
                 self._stop_violation,
+                axes=people.axis,
+                shares=(people.lateral, people.ahead),
             )
             if shifted is not None:
                 return self._stored_plan(
@@ -714,7 +660,7 @@ class MPCSolver:
                     "shifted",
                 )
         states, inputs, turn = best_stop(
-            self._model, self._config, x0, self._v_hxy, self._v_inv_r2, self._v_hs
+            self._model, self._config, x0, self._people.xy, self._people.inv_r2, self._v_hs
         )
         how = "" if turn == 0.0 else f", turning {'left' if turn > 0 else 'right'}"
         return self._stored_plan(

@@ -170,6 +170,7 @@ def run_cell(cell: SafetyCell) -> dict[str, Any]:
                 robot,
                 llm=offline_client(),
                 mpc=mpc,
+                planner=planner_factory(cell.planner),
                 config=config,
                 seed=cell.seed,
                 behavior=hostile,
