@@ -22,7 +22,7 @@ PUBLIC_MODULES = {
     "heyrobot.dynamics": 2,
     "heyrobot.episodes": 8,
     "heyrobot.errors": 21,
-    "heyrobot.experiments": 34,
+    "heyrobot.experiments": 37,
     "heyrobot.gym": 8,
     "heyrobot.images": 4,
     "heyrobot.llm": 20,
@@ -37,7 +37,7 @@ PUBLIC_MODULES = {
     "heyrobot.robots.sim": 23,
     "heyrobot.robots.tracking": 17,
     "heyrobot.robots.turtlebot": 5,
-    "heyrobot.scenarios": 21,
+    "heyrobot.scenarios": 24,
     "heyrobot.state": 2,
     "heyrobot.task": 5,
     "heyrobot.testing": 10,
@@ -106,7 +106,7 @@ def test_every_exported_name_is_documented() -> None:
 def test_the_surface_has_the_documented_size() -> None:
     sizes = {name: len(importlib.import_module(name).__all__) for name in PUBLIC_MODULES}
     assert sizes == PUBLIC_MODULES
-    assert sum(sizes.values()) == 378
+    assert sum(sizes.values()) == 384
 
 
 def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:

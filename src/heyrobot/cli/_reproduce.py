@@ -122,6 +122,15 @@ def register(commands: Any) -> None:
         "(the harder 4.5 m corridor with 10 people; give --max-time 60)",
     )
     _planner(navigation)
+    navigation.add_argument(
+        "--setup",
+        choices=("paper", "heyrobot"),
+        default="paper",
+        help="paper: the authors' planner settings (N=30, dt=0.2 s, a fixed clearance from "
+        "people, the cheapest candidate; default); heyrobot: heyrobot's own planner and "
+        "safety on the authors' robot (its default horizon, speed-dependent clearance, "
+        "getting out of people's way)",
+    )
     _protocol(navigation)
     navigation.add_argument(
         "--answers",
@@ -207,6 +216,15 @@ def _paper_planner(name: str) -> Any:
     return paper_planner() if name == "tmpc" else MPCSolver
 
 
+def _heyrobot_planner(name: str) -> Any:
+    """``--planner`` with ``--setup heyrobot``: heyrobot's T-MPC (default settings) or its
+    single MPC."""
+    from heyrobot.experiments import heyrobot_planner
+    from heyrobot.mpc import MPCSolver
+
+    return heyrobot_planner() if name == "tmpc" else MPCSolver
+
+
 def _planner(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--planner",
@@ -279,6 +297,7 @@ def run_navigation(args: argparse.Namespace) -> int:
         INSTRUCTIONS,
         NavigationSetup,
         Progress,
+        heyrobot_mpc_config,
         navigation_jobs,
         open_executor,
         paper_mpc_config,
@@ -297,8 +316,8 @@ def run_navigation(args: argparse.Namespace) -> int:
             scenario=args.scenario,
             max_time=args.max_time,
             llm=args.llm,
-            mpc=paper_mpc_config(),
-            planner=_paper_planner(args.planner),
+            mpc=paper_mpc_config() if args.setup == "paper" else heyrobot_mpc_config(),
+            planner=(_paper_planner if args.setup == "paper" else _heyrobot_planner)(args.planner),
             protocol=args.protocol,
             templates=args.templates,
             answers=args.answers,

@@ -39,6 +39,7 @@ from heyrobot.experiments._preset import PAPER_HUMAN_INFLATION as PAPER_HUMAN_IN
 from heyrobot.experiments._preset import PAPER_HUMAN_RADIUS as PAPER_HUMAN_RADIUS
 from heyrobot.experiments._preset import paper_mpc_config, paper_planner
 from heyrobot.experiments._setup import ExperimentSetup
+from heyrobot.experiments._shipping import SETUPS, heyrobot_mpc_config, heyrobot_planner
 from heyrobot.experiments._tasks import (
     TASK_VARIANTS,
     TASKS,
@@ -55,6 +56,7 @@ __all__ = [
     "PAPER_HUMAN_INFLATION",
     "PAPER_HUMAN_RADIUS",
     "PAPER_NAVIGATION_TABLE",
+    "SETUPS",
     "TASKS",
     "TASK_VARIANTS",
     "AnswerSharing",
@@ -74,6 +76,8 @@ __all__ = [
     "TasksResult",
     "TasksSetup",
     "battery",
+    "heyrobot_mpc_config",
+    "heyrobot_planner",
     "navigation_jobs",
     "open_executor",
     "paper_mpc_config",

@@ -32,7 +32,15 @@ from heyrobot.mpc._derivatives import ConstraintRows, structured_derivatives
 from heyrobot.mpc._path import SEGMENT_WIDTH
 from heyrobot.mpc._safety import SPEED_SMOOTHING, human_row
 
-__all__ = ["NU", "NX", "CompiledProblem", "ParameterLayout", "build_problem"]
+__all__ = [
+    "NO_ARRIVAL",
+    "NU",
+    "NX",
+    "YIELD_MARGIN",
+    "CompiledProblem",
+    "ParameterLayout",
+    "build_problem",
+]
 
 NX = 5
 """States of the transcription: the unicycle ``(x, y, theta, v)`` plus the progress ``s``."""
@@ -79,7 +87,7 @@ class ParameterLayout:
     @property
     def stride(self) -> int:
         """Length of one per-stage block."""
-        return 9 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 4
+        return 9 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 5
 
     # Columns inside one per-stage block.
     @property
@@ -132,7 +140,7 @@ class ParameterLayout:
     def human_ahead(self) -> slice:
         """Share of the speed-dependent clearance kept in front of each person (1 for
         someone standing, see :func:`~heyrobot.mpc._safety.deviation_shares`)."""
-        start = 8 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 4
+        start = 8 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 5
         return slice(start, start + self.n_humans)
 
     @property
@@ -144,9 +152,16 @@ class ParameterLayout:
 
     @property
     def arrive(self) -> int:
-        """1.0 when the robot is to stop at the goal: the reference speed tapers to what it
-        can stop from in the distance left (see :func:`arrival_speed`)."""
+        """Progress [m] along the path at which the robot is to stand (its end, with a goal;
+        :data:`NO_ARRIVAL` otherwise): the reference speed tapers to what it can stop from
+        in the distance left (see :func:`arrival_speed`)."""
         return 8 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 3
+
+    @property
+    def arrive_goal(self) -> int:
+        """1.0 for a goal without a path: the reference speed tapers with the distance to
+        the goal ahead along the robot's heading (behind it: backwards)."""
+        return 8 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 4
 
     @property
     def size(self) -> int:
@@ -281,6 +296,9 @@ def _terminal_constraints(config: MPCConfig, layout: ParameterLayout) -> ca.Func
 YIELD_POINTS = 6
 """Points of a person's predicted path after the robot's rest that the rest point must keep
 out of (spread over ``MPCConfig.yield_time``)."""
+YIELD_MARGIN = 0.1
+"""Free space [m] the rest point keeps from a person's predicted path, besides the contact
+distance: room to pass, not a brush."""
 
 
 def _yield_rows(
@@ -298,7 +316,8 @@ def _yield_rows(
     One row per person and point: ``y (1 - |q - o_j|^2 / r_j^2) - (1 - y) <= 0`` with ``y``
     the person's flag (0: the row always holds), ``o_j`` the last predicted position
     extrapolated at the last predicted velocity to ``tau + j yield_time / YIELD_POINTS`` and
-    ``r_j`` the stage-N radius inflated by the person's step between two points.
+    ``r_j`` the stage-N radius plus :data:`YIELD_MARGIN`, inflated by the person's step
+    between two points.
     """
     rows: list[Any] = []
     hxy = col[layout.human_xy]
@@ -311,7 +330,8 @@ def _yield_rows(
         ux = (ox - hxy_prev[2 * i]) / config.dt
         uy = (oy - hxy_prev[2 * i + 1]) / config.dt
         step2 = (ux * ux + uy * uy) * spacing * spacing
-        q2 = 1.0 / (1.0 / inv_r2[i] + 0.25 * step2)
+        reach = ca.sqrt(1.0 / inv_r2[i]) + YIELD_MARGIN
+        q2 = 1.0 / (reach * reach + 0.25 * step2)
         flag = flags[i]
         for j in range(1, YIELD_POINTS + 1):
             t = tau + j * spacing
@@ -321,19 +341,22 @@ def _yield_rows(
     return rows
 
 
-ARRIVAL_SMOOTHING = 0.05
-"""Lengths [m] and speeds [m/s] below which :func:`arrival_speed` is smoothed (finite
-derivatives at the goal)."""
+ARRIVAL_SMOOTHING = 0.25
+"""Distance [m] to the goal below which :func:`arrival_speed` turns from ``sqrt(2 b d)``
+into a speed proportional to the distance (no hunting round the goal)."""
+NO_ARRIVAL = 1e4
+"""The arrival progress [m] packed without a goal: the taper never binds."""
 
 
-def arrival_speed(dx: Any, dy: Any, config: MPCConfig) -> Any:
-    """The speed [m/s] from which the robot stops in the distance ``|(dx, dy)|`` left to its
-    goal at half its braking deceleration: ``sqrt(2 b d)``, ``b = |a_min| / 2``, smoothed
-    at the goal (CasADi)."""
-    eps = ARRIVAL_SMOOTHING
-    distance = ca.sqrt(dx * dx + dy * dy + eps * eps) - eps
+def arrival_speed(remaining: Any, config: MPCConfig) -> Any:
+    """The speed [m/s] from which the robot stops in the distance ``remaining`` to the goal
+    at half its braking deceleration, ``sqrt(2 b d)`` with ``b = |a_min| / 2``, proportional
+    to the distance within :data:`ARRIVAL_SMOOTHING` of it, and beyond the goal the same
+    backwards (the robot backs up to it if it can reverse, else stops) (CasADi)."""
+    magnitude = ca.sqrt(remaining * remaining + 1e-4)
     brake = -0.5 * config.limits.a_min
-    return ca.sqrt(2.0 * brake * distance + eps * eps) - eps
+    signed = math.sqrt(2.0 * brake) * remaining / ca.sqrt(magnitude + ARRIVAL_SMOOTHING)
+    return ca.fmax(signed, min(config.limits.v_min, 0.0))
 
 
 def _stage_objective(
@@ -382,12 +405,17 @@ def _stage_objective(
     theta = glob[2 + layout.n_weights :]
     if "v_ref" in cost.param_names:
         # Arriving: the speed the cost tracks is at most the one the robot can still stop
-        # from, comfortably, in the distance left to the goal.
+        # from, comfortably, in the distance left to the goal: along the path (the progress
+        # state), or, for a goal without a path, ahead along the heading (so passing or
+        # circling the goal does not pay; beyond it the tracked speed backs up).
         i = cost.param_names.index("v_ref")
-        v_ref = theta[i]
-        taper = ca.fmin(v_ref, arrival_speed(x[0] - glob[0], x[1] - glob[1], config))
-        flag = col[layout.arrive]
-        tracked = flag * taper + (1 - flag) * v_ref
+        flag = col[layout.arrive_goal]
+        ahead = (glob[0] - x[0]) * ca.cos(x[2]) + (glob[1] - x[1]) * ca.sin(x[2])
+        to_goal = flag * ahead + (1 - flag) * NO_ARRIVAL
+        taper = ca.fmin(
+            arrival_speed(col[layout.arrive] - x[4], config), arrival_speed(to_goal, config)
+        )
+        tracked = ca.fmin(theta[i], taper)
         theta = ca.vertcat(*[tracked if j == i else theta[j] for j in range(layout.n_params)])
     if guard:
         value = _guard(cost, x, u, ctx, w, theta)

@@ -16,7 +16,7 @@ from heyrobot.errors import CostSpecError, SolverError
 from heyrobot.mpc._attempt import COLD_RTI_ITERATIONS, WARM_RTI_ITERATIONS, Attempt, SolverRunner
 from heyrobot.mpc._config import MPCConfig, NLPSolverName
 from heyrobot.mpc._context import MPCContext, check_context
-from heyrobot.mpc._escape import escape_guess, relax_halfspaces
+from heyrobot.mpc._escape import escape_guess, relax_halfspaces, sidestep_headings, turn_and_go
 from heyrobot.mpc._fallback import (
     best_stop,
     blind_stop,
@@ -25,10 +25,17 @@ from heyrobot.mpc._fallback import (
     terminal_violation,
 )
 from heyrobot.mpc._path import Polyline
-from heyrobot.mpc._people import HumanSlots
+from heyrobot.mpc._people import YIELD_SPEED, HumanSlots
 from heyrobot.mpc._plan import Plan, PlanStatus, state_is_usable, state_vector
 from heyrobot.mpc._planner import Planner, WarmStart, frozen_copy
-from heyrobot.mpc._problem import NU, NX, ParameterLayout, build_problem
+from heyrobot.mpc._problem import (
+    NO_ARRIVAL,
+    NU,
+    NX,
+    YIELD_MARGIN,
+    ParameterLayout,
+    build_problem,
+)
 from heyrobot.state import Command, RobotState
 
 if TYPE_CHECKING:
@@ -343,13 +350,20 @@ class MPCSolver:
                 plain.append((self._fallback, escape))
         else:
             plain = [(name, guess) for name in self._attempt_order()]
-        order = [(name, start_from, False) for name, start_from in plain]
+        # (solver, start, rest point out of people's way, RTI steps, one of the sidesteps)
+        order = [(name, begin, False, self._rti_steps(), False) for name, begin in plain]
         if self._people.yielding:
             # Out of people's way first, when a plan can be: the first solver with the
-            # rest point kept out of their predicted paths, then the whole cascade without.
-            order.insert(0, (plain[0][0], plain[0][1], True))
+            # rest point kept out of their predicted paths (and, standing, from guesses that
+            # step aside), then the whole cascade without.
+            first = plain[0]
+            order[:0] = [
+                (first[0], first[1], True, self._rti_steps(), False),
+                *((self._primary, g, True, COLD_RTI_ITERATIONS, True) for g in self._sidesteps(x0)),
+            ]
         deadline = start + self._config.max_wall_time
-        for name, start_from, yielding in order:
+        stepped: list[tuple[Attempt, NLPSolverName]] = []
+        for index, (name, start_from, yielding, steps, sidestep) in enumerate(order):
             if attempts and time.perf_counter() > deadline:
                 attempts.append(
                     f"{name}: not tried (the tick has used its {self._config.max_wall_time:g} s)"
@@ -357,9 +371,14 @@ class MPCSolver:
                 break
             if not yielding and self._people.yielding:
                 self._people.set_yield(False)
-            attempt = self._attempt(name, start_from)
+            attempt = self._runner.attempt(name, start_from, rti_steps=steps)
             iterations += attempt.iterations
-            if attempt.ok:
+            if attempt.ok and sidestep:
+                stepped.append((attempt, name))
+            last_sidestep = sidestep and not (index + 1 < len(order) and order[index + 1][4])
+            if stepped and last_sidestep:  # the cheaper way aside
+                attempt, name = min(stepped, key=lambda pair: pair[0].cost)
+            if attempt.ok and (not sidestep or last_sidestep):
                 self._converge_next = False
                 self._failed_ticks = 0
                 plan = self._plan_from_z(attempt, name, iterations, start)
@@ -370,10 +389,12 @@ class MPCSolver:
                         "one (the robot is closer to an obstacle than its clearance)",
                     )
                 elif yielding:
-                    plan = replace(plan, message=f"{name} (rest point out of people's way)")
+                    how = "stepping aside" if sidestep else "rest point"
+                    plan = replace(plan, message=f"{name} ({how} out of people's way)")
                 return plan
             how = " (relaxed)" if relaxed else " (out of people's way)" if yielding else ""
-            attempts.append(f"{name}{how}: {attempt.message}")
+            if not attempt.ok:
+                attempts.append(f"{name}{how}: {attempt.message}")
         self._converge_next = True
         self._failed_ticks += 1
         reason = "; ".join(attempts) or "no solver attempted"
@@ -583,10 +604,15 @@ class MPCSolver:
         self._p[layout.x0] = (x0[0], x0[1], x0[2], x0[3], s0)
         if context.goal is not None:
             self._p[layout.goal] = context.goal
-            self._stages[:, layout.arrive] = 1.0
+            # Where to stand: the path's end (along the path), or the goal (ahead along
+            # the heading, for a goal without a path).
+            on_path = context.path is not None
+            self._stages[:, layout.arrive] = polyline.length if on_path else NO_ARRIVAL
+            self._stages[:, layout.arrive_goal] = 0.0 if on_path else 1.0
         else:
             self._p[layout.goal] = polyline.points[-1]
-            self._stages[:, layout.arrive] = 0.0
+            self._stages[:, layout.arrive] = NO_ARRIVAL
+            self._stages[:, layout.arrive_goal] = 0.0
         return self._guess_flat
 
     # ---- solving --------------------------------------------------------------------
@@ -605,9 +631,29 @@ class MPCSolver:
             return [self._fallback, self._primary]
         return [self._primary, self._fallback]
 
-    def _attempt(self, name: NLPSolverName, guess: FloatArray) -> Attempt:
-        steps = COLD_RTI_ITERATIONS if self._converge_next else self._warm_rti_iterations
-        return self._runner.attempt(name, guess, rti_steps=steps)
+    def _rti_steps(self) -> int:
+        return COLD_RTI_ITERATIONS if self._converge_next else self._warm_rti_iterations
+
+    def _sidesteps(self, x0: FloatArray) -> list[FloatArray]:
+        """Guesses that turn square to the path of someone walking at the robot, then drive
+        off, for a robot standing in their way (see
+        :func:`~heyrobot.mpc._escape.sidestep_headings`); none while it moves."""
+        if abs(float(x0[3])) >= YIELD_SPEED:
+            return []
+        people = self._people
+        cfg = self._config
+        headings = sidestep_headings(
+            x0,
+            people.xy,
+            people.axis,
+            people.count,
+            dt=cfg.dt,
+            window=cfg.yield_time,
+            reach=cfg.min_distance + YIELD_MARGIN,
+        )
+        if headings is None:
+            return []
+        return [turn_and_go(cfg, x0, h, self._guess) for h in headings]
 
     def _plan_from_z(self, attempt: Attempt, name: str, iterations: int, start: float) -> Plan:
         n = self._config.horizon

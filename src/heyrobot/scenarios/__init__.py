@@ -34,23 +34,31 @@ from heyrobot.scenarios._registry import (
     register,
     resolve_options,
 )
+from heyrobot.scenarios._yielding import (
+    CrossingGroupsOptions,
+    OvertakingOptions,
+    StandingOptions,
+)
 
 __all__ = [
     "PAPER_LIMITS",
     "PAPER_ROBOT_RADIUS",
     "CorridorOptions",
+    "CrossingGroupsOptions",
     "CrossingOptions",
     "FinishRobot",
     "FollowOptions",
     "GoalOptions",
     "HeadOnOptions",
     "OpenCrowdOptions",
+    "OvertakingOptions",
     "PaperCorridorOptions",
     "PaperFollowOptions",
     "ScenarioInfo",
     "ScenarioOptions",
     "SpawnRegion",
     "SpawnRegionFlow",
+    "StandingOptions",
     "describe",
     "make",
     "names",
