@@ -32,6 +32,8 @@ __all__ = ["MAX_PATH_POINTS", "ReachedTarget", "Task", "TaskCheck", "TaskKind"]
 MAX_PATH_POINTS = 100_000
 """Most way-points a task's path may have."""
 
+_MAX_COORDINATE = 1e6  # heyrobot.mpc's MAX_COORDINATE: the positions the MPC plans with
+
 TaskKind = Literal["follow", "path", "goal", "none"]
 """What a task asks for first: follow a person, follow the path, reach the goal, or nothing
 (the robot holds its position)."""
@@ -50,6 +52,10 @@ def _path(values: object) -> FloatArray:
         raise ConfigError(f"Task.path has {array.shape[0]} way-points, more than {MAX_PATH_POINTS}")
     if not np.all(np.isfinite(array)):
         raise ConfigError("Task.path must be finite")
+    if not np.all(np.abs(array) <= _MAX_COORDINATE):
+        raise ConfigError(f"Task.path must be within {_MAX_COORDINATE:g} m of the origin")
+    if len(array) >= 2 and not np.any(np.diff(array, axis=0) != 0.0):
+        raise ConfigError("Task.path needs two distinct way-points (or none, or one)")
     array.setflags(write=False)
     return array
 
@@ -59,8 +65,9 @@ class Task:
     """What the robot is asked to do: a reference path and/or a goal, or a person to follow.
 
     Raises:
-        ConfigError: For a path that is not an ``(n, 2)`` array of finite numbers, a goal
-            that is not two finite numbers, or a ``follow_id`` that is not an integer.
+        ConfigError: For a path that is not an ``(n, 2)`` array of finite numbers within
+            1e6 m of the origin (what the MPC plans with) with two distinct way-points, a
+            goal that is not two such numbers, or a ``follow_id`` that is not an integer.
     """
 
     path: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
@@ -77,9 +84,14 @@ class Task:
             if (
                 not isinstance(goal, (tuple, list, np.ndarray))
                 or len(goal) != 2
-                or not all(is_number(v) and math.isfinite(v) for v in goal)
+                or not all(
+                    is_number(v) and math.isfinite(v) and abs(v) <= _MAX_COORDINATE for v in goal
+                )
             ):
-                raise ConfigError(f"Task.goal must be two finite numbers (x, y), got {goal!r}")
+                raise ConfigError(
+                    f"Task.goal must be two finite numbers (x, y) within {_MAX_COORDINATE:g} m "
+                    f"of the origin, got {goal!r:.80}"
+                )
             object.__setattr__(self, "goal", (float(goal[0]), float(goal[1])))
         if self.follow_id is not None and not is_int(self.follow_id):
             raise ConfigError(f"Task.follow_id must be an integer or None, got {self.follow_id!r}")

@@ -69,8 +69,9 @@ def test_collisions_count_contact_events() -> None:
     m = episode_metrics(t, states, commands, humans)
     assert m.collisions == 2
     assert m.min_distance == pytest.approx(-0.2)
-    flags = [False, False, True, True, True, False]
-    assert episode_metrics(t, states, commands, humans, collisions=flags).collisions == 1
+    # Flags of the same contacts add nothing: they never hide one, nor count it twice.
+    flags = [False, True, True, True, True, False]
+    assert episode_metrics(t, states, commands, humans, collisions=flags).collisions == 2
 
 
 def test_absent_humans_and_per_human_radii() -> None:
@@ -121,7 +122,7 @@ def test_aggregate_and_table_match_the_paper_format() -> None:
         "| 0.10 (0.14) | 0.05 (0.07) |"
     )
     assert lines[3].startswith("| b) Drive quickly. | 0.00 | 10.0 (0.0) | 10.00 (0.00)")
-    assert len(format_table([("x", s)], ALL_COLUMNS).splitlines()[0].split("|")) == 16
+    assert len(format_table([("x", s)], ALL_COLUMNS).splitlines()[0].split("|")) == 18
 
 
 def test_episodes_without_humans_show_a_dash() -> None:

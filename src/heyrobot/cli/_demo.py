@@ -28,7 +28,8 @@ from heyrobot.cli._args import (
     seed,
     usage_errors,
 )
-from heyrobot.cli._llm import add_llm_options, open_llm, waiting_notice
+from heyrobot.cli._llm import add_llm_options, open_llm, shown_spec, waiting_notice
+from heyrobot.cli._ros2 import add_mcap_option, check_mcap_option, write_mcap
 from heyrobot.cli._viz import add_recorder_options, recorder_from, serve_until_interrupted
 from heyrobot.errors import ConfigError, HeyRobotError
 
@@ -132,6 +133,7 @@ def register(commands: Any) -> None:
         help="save the episode for `heyrobot replay` (checked before the run)",
     )
     add_recorder_options(demo)
+    add_mcap_option(demo, "the episode")
     demo.set_defaults(run=run_demo, parser=demo)
 
     chat: argparse.ArgumentParser = commands.add_parser(
@@ -184,7 +186,12 @@ def _make_navigator(args: argparse.Namespace, *, clock: str, recorder: Any = Non
 
     robot = scenarios.make(args.scenario, seed=args.seed)
     config = NavigatorConfig(clock="wall" if clock == "wall" else "simulated")
-    mpc = MPCConfig(limits=robot.model.limits)
+    # The simulated robot's own radii: the gap and the contacts the reports show are then
+    # the ones the simulator's collision check sees.
+    sim = robot.config
+    mpc = MPCConfig(
+        limits=robot.model.limits, robot_radius=sim.robot_radius, human_radius=sim.human_radius
+    )
     return Navigator(
         robot,
         llm=open_llm(args),
@@ -197,18 +204,24 @@ def _make_navigator(args: argparse.Namespace, *, clock: str, recorder: Any = Non
 
 
 def _status(nav: Navigator) -> str:
+    import numpy as np
+
+    from heyrobot.metrics import free_space
+
     obs = nav.observation
     robot = obs.robot
-    nearest = min(
-        (
-            ((h.x - robot.x) ** 2 + (h.y - robot.y) ** 2) ** 0.5
-            - h.radius
-            - nav.mpc_config.robot_radius
-            for h in obs.humans
-        ),
-        default=float("inf"),
-    )
-    near = "nobody near" if nearest == float("inf") else f"nearest person {nearest:4.1f} m"
+    nearest = float("inf")
+    if obs.humans:
+        people = np.array([(h.x, h.y) for h in obs.humans], dtype=float)
+        radii = np.array([h.radius for h in obs.humans], dtype=float)
+        gaps = free_space((robot.x, robot.y), people, radii, nav.mpc_config.robot_radius)
+        nearest = float(np.nanmin(gaps)) if np.any(np.isfinite(gaps)) else nearest
+    if nearest == float("inf"):
+        near = "nobody near"
+    elif nearest < 0.0:
+        near = f"nearest person {nearest:4.1f} m (in contact)"
+    else:
+        near = f"nearest person {nearest:4.1f} m"
     line = f"t={obs.time:5.1f} s  v={robot.v:4.2f} m/s  {near}  (behaviour v{nav.version})"
     unmet = nav.unmet
     return line if unmet is None else f"{line}  note: {unmet}"
@@ -221,8 +234,8 @@ def _safety_line(episode: Any) -> str:
     m = episode.metrics()
     return (
         f"safety: {m.at_fault_contacts} at-fault contact(s) (the robot moving or closing in), "
-        f"{m.passive_contacts} passive (walked into while standing); "
-        f"{m.intimate_s:.1f} s inside 0.45 m of someone"
+        f"{m.passive_contacts} passive (walked into while standing); closest "
+        f"{m.min_distance:.2f} m of free space; {m.intimate_s:.1f} s inside 0.45 m of someone"
     )
 
 
@@ -232,6 +245,7 @@ def run_demo(args: argparse.Namespace) -> int:
 
     with usage_errors(args):
         plan = _plan(args)
+    check_mcap_option(args)
 
     if args.robot == "kobuki-emulator":
         return _demo_kobuki(args, plan)
@@ -243,7 +257,10 @@ def run_demo(args: argparse.Namespace) -> int:
         _make_navigator(args, clock="simulated", recorder=recorder) as nav,
     ):
         _check_specs(args, nav, [request for request, _ in plan])
-        print(f"heyrobot demo: scenario {args.scenario!r}, llm {args.llm!r}, seed {args.seed}")
+        print(
+            f"heyrobot demo: scenario {args.scenario!r}, llm {shown_spec(args.llm)!r}, "
+            f"seed {args.seed}"
+        )
         if recorder is not None and recorder.viewer_url:
             print(f"live view: {recorder.viewer_url}")
         _schedule(nav, plan)
@@ -401,6 +418,7 @@ def _write_outputs(args: argparse.Namespace, episode: Episode, *, title: str) ->
 
         plot_episode(episode, args.plot, title=title)
         print(f"plot written to {args.plot}")
+    write_mcap(args, episode)
     if getattr(args, "episode", None):
         episode.save(args.episode)
         print(f"episode saved to {args.episode} (heyrobot replay {args.episode} --gif OUT.gif)")
@@ -414,7 +432,6 @@ def _median(values: Any) -> float:
 
 def _demo_kobuki(args: argparse.Namespace, plan: list[tuple[Request, float]]) -> int:
     """Drive the Turtlebot driver against an emulated Kobuki base, in real time."""
-    from heyrobot.llm_spec import from_spec
     from heyrobot.mpc import MPCConfig
     from heyrobot.navigator import Navigator, NavigatorConfig
     from heyrobot.robots import HumanState
@@ -427,12 +444,13 @@ def _demo_kobuki(args: argparse.Namespace, plan: list[tuple[Request, float]]) ->
         HumanState(id=2, x=3.0, y=-1.5, vx=0.0, vy=0.2),
     ]
     task = Task(goal=(6.0, 0.0))
+    llm = open_llm(args)  # checked (and --llm-timeout applied) before the robot starts
     emulator = KobukiEmulator()
     with emulated_turtlebot(humans=people, emulator=emulator) as robot:
         nav = Navigator(
             robot,
             task=task,
-            llm=from_spec(args.llm),
+            llm=llm,
             mpc=MPCConfig(limits=robot.limits),
             planner=planner_factory(args.planner),
             config=NavigatorConfig(clock="wall"),
@@ -494,7 +512,7 @@ def run_chat(args: argparse.Namespace) -> int:
         if spec is not None:
             _check_specs(args, nav, [spec])
         print(
-            f"heyrobot chat: scenario {args.scenario!r}, llm {args.llm!r}. "
+            f"heyrobot chat: scenario {args.scenario!r}, llm {shown_spec(args.llm)!r}. "
             "Type a request; 'help' lists the built-in commands, 'quit' leaves."
         )
         if spec is not None:

@@ -22,7 +22,7 @@ from heyrobot.cli._args import (
     usage_errors,
     workers,
 )
-from heyrobot.cli._llm import default_llm
+from heyrobot.cli._llm import check_llm, default_llm
 
 DEFAULT_OUT = Path("heyrobot-results")
 MAX_TRIALS = 1000
@@ -280,7 +280,10 @@ def _fan_out(parser: argparse.ArgumentParser) -> None:
         "--scheduler",
         type=dask_address,
         metavar="ADDRESS",
-        help="run episodes on a Dask cluster, e.g. tcp://10.0.0.5:8786 (needs the cluster extra)",
+        help=(
+            "run episodes on a Dask cluster, e.g. tcp://10.0.0.5:8786 (needs the cluster extra); "
+            "only a scheduler you trust: Dask unpickles what it sends, so it can run code here"
+        ),
     )
 
 
@@ -324,6 +327,7 @@ def run_navigation(args: argparse.Namespace) -> int:
         )
         total = len(navigation_jobs(setup))
         check_output_dir(Path(args.out), NAVIGATION_FILES)
+    check_llm(args.llm)  # a wrong key or address shows now, not in every episode
     figures = _figures_available()
     with open_executor(workers=args.workers, scheduler=args.scheduler) as executor:
         with Progress(total, label="navigation runs", stream=sys.stderr) as progress:
@@ -373,6 +377,7 @@ def run_tasks(args: argparse.Namespace) -> int:
         )
         total = len(task_jobs(setup))
         check_output_dir(Path(args.out), TASKS_FILES)
+    check_llm(args.llm)
     require_matplotlib()  # the figure is drawn at the end: fail now if it cannot be
     with open_executor(workers=args.workers, scheduler=args.scheduler) as executor:
         with Progress(total, label="task runs", stream=sys.stderr) as progress:
@@ -396,6 +401,7 @@ def run_assistants(args: argparse.Namespace) -> int:
         else:
             folder = DEFAULT_OUT
         check_output_dir(folder, (ASSISTANTS_FIGURE,))
+    check_llm(args.llm)
     figures = _figures_available()
     with Progress(
         len(cases) * args.trials, label="assistant trials", stream=sys.stderr

@@ -2,12 +2,14 @@
 query, and the :class:`Episode` that metrics, plots, replays and files are made from.
 
 :meth:`Episode.save` writes an episode file (a versioned ``.npz`` with a JSON header, see
-``docs/viz.md``); :meth:`Episode.load` reads one back with bounded, checked parsing.
+``docs/viz.md``); :meth:`Episode.load` reads one back with bounded, checked parsing, into a
+:class:`SavedTicks` sequence that builds each tick record when it is read; a file holds at
+most :data:`MAX_EPISODE_TICKS` ticks (the other limits are in ``docs/viz.md``).
 """
 
-from heyrobot.episodes._records import EPISODE_FORMAT as EPISODE_FORMAT
+from heyrobot.episodes._columns import SavedTicks
+from heyrobot.episodes._file import EPISODE_FORMAT, EPISODE_FORMAT_VERSION, MAX_EPISODE_TICKS
 from heyrobot.episodes._records import (
-    EPISODE_FORMAT_VERSION,
     Episode,
     QueryOutcome,
     QueryRecord,
@@ -19,10 +21,12 @@ from heyrobot.episodes._records import (
 __all__ = [
     "EPISODE_FORMAT",
     "EPISODE_FORMAT_VERSION",
+    "MAX_EPISODE_TICKS",
     "Episode",
     "QueryOutcome",
     "QueryRecord",
     "QueryStatus",
+    "SavedTicks",
     "TickRecord",
     "saved_metrics",
 ]

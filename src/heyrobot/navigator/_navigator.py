@@ -7,6 +7,7 @@ import logging
 import math
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
 from types import TracebackType
@@ -19,6 +20,7 @@ from heyrobot._validate import is_int, is_number
 from heyrobot.control import (
     ActiveBehavior,
     TickPlanner,
+    carry_over,
     close_quietly,
     initial_behavior,
     observation_faults,
@@ -30,6 +32,7 @@ from heyrobot.errors import ConfigError, RobotError
 from heyrobot.navigator._calls import human_arrays, initial_time, robot_call
 from heyrobot.navigator._config import NavigatorConfig
 from heyrobot.navigator._recorder import QueryEvent, Recorder, RecorderLink, SceneInfo
+from heyrobot.navigator._tasks import TaskSlot
 from heyrobot.navigator._worker import Pending, ReconfigurationQueue
 from heyrobot.perception import ConstantVelocityPredictor, HumanPredictor
 from heyrobot.robots import Observation, RobotInterface, robot_metadata
@@ -149,9 +152,7 @@ class Navigator:
                 "mpc differs from the planner's configuration: give one of them (the "
                 "planner's config is used when mpc is omitted)"
             )
-        self._task = self._resolve_task(task)
-        self._pending_task: Task | None = None
-        self._task_lock = threading.Lock()
+        self._tasks = TaskSlot(task, self._metadata)
         if check is not None and not isinstance(check, TaskCheck):
             raise ConfigError(f"check must be a TaskCheck (done, succeeded), got {check!r}")
         self._check: TaskCheck | None = check if check is not None else self._metadata.check
@@ -183,10 +184,12 @@ class Navigator:
         self._reported_faults: set[str] = set()
         self._observe(first)
         self._cost_limits = scene_limits(
-            self._cost_limits, self._obs, self._metadata.extent, self._task
+            self._cost_limits, self._obs, self._metadata.extent, self._tasks.task
         )
         start_behavior = (
-            behavior if behavior is not None else initial_behavior(self._task, self._cost_limits)
+            behavior
+            if behavior is not None
+            else initial_behavior(self._tasks.task, self._cost_limits)
         )
         if not isinstance(start_behavior, Behavior):
             raise ConfigError(f"behavior must be a Behavior, got {start_behavior!r}")
@@ -198,7 +201,8 @@ class Navigator:
         self._tick = TickPlanner(
             mpc, self._predictor, float(robot.dt), relax_distance=self._config.relax_distance
         )
-        self._ticks: list[TickRecord] = []
+        self._ticks: deque[TickRecord] = deque(maxlen=self._config.keep_ticks)
+        self._tick_count = 0
         self._next_wall: float | None = None
         self._pipeline = Pipeline(
             self._llm,
@@ -225,7 +229,7 @@ class Navigator:
             validate_cost=self._validate_cost,
         )
         self._record_scene()
-        if self._task.kind == "none":
+        if self._tasks.task.kind == "none":
             logger.info("no task: the robot holds its position until set_task() gives one")
         logger.info(
             "navigator ready (%s clock, solver built in %.0f ms)",
@@ -247,7 +251,7 @@ class Navigator:
     @property
     def task(self) -> Task:
         """The task in effect (a :meth:`set_task` not yet picked up by a tick excluded)."""
-        return self._task
+        return self._tasks.task
 
     @property
     def planner(self) -> Planner:
@@ -290,7 +294,8 @@ class Navigator:
         While any fault is present the navigator does not plan: it brakes to a stop (see
         :meth:`step`). Faults come from the backend (:attr:`Observation.faults`, e.g. stale
         people tracking) or from the navigator's own checks (non-finite state, people or
-        clock, a non-positive radius).
+        clock, a non-positive radius, values out of the MPC's range, an implausibly fast
+        or wide person near the robot).
         """
         return self._faults
 
@@ -353,8 +358,10 @@ class Navigator:
 
         The future resolves with the :class:`~heyrobot.assistants.Reconfiguration` as soon as
         the new behaviour is ready (its solver built); the behaviour takes effect at a later
-        tick (see the class docs; :attr:`history` tells when). On any failure the future
-        raises :class:`~heyrobot.errors.ReconfigurationError` and the behaviour stays.
+        tick (see the class docs; :attr:`history` tells when). On any failure (whatever the
+        model client raised) the future raises :class:`~heyrobot.errors.ReconfigurationError`
+        and the behaviour stays. The future's done-callbacks run on the navigator's callback
+        thread, never on the worker: a callback may wait for a follow-up query.
 
         Raises:
             ConfigError: If ``text`` is empty or the navigator is closed.
@@ -362,7 +369,7 @@ class Navigator:
         self._check_open()
         if not isinstance(text, str) or not text.strip():
             raise ConfigError("the query must be a non-empty string")
-        future: Future[Reconfiguration] = Future()
+        future = self._queue.new_future()
         self._queue.submit(text.strip(), future, self._now)
         return future
 
@@ -377,7 +384,7 @@ class Navigator:
             raise ConfigError("the query must be a non-empty string")
         if not is_number(at) or not math.isfinite(at):
             raise ConfigError(f"at must be a finite time in seconds, got {at!r}")
-        future: Future[Reconfiguration] = Future()
+        future = self._queue.new_future()
         self._queue.schedule(text.strip(), float(at), future)
         return future
 
@@ -435,7 +442,7 @@ class Navigator:
         spec = behavior.spec if isinstance(behavior, Behavior) else behavior
         name = label if label is not None else "cost " + ", ".join(t.name for t in spec.terms)
         text = f"{MANUAL_PREFIX}{' '.join(name.split())[:MAX_LABEL_CHARS]}"
-        future: Future[Reconfiguration] = Future()
+        future = self._queue.new_future()
         if at is None:
             self._queue.submit(text, future, self._now, manual=behavior)
         else:
@@ -449,8 +456,10 @@ class Navigator:
         The task takes effect at the next tick. When what it asks for changes kind (say from
         holding position to a goal, or from a path to following a person), the task's
         starting behaviour is set too, through the query path (:meth:`set_behavior`,
-        recorded in :attr:`history` as ``"set by hand: task: <kind>"``); a new goal or path
-        of the same kind keeps the behaviour in effect (its speed, its distances). Costs
+        recorded in :attr:`history` as ``"set by hand: task: <kind>"``), keeping what the
+        user asked that still applies (the ratings of the terms both costs have, the values
+        of the parameters both declare: "drive slowly" holds for the new goal); a new goal
+        or path of the same kind keeps the behaviour in effect. Costs
         were checked over the workspace the navigator started with: a task far outside it
         is driven to but logged once.
 
@@ -459,48 +468,10 @@ class Navigator:
                 is closed.
         """
         self._check_open()
-        if not isinstance(task, Task):
-            raise ConfigError(f"set_task takes a heyrobot.task.Task, got {type(task).__name__}")
-        with self._task_lock:
-            previous = self._pending_task if self._pending_task is not None else self._task
-            self._pending_task = task
+        previous = self._tasks.offer(task)
         if task.kind != previous.kind:
-            self.set_behavior(initial_behavior(task, self._cost_limits), label=f"task: {task.kind}")
-
-    def _take_task(self) -> None:
-        """Control thread: pick up a task handed to :meth:`set_task`."""
-        if self._pending_task is None:
-            return
-        with self._task_lock:
-            task, self._pending_task = self._pending_task, None
-        if task is not None and task != self._task:
-            self._task = task
-            self._warn_outside_workspace(task)
-            logger.info("t=%.2f s: new task (%s)", self._now, task.kind)
-
-    def _warn_outside_workspace(self, task: Task) -> None:
-        target = task.target
-        if target is None:
-            return
-        x_min, x_max, y_min, y_max = self._cost_limits.workspace
-        if not (x_min <= target[0] <= x_max and y_min <= target[1] <= y_max):
-            logger.warning(
-                "the task's target %s lies outside the workspace costs were checked over "
-                "(x %.1f..%.1f, y %.1f..%.1f m)",
-                target,
-                x_min,
-                x_max,
-                y_min,
-                y_max,
-            )
-
-    def _resolve_task(self, task: Task | None) -> Task:
-        if task is not None:
-            if not isinstance(task, Task):
-                raise ConfigError(f"task must be a heyrobot.task.Task, got {task!r}")
-            return task
-        declared = self._metadata.task
-        return declared if declared is not None else Task()
+            start = initial_behavior(task, self._cost_limits)
+            self.set_behavior(carry_over(start, self._active.behavior), label=f"task: {task.kind}")
 
     def _validate_cost(self, spec: CostSpec) -> None:
         """Worker thread: check a cost as a new solver would (raises CostSpecError)."""
@@ -537,10 +508,12 @@ class Navigator:
 
         The observation is checked first. While it carries a fault (the backend's
         :attr:`~heyrobot.robots.Observation.faults`, or a non-finite robot state, person or
-        clock, or a person with a non-positive radius) the navigator does not plan with it:
+        clock, a person with a non-positive radius, or a value the MPC cannot plan with: see
+        :func:`~heyrobot.control.observation_faults`) the navigator does not plan with it:
         it sends a braking command (straight stop at maximum deceleration), records the
         faults in the tick and logs each distinct fault once. Planning resumes with the
-        first trustworthy observation.
+        first trustworthy observation. People far beyond reach are left out of planning,
+        not faults (``docs/architecture.md``, faults).
 
         Raises:
             ConfigError: If the navigator is closed.
@@ -555,19 +528,19 @@ class Navigator:
         # On the wall clock the worker yields the GIL while this part runs (not while the
         # robot's own step waits for the period): a solver build cannot stretch the tick.
         with self._priority.busy() if self._priority is not None else contextlib.nullcontext():
-            self._take_task()
+            self._tasks.take(now, self._cost_limits)
             self._apply_due(now)
             behavior = self._active.effective(now)
             blending = self._active.blending
             planned = self._tick.plan(
-                obs, behavior, self._active.planner, task=self._task, faults=faults, now=now
+                obs, behavior, self._active.planner, task=self._tasks.task, faults=faults, now=now
             )
             plan, behavior, context = planned.plan, planned.behavior, planned.context
         with self._robot_lock:
             next_obs = robot_call("step", self._robot.step, plan.command)
         humans, radii = human_arrays(obs)
         record = TickRecord(
-            index=len(self._ticks),
+            index=self._tick_count,
             time=now,
             state=obs.robot,
             command=plan.command,
@@ -582,9 +555,10 @@ class Navigator:
             collision=next_obs.collision,
             plan_states=plan.states,
             human_ids=tuple(h.id if is_int(h.id) else -1 for h in obs.humans),
-            faults=faults,
+            faults=planned.faults,
         )
         self._ticks.append(record)
+        self._tick_count += 1
         self._recorder.tick(record, obs, plan, behavior, context, self._active.planner)
         self._observe(next_obs)
         if plan.status != "optimal":
@@ -662,7 +636,7 @@ class Navigator:
         end = None if max_time is None else self._now + max_time
         self._stop.clear()
         while not self._stop.is_set():
-            if check is not None and check.done(self._obs, self._task):
+            if check is not None and check.done(self._obs, self._tasks.task):
                 break
             if until is not None and until(self._obs):
                 break
@@ -684,7 +658,8 @@ class Navigator:
             obs = robot_call("reset", self._robot.reset, seed=seed)
         self._now = initial_time(obs)
         self._observe(obs)
-        self._ticks = []
+        self._ticks.clear()
+        self._tick_count = 0
         self._next_wall = None
         self._tick.reset()
         self._active.planner.reset_warm_start()
@@ -704,10 +679,10 @@ class Navigator:
             ticks=tuple(self._ticks),
             queries=queries,
             dt=self._robot.dt,
-            path=np.array(self._task.path, dtype=float),
-            goal=self._task.goal,
+            path=np.array(self._tasks.task.path, dtype=float),
+            goal=self._tasks.task.goal,
             robot_radius=self._mpc_config.robot_radius,
-            success=None if check is None else check.succeeded(self._obs, self._task),
+            success=None if check is None else check.succeeded(self._obs, self._tasks.task),
             walls=np.array(self._obs.obstacles, dtype=float),
         )
 
@@ -727,8 +702,8 @@ class Navigator:
 
         scene = SceneInfo(
             walls=np.array(self._obs.obstacles, dtype=float),
-            path=np.array(self._task.path, dtype=float),
-            goal=self._task.goal,
+            path=np.array(self._tasks.task.path, dtype=float),
+            goal=self._tasks.task.goal,
             robot_radius=self._mpc_config.robot_radius,
             dt=float(self._robot.dt),
             planner=planner_label(self._active.planner),
