@@ -71,14 +71,22 @@ def escape_guess(
     return turn_and_go(config, x0, away, guess)
 
 
-def turn_and_go(config: MPCConfig, x0: FloatArray, heading: float, guess: FloatArray) -> FloatArray:
-    """A guess that turns in place at full rate to ``heading``, then accelerates gently.
+def turn_and_go(
+    config: MPCConfig,
+    x0: FloatArray,
+    heading: float,
+    guess: FloatArray,
+    *,
+    keep_speed: bool = False,
+) -> FloatArray:
+    """A guess that turns at full rate to ``heading``, then accelerates gently.
 
     Args:
         config: The MPC configuration.
-        x0: The current state ``(x, y, theta, v)`` (braking first if it moves).
+        x0: The current state ``(x, y, theta, v)``.
         heading: The heading to drive off in [rad].
         guess: This tick's guess ``(N + 1, NX + NU)`` (its progress at stage 0 is kept).
+        keep_speed: Turn at the current speed (an arc) instead of braking to turn in place.
 
     Returns:
         The flat decision vector.
@@ -95,7 +103,12 @@ def turn_and_go(config: MPCConfig, x0: FloatArray, heading: float, guess: FloatA
             break
         err = math.remainder(heading - th, 2.0 * math.pi)
         om = max(-lim.omega_max, min(lim.omega_max, err / dt))
-        a = 0.5 * lim.a_max if abs(err) < 0.3 else (max(lim.a_min, -v / dt) if v > 0 else 0.0)
+        if abs(err) < 0.3:
+            a = 0.5 * lim.a_max
+        elif v > 0 and not keep_speed:
+            a = max(lim.a_min, -v / dt)
+        else:
+            a = 0.0
         z[k, NX:] = (a, om)
         x += dt * v * math.cos(th)
         y += dt * v * math.sin(th)

@@ -6,8 +6,8 @@ people get the ``K`` slots (those who come closest to the warm start), their pre
 positions, the contact distance inflated by the chord between two nodes, the direction of
 each person's predicted motion with the shares of the speed-dependent clearance kept across
 it and in front of them (:func:`~heyrobot.mpc._safety.human_row`), the followed person, and
-whether the rest point must keep out of their predicted paths (the robot is at rest or about
-to be, ``MPCConfig.yield_time``).
+the rows that keep the rest point (where every plan ends) out of their predicted paths
+(``MPCConfig.yield_time``).
 """
 
 from __future__ import annotations
@@ -26,9 +26,8 @@ from heyrobot.mpc._safety import deviation_shares
 __all__ = ["YIELD_SPEED", "HumanSlots"]
 
 YIELD_SPEED = 0.5
-"""Below this speed [m/s], now or at the end of the warm start, the robot is at rest or
-about to be: its rest point must keep out of people's predicted paths when it can
-(``MPCConfig.yield_time``)."""
+"""Below this speed [m/s] the robot is standing, for stepping aside: the solvers also start
+from guesses that turn square to the path of someone walking at it."""
 
 
 class HumanSlots:
@@ -134,8 +133,7 @@ class HumanSlots:
             self.yielding = False
             return
         self._fill_motion(humans, count)
-        at_rest_soon = abs(float(x0[3])) < YIELD_SPEED or abs(float(plan[n, 3])) < YIELD_SPEED
-        self.set_yield(cfg.yield_time > 0.0 and at_rest_soon)
+        self.set_yield(cfg.yield_time > 0.0)
         # Constraints hold at the nodes only. Between two nodes the robot and a person move
         # (relative to each other) along a chord of length at most L = |robot step| +
         # |person step|; if both ends are at least sqrt(r^2 + (L/2)^2) apart, the whole

@@ -635,11 +635,9 @@ class MPCSolver:
         return COLD_RTI_ITERATIONS if self._converge_next else self._warm_rti_iterations
 
     def _sidesteps(self, x0: FloatArray) -> list[FloatArray]:
-        """Guesses that turn square to the path of someone walking at the robot, then drive
-        off, for a robot standing in their way (see
-        :func:`~heyrobot.mpc._escape.sidestep_headings`); none while it moves."""
-        if abs(float(x0[3])) >= YIELD_SPEED:
-            return []
+        """Guesses that turn square to the path of someone walking at the robot's rest point,
+        then drive off (see :func:`~heyrobot.mpc._escape.sidestep_headings`): a standing
+        robot turns in place first, a moving one turns on an arc."""
         people = self._people
         cfg = self._config
         headings = sidestep_headings(
@@ -653,7 +651,8 @@ class MPCSolver:
         )
         if headings is None:
             return []
-        return [turn_and_go(cfg, x0, h, self._guess) for h in headings]
+        moving = abs(float(x0[3])) >= YIELD_SPEED
+        return [turn_and_go(cfg, x0, h, self._guess, keep_speed=moving) for h in headings]
 
     def _plan_from_z(self, attempt: Attempt, name: str, iterations: int, start: float) -> Plan:
         n = self._config.horizon

@@ -264,7 +264,8 @@ def build_headon(opts: HeadOnOptions) -> Scene:
 
     A local MPC whose warm start runs into the group brakes in front of it and is walked
     into; getting past needs leaving the centre line early (the topology-guided planner's
-    case).
+    case). The corridor runs on 40 m behind the robot's start, so within the 40 s the
+    group walks on instead of piling up at an end wall.
     """
     length = 30.0
     half = opts.width / 2.0
@@ -276,7 +277,7 @@ def build_headon(opts: HeadOnOptions) -> Scene:
             crowd.append(CrowdGroup(flow=flow, count=1))
     return Scene(
         name="headon",
-        walls=_rectangle(-5.0, length + 5.0, -half, half),
+        walls=_rectangle(-40.0, length + 5.0, -half, half),
         start=(0.0, 0.0, 0.0),
         task=Task(path=_straight_path((0.0, 0.0), (length, 0.0)), goal=(length, 0.0)),
         crowd=tuple(crowd),
