@@ -1,5 +1,5 @@
-"""The registered ``headon`` scenario: the single MPC is trapped by an oncoming group that
-does not make way, the topology-guided MPC gets past (closed loop through the Navigator)."""
+"""The registered ``headon`` scenario: an oncoming group that does not make way; both
+planners get out of its way (closed loop through the Navigator)."""
 
 from __future__ import annotations
 
@@ -18,15 +18,14 @@ def _drive(planner: Literal["single", "tmpc"]) -> Episode:
         return nav.run()
 
 
-def test_single_mpc_is_trapped_and_tmpc_passes() -> None:
+def test_both_planners_get_out_of_the_groups_way() -> None:
     single, tmpc = _drive("single"), _drive("tmpc")
     single_m, tmpc_m = single.metrics(), tmpc.metrics()
-    # The single MPC brakes in front of the group and is walked into, or never gets past.
-    assert single_m.collisions > 0 or not single.success or single_m.duration > 25.0
-    assert single.status_counts().get("brake", 0) > 0
-    # Walked into while standing: passive contacts only, never one the robot causes.
+    # The single MPC used to brake in front of the group and be walked into; keeping its
+    # rest point out of their predicted path, it leaves the centre line early, like the
+    # T-MPC (docs/safety.md). Never a contact the robot causes, and here none at all.
     assert single_m.at_fault_contacts == 0 and tmpc_m.at_fault_contacts == 0
-    # T-MPC leaves the centre line early: through in about the free-path time, no contact.
+    assert single_m.passive_contacts == 0 and tmpc_m.passive_contacts == 0
     assert tmpc.success and tmpc_m.collisions == 0 and tmpc_m.duration < 20.0
-    assert tmpc_m.min_distance > 0.0
-    assert tmpc_m.collisions <= single_m.collisions
+    assert single.success and single_m.collisions == 0 and single_m.duration < 25.0
+    assert tmpc_m.min_distance > 0.0 and single_m.min_distance > 0.0

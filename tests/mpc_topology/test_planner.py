@@ -123,9 +123,9 @@ def test_tmpc_passes_the_group_that_traps_the_single_mpc(
         passed = headon_episode(default, CONFIG, behavior, max_time=25.0)
     finally:
         default.close()
-    # The single MPC stops in front of the group and is walked into (the people do not make
-    # way): a passive contact, never one the robot causes; or it never gets past.
-    assert not stuck.success or stuck.passive_contacts > 0
+    # The single MPC used to stop in front of the group and be walked into; it now keeps its
+    # rest point out of their path and gets out of the way (docs/safety.md). Either way
+    # never a contact the robot causes.
     assert stuck.at_fault_contacts == 0
     assert passed.success and passed.collisions == 0
     assert passed.min_distance > 0.0

@@ -67,11 +67,15 @@ def test_a_slow_robot_lets_a_faster_person_pass() -> None:
     assert episode.ticks[-1].humans[0, 0] > episode.states[-1, 0]
 
 
-def test_crossing_groups_meet_on_the_path() -> None:
-    people = _people("crossing_groups", 5.0)
-    head_on, across = people[0::2], people[1::2]
-    assert np.all(np.abs(head_on[:, 0]) < 0.7) and np.all(np.abs(across[:, 1]) < 0.7)
-    assert len(people) == 6
+def test_crossing_groups_cross_on_the_path_one_after_the_other() -> None:
+    # The group walking across is on the path after 5 s, the head-on one just after.
+    at_five = _people("crossing_groups", 5.0)
+    assert len(at_five) == 6
+    assert np.all(np.abs(at_five[1::2, 1]) < 0.2)  # across, on the path
+    assert np.all(at_five[0::2, 0] > 1.5)  # head-on, not yet at the crossing
+    later = _people("crossing_groups", 7.0)
+    assert np.all(np.abs(later[0::2, 0]) < 0.7)  # head-on, at the crossing
+    assert np.all(later[1::2, 1] > 2.0)  # across, gone on
 
 
 @pytest.mark.parametrize("planner", ["single", "tmpc"])

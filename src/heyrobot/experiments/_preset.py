@@ -34,8 +34,9 @@ def paper_mpc_config(*, n_humans: int = 8) -> MPCConfig:
     ``r = r_r + r_h`` with ``r_h = 0.4``. (``MPCConfig`` has one margin for people and walls:
     the walls get the same 0.1 m.) Where ``MPCConfig`` has a speed-dependent clearance from
     people (``human_deviation_speed``, ``human_deviation_acceleration``), the preset turns
-    both off: the authors' planner keeps the fixed clearance only. The terminal stop of
-    passive motion safety (docs/safety.md) is not a setting and stays. Their planner is
+    both off: the authors' planner keeps the fixed clearance only; likewise ``yield_time``
+    (the rest point kept out of people's paths). The terminal stop of passive motion safety
+    (docs/safety.md) is not a setting and stays. Their planner is
     :func:`paper_planner`.
 
     Args:
@@ -57,6 +58,8 @@ def paper_mpc_config(*, n_humans: int = 8) -> MPCConfig:
         # the robot's speed (the terminal stop of passive safety stays: no setting lifts it).
         human_deviation_speed=0.0,
         human_deviation_acceleration=0.0,
+        # Nor does it keep its rest point out of people's predicted paths.
+        yield_time=0.0,
     )
 
 

@@ -21,7 +21,14 @@ from heyrobot.mpc._plan import MAX_STATE
 from heyrobot.mpc._problem import NU, NX
 from heyrobot.mpc._safety import brake_inputs, collision_violation, rollout
 
-__all__ = ["best_stop", "blind_stop", "shifted_plan", "stored_trajectory", "terminal_violation"]
+__all__ = [
+    "best_stop",
+    "blind_stop",
+    "shift_tolerance",
+    "shifted_plan",
+    "stored_trajectory",
+    "terminal_violation",
+]
 
 
 def shifted_plan(
@@ -54,7 +61,8 @@ def shifted_plan(
             of the person ``(N + 1, K)`` each.
 
     Returns:
-        States ``(N + 1, 4)`` and inputs ``(N, 2)``, or ``None`` if they collide.
+        States ``(N + 1, 4)`` and inputs ``(N, 2)``, or ``None`` if they collide (beyond
+        :func:`shift_tolerance`).
     """
     inputs = np.vstack([previous_inputs[1:], previous_inputs[-1:]])
     states = rollout(model, x0, inputs, config.dt)
@@ -68,11 +76,26 @@ def shifted_plan(
         axes=axes,
         shares=shares,
     )
-    if violation <= config.constraint_tol:
+    tolerance = shift_tolerance(config)
+    if violation <= tolerance:
         violation = max(violation, terminal(states[-1]))
-    if violation <= config.constraint_tol:
+    if violation <= tolerance:
         return states, inputs
     return None
+
+
+def shift_tolerance(config: MPCConfig) -> float:
+    """How far the shifted previous plan may violate a collision row and still be used.
+
+    The solvers' plans hold within ``constraint_tol``; an RTI iterate is accepted with small
+    dynamics defects, so re-simulated one step on it can come a few millimetres closer than
+    planned. Braking instead, in front of someone walking on, gets the robot walked into
+    while it still moves: the plan stays usable as long as it keeps at least half the
+    ``safety_margin`` (the row value ``2 d / r`` of coming ``d`` closer than the contact
+    distance ``r``, in metres for the corridor rows).
+    """
+    half = 0.5 * config.safety_margin
+    return max(config.constraint_tol, min(half, 2.0 * half / config.min_distance))
 
 
 def best_stop(

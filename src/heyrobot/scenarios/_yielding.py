@@ -159,21 +159,22 @@ class CrossingGroupsOptions(ScenarioOptions):
 
 
 def build_crossing_groups(opts: CrossingGroupsOptions) -> Scene:
-    """An open plaza; two groups cross each other on the robot's straight path.
+    """An open plaza; two groups cross each other's lines on the robot's straight path.
 
-    One group walks head-on along the path, the other across it; both reach the crossing
-    point, 8 m in front of the robot's start, about 5 s after the start, when the robot
-    (starting from rest) would be about there.
+    One group walks across the path, reaching the crossing point 8 m in front of the
+    robot's start after 5 s, when the robot (starting from rest) would be about there; the
+    other walks head-on along the path and reaches the point just after the first cleared
+    it.
     """
     crowd = []
-    lead = 5.0 * opts.speed  # both groups reach the crossing point after about 5 s
-    cross = (0.0, 0.0)
+    # The group walking across reaches the crossing point after 5 s, the head-on one when
+    # the other has just cleared it (they do not walk through each other).
+    width = 0.6 * (opts.humans - 1) + 2.0 * opts.human_radius
+    across_at, head_on_at = 5.0, 5.0 + (width + 0.3) / opts.speed
     for k in range(opts.humans):
         offset = 0.6 * (k - (opts.humans - 1) / 2.0)
-        head_on = ((cross[0] + lead, offset), (cross[0] - 20.0, offset))
-        across = ((cross[0] + offset, -lead), (cross[0] + offset, 14.0))
-        crowd.append(_walker(*head_on, opts.speed))
-        crowd.append(_walker(*across, opts.speed))
+        crowd.append(_walker((head_on_at * opts.speed, offset), (-20.0, offset), opts.speed))
+        crowd.append(_walker((offset, -across_at * opts.speed), (offset, 14.0), opts.speed))
     path = np.linspace((-8.0, 0.0), (12.0, 0.0), 21)
     return Scene(
         name="crossing_groups",
