@@ -390,3 +390,21 @@ def test_navigator_reaches_a_goal_on_the_emulated_base() -> None:
     assert clearance > person.radius
     assert max(t.state.v for t in episode.ticks) <= KOBUKI_LIMITS.v_max + 0.02
     assert wait_for(lambda: emulator.base_controls[-1] == ZERO)
+
+
+@pytest.mark.slow
+def test_the_emulated_base_stops_at_its_goal_and_stays() -> None:
+    # The default goal behaviour tracks v_ref = v_max; the tracked speed tapers to a stop at
+    # the goal (docs/safety.md), so the base arrives and holds there instead of driving on.
+    goal = (1.0, 0.0)
+    emulator = KobukiEmulator()
+    with emulated_turtlebot(emulator=emulator, feedback_timeout_s=1.0) as robot:
+        navigator = Navigator(robot, task=Task(goal=goal))
+        episode = navigator.run(max_time=6.0)
+        true = emulator.state
+        navigator.close()
+    held = [t for t in episode.ticks if t.time >= 4.0]
+    assert held
+    assert all(math.hypot(t.state.x - goal[0], t.state.y - goal[1]) < 0.3 for t in held)
+    assert all(abs(t.state.v) < 0.1 for t in held)
+    assert math.hypot(true.x - goal[0], true.y - goal[1]) < 0.3
