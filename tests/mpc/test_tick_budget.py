@@ -103,8 +103,8 @@ def test_the_clearance_between_nodes_can_be_left_out(path_behavior: Behavior) ->
     for solver in (inflated, nodes):
         solver.solve(x, _ahead(CONFIG), path_behavior)
     r = CONFIG.robot_radius + CONFIG.safety_margin + CONFIG.human_radius
-    np.testing.assert_allclose(nodes._v_inv_r2[:, :2], 1.0 / r**2)
-    assert np.all(inflated._v_inv_r2[1:, :2] < 1.0 / r**2)
+    np.testing.assert_allclose(nodes._people.inv_r2[:, :2], 1.0 / r**2)
+    assert np.all(inflated._people.inv_r2[1:, :2] < 1.0 / r**2)
 
 
 def test_braking_harder_than_the_bound_and_straight(path_behavior: Behavior) -> None:

@@ -11,8 +11,8 @@ from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
 CONFIG = NavigatorConfig(clock="simulated", latency=FixedLatency(seconds=0.0))
 
 
-def _asked(text: str, scenario: str = "corridor") -> Navigator:
-    nav = Navigator(scenarios.make(scenario, seed=0), config=CONFIG, seed=0)
+def _asked(text: str, scenario: str = "corridor", seed: int = 0) -> Navigator:
+    nav = Navigator(scenarios.make(scenario, seed=seed), config=CONFIG, seed=seed)
     future = nav.ask(text)
     nav.step()
     assert future.exception() is None
@@ -73,7 +73,8 @@ def test_following_ends_at_the_standoff_without_contact() -> None:
 
 
 def test_the_followed_person_is_chosen_once_and_kept() -> None:
-    nav = _asked("Follow the closest human.", "corridor")
+    # Seed 1: people walk past the robot and its person, closer to it than the person.
+    nav = _asked("Follow the closest human.", "corridor", seed=1)
     followed: list[int | None] = [nav.followed_id]  # after tick 0 (the one in _asked)
     try:
         episode = nav.run(max_time=15.0, on_tick=lambda _: followed.append(nav.followed_id))

@@ -21,12 +21,15 @@ def test_builtin_scenarios_are_registered() -> None:
     assert names() == (
         "corridor",
         "crossing",
+        "crossing_groups",
         "follow",
         "goal",
         "headon",
         "open_crowd",
+        "overtaking",
         "paper_corridor",
         "paper_follow",
+        "standing",
     )
     assert all(scenarios.describe()[name] for name in names())
 
@@ -34,7 +37,8 @@ def test_builtin_scenarios_are_registered() -> None:
 def test_unknown_scenario_lists_the_valid_ones() -> None:
     with pytest.raises(
         ScenarioError,
-        match="corridor, crossing, follow, goal, headon, open_crowd, paper_corridor, paper_follow",
+        match="corridor, crossing, crossing_groups, follow, goal, headon, open_crowd, "
+        "overtaking, paper_corridor, paper_follow, standing",
     ):
         make("hallway")
 

@@ -122,6 +122,15 @@ def register(commands: Any) -> None:
         "(the harder 4.5 m corridor with 10 people; give --max-time 60)",
     )
     _planner(navigation)
+    navigation.add_argument(
+        "--setup",
+        choices=("paper", "heyrobot"),
+        default="paper",
+        help="paper: the authors' planner settings (N=30, dt=0.2 s, a fixed clearance from "
+        "people, the cheapest candidate; default); heyrobot: heyrobot's own planner and "
+        "safety on the authors' robot (its default horizon, speed-dependent clearance, "
+        "getting out of people's way)",
+    )
     _protocol(navigation)
     navigation.add_argument(
         "--answers",
@@ -207,6 +216,15 @@ def _paper_planner(name: str, faithful: bool = False) -> Any:
     return paper_planner(faithful=faithful) if name == "tmpc" else MPCSolver
 
 
+def _heyrobot_planner(name: str) -> Any:
+    """``--planner`` with ``--setup heyrobot``: heyrobot's T-MPC (default settings) or its
+    single MPC."""
+    from heyrobot.experiments import heyrobot_planner
+    from heyrobot.mpc import MPCSolver
+
+    return heyrobot_planner() if name == "tmpc" else MPCSolver
+
+
 def _planner(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--planner",
@@ -285,10 +303,12 @@ def _seeds(args: argparse.Namespace) -> tuple[int, int]:
 def run_navigation(args: argparse.Namespace) -> int:
     """Run the navigation experiment from parsed arguments."""
     from heyrobot import scenarios
+    from heyrobot.errors import ConfigError
     from heyrobot.experiments import (
         INSTRUCTIONS,
         NavigationSetup,
         Progress,
+        heyrobot_mpc_config,
         navigation_jobs,
         open_executor,
         paper_mpc_config,
@@ -300,6 +320,9 @@ def run_navigation(args: argparse.Namespace) -> int:
         runs, first = _seeds(args)
         labels = tuple(args.only) if args.only else tuple(i.label for i in INSTRUCTIONS)
         scenarios.options_of(args.scenario)  # an unknown scenario is a usage error
+        paper = args.setup == "paper"
+        if args.faithful and not paper:
+            raise ConfigError("--faithful is a variant of the paper setup, not of --setup heyrobot")
         setup = NavigationSetup(
             runs=runs,
             first_seed=first,
@@ -307,8 +330,12 @@ def run_navigation(args: argparse.Namespace) -> int:
             scenario=args.scenario,
             max_time=args.max_time,
             llm=args.llm,
-            mpc=paper_mpc_config(faithful=args.faithful),
-            planner=_paper_planner(args.planner, args.faithful),
+            mpc=(paper_mpc_config(faithful=args.faithful) if paper else heyrobot_mpc_config()),
+            planner=(
+                _paper_planner(args.planner, args.faithful)
+                if paper
+                else _heyrobot_planner(args.planner)
+            ),
             protocol=args.protocol,
             templates=args.templates,
             answers=args.answers,

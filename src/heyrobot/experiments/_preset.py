@@ -59,7 +59,8 @@ def paper_mpc_config(*, n_humans: int = 8, faithful: bool = False) -> MPCConfig:
     ``pedestrian_simulator/config/configuration.yaml`` 21; the ellipsoid constraint,
     ``mpc_planner_modules/scripts/ellipsoid_constraints.py`` 100). (``MPCConfig`` has one
     margin for people and walls: the walls get the same 0.1 m.) As in the authors' planner
-    there is no clearance growing with the robot's speed (``human_deviation_*``), no terminal
+    there is no clearance growing with the robot's speed (``human_deviation_*``), no stepping
+    out of people's way (``yield_time``), no terminal
     stop (passive motion safety's, docs/safety.md: every number measured with this preset is
     without it) and no converging fallback solver (their acados SQP-RTI has none). The
     tick's deadline stays the library's (``max_wall_time``, 0.5 s), so that a run on the
@@ -91,6 +92,7 @@ def paper_mpc_config(*, n_humans: int = 8, faithful: bool = False) -> MPCConfig:
         n_humans=n_humans,
         human_deviation_speed=0.0,
         human_deviation_acceleration=0.0,
+        yield_time=0.0,
         terminal_stop=False,
         fallback_nlp_solver=None,
     )

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -21,6 +22,7 @@ from heyrobot.state import Command
 __all__ = [
     "FALLBACK_EVERY",
     "Pending",
+    "Step",
     "attempt_order",
     "failed_plan",
     "optimal_plan",
@@ -30,6 +32,22 @@ __all__ = [
 
 FALLBACK_EVERY = 3
 """While ticks keep failing, the converging fallback runs on every third failed tick."""
+
+
+class Step(NamedTuple):
+    """One attempt of a tick's cascade."""
+
+    solver: NLPSolverName
+    """The solver that runs."""
+    start: FloatArray
+    """Its start point (the flat initial guess)."""
+    yielding: bool
+    """Whether the rows keeping the rest point out of people's paths are on."""
+    rti_steps: int
+    """RTI steps it may take."""
+    sidestep: bool
+    """Whether it is one of the guesses that step aside (the cheaper one that succeeds is
+    taken, after all of them ran)."""
 
 
 def attempt_order(
@@ -66,8 +84,8 @@ class Pending:
     """The state the tick plans from."""
     start: float
     """When the tick started (``time.perf_counter()``)."""
-    order: list[tuple[NLPSolverName, FloatArray]]
-    """The deferred attempts: solver and start point."""
+    order: list[Step]
+    """The deferred attempts."""
     attempts: list[str]
     """What the attempts so far said."""
     iterations: int

@@ -16,6 +16,7 @@ from heyrobot.errors import CostSpecError, SolverError
 from heyrobot.mpc._attempt import COLD_RTI_ITERATIONS, WARM_RTI_ITERATIONS, Attempt, SolverRunner
 from heyrobot.mpc._cascade import (
     Pending,
+    Step,
     attempt_order,
     failed_plan,
     optimal_plan,
@@ -32,9 +33,17 @@ from heyrobot.mpc._fallback import (
     terminal_violation,
 )
 from heyrobot.mpc._path import Polyline, reference_polyline
+from heyrobot.mpc._people import HumanSlots
 from heyrobot.mpc._plan import Plan, PlanStatus, outside_workspace, state_is_usable, state_vector
 from heyrobot.mpc._planner import Planner, WarmStart, frozen_copy
-from heyrobot.mpc._problem import NU, NX, CompiledProblem, ParameterLayout, build_problem
+from heyrobot.mpc._problem import (
+    NO_ARRIVAL,
+    NU,
+    NX,
+    CompiledProblem,
+    ParameterLayout,
+    build_problem,
+)
 from heyrobot.state import Command, RobotState
 
 if TYPE_CHECKING:
@@ -156,20 +165,12 @@ class MPCSolver:
         self._p = self._runner.io.p
         self._stages = self._p[layout.stages_start :].reshape(n + 1, layout.stride)
         # Views into the per-stage parameter blocks, written in place each tick.
-        k_h, n_hs = config.n_humans, config.n_halfspaces
-        self._v_hxy = self._stages[:, layout.human_xy].reshape(n + 1, k_h, 2)
-        self._v_inv_r2 = self._stages[:, layout.human_inv_r2]
-        self._v_active = self._stages[:, layout.human_active]
+        n_hs = config.n_halfspaces
+        self._people = HumanSlots(config, layout, self._stages, cost.layout.parked_position)
         self._v_hs = self._stages[:, layout.halfspaces].reshape(n + 1, n_hs, 3)
         self._v_seg = self._stages[:, layout.segment]
-        self._v_followed = self._stages[:, layout.followed]
-        self._v_followed[:, 0:2] = cost.layout.parked_position
-        self._following = False
-        self._half = np.zeros((n + 1, k_h))
         self._guess = np.zeros((n + 1, NX + NU))
         self._guess_flat = self._guess.reshape(-1)
-        self._parked_inv_r2 = 1.0 / config.min_distance**2
-        self._active_count = -1
         self._v_hs[:, :, 2] = _TRIVIAL_B
         self._hs_trivial = True
         self._behavior: WeightedCost | None = None
@@ -370,7 +371,7 @@ class MPCSolver:
         self._blind_speed = math.nan
         self._check_workspace(x0)
         guess = self._fill_path_and_guess(x0, context)
-        self._fill_humans(x0, context, guess)
+        self._people.fill(x0, context, guess, cold=self._prev_z is None)
         self._fill_halfspaces(context)
         if not np.isfinite(self._p).all():  # e.g. halfspace rows too extreme to normalise
             self.reset_warm_start()
@@ -387,17 +388,31 @@ class MPCSolver:
             # closer than now). Standing still facing the obstacle is a stationary point,
             # so the converging solver starts from a guess that turns away first.
             escape = self._escape_guess(x0)
-            order = [(self._primary, escape)]
+            plain: list[tuple[NLPSolverName, FloatArray]] = [(self._primary, escape)]
             if self._fallback is not None:
-                order.append((self._fallback, escape))
+                plain.append((self._fallback, escape))
         else:
-            order = [(name, guess) for name in self._attempt_order()]
+            plain = [(name, guess) for name in self._attempt_order()]
+        steps = self._rti_steps()
+        order = [Step(name, begin, False, steps, False) for name, begin in plain]
+        if self._people.yielding:
+            # Out of people's way first, when a plan can be: the first solver with the rest
+            # point kept out of their predicted paths (and, standing, from guesses that step
+            # aside), then the whole cascade without.
+            name, begin = plain[0]
+            order[:0] = [
+                Step(name, begin, True, steps, False),
+                *(
+                    Step(self._primary, g, True, COLD_RTI_ITERATIONS, True)
+                    for g in self._people.sidesteps(x0, self._guess)
+                ),
+            ]
         if deadline is None:
             deadline = start + self._config.max_wall_time
-        later: list[tuple[NLPSolverName, FloatArray]] = []
+        later: list[Step] = []
         if defer_converging:
-            later = [(name, g) for name, g in order if name != self._primary]
-            order = [(name, g) for name, g in order if name == self._primary]
+            later = [step for step in order if step.solver != self._primary]
+            order = [step for step in order if step.solver == self._primary]
         plan, attempts, iterations, last = self._try(order, x0, start, deadline, relaxed, [], 0)
         if plan is not None:
             return plan
@@ -443,7 +458,7 @@ class MPCSolver:
 
     def _try(
         self,
-        order: list[tuple[NLPSolverName, FloatArray]],
+        order: list[Step],
         x0: FloatArray,
         start: float,
         deadline: float,
@@ -455,25 +470,62 @@ class MPCSolver:
         ones said, the iterations spent, the last attempt."""
         attempts = list(attempts)
         attempt: Attempt | None = None
-        for name, start_from in order:
-            if attempts and time.perf_counter() > deadline:
+        stepped: list[tuple[Attempt, NLPSolverName]] = []  # the sidesteps that succeeded
+        for index, step in enumerate(order):
+            name = step.solver
+            if (attempts or index) and time.perf_counter() > deadline:
                 attempts.append(f"{name}: not tried (the tick's deadline has passed)")
                 break
-            attempt = self._attempt(name, start_from, deadline)
+            if step.yielding != self._people.yielding:
+                self._people.set_yield(step.yielding)
+            attempt = self._attempt(name, step.start, deadline, step.rti_steps)
             iterations += attempt.iterations
+            if step.sidestep:
+                if attempt.ok:
+                    stepped.append((attempt, name))
+                else:
+                    attempts.append(f"{name} (stepping aside): {attempt.message}")
+                if (index + 1 < len(order) and order[index + 1].sidestep) or not stepped:
+                    continue  # the other way aside first; or none worked
+                best, name = min(stepped, key=lambda pair: pair[0].cost)
+                stepped.clear()
+                plan = self._accept(best, name, iterations, start, relaxed, "stepping aside")
+                return plan, attempts, iterations, best
             if attempt.ok:
-                self._converge_next = False
-                self._failed_ticks = 0
-                plan = self._plan_from_z(attempt, name, iterations, start)
-                if relaxed:
-                    plan = replace(
-                        plan,
-                        message=f"{name} with the corridor clearance relaxed to the current "
-                        "one (the robot is closer to an obstacle than its clearance)",
-                    )
+                how = "rest point" if step.yielding else None
+                plan = self._accept(attempt, name, iterations, start, relaxed, how)
                 return plan, attempts, iterations, attempt
-            attempts.append(f"{name}{' (relaxed)' if relaxed else ''}: {attempt.message}")
+            how = " (relaxed)" if relaxed else " (out of people's way)" if step.yielding else ""
+            attempts.append(f"{name}{how}: {attempt.message}")
+        if stepped:  # the deadline came between the sidesteps
+            best, name = min(stepped, key=lambda pair: pair[0].cost)
+            plan = self._accept(best, name, iterations, start, relaxed, "stepping aside")
+            return plan, attempts, iterations, best
         return None, attempts, iterations, attempt
+
+    def _accept(
+        self,
+        attempt: Attempt,
+        name: NLPSolverName,
+        iterations: int,
+        start: float,
+        relaxed: bool,
+        yielding: str | None,
+    ) -> Plan:
+        """The tick's plan from an accepted attempt (``yielding``: how it kept out of people's
+        way, for the message)."""
+        self._converge_next = False
+        self._failed_ticks = 0
+        plan = self._plan_from_z(attempt, name, iterations, start)
+        if relaxed:
+            return replace(
+                plan,
+                message=f"{name} with the corridor clearance relaxed to the current one (the "
+                "robot is closer to an obstacle than its clearance)",
+            )
+        if yielding is not None:
+            return replace(plan, message=f"{name} ({yielding} out of people's way)")
+        return plan
 
     def _blind_brake(self, x0: FloatArray, start: float | None = None) -> Plan:
         """The plan for a state that cannot be planned from (NaN, inf or out of range): a
@@ -535,73 +587,6 @@ class MPCSolver:
         self._p[layout.weights] = weights
         self._p[layout.params] = params
         self._behavior = behavior
-
-    def _fill_humans(self, x0: FloatArray, context: MPCContext, guess: FloatArray) -> None:
-        cfg = self._config
-        n = cfg.horizon
-        k_slots = cfg.n_humans
-        humans = context.humans
-        if humans.shape[0] != n + 1:
-            raise SolverError(
-                f"context.humans has {humans.shape[0]} stages but the solver plans N + 1 = "
-                f"{n + 1}; predict the people over the solver's horizon"
-            )
-        count = humans.shape[1]
-        radii = context.human_radii
-        followed = self._v_followed
-        if context.followed is not None:
-            followed[:, 0:2] = humans[:, context.followed]
-            followed[:, 2] = 1.0
-            self._following = True
-        elif self._following:
-            followed[:, 0:2] = self._cost.layout.parked_position
-            followed[:, 2] = 0.0
-            self._following = False
-        if count > k_slots:
-            # Keep the people who come closest to the warm start over the horizon (not
-            # just the closest now): someone catching up fast must not be left out.
-            path = guess.reshape(n + 1, NX + NU)[:, None, :2]
-            d = humans - path
-            closest = np.min(d[..., 0] ** 2 + d[..., 1] ** 2, axis=0)
-            keep = np.argsort(closest, kind="stable")[:k_slots]
-            humans = humans[:, keep]
-            radii = None if radii is None else radii[keep]
-            count = k_slots
-        pos = self._v_hxy
-        pos[:, :count] = humans
-        if count < k_slots:
-            pos[:, count:] = (
-                x0[0] - cfg.park_distance * math.cos(x0[2]),
-                x0[1] - cfg.park_distance * math.sin(x0[2]),
-            )
-        if count != self._active_count:
-            self._v_active[:, :count] = 1.0
-            self._v_active[:, count:] = 0.0
-            self._v_inv_r2[:, count:] = self._parked_inv_r2
-            self._active_count = count
-        if count == 0:
-            return
-        # Constraints hold at the nodes only. Between two nodes the robot and a person move
-        # (relative to each other) along a chord of length at most L = |robot step| +
-        # |person step|; if both ends are at least sqrt(r^2 + (L/2)^2) apart, the whole
-        # chord stays at least r apart. So the radius of each node is inflated by the
-        # longer of its two adjacent chords, estimated from the warm start.
-        xy = guess.reshape(n + 1, NX + NU)[:, :2]
-        step = np.diff(xy, axis=0)
-        robot_step = np.hypot(step[:, 0], step[:, 1])
-        if self._prev_z is None:
-            np.maximum(robot_step, cfg.limits.v_max * cfg.dt, out=robot_step)
-        moves = np.diff(humans, axis=0)
-        chord = np.hypot(moves[:, :, 0], moves[:, :, 1])
-        chord += robot_step[:, None]  # (N, count)
-        half = self._half[:, :count]
-        half[1:] = chord
-        np.maximum(half[1:-1], chord[1:], out=half[1:-1])
-        if not cfg.inflate_between_nodes:
-            half[:] = 0.0
-        base = cfg.robot_radius + cfg.safety_margin
-        r: float | FloatArray = base + (cfg.human_radius if radii is None else radii)
-        self._v_inv_r2[:, :count] = 1.0 / (r * r + 0.25 * half * half)
 
     def _fill_halfspaces(self, context: MPCContext) -> None:
         cfg = self._config
@@ -678,8 +663,15 @@ class MPCSolver:
         self._p[layout.x0] = (x0[0], x0[1], x0[2], x0[3], s0)
         if context.goal is not None:
             self._p[layout.goal] = context.goal
+            # Where to stand: the path's end (along the path), or the goal (ahead along
+            # the heading, for a goal without a path).
+            on_path = context.path is not None
+            self._stages[:, layout.arrive] = polyline.length if on_path else NO_ARRIVAL
+            self._stages[:, layout.arrive_goal] = 0.0 if on_path else 1.0
         else:
             self._p[layout.goal] = polyline.points[-1]
+            self._stages[:, layout.arrive] = NO_ARRIVAL
+            self._stages[:, layout.arrive_goal] = 0.0
         return self._guess_flat
 
     # ---- solving --------------------------------------------------------------------
@@ -692,8 +684,12 @@ class MPCSolver:
             warm=self._prev_z is not None,
         )
 
-    def _attempt(self, name: NLPSolverName, guess: FloatArray, deadline: float) -> Attempt:
-        steps = COLD_RTI_ITERATIONS if self._converge_next else self._warm_rti_iterations
+    def _rti_steps(self) -> int:
+        return COLD_RTI_ITERATIONS if self._converge_next else self._warm_rti_iterations
+
+    def _attempt(
+        self, name: NLPSolverName, guess: FloatArray, deadline: float, steps: int
+    ) -> Attempt:
         cap = self._step_cap
         more = None if cap is None else min(cap, self._config.rti_iterations)
         steps = steps if cap is None else min(steps, cap)
@@ -709,16 +705,20 @@ class MPCSolver:
         return optimal_plan(self._config, attempt, name, iterations, start)
 
     def _fallback_plan(self, x0: FloatArray, iterations: int, start: float, reason: str) -> Plan:
+        people = self._people
+        people.set_yield(False)
         if self._prev_inputs is not None:
             shifted = shifted_plan(
                 self._model,
                 self._config,
                 x0,
                 self._prev_inputs,
-                self._v_hxy,
-                self._v_inv_r2,
+                people.xy,
+                people.inv_r2,
                 self._v_hs,
                 self._stop_violation,
+                axes=people.axis,
+                shares=(people.lateral, people.ahead),
             )
             if shifted is not None:
                 return self._stored_plan(
@@ -730,7 +730,7 @@ class MPCSolver:
                     "shifted",
                 )
         states, inputs, turn = best_stop(
-            self._brake_model, self._config, x0, self._v_hxy, self._v_inv_r2, self._v_hs
+            self._brake_model, self._config, x0, people.xy, people.inv_r2, self._v_hs
         )
         how = "" if turn == 0.0 else f", turning {'left' if turn > 0 else 'right'}"
         return self._stored_plan(
