@@ -107,7 +107,7 @@ def test_every_exported_name_is_documented() -> None:
 def test_the_surface_has_the_documented_size() -> None:
     sizes = {name: len(importlib.import_module(name).__all__) for name in PUBLIC_MODULES}
     assert sizes == PUBLIC_MODULES
-    assert sum(sizes.values()) == 410
+    assert sum(sizes.values()) == 419
 
 
 def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:

@@ -181,7 +181,9 @@ def test_linearized_class_rows_face_the_guidance_at_the_robot_radius(behavior: B
 def test_a_nearly_feasible_candidate_is_executed_within_the_slack(
     behavior: Behavior, planners: list[TopologyPlanner]
 ) -> None:
-    config = replace(CONFIG, inflate_between_nodes=False, n_humans=1)
+    # Without the rest-point rows (off in the paper preset, the slack's user): their attempt
+    # runs first and leaves the RTI's QP warm-started elsewhere.
+    config = replace(CONFIG, inflate_between_nodes=False, n_humans=1, yield_time=0.0)
     # A person standing just inside the clearance of a robot at rest: no plan restores it
     # at the first stage; the unguided MPC's iterate violates the clearance by about 0.2.
     humans = np.tile(np.array([[0.95 * config.min_distance, 0.0]]), (N + 1, 1, 1))
