@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Literal
@@ -84,6 +84,11 @@ class ObservationLayout:
         object.__setattr__(self, "names", tuple(names))
         object.__setattr__(self, "blocks", MappingProxyType(blocks))
 
+    def __reduce__(self) -> tuple[Callable[..., ObservationLayout], tuple[int, tuple[float, ...]]]:
+        # Copied and pickled by its two arguments: the derived ``blocks`` is a read-only
+        # mapping, which neither copy nor pickle handles.
+        return _layout_from, (self.n_people, self.lookahead)
+
     @property
     def size(self) -> int:
         """Length of the observation vector."""
@@ -134,6 +139,10 @@ class ObservationLayout:
             else:
                 low[i], high[i] = -extent, extent
         return low, high
+
+
+def _layout_from(n_people: int, lookahead: tuple[float, ...]) -> ObservationLayout:
+    return ObservationLayout(n_people=n_people, lookahead=lookahead)
 
 
 class PathTracker:
