@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError, MissingExtraError
 from heyrobot.gym._features import ObservationLayout, PathTracker, encode_observation, task_mode
-from heyrobot.gym._render import TopView
+from heyrobot.gym._render import TopView, check_render_size
 from heyrobot.gym._reward import RewardWeights
 from heyrobot.metrics import (
     INTIMATE_DISTANCE,
@@ -110,7 +110,12 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
             points in the observation.
         reward: Weights of the reward terms (default :class:`RewardWeights`).
         terminate_on_contact: End the episode at the first contact that is the robot's fault.
-        render_size: Pixels along the longer side of rendered images.
+        render_size: The size of rendered images: an integer, the pixels along the scene's
+            longer side (the shorter side padded so that the picture is at most 16:9 and
+            both sides are multiples of 16), or ``(width, height)``, each a multiple of 16
+            (the scene fitted and centred in it).
+        normalize_actions: Take actions in ``[-1, 1]`` (mapped linearly onto the actuator
+            limits) instead of physical units.
 
     Raises:
         ScenarioError: For an unknown scenario or option.
@@ -130,7 +135,8 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
         lookahead: Sequence[float] = (1.0, 2.0, 4.0, 8.0),
         reward: RewardWeights | None = None,
         terminate_on_contact: bool = False,
-        render_size: int = 480,
+        render_size: int | tuple[int, int] = 480,
+        normalize_actions: bool = False,
     ) -> None:
         from heyrobot import scenarios
 
@@ -146,6 +152,9 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
             raise ConfigError(f"reward must be a RewardWeights, got {type(reward).__name__}")
         if not isinstance(terminate_on_contact, bool):
             raise ConfigError("terminate_on_contact must be True or False")
+        if not isinstance(normalize_actions, bool):
+            raise ConfigError("normalize_actions must be True or False")
+        check_render_size(render_size)
         if not isinstance(scenario, str):
             raise ConfigError(f"scenario must be a scenario name, got {scenario!r}")
         self._layout = ObservationLayout(n_people=n_people, lookahead=tuple(lookahead))
@@ -163,9 +172,13 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
         self._omega_max = limits.omega_max
         self._action_low = np.array([limits.a_min, -limits.omega_max], dtype=np.float32)
         self._action_high = np.array([limits.a_max, limits.omega_max], dtype=np.float32)
-        self.action_space = spaces.Box(
-            low=self._action_low, high=self._action_high, dtype=np.float32
-        )
+        self._normalized = normalize_actions
+        if normalize_actions:
+            self.action_space = spaces.Box(low=-1.0, high=1.0, shape=(2,), dtype=np.float32)
+        else:
+            self.action_space = spaces.Box(
+                low=self._action_low, high=self._action_high, dtype=np.float32
+            )
         low, high = self._layout.bounds(
             extent=_extent(self._robot),
             speed=_speed_bound(self._robot),
@@ -197,6 +210,7 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
         self._image: Any = None
         self._seeded = False
         self._observation: Observation | None = None
+        self._vector: ObsType | None = None
         self._contacts_at_fault = 0
         self._contacts_passive = 0
         self._wall_contacts = 0
@@ -227,8 +241,49 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
 
     @property
     def action_bounds(self) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        """Lowest and highest action ``(a, omega)``: the robot's actuator limits."""
+        """Lowest and highest command ``(a, omega)`` in physical units: the robot's actuator
+        limits (the action space itself is ``[-1, 1]`` with ``normalize_actions``)."""
         return self._action_low.copy(), self._action_high.copy()
+
+    @property
+    def normalized_actions(self) -> bool:
+        """Whether actions are in ``[-1, 1]`` (``normalize_actions=True``)."""
+        return self._normalized
+
+    def observation_for(self, vector: object) -> Observation:
+        """The simulator observation behind a flat observation this environment returned.
+
+        A model-based controller (:class:`MPCPolicy`) plans from the full observation (every
+        person, the walls, the task), which the flat vector only summarises. The environment
+        keeps the one behind its latest vector.
+
+        Args:
+            vector: A flat observation.
+
+        Raises:
+            ConfigError: Before the first :meth:`reset`, or if ``vector`` is not the latest
+                observation of this environment (a stored one, another environment's, or one
+                changed by an observation wrapper).
+        """
+        latest = self._vector
+        if latest is None or self._observation is None:
+            raise ConfigError("call reset() before asking for the observation behind a vector")
+        try:
+            given = np.asarray(vector, dtype=np.float32)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"the observation must be a vector of numbers: {exc}") from None
+        if given.shape != latest.shape:
+            raise ConfigError(
+                f"the observation must have shape {latest.shape}, got {given.shape}"
+            )
+        if not np.array_equal(given, latest):
+            raise ConfigError(
+                "this observation is not the latest of its environment (a stored one, another "
+                "environment's, or changed by an observation wrapper): the simulator "
+                "observation behind it is not kept; plan from a heyrobot.robots.Observation "
+                "instead"
+            )
+        return self._observation
 
     @property
     def layout(self) -> ObservationLayout:
@@ -260,7 +315,8 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
         Args:
             seed: Seed of this episode's world; without one, the first reset draws a seed from
                 the environment's generator and later ones continue the simulator's stream.
-            options: Reserved (no options are defined yet; an unknown key is an error).
+            options: Takes no keys (``None`` and ``{}`` are accepted; the world is chosen by
+                the scenario and its options, set when the environment is made).
 
         Returns:
             The first observation and the ``info`` dictionary (see ``docs/gym.md``).
@@ -295,7 +351,7 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
         info = self._info(obs, progress=0.0, gap=gap, terms=dict.fromkeys(self._TERMS, 0.0))
         if self.render_mode == "human":
             self._render_human()
-        return self._encode(obs), info
+        return self._remember(obs), info
 
     def step(self, action: ActType) -> tuple[ObsType, SupportsFloat, bool, bool, dict[str, Any]]:
         """Apply ``(a, omega)`` for one control period.
@@ -355,7 +411,7 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
         info = self._info(obs, progress=progress, gap=gap, terms=terms)
         if self.render_mode == "human":
             self._render_human()
-        return self._encode(obs), reward, terminated, truncated, info
+        return self._remember(obs), reward, terminated, truncated, info
 
     def render(self) -> NDArray[np.uint8] | None:
         """The top view (``"rgb_array"``), or ``None`` (``"human"`` draws in its window at
@@ -414,8 +470,16 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
             )
         if not np.all(np.isfinite(values)):
             raise ConfigError(f"the action must be finite, got {values.tolist()}")
+        if self._normalized:
+            unit = np.clip(values, -1.0, 1.0)
+            values = self._action_low + (unit + 1.0) / 2.0 * (self._action_high - self._action_low)
         a, omega = np.clip(values, self._action_low, self._action_high).tolist()
         return float(a), float(omega)
+
+    def _remember(self, obs: Observation) -> ObsType:
+        vector = self._encode(obs)
+        self._vector = vector.copy()
+        return vector
 
     def _encode(self, obs: Observation) -> ObsType:
         features = encode_observation(
@@ -525,7 +589,8 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
             "collision": bool(obs.collision),
             "speed": abs(float(state.v)),
             "success": bool(self._robot.success),
-            "reward_terms": {name: float(terms[name]) for name in self._TERMS},
+            # + 0.0 turns a weight times no event (-10 * 0 = -0.0) into a plain 0.0.
+            "reward_terms": {name: float(terms[name]) + 0.0 for name in self._TERMS},
         }
 
     def _frame(self) -> NDArray[np.uint8]:

@@ -13,9 +13,41 @@ from heyrobot.errors import ConfigError
 from heyrobot.robots import HumanState, RobotState
 from heyrobot.robots.sim import Scene
 
-__all__ = ["TopView"]
+__all__ = ["TopView", "check_render_size"]
 
 Color = tuple[int, int, int]
+
+RenderSize = int | tuple[int, int]
+
+_BLOCK = 16  # video encoders work on 16 x 16 pixel blocks (and resize other frames)
+_WIDEST = 16.0 / 9.0  # a padded picture is at most this wide (or tall), as video players show
+
+
+def check_render_size(size: object) -> RenderSize:
+    """``size`` if it is a valid render size (module docstring of :class:`TopView`).
+
+    Raises:
+        ConfigError: Otherwise.
+    """
+    if is_int(size):
+        if not 64 <= size <= 4096:
+            raise ConfigError(f"render size must be an integer in 64..4096 pixels, got {size!r}")
+        return size
+    if (
+        isinstance(size, tuple)
+        and len(size) == 2
+        and all(is_int(side) and 64 <= side <= 4096 and side % _BLOCK == 0 for side in size)
+    ):
+        return (int(size[0]), int(size[1]))
+    raise ConfigError(
+        "render size must be an integer in 64..4096 (pixels along the longer side) or "
+        f"(width, height), each a multiple of {_BLOCK} in 64..4096, got {size!r}"
+    )
+
+
+def _blocks(pixels: float) -> int:
+    """``pixels`` rounded up to a whole number of 16-pixel blocks."""
+    return int(math.ceil(pixels / _BLOCK - 1e-9)) * _BLOCK
 
 _FLOOR: Color = (236, 236, 232)
 _GRID: Color = (222, 222, 216)
@@ -43,22 +75,25 @@ class TopView:
     Walls, furniture, the reference path and the goal are drawn once (the background); each
     frame adds the people (a disc in a colour per track id, a line for the velocity, a dark
     ring round the person being followed) and the robot (a black disc with a white heading
-    line). The longer side of the image has ``size`` pixels; x points right, y up.
+    line); x points right, y up. Both sides are multiples of 16 pixels, so that video
+    encoders take the frames as they are; the scene is centred, the rest is floor.
     """
 
-    def __init__(self, scene: Scene, *, robot_radius: float, size: int = 480) -> None:
+    def __init__(self, scene: Scene, *, robot_radius: float, size: RenderSize = 480) -> None:
         """Prepare the background.
 
         Args:
             scene: The world to draw.
             robot_radius: Radius of the robot's disc [m].
-            size: Pixels along the longer side of the image (64..4096).
+            size: An integer (64..4096): the pixels along the scene's longer side, rounded up
+                to a multiple of 16, the shorter side padded so that the picture is at most
+                16:9 (or 9:16). Or ``(width, height)``, each a multiple of 16 in 64..4096:
+                the image's size, the scene fitted in it.
 
         Raises:
-            ConfigError: For a size out of range.
+            ConfigError: For an invalid size.
         """
-        if not is_int(size) or not 64 <= size <= 4096:
-            raise ConfigError(f"render size must be an integer in 64..4096 pixels, got {size!r}")
+        size = check_render_size(size)
         points = [np.asarray(scene.start[:2], dtype=float).reshape(1, 2)]
         segments = scene.all_segments
         if len(segments):
@@ -71,12 +106,24 @@ class TopView:
         low, high = cloud.min(axis=0), cloud.max(axis=0)
         span = np.maximum(high - low, 4.0)  # a world without walls still gets 4 m
         centre = (low + high) / 2.0
-        low, high = centre - span / 2.0 - 0.5, centre + span / 2.0 + 0.5
-        span = high - low
-        self.scale = size / float(span.max())
-        self.width = max(16, int(math.ceil(span[0] * self.scale)))
-        self.height = max(16, int(math.ceil(span[1] * self.scale)))
-        self.origin = (float(low[0]), float(high[1]))  # world point at pixel (0, 0)
+        span = span + 1.0  # half a metre of floor round the scene
+        if isinstance(size, tuple):
+            self.width, self.height = size
+            self.scale = min(self.width / float(span[0]), self.height / float(span[1]))
+        else:
+            self.scale = size / float(span.max())
+            width = _blocks(span[0] * self.scale)
+            height = _blocks(span[1] * self.scale)
+            if width >= height:
+                height = max(height, _blocks(width / _WIDEST))
+            else:
+                width = max(width, _blocks(height / _WIDEST))
+            self.width, self.height = width, height
+        # The world point at pixel (0, 0): the scene's centre at the image's.
+        self.origin = (
+            float(centre[0]) - self.width / (2.0 * self.scale),
+            float(centre[1]) + self.height / (2.0 * self.scale),
+        )
         self.robot_radius = robot_radius
         self.follow_id = scene.task.follow_id
         self.background = self._background(scene)
