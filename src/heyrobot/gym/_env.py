@@ -273,9 +273,7 @@ class HeyRobotEnv(gymnasium.Env[ObsType, ActType]):
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"the observation must be a vector of numbers: {exc}") from None
         if given.shape != latest.shape:
-            raise ConfigError(
-                f"the observation must have shape {latest.shape}, got {given.shape}"
-            )
+            raise ConfigError(f"the observation must have shape {latest.shape}, got {given.shape}")
         if not np.array_equal(given, latest):
             raise ConfigError(
                 "this observation is not the latest of its environment (a stored one, another "

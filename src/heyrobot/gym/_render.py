@@ -49,6 +49,7 @@ def _blocks(pixels: float) -> int:
     """``pixels`` rounded up to a whole number of 16-pixel blocks."""
     return int(math.ceil(pixels / _BLOCK - 1e-9)) * _BLOCK
 
+
 _FLOOR: Color = (236, 236, 232)
 _GRID: Color = (222, 222, 216)
 _WALL: Color = (40, 40, 40)
