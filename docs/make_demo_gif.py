@@ -2,7 +2,8 @@
 
 Run from the repository root (needs the extras ``plot`` and ``viz``)::
 
-    python docs/make_demo_gif.py                  # writes docs/demo.gif
+    python docs/make_demo_gif.py                       # into a new temporary folder
+    python docs/make_demo_gif.py --out docs/demo.gif   # regenerate the README's animation
     python docs/make_demo_gif.py --out /tmp/x.gif --max-time 4 --max-frames 8   # quick check
 
 The run is the demo's: the corridor (seed 0, offline stub language model), "Drive carefully."
@@ -49,14 +50,23 @@ def make(out: Path, *, max_time: float, max_frames: int, width: int, fps: float)
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path(__file__).with_name("demo.gif"))
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="the GIF to write (docs/demo.gif to regenerate the README's); default: demo.gif "
+        "in a new temporary folder",
+    )
     parser.add_argument("--max-time", type=float, default=20.0, help="robot time [s]")
     parser.add_argument("--max-frames", type=int, default=70)
     parser.add_argument("--width", type=int, default=720, help="frame width [px]")
     parser.add_argument("--fps", type=float, default=8.0)
     args = parser.parse_args(argv)
+    out = args.out
+    if out is None:
+        out = Path(tempfile.mkdtemp(prefix="heyrobot-demo-")) / "demo.gif"
     path = make(
-        args.out, max_time=args.max_time, max_frames=args.max_frames, width=args.width, fps=args.fps
+        out, max_time=args.max_time, max_frames=args.max_frames, width=args.width, fps=args.fps
     )
     sys.stdout.write(f"wrote {path}\n")
     return 0

@@ -1,6 +1,12 @@
-"""Regenerate the simulator pictures in docs/images: a top view of every scenario and camera views.
+"""Make the simulator pictures of docs/images: a top view of every scenario and camera views.
 
-Usage: python docs/make_simulator_images.py [OUTPUT_DIR]   (needs: pip install heyrobot[plot])
+Usage (needs: pip install heyrobot[plot])::
+
+    python docs/make_simulator_images.py                    # into a new temporary folder
+    python docs/make_simulator_images.py --out docs/images  # regenerate the docs' pictures
+
+A folder given without ``--out`` (``make_simulator_images.py DIR``) works too. The pictures
+go into the folder named, never into the checkout unless asked; the folder is printed.
 
 Each scenario runs for a few seconds with seed 0, the robot driven along its task by the
 simple pursuit controller of the simulator benchmark (no MPC), so the pictures show the
@@ -9,7 +15,8 @@ pedestrians' trails and the robot's.
 
 from __future__ import annotations
 
-import sys
+import argparse
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -68,5 +75,19 @@ def main(out: Path) -> None:
     print("wrote the camera views: empty corridor, crowded corridor, open crowd")  # noqa: T201
 
 
+def parse_out(argv: list[str] | None = None) -> Path:
+    """The output folder: ``--out DIR`` or ``DIR``; by default a new temporary folder."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("folder", nargs="?", type=Path, help="the output folder (as --out)")
+    parser.add_argument("--out", type=Path, help="the output folder, e.g. docs/images")
+    args = parser.parse_args(argv)
+    if args.folder is not None and args.out is not None:
+        parser.error("give the output folder once: --out DIR or DIR")
+    chosen = args.out if args.out is not None else args.folder
+    return chosen if chosen is not None else Path(tempfile.mkdtemp(prefix="heyrobot-images-"))
+
+
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).parent / "images")
+    target = parse_out()
+    main(target)
+    print(f"pictures in {target}")  # noqa: T201

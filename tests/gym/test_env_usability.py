@@ -13,6 +13,7 @@ import pytest
 
 gymnasium = pytest.importorskip("gymnasium", reason="the gym tests need heyrobot[gym]")
 
+from gymnasium.spaces import Box  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from heyrobot.errors import ConfigError  # noqa: E402
@@ -51,8 +52,9 @@ def test_normalize_actions_gives_a_unit_box_check_env_accepts() -> None:
     made.close()
     env = HeyRobotEnv("corridor", normalize_actions=True)
     assert env.normalized_actions
-    assert env.action_space.low.tolist() == [-1.0, -1.0]
-    assert env.action_space.high.tolist() == [1.0, 1.0]
+    box = env.action_space
+    assert isinstance(box, Box)
+    assert box.low.tolist() == [-1.0, -1.0] and box.high.tolist() == [1.0, 1.0]
     limits = env.robot.config.limits
     env.reset(seed=0)
     env.step(np.array([1.0, -1.0], dtype=np.float32))

@@ -4,6 +4,8 @@ the environment when SB3 is installed."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -16,7 +18,7 @@ from heyrobot.gym import HeyRobotEnv  # noqa: E402
 FEATURES = ("v", "heading_sin", "goal_y")
 
 
-def _episode(env: gymnasium.Env, theta: np.ndarray, index: list[int]) -> tuple[float, int]:
+def _episode(env: Any, theta: np.ndarray, index: list[int]) -> tuple[float, int]:
     """Return and length of one episode of ``tanh(W @ [1, features])``."""
     weights = theta.reshape(2, len(index) + 1)
     obs, _ = env.reset(seed=0)
@@ -34,8 +36,9 @@ def _episode(env: gymnasium.Env, theta: np.ndarray, index: list[int]) -> tuple[f
 def test_the_cross_entropy_method_learns_to_drive_to_the_goal(hall_scenario: str) -> None:
     # The empty hall, the goal 8 m ahead; 4 s episodes in [-1, 1] actions. All-zero weights
     # mean a = (a_min + a_max) / 2 < 0: the robot backs into the wall behind it.
-    env = TimeLimit(HeyRobotEnv(hall_scenario, normalize_actions=True), max_episode_steps=40)
-    index = [env.unwrapped.layout.index(name) for name in FEATURES]
+    base = HeyRobotEnv(hall_scenario, normalize_actions=True)
+    env = TimeLimit(base, max_episode_steps=40)
+    index = [base.layout.index(name) for name in FEATURES]
     rng = np.random.default_rng(0)
     size = 2 * (len(index) + 1)
     mean, std = np.zeros(size), np.ones(size)

@@ -10,7 +10,7 @@ import pytest
 
 gymnasium = pytest.importorskip("gymnasium", reason="the gym tests need heyrobot[gym]")
 
-from gymnasium import spaces  # noqa: E402
+from gymnasium import ActionWrapper, spaces  # noqa: E402
 from gymnasium.wrappers import ClipAction, RescaleAction  # noqa: E402
 
 from heyrobot.errors import ConfigError  # noqa: E402
@@ -69,6 +69,7 @@ def test_predict_plans_from_the_observation_it_is_given() -> None:
 def test_actions_are_in_the_wrapped_action_space(wrap: str) -> None:
     raw = gymnasium.make("heyrobot/Corridor-v0")
     expected_actions, expected = _drive(raw, 15, seed=2)
+    env: Any
     if wrap == "rescale":
         env = RescaleAction(gymnasium.make("heyrobot/Corridor-v0"), UNIT_LOW, UNIT_HIGH)
     elif wrap == "normalize":
@@ -91,7 +92,7 @@ def test_actions_are_in_the_wrapped_action_space(wrap: str) -> None:
 
 
 def test_an_action_wrapper_it_cannot_invert_is_refused() -> None:
-    class Doubled(gymnasium.ActionWrapper):  # type: ignore[type-arg]
+    class Doubled(ActionWrapper[Any, Any, Any]):
         def __init__(self, env: Any) -> None:
             super().__init__(env)
             self.action_space = spaces.Box(-10.0, 10.0, shape=(2,), dtype=np.float32)
