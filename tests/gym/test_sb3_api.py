@@ -174,3 +174,48 @@ def test_a_vector_env_in_other_processes_is_refused() -> None:
 
     with pytest.raises(ConfigError, match="SyncVectorEnv"):
         MPCPolicy(Remote())
+
+
+class _SameStepAutoreset:
+    """The part of SB3's ``DummyVecEnv`` the policy meets: ``num_envs``, ``envs``, and a
+    ``step`` that resets a finished sub-environment at once, returning its first
+    observation (``evaluate_policy`` then passes ``episode_start=True`` for it)."""
+
+    def __init__(self, envs: list[Any]) -> None:
+        self.envs = envs
+        self.num_envs = len(envs)
+
+    def reset(self, seeds: list[int]) -> np.ndarray:
+        return np.stack([env.reset(seed=s)[0] for env, s in zip(self.envs, seeds, strict=True)])
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[bool]]:
+        rows, dones, successes = [], [], []
+        for env, action in zip(self.envs, actions, strict=True):
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+            if done:
+                successes.append(bool(info["success"]))
+                obs, _ = env.reset()
+            rows.append(obs)
+            dones.append(done)
+        return np.stack(rows).astype(np.float32), np.array(dones), successes
+
+
+def test_an_evaluate_policy_loop_with_same_step_autoresets() -> None:
+    venv = _SameStepAutoreset(
+        [gymnasium.make("heyrobot/Goal-v0", normalize_actions=True) for _ in range(2)]
+    )
+    with MPCPolicy(venv) as policy:
+        obs = venv.reset([0, 1])
+        starts = np.ones(2, dtype=bool)
+        finished: list[bool] = []
+        for _ in range(400):
+            actions, state = policy.predict(obs, state=None, episode_start=starts)
+            assert state is None
+            obs, starts, successes = venv.step(actions)
+            finished += successes
+            if len(finished) >= 3:
+                break
+    assert finished[:3] == [True, True, True]
+    for env in venv.envs:
+        env.close()
