@@ -38,6 +38,7 @@ exit status: 0 done; 1 the run failed (one line 'heyrobot: error: ...'); 2 bad a
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``heyrobot`` command."""
     from heyrobot.cli._bench import register as register_bench
+    from heyrobot.cli._chat import register as register_chat
     from heyrobot.cli._cost import register as register_cost
     from heyrobot.cli._demo import register as register_demo
     from heyrobot.cli._reproduce import register as register_reproduce
@@ -50,6 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=_EPILOG,
     )
     parser.add_argument(
+        "--version", action="version", version=_version(), help="print the version and exit"
+    )
+    parser.add_argument(
         "-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)"
     )
     parser.add_argument(
@@ -60,11 +64,26 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     register_cost(commands)
     register_demo(commands)
+    register_chat(commands)
     register_bench(commands)
     register_reproduce(commands)
     register_replay(commands)
     register_ros2(commands)
     return parser
+
+
+def _version() -> str:
+    """``heyrobot X.Y.Z (Python A.B.C)``: the installed distribution's version."""
+    import platform
+    from importlib import metadata
+
+    import heyrobot
+
+    try:
+        version = metadata.version("heyrobot")
+    except metadata.PackageNotFoundError:  # run from a source tree that is not installed
+        version = heyrobot.__version__
+    return f"heyrobot {version} (Python {platform.python_version()})"
 
 
 def _debug_from_env() -> bool:

@@ -1,12 +1,12 @@
-"""``heyrobot demo`` and ``heyrobot chat``: drive a simulated (or emulated) robot by talking."""
+"""``heyrobot demo``: drive a simulated (or emulated) robot by talking, with requests at given
+times. The shared parts (the options both ``demo`` and ``chat`` take, the navigator, the status
+line) are here too; ``heyrobot chat`` is in :mod:`heyrobot.cli._chat`."""
 
 from __future__ import annotations
 
 import argparse
-import functools
 import math
 import sys
-import threading
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -17,6 +17,7 @@ from heyrobot.cli._args import (
     MAX_SPEC_BYTES,
     PLANNER_CHOICES,
     NamedSpec,
+    episode_file,
     named_spec_file,
     non_negative_float,
     output_file,
@@ -29,8 +30,14 @@ from heyrobot.cli._args import (
     usage_errors,
 )
 from heyrobot.cli._llm import add_llm_options, open_llm, shown_spec, waiting_notice
+from heyrobot.cli._outcome import changed_nothing, failure_reason, reports_query_failures
 from heyrobot.cli._ros2 import add_mcap_option, check_mcap_option, write_mcap
-from heyrobot.cli._viz import add_recorder_options, recorder_from, serve_until_interrupted
+from heyrobot.cli._viz import (
+    add_recorder_options,
+    finish_recording,
+    recorder_from,
+    serve_until_interrupted,
+)
 from heyrobot.errors import ConfigError, HeyRobotError
 
 if TYPE_CHECKING:
@@ -61,7 +68,7 @@ class _InOrder(argparse.Action):
 
 
 def register(commands: Any) -> None:
-    """Add the ``demo`` and ``chat`` subcommands."""
+    """Add the ``demo`` subcommand."""
     demo: argparse.ArgumentParser = commands.add_parser(
         "demo",
         help="run a scenario and change the robot's behaviour with queries (offline by default)",
@@ -72,7 +79,7 @@ def register(commands: Any) -> None:
             "robot drives with that cost from the start (or from --at)."
         ),
     )
-    _common(demo)
+    add_common_options(demo)
     demo.add_argument(
         "--query",
         action=_InOrder,
@@ -128,38 +135,17 @@ def register(commands: Any) -> None:
     )
     demo.add_argument(
         "--episode",
-        type=output_file,
+        type=episode_file,
         metavar="FILE.npz",
-        help="save the episode for `heyrobot replay` (checked before the run)",
+        help="save the episode for `heyrobot replay`, a name ending in .npz (checked first)",
     )
     add_recorder_options(demo)
     add_mcap_option(demo, "the episode")
     demo.set_defaults(run=run_demo, parser=demo)
 
-    chat: argparse.ArgumentParser = commands.add_parser(
-        "chat",
-        help="drive a simulated robot in real time while you type requests",
-        description=(
-            "The simulation runs in real time; type a request and press enter. Each change is "
-            "printed when it lands. Built-in commands (never sent to the model): help, status, "
-            "cost, history, reset, quit."
-        ),
-    )
-    _common(chat)
-    chat.add_argument(
-        "--spec",
-        type=named_spec_file,
-        metavar="FILE",
-        help=(
-            "start with this cost, set by hand: a CostSpec JSON file as `heyrobot cost "
-            f"--spec` reads (at most {MAX_SPEC_BYTES >> 20} MiB); requests then change it"
-        ),
-    )
-    add_recorder_options(chat)
-    chat.set_defaults(run=run_chat, parser=chat)
 
-
-def _common(parser: argparse.ArgumentParser) -> None:
+def add_common_options(parser: argparse.ArgumentParser) -> None:
+    """Add the options ``demo`` and ``chat`` share: scenario, seed, model, planner."""
     parser.add_argument(
         "--scenario",
         type=scenario_name,
@@ -278,17 +264,22 @@ def run_demo(args: argparse.Namespace) -> int:
                 printed.add(index)
                 if query.status == "applied" and query.reconfiguration is not None:
                     rec = query.reconfiguration
+                    what = "changed nothing" if changed_nothing(rec) else f"-> {rec.route}"
                     print(
-                        f"[t={query.applied_at:5.1f} s] {query.text!r} -> {rec.route} "
+                        f"[t={query.applied_at:5.1f} s] {query.text!r} {what} "
                         f"({rec.round_trips} round trip(s), asked at t={query.issued_at:.1f} s)"
                     )
                     print(f"    {rec.summary}")
                 else:
-                    print(f"[t={record.time:5.1f} s] {query.text!r} failed: {query.error}")
+                    reason = failure_reason(query.text, query.error)
+                    print(
+                        f"[t={record.time:5.1f} s] {query.text!r} failed; the behaviour is "
+                        f"unchanged: {reason}"
+                    )
             if record.index % 50 == 0:
                 print(f"  {_status(nav)}", file=sys.stderr)
 
-        with waiting_notice(_pending_wait(nav)):
+        with waiting_notice(_pending_wait(nav)), reports_query_failures():
             episode = nav.run(max_time=args.max_time, on_tick=on_tick)
         wall = time.perf_counter() - started
         metrics = episode.metrics()
@@ -303,7 +294,8 @@ def run_demo(args: argparse.Namespace) -> int:
         )
         print(_safety_line(episode))
         _write_outputs(args, episode, title=f"heyrobot demo: {args.scenario}")
-        return _queries_status(nav)
+        finish_recording(recorder)
+        return _queries_status(nav, reported=printed)
 
 
 def _pending_wait(nav: Navigator) -> Callable[[], float | None]:
@@ -323,11 +315,15 @@ def _pending_wait(nav: Navigator) -> Callable[[], float | None]:
     return waited
 
 
-def _queries_status(nav: Navigator) -> int:
-    """0 when every query asked was applied; else one line per query that was not, and 1."""
-    missed = [q for q in nav.history if q.status != "applied"]
-    for query in missed:
-        reason = query.error or f"still {query.status} when the run ended"
+def _queries_status(nav: Navigator, *, reported: set[int] | None = None) -> int:
+    """0 when every query asked was applied, else 1; a line for each query that was not
+    and whose end was not printed during the run (``reported``: indices in the history)."""
+    missed = [(i, q) for i, q in enumerate(nav.history) if q.status != "applied"]
+    for index, query in missed:
+        if reported is not None and index in reported:
+            continue  # its failure was printed when it happened
+        reason = failure_reason(query.text, query.error) if query.error else None
+        reason = reason or f"still {query.status} when the run ended"
         print(f"heyrobot: the query {query.text!r} was not applied: {reason}", file=sys.stderr)
     return 1 if missed else 0
 
@@ -480,111 +476,3 @@ def _demo_kobuki(args: argparse.Namespace, plan: list[tuple[Request, float]]) ->
             print(_safety_line(episode))
             _write_outputs(args, episode, title="heyrobot demo: emulated Kobuki base")
     return 0
-
-
-def run_chat(args: argparse.Namespace) -> int:
-    """Run the simulation in real time and read requests from standard input."""
-    recorder = recorder_from(args)
-    nav = _make_navigator(args, clock="wall", recorder=recorder)
-    if recorder is not None and recorder.viewer_url:
-        print(f"live view: {recorder.viewer_url}")
-    errors: list[BaseException] = []
-
-    def loop() -> None:
-        try:
-            while not stop.is_set():
-                nav.run(max_time=3600.0)
-                if stop.is_set():
-                    break
-                print(
-                    f"\n[{_status(nav)}] episode over (success: {nav.episode().success}); "
-                    "restarting the scenario"
-                )
-                nav.reset()
-        except BaseException as exc:  # report it in the main thread
-            errors.append(exc)
-            stop.set()
-
-    stop = threading.Event()
-    thread = threading.Thread(target=loop, name="heyrobot-control", daemon=True)
-    with nav:
-        spec: NamedSpec | None = getattr(args, "spec", None)
-        if spec is not None:
-            _check_specs(args, nav, [spec])
-        print(
-            f"heyrobot chat: scenario {args.scenario!r}, llm {shown_spec(args.llm)!r}. "
-            "Type a request; 'help' lists the built-in commands, 'quit' leaves."
-        )
-        if spec is not None:
-            text = f"--spec {spec.path}"
-            future = nav.set_behavior(spec.spec, label=spec.path)
-            future.add_done_callback(functools.partial(_report, text=text, nav=nav))
-        thread.start()
-        try:
-            while not stop.is_set():
-                try:
-                    line = input(f"[{_status(nav)}] > ")
-                except EOFError:
-                    break
-                text = line.strip()
-                if not text:
-                    continue
-                command = text.lower()
-                if command in ("quit", "exit", "q"):
-                    break
-                if command in CHAT_COMMANDS:
-                    print(_chat_command(command, nav))
-                    continue
-                future = nav.ask(text)
-                future.add_done_callback(functools.partial(_report, text=text, nav=nav))
-        finally:
-            stop.set()
-            nav.stop()
-            thread.join(timeout=5.0)
-    if errors:
-        raise errors[0]
-    return 0
-
-
-CHAT_COMMANDS = ("help", "status", "cost", "history", "reset")
-"""Words ``heyrobot chat`` answers itself, without the model (plus ``quit``)."""
-
-_CHAT_HELP = """commands (never sent to the model):
-  help      this list
-  status    time, speed, nearest person, behaviour version
-  cost      the source of the cost in effect
-  history   every request so far and what became of it
-  reset     restart the scenario (the behaviour is kept)
-  quit      leave
-anything else is a request to the robot, e.g. 'drive carefully'."""
-
-
-def _chat_command(command: str, nav: Navigator) -> str:
-    """The answer to a built-in chat command."""
-    if command == "help":
-        return _CHAT_HELP
-    if command == "status":
-        return _status(nav)
-    if command == "cost":
-        return f"behaviour v{nav.version}:\n{nav.behavior.to_source()}"
-    if command == "history":
-        lines = [
-            f"  {q.issued_at:6.1f} s  {q.status:<9} {q.text!r}"
-            + (f"  ({q.error})" if q.error else "")
-            for q in nav.history
-        ]
-        return "\n".join(lines) if lines else "  no requests yet"
-    nav.stop()
-    return "restarting the scenario"
-
-
-def _report(future: Any, *, text: str, nav: Navigator) -> None:
-    try:
-        rec = future.result()
-    except Exception as exc:  # the failure is the message to show
-        print(f"\n  {text!r} failed: {exc}", flush=True)
-        return
-    print(
-        f"\n  {text!r} -> {rec.route} in {rec.elapsed_s:.2f} s: {rec.summary}\n  [{_status(nav)}]",
-        flush=True,
-    )
