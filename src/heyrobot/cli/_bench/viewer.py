@@ -178,7 +178,7 @@ def measure_live(
                 now = time.monotonic()
                 ticks = _viewer_ticks(b)
                 lag = None if ticks is None or ticks[1] >= len(planned) else now - planned[ticks[1]]
-                if caught_up is None:
+                if end is None:  # the window of `seconds` starts once, not at every poll
                     if lag is not None and lag < CAUGHT_UP_S:
                         caught_up, end = now - b.started, now + seconds
                     elif now > give_up:
