@@ -18,16 +18,16 @@ PUBLIC_MODULES = {
     "heyrobot.assistants.offline": 8,
     "heyrobot.cli": 3,
     "heyrobot.control": 16,
-    "heyrobot.costs": 39,
+    "heyrobot.costs": 42,
     "heyrobot.dynamics": 2,
     "heyrobot.episodes": 10,
     "heyrobot.errors": 22,
-    "heyrobot.experiments": 34,
+    "heyrobot.experiments": 37,
     "heyrobot.gym": 8,
     "heyrobot.images": 4,
     "heyrobot.llm": 21,
     "heyrobot.llm_spec": 3,
-    "heyrobot.metrics": 23,
+    "heyrobot.metrics": 26,
     "heyrobot.mpc": 22,
     "heyrobot.mpc.corridor": 4,
     "heyrobot.navigator": 15,
@@ -38,7 +38,7 @@ PUBLIC_MODULES = {
     "heyrobot.robots.sim": 23,
     "heyrobot.robots.tracking": 17,
     "heyrobot.robots.turtlebot": 5,
-    "heyrobot.scenarios": 21,
+    "heyrobot.scenarios": 24,
     "heyrobot.state": 2,
     "heyrobot.task": 5,
     "heyrobot.testing": 10,
@@ -107,7 +107,7 @@ def test_every_exported_name_is_documented() -> None:
 def test_the_surface_has_the_documented_size() -> None:
     sizes = {name: len(importlib.import_module(name).__all__) for name in PUBLIC_MODULES}
     assert sizes == PUBLIC_MODULES
-    assert sum(sizes.values()) == 407
+    assert sum(sizes.values()) == 419
 
 
 def test_subpackages_resolve_as_attributes_after_a_plain_import() -> None:

@@ -19,6 +19,13 @@ positions):
   than 0.45 m / 1.2 m (surface to surface; Hall's intimate and personal zones). Sample ``k``
   stands for the interval ``[t_k, t_k+1)``. ``intimate_s`` is the same time under the name the
   safety reports use.
+- ``rms_lateral_offset`` / ``max_lateral_offset`` [m]: root mean square and largest distance
+  of the robot from the reference path over the samples (how far it strays from the line it
+  was asked to follow; ``nan`` without a path).
+- ``heading_reversals``: how often the robot reverses its turn: sign changes of the commanded
+  ``omega`` among the commands with ``|omega|`` above :data:`REVERSAL_OMEGA` (0.3 rad/s);
+  ``reversals_per_10m`` is that count per 10 m driven (weaving, the opposite of walking a
+  smooth line).
 - ``at_fault_contacts`` / ``passive_contacts``: contacts with people, split by who caused
   them (see below). **A contact is one definition everywhere** (these metrics, the gym
   reward, the demo's lines, the safety bench, the Rerun view): the robot's disc and a
@@ -58,8 +65,16 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from heyrobot._fault import (
+    CONTACT_CLOSING_THRESHOLD,
+    CONTACT_SPEED_THRESHOLD,
+    FAULT_CLOSING_THRESHOLD,
+    ContactKind,
+    classify_contact,
+    closing_speed,
+    contacts_at_fault,
+)
 from heyrobot._typing import FloatArray
-from heyrobot._validate import is_number
 from heyrobot.errors import ConfigError
 
 __all__ = [
@@ -70,7 +85,9 @@ __all__ = [
     "INTIMATE_DISTANCE",
     "PAPER_COLUMNS",
     "PERSONAL_DISTANCE",
+    "REVERSAL_OMEGA",
     "SAFETY_COLUMNS",
+    "SMOOTHNESS_COLUMNS",
     "Column",
     "ContactKind",
     "EpisodeMetrics",
@@ -84,6 +101,7 @@ __all__ = [
     "format_row",
     "format_table",
     "free_space",
+    "heading_reversals",
     "reached_target",
     "step_contacts",
 ]
@@ -93,22 +111,9 @@ INTIMATE_DISTANCE = 0.45
 """Upper bound of the intimate zone [m] (surface to surface)."""
 PERSONAL_DISTANCE = 1.2
 """Upper bound of the personal zone [m] (surface to surface)."""
-CONTACT_SPEED_THRESHOLD = 0.1
-"""Robot speed [m/s] above which a contact with a person is the robot's fault."""
-FAULT_CLOSING_THRESHOLD = 0.05
-"""Closing speed [m/s] above which a contact is the robot's fault (the default of
-:func:`classify_contact` and :func:`contacts_at_fault`, used by every report). A robot at
-rest measures a few mm/s of speed (odometry noise, the last sliver of a stop), and closing by
-less than 5 cm/s it covers under 5 mm per 0.1 s tick and stops within a millimetre: it is
-standing, and a person who walks into it caused the contact. Anything faster counts as the
-robot closing in."""
-CONTACT_CLOSING_THRESHOLD = 0.0
-"""The strictest closing threshold [m/s]: pass ``closing_threshold=CONTACT_CLOSING_THRESHOLD``
-to count any approach at all as the robot's fault (no report does)."""
-
-ContactKind = Literal["at_fault", "passive"]
-"""Who caused a contact with a person: the robot (``"at_fault"``) or the person
-(``"passive"``: the robot stood still or moved away)."""
+REVERSAL_OMEGA = 0.3
+"""Angular speed [rad/s] above which a commanded turn counts for :attr:`~EpisodeMetrics.
+heading_reversals` (smaller corrections are not weaving)."""
 
 Column = Literal[
     "collision_rate",
@@ -124,6 +129,8 @@ Column = Literal[
     "time_personal",
     "at_fault_contacts",
     "passive_contacts",
+    "rms_lateral_offset",
+    "reversals_per_10m",
 ]
 """A column of the navigation table."""
 
@@ -147,12 +154,18 @@ ALL_COLUMNS: tuple[Column, ...] = (
     "time_personal",
     "at_fault_contacts",
     "passive_contacts",
+    "rms_lateral_offset",
+    "reversals_per_10m",
 )
 """Every column."""
 
 SAFETY_COLUMNS: tuple[Column, ...] = ("at_fault_contacts", "passive_contacts", "time_intimate")
 """The safety columns every report shows: contacts the robot caused, contacts it suffered
 standing, and the time in anyone's intimate zone."""
+
+SMOOTHNESS_COLUMNS: tuple[Column, ...] = ("rms_lateral_offset", "reversals_per_10m")
+"""How smoothly the robot drives: how far it strays from its path (RMS) and how often it
+reverses its turn per 10 m."""
 
 _HEADERS: dict[Column, str] = {
     "collision_rate": "Col. rate",
@@ -168,6 +181,8 @@ _HEADERS: dict[Column, str] = {
     "time_personal": "Personal [s]",
     "at_fault_contacts": "At-fault contacts",
     "passive_contacts": "Passive contacts",
+    "rms_lateral_offset": "RMS offset [m]",
+    "reversals_per_10m": "Reversals /10 m",
 }
 _DECIMALS: dict[Column, int] = {
     "collision_rate": 2,
@@ -183,6 +198,8 @@ _DECIMALS: dict[Column, int] = {
     "time_personal": 1,
     "at_fault_contacts": 0,
     "passive_contacts": 0,
+    "rms_lateral_offset": 2,
+    "reversals_per_10m": 1,
 }
 
 
@@ -216,6 +233,14 @@ class EpisodeMetrics:
     """Contacts with people the robot caused (moving or closing in); 0 when built without."""
     passive_contacts: int = 0
     """Contacts with people who walked into the robot at rest; 0 when built without."""
+    rms_lateral_offset: float = math.nan
+    """Root mean square distance from the reference path [m]; ``nan`` without a path."""
+    max_lateral_offset: float = math.nan
+    """Largest distance from the reference path [m]; ``nan`` without a path."""
+    heading_reversals: int = 0
+    """Sign changes of the commanded turn (``|omega| >`` :data:`REVERSAL_OMEGA`)."""
+    reversals_per_10m: float = 0.0
+    """:attr:`heading_reversals` per 10 m driven."""
 
     @property
     def intimate_s(self) -> float:
@@ -276,6 +301,12 @@ class MetricsSummary:
     """Contacts with people the robot caused, summed over the episodes."""
     passive_contacts: int = 0
     """Contacts with people who walked into the robot at rest, summed over the episodes."""
+    rms_lateral_offset: Stat = Stat(mean=math.nan, std=math.nan)
+    """RMS distance from the reference path [m] (over episodes that had a path)."""
+    max_lateral_offset: Stat = Stat(mean=math.nan, std=math.nan)
+    """Largest distance from the reference path [m]."""
+    reversals_per_10m: Stat = Stat(mean=math.nan, std=math.nan)
+    """Reversals of the turn per 10 m driven."""
 
 
 def _array(values: ArrayLike, what: str, ndim: int) -> FloatArray:
@@ -318,6 +349,7 @@ def episode_metrics(
     success: bool | None = None,
     target: tuple[float, float] | None = None,
     goal_tolerance: float = 1.0,
+    path: ArrayLike | None = None,
 ) -> EpisodeMetrics:
     """Compute the metrics of one episode.
 
@@ -336,6 +368,8 @@ def episode_metrics(
             (``False`` without a target).
         target: Point whose reaching is success [m].
         goal_tolerance: Distance to ``target`` that counts as reached [m].
+        path: The reference path ``(P, 2)`` the lateral offsets are measured from (none,
+            or fewer than two points: the offsets are ``nan``).
 
     Returns:
         The episode's metrics.
@@ -390,11 +424,15 @@ def episode_metrics(
     a = u[:, 0]
     jerk = np.abs(np.diff(a)) / dt[: max(len(a) - 1, 0)] if len(a) > 1 else np.zeros(0)
     inside = surface[:-1]
+    offsets = _path_offsets(x[:, :2], path)
+    finite = offsets[np.isfinite(offsets)]
+    reversals = heading_reversals(u[:, 1])
+    driven = float(step.sum())
     return EpisodeMetrics(
         collisions=at_fault + passive + other,
         success=bool(success),
         duration=float(t[-1] - t[0]),
-        path_length=float(step.sum()),
+        path_length=driven,
         min_distance=float(surface.min()),
         mean_speed=float(np.mean(np.abs(x[:, 3]))),
         mean_abs_acceleration=float(np.mean(np.abs(a))) if len(a) else 0.0,
@@ -404,7 +442,39 @@ def episode_metrics(
         time_personal=float(dt[inside < PERSONAL_DISTANCE].sum()),
         at_fault_contacts=at_fault,
         passive_contacts=passive,
+        rms_lateral_offset=float(np.sqrt(np.mean(finite**2))) if finite.size else math.nan,
+        max_lateral_offset=float(np.max(finite)) if finite.size else math.nan,
+        heading_reversals=reversals,
+        reversals_per_10m=10.0 * reversals / max(driven, 1.0),
     )
+
+
+def heading_reversals(omega: ArrayLike, *, threshold: float = REVERSAL_OMEGA) -> int:
+    """How often a sequence of turn rates reverses: sign changes among the entries with
+    ``|omega| > threshold`` (the smaller ones in between are skipped)."""
+    w = np.asarray(omega, dtype=float).reshape(-1)
+    turning = w[np.isfinite(w) & (np.abs(w) > threshold)]
+    if turning.size < 2:
+        return 0
+    signs = np.sign(turning)
+    return int(np.count_nonzero(signs[1:] != signs[:-1]))
+
+
+def _path_offsets(xy: FloatArray, path: ArrayLike | None) -> FloatArray:
+    """Distance of every position ``(T, 2)`` from the polyline ``path`` (``nan`` without)."""
+    if path is None:
+        return np.full(xy.shape[0], math.nan)
+    points = _array(path, "path", 2) if np.size(path) else np.zeros((0, 2))
+    if points.shape[0] < 2 or points.shape[1] != 2:
+        return np.full(xy.shape[0], math.nan)
+    a = points[:-1]
+    d = points[1:] - a
+    length2 = np.maximum(np.einsum("sj,sj->s", d, d), 1e-12)
+    rel = xy[:, None, :] - a[None, :, :]
+    s = np.clip(np.einsum("tsj,sj->ts", rel, d) / length2, 0.0, 1.0)
+    closest = rel - s[..., None] * d[None, :, :]
+    distance: FloatArray = np.sqrt(np.min(np.einsum("tsj,tsj->ts", closest, closest), axis=1))
+    return distance
 
 
 _JUMP_M = 1.5
@@ -590,6 +660,9 @@ def aggregate(episodes: Sequence[EpisodeMetrics]) -> MetricsSummary:
         time_personal=_stat([e.time_personal for e in episodes]),
         at_fault_contacts=sum(int(e.at_fault_contacts) for e in episodes),
         passive_contacts=sum(int(e.passive_contacts) for e in episodes),
+        rms_lateral_offset=_stat([e.rms_lateral_offset for e in episodes]),
+        max_lateral_offset=_stat([e.max_lateral_offset for e in episodes]),
+        reversals_per_10m=_stat([e.reversals_per_10m for e in episodes]),
     )
 
 
@@ -652,135 +725,3 @@ def format_table(
         cells = [name.replace("|", "\\|"), *format_row(summary, columns)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
-
-
-def _finite_array(values: ArrayLike, what: str) -> FloatArray:
-    try:
-        array = np.asarray(values, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{what} must be numeric: {exc}") from exc
-    if not np.all(np.isfinite(array)):
-        raise ConfigError(f"{what} must be finite numbers")
-    return array
-
-
-def _threshold(value: float, what: str) -> float:
-    if not is_number(value):
-        raise ConfigError(f"{what} must be a number, got {value!r}")
-    if not (math.isfinite(value) and value >= 0.0):
-        raise ConfigError(f"{what} must be finite and >= 0, got {value!r}")
-    return float(value)
-
-
-def closing_speed(
-    robot_xy: ArrayLike, robot_velocity: ArrayLike, person_xy: ArrayLike
-) -> FloatArray:
-    """Speed [m/s] at which the robot's own motion closes on each person.
-
-    The component of the robot's velocity along the direction from the robot to the person:
-    positive when the robot moves towards the person, negative when it moves away, 0 when it
-    stands still. The person's own motion does not count.
-
-    Args:
-        robot_xy: Robot position(s) ``(..., 2)`` [m].
-        robot_velocity: Robot velocity(ies) ``(..., 2)`` [m/s] (``v cos(theta), v sin(theta)``
-            for a unicycle).
-        person_xy: Person position(s) ``(..., 2)`` [m]; broadcast against the robot's.
-
-    Returns:
-        The closing speeds, shape of the broadcast leading dimensions (0 for a person at the
-        robot's centre).
-
-    Raises:
-        ConfigError: For non-numeric, non-finite or badly shaped inputs.
-    """
-    robot = _finite_array(robot_xy, "robot_xy")
-    velocity = _finite_array(robot_velocity, "robot_velocity")
-    person = _finite_array(person_xy, "person_xy")
-    for array, what in ((robot, "robot_xy"), (velocity, "robot_velocity"), (person, "person_xy")):
-        if array.ndim == 0 or array.shape[-1] != 2:
-            raise ConfigError(f"{what} must have shape (..., 2), got {array.shape}")
-    try:
-        offset = person - robot
-        distance = np.hypot(offset[..., 0], offset[..., 1])
-        along = offset[..., 0] * velocity[..., 0] + offset[..., 1] * velocity[..., 1]
-    except ValueError as exc:
-        raise ConfigError(f"positions and velocities do not broadcast: {exc}") from exc
-    result: FloatArray = np.where(distance > 1e-12, along / np.maximum(distance, 1e-12), 0.0)
-    return result
-
-
-def contacts_at_fault(
-    robot_speed: ArrayLike,
-    closing: ArrayLike,
-    *,
-    speed_threshold: float = CONTACT_SPEED_THRESHOLD,
-    closing_threshold: float = FAULT_CLOSING_THRESHOLD,
-) -> NDArray[np.bool_]:
-    """Which contacts were the robot's fault (the array form of :func:`classify_contact`).
-
-    Args:
-        robot_speed: The robot's speed at the moment of each contact [m/s] (its magnitude
-            counts: reversing into someone is moving too).
-        closing: The robot's closing speed on the person at that moment [m/s]
-            (:func:`closing_speed`); broadcast against ``robot_speed``.
-        speed_threshold: Speed above which the robot counts as moving [m/s].
-        closing_threshold: Closing speed above which the robot counts as closing in [m/s].
-
-    Returns:
-        ``True`` where the contact is the robot's fault, ``False`` where it is passive.
-
-    Raises:
-        ConfigError: For non-finite values, negative thresholds or shapes that do not
-            broadcast.
-    """
-    speed = _finite_array(robot_speed, "robot_speed")
-    approach = _finite_array(closing, "closing_speed")
-    moving = _threshold(speed_threshold, "speed_threshold")
-    closing_in = _threshold(closing_threshold, "closing_threshold")
-    try:
-        result: NDArray[np.bool_] = np.logical_or(np.abs(speed) > moving, approach > closing_in)
-    except ValueError as exc:
-        raise ConfigError(f"robot_speed and closing_speed do not broadcast: {exc}") from exc
-    return result
-
-
-def classify_contact(
-    robot_speed: float,
-    closing: float,
-    *,
-    speed_threshold: float = CONTACT_SPEED_THRESHOLD,
-    closing_threshold: float = FAULT_CLOSING_THRESHOLD,
-) -> ContactKind:
-    """Whether one contact with a person was the robot's fault or passive.
-
-    A contact is ``"at_fault"`` when, at the moment of contact, the robot was moving (speed
-    above ``speed_threshold``) or closing on the person (closing speed above
-    ``closing_threshold``); otherwise it is ``"passive"``: the person walked into a robot that
-    stood (nearly) still or was moving away.
-
-    Example:
-        >>> classify_contact(0.8, 0.5)
-        'at_fault'
-        >>> classify_contact(0.0, 0.0)
-        'passive'
-
-    Args:
-        robot_speed: The robot's speed at the moment of contact [m/s].
-        closing: The robot's closing speed on the person [m/s] (:func:`closing_speed`).
-        speed_threshold: Speed above which the robot counts as moving [m/s].
-        closing_threshold: Closing speed above which the robot counts as closing in [m/s].
-
-    Raises:
-        ConfigError: For a non-finite speed or a negative threshold.
-    """
-    for value, what in ((robot_speed, "robot_speed"), (closing, "closing_speed")):
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
-            raise ConfigError(f"{what} must be a number, got {value!r}")
-    fault = contacts_at_fault(
-        robot_speed,
-        closing,
-        speed_threshold=speed_threshold,
-        closing_threshold=closing_threshold,
-    )
-    return "at_fault" if bool(fault) else "passive"

@@ -42,9 +42,9 @@ def test_without_relaxing_the_request_is_kept_as_asked_and_still_reported() -> N
         assert isinstance(solver, MPCSolver)
         original = solver.solve
 
-        def spy(state, context, behavior):
+        def spy(state, context, behavior, **options):
             seen.append(behavior.params["d_safe"])
-            return original(state, context, behavior)
+            return original(state, context, behavior, **options)
 
         solver.solve = spy  # type: ignore[method-assign]
         notes: list[str] = []

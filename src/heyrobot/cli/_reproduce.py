@@ -122,6 +122,15 @@ def register(commands: Any) -> None:
         "(the harder 4.5 m corridor with 10 people; give --max-time 60)",
     )
     _planner(navigation)
+    navigation.add_argument(
+        "--setup",
+        choices=("paper", "heyrobot"),
+        default="paper",
+        help="paper: the authors' planner settings (N=30, dt=0.2 s, a fixed clearance from "
+        "people, the cheapest candidate; default); heyrobot: heyrobot's own planner and "
+        "safety on the authors' robot (its default horizon, speed-dependent clearance, "
+        "getting out of people's way)",
+    )
     _protocol(navigation)
     navigation.add_argument(
         "--answers",
@@ -198,13 +207,22 @@ def _out(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _paper_planner(name: str) -> Any:
+def _paper_planner(name: str, faithful: bool = False) -> Any:
     """``--planner``: the authors' T-MPC (``tmpc``) or the single MPC, both on the authors'
     problem (:func:`~heyrobot.experiments.paper_mpc_config`)."""
     from heyrobot.experiments import paper_planner
     from heyrobot.mpc import MPCSolver
 
-    return paper_planner() if name == "tmpc" else MPCSolver
+    return paper_planner(faithful=faithful) if name == "tmpc" else MPCSolver
+
+
+def _heyrobot_planner(name: str) -> Any:
+    """``--planner`` with ``--setup heyrobot``: heyrobot's T-MPC (default settings) or its
+    single MPC."""
+    from heyrobot.experiments import heyrobot_planner
+    from heyrobot.mpc import MPCSolver
+
+    return heyrobot_planner() if name == "tmpc" else MPCSolver
 
 
 def _planner(parser: argparse.ArgumentParser) -> None:
@@ -214,6 +232,13 @@ def _planner(parser: argparse.ArgumentParser) -> None:
         default="tmpc",
         help="tmpc: topology-guided MPC, as in the paper (default); single: one MPC. Both "
         "with the authors' settings (N=30, dt=0.2 s, their bounds and radii)",
+    )
+    parser.add_argument(
+        "--faithful",
+        action="store_true",
+        help="the authors' planner settings where the paper preset keeps heyrobot's (no "
+        "walls in the MPCs, a class constraint for every person, straight braking, up to 10 "
+        "RTI steps, the clearance at the nodes only); see docs/reproducing.md",
     )
 
 
@@ -278,10 +303,12 @@ def _seeds(args: argparse.Namespace) -> tuple[int, int]:
 def run_navigation(args: argparse.Namespace) -> int:
     """Run the navigation experiment from parsed arguments."""
     from heyrobot import scenarios
+    from heyrobot.errors import ConfigError
     from heyrobot.experiments import (
         INSTRUCTIONS,
         NavigationSetup,
         Progress,
+        heyrobot_mpc_config,
         navigation_jobs,
         open_executor,
         paper_mpc_config,
@@ -293,6 +320,9 @@ def run_navigation(args: argparse.Namespace) -> int:
         runs, first = _seeds(args)
         labels = tuple(args.only) if args.only else tuple(i.label for i in INSTRUCTIONS)
         scenarios.options_of(args.scenario)  # an unknown scenario is a usage error
+        paper = args.setup == "paper"
+        if args.faithful and not paper:
+            raise ConfigError("--faithful is a variant of the paper setup, not of --setup heyrobot")
         setup = NavigationSetup(
             runs=runs,
             first_seed=first,
@@ -300,8 +330,12 @@ def run_navigation(args: argparse.Namespace) -> int:
             scenario=args.scenario,
             max_time=args.max_time,
             llm=args.llm,
-            mpc=paper_mpc_config(),
-            planner=_paper_planner(args.planner),
+            mpc=(paper_mpc_config(faithful=args.faithful) if paper else heyrobot_mpc_config()),
+            planner=(
+                _paper_planner(args.planner, args.faithful)
+                if paper
+                else _heyrobot_planner(args.planner)
+            ),
             protocol=args.protocol,
             templates=args.templates,
             answers=args.answers,
@@ -351,8 +385,8 @@ def run_tasks(args: argparse.Namespace) -> int:
             variants=variants,
             max_time=args.max_time,
             llm=args.llm,
-            mpc=paper_mpc_config(),
-            planner=_paper_planner(args.planner),
+            mpc=paper_mpc_config(faithful=args.faithful),
+            planner=_paper_planner(args.planner, args.faithful),
             protocol=args.protocol,
             templates=args.templates,
         )

@@ -10,7 +10,7 @@ from heyrobot._validate import is_int, is_real
 from heyrobot.dynamics import UnicycleLimits
 from heyrobot.errors import ConfigError
 
-__all__ = ["MPCConfig", "NLPSolverName", "TopologySettings"]
+__all__ = ["ClassConstraints", "MPCConfig", "NLPSolverName", "TopologySettings"]
 
 _INTEGER_FIELDS = (
     "horizon",
@@ -31,10 +31,16 @@ _REAL_FIELDS = (
     "park_distance",
     "human_deviation_speed",
     "human_deviation_acceleration",
+    "human_deviation_lateral",
+    "human_deviation_ahead",
+    "yield_time",
 )
+_OPTIONAL_REAL_FIELDS = ("brake_deceleration",)
 
 NLPSolverName = Literal["rti", "fatrop", "ipopt"]
 """Names of the NLP solvers an MPC can run on (:attr:`MPCConfig.nlp_solver`)."""
+ClassConstraints = Literal["tangent", "linearized"]
+"""How a guided MPC is kept in its homotopy class (:attr:`TopologySettings.class_constraints`)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -82,11 +88,18 @@ class MPCConfig:
     the solver never starting fatrop from a point where the cost or its derivatives are not
     finite, bound its calls)."""
     max_wall_time: float = 0.5
-    """Wall-time cap [s] of the solvers of one tick: ipopt stops after this long (its
-    ``max_wall_time``), and once a tick has spent this long no further solver is tried (the
-    fallback plan is used)."""
+    """The tick's deadline [s]: a planner returns within about this long of being called.
+    RTI steps stop when the next one would end past it, a converging solver is only started
+    when its previous runs say it can finish in time (ipopt also stops after this long, its
+    ``max_wall_time``), the topology-guided planner starts no candidate after it; whatever
+    did not finish leaves the tick's best safe plan (an accepted plan, the shifted previous
+    plan or the braking manoeuvre)."""
     rti_iterations: int = 1
-    """SQP iterations per tick in ``"rti"`` mode."""
+    """RTI steps a warm tick takes at most in ``"rti"`` mode: one, and further ones while the
+    plan still changes by more than 5 cm (or 0.05 rad, 0.05 m/s) per step and the deadline
+    allows. More steps converge the plan further (the authors'
+    acados planner iterates up to 10 per tick within its time budget); one is the classic
+    real-time iteration."""
     qp_max_iter: int = 50
     """Iteration cap of the hpipm QP solver inside the RTI step."""
     constraint_tol: float = 1e-3
@@ -100,6 +113,35 @@ class MPCConfig:
     human_deviation_acceleration: float = 1.5
     """How hard a person may accelerate away from their predicted motion [m/s^2] (see
     :meth:`stop_clearance`; people in the simulator turn round at up to about 5 m/s^2)."""
+    inflate_between_nodes: bool = True
+    """Whether each node's clearance from a person grows with the chord the robot and the
+    person travel to the next node, so their discs cannot overlap between nodes (see
+    docs/mpc.md). ``False`` keeps the clearance at the nodes only, as the authors' planner
+    does."""
+    terminal_stop: bool = True
+    """Whether every plan must end in a collision-free straight stop (the terminal
+    constraints of passive motion safety, docs/safety.md). ``False`` drops them, as the
+    authors' planner has none."""
+    brake_deceleration: float | None = None
+    """Deceleration [m/s^2] of the braking plan used when no plan is accepted; ``None``:
+    ``|a_min|``. The authors' robot brakes at 3 m/s^2, beyond its planner's bound
+    (``deceleration_at_infeasible``); the base must be able to follow it."""
+    brake_turns: bool = True
+    """Whether that braking plan may turn (the clearest of five braking manoeuvres) or goes
+    straight (as the authors' robot does)."""
+    human_deviation_lateral: float = 0.3
+    """Share, from 0 to 1, of that clearance kept across the direction a walking person is
+    predicted to move (the full clearance stays along it, and around someone standing): a
+    walker can stop or turn back at once but departs sideways from their line only by
+    turning (docs/safety.md). 1 keeps a disc around everyone."""
+    human_deviation_ahead: float = 0.3
+    """Share, from 0 to 1, of that clearance kept in front of a walking person (where they
+    are predicted to go: they can hardly speed up; behind them, where they get when they
+    stop or turn back, the full clearance stays). 1 keeps the full clearance there too."""
+    yield_time: float = 3.0
+    """How long after the robot would come to rest its rest point must stay out of the
+    predicted path of everyone [s]: a robot that stops, or is about to, moves out of the
+    way of people walking at it (sidesteps, backs off) when it can. 0 turns it off."""
 
     def __post_init__(self) -> None:
         for name in _INTEGER_FIELDS:
@@ -110,6 +152,13 @@ class MPCConfig:
             value = getattr(self, name)
             if not is_real(value):
                 raise ConfigError(f"{name} must be a number, got {value!r}")
+        for name in _OPTIONAL_REAL_FIELDS:
+            value = getattr(self, name)
+            if value is not None and not is_real(value):
+                raise ConfigError(f"{name} must be a number or None, got {value!r}")
+        for name in ("inflate_between_nodes", "terminal_stop", "brake_turns"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name} must be a bool, got {getattr(self, name)!r}")
         if not isinstance(self.limits, UnicycleLimits):
             raise ConfigError(f"limits must be a UnicycleLimits, got {type(self.limits).__name__}")
         if self.horizon < 2:
@@ -165,6 +214,17 @@ class MPCConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 20.0):
                 raise ConfigError(f"{name} must be from 0 to 20 {unit}, got {value!r}")
+        brake = self.brake_deceleration
+        if brake is not None and not (math.isfinite(brake) and 0.0 < brake <= 20.0):
+            raise ConfigError(
+                f"brake_deceleration must be from 0 to 20 m/s^2 (or None), got {brake!r}"
+            )
+        for name in ("human_deviation_lateral", "human_deviation_ahead"):
+            share = getattr(self, name)
+            if not (math.isfinite(share) and 0.0 <= share <= 1.0):
+                raise ConfigError(f"{name} must be from 0 to 1, got {share!r}")
+        if not (math.isfinite(self.yield_time) and 0.0 <= self.yield_time <= 10.0):
+            raise ConfigError(f"yield_time must be from 0 to 10 s, got {self.yield_time!r}")
 
     @property
     def plan_v_max(self) -> float:
@@ -200,6 +260,14 @@ class MPCConfig:
         c1, c2 = self.stop_clearance_coefficients
         magnitude = abs(speed)
         return c1 * magnitude + c2 * magnitude * magnitude
+
+    @property
+    def braking(self) -> float:
+        """The deceleration of the braking plan [m/s^2]: :attr:`brake_deceleration`, else
+        ``|a_min|``."""
+        if self.brake_deceleration is not None:
+            return float(self.brake_deceleration)
+        return -self.limits.a_min
 
     @property
     def wall_clearance(self) -> float:
@@ -258,6 +326,37 @@ class TopologySettings:
     unguided MPC. Off by default: the hand-over costs more than it saves (closed-loop
     median step 2.25 ms against 1.86 ms here); the guidance then runs first and the
     threads are only used from three solves per tick."""
+    class_constraints: ClassConstraints = "tangent"
+    """How a guided MPC is kept in its class, with ``class_rows`` halfspace rows per stage:
+    ``"tangent"``: one for each of the class's nearest people, the tangent of the person's
+    disc facing the guidance, where the guidance comes within 2 m of the disc;
+    ``"linearized"`` (the authors' T-MPC): one for every person (nearest the guidance
+    first), the plane ``robot_radius + 1 mm`` from the person's centre facing the guidance
+    trajectory, at every stage (the collision constraint keeps the clearance)."""
+    consistency_unguided: bool = True
+    """Whether the unguided plan is credited the consistency bonus too when it passes the
+    people as the plan executed last tick did. ``False`` (the authors'): only the guided
+    candidate of the class executed last tick gets it, and only after a guided plan was
+    executed."""
+    guided_iterations: int | None = None
+    """RTI steps a guided MPC takes per tick at most, from its guidance or warm (``None``:
+    as the unguided MPC, up to 10 from a guidance, ``MPCConfig.rti_iterations`` warm). A
+    candidate not usable yet within them goes on from its iterate at the next tick (up to
+    two ticks, then from its guidance again): the work of a tick stays bounded."""
+    cold_starts: int | None = None
+    """Guided MPCs started from their guidance (a new class, the costliest solves of a tick)
+    per tick at most; the other new classes wait for a later tick. ``None``: no limit."""
+    slack: float = 0.0
+    """When no candidate is optimal, execute the one whose RTI iterate violates the
+    collision constraints least, if by at most this much (in ``constraint_tol``'s units:
+    ``1 - d^2 / r^2`` for people, metres for halfspaces), as status ``"fallback"``, instead
+    of the shifted previous plan or a brake. ``0``: never. A plan keeping ``sqrt(1 - slack)``
+    of the clearance (0.05: 97.5 %) still keeps most of the safety margin, while braking in
+    front of people who do not make way lets them walk into the robot."""
+    corridor_constraints: bool = True
+    """Whether the MPCs keep the robot inside the corridor's halfspaces. ``False`` (the
+    authors' T-MPC, whose solvers have no static constraints): the corridor only bounds the
+    guidance."""
 
     def __post_init__(self) -> None:
         for name, low in (("n_guided", 0), ("class_rows", 0), ("max_humans", 1)):
@@ -282,6 +381,25 @@ class TopologySettings:
             _is_real(interval) and math.isfinite(interval) and interval > 0.0
         ):
             raise ConfigError(f"switch_interval must be positive or None, got {interval!r}")
-        for name in ("avoid_dead_ends", "overlap_guidance"):
+        starts = self.cold_starts
+        if starts is not None and (not is_int(starts) or starts < 0):
+            raise ConfigError(f"cold_starts must be an integer >= 0 or None, got {starts!r}")
+        slack = self.slack
+        if not (_is_real(slack) and math.isfinite(slack) and 0.0 <= slack <= 0.5):
+            raise ConfigError(f"slack must be from 0 to 0.5, got {slack!r}")
+        steps = self.guided_iterations
+        if steps is not None and (not is_int(steps) or not 1 <= steps <= 100):
+            raise ConfigError(f"guided_iterations must be from 1 to 100 or None, got {steps!r}")
+        if self.class_constraints not in ("tangent", "linearized"):
+            raise ConfigError(
+                "class_constraints must be 'tangent' or 'linearized', got "
+                f"{self.class_constraints!r}"
+            )
+        for name in (
+            "avoid_dead_ends",
+            "overlap_guidance",
+            "consistency_unguided",
+            "corridor_constraints",
+        ):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be a bool, got {getattr(self, name)!r}")

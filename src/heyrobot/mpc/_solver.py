@@ -14,6 +14,15 @@ from heyrobot._typing import FloatArray
 from heyrobot.dynamics import UnicycleModel
 from heyrobot.errors import CostSpecError, SolverError
 from heyrobot.mpc._attempt import COLD_RTI_ITERATIONS, WARM_RTI_ITERATIONS, Attempt, SolverRunner
+from heyrobot.mpc._cascade import (
+    Pending,
+    Step,
+    attempt_order,
+    failed_plan,
+    optimal_plan,
+    start_guess,
+    stored_plan,
+)
 from heyrobot.mpc._config import MPCConfig, NLPSolverName
 from heyrobot.mpc._context import MPCContext, check_context
 from heyrobot.mpc._escape import escape_guess, relax_halfspaces
@@ -21,13 +30,20 @@ from heyrobot.mpc._fallback import (
     best_stop,
     blind_stop,
     shifted_plan,
-    stored_trajectory,
     terminal_violation,
 )
-from heyrobot.mpc._path import Polyline
-from heyrobot.mpc._plan import Plan, PlanStatus, state_is_usable, state_vector
+from heyrobot.mpc._path import Polyline, reference_polyline
+from heyrobot.mpc._people import HumanSlots
+from heyrobot.mpc._plan import Plan, PlanStatus, outside_workspace, state_is_usable, state_vector
 from heyrobot.mpc._planner import Planner, WarmStart, frozen_copy
-from heyrobot.mpc._problem import NU, NX, ParameterLayout, build_problem
+from heyrobot.mpc._problem import (
+    NO_ARRIVAL,
+    NU,
+    NX,
+    CompiledProblem,
+    ParameterLayout,
+    build_problem,
+)
 from heyrobot.state import Command, RobotState
 
 if TYPE_CHECKING:
@@ -40,8 +56,6 @@ logger = logging.getLogger(__name__)
 
 _TRIVIAL_B = 1e3
 """Right-hand side of the padding halfspace rows ``0 . p <= 1000``."""
-_FALLBACK_EVERY = 3
-"""While ticks keep failing, the converging fallback runs on every third failed tick."""
 
 
 class MPCSolver:
@@ -73,6 +87,11 @@ class MPCSolver:
 
     _warm_rti_iterations = WARM_RTI_ITERATIONS
     """RTI steps a warm tick may take (see ``WARM_RTI_ITERATIONS``)."""
+    _step_cap: int | None = None
+    """RTI steps per tick at most, whatever the state (``None``: the caps above)."""
+    _plans_fallback = True
+    """Whether a failed tick computes the fallback plan (a guided candidate that fails is
+    never executed and skips it)."""
 
     def __init__(
         self,
@@ -92,18 +111,30 @@ class MPCSolver:
         self._setup(config, compiled, {spec.structure_key()}, start)
 
     @classmethod
-    def from_compiled(cls, config: MPCConfig, cost: CompiledCost) -> MPCSolver:
+    def from_compiled(
+        cls, config: MPCConfig, cost: CompiledCost, *, like: MPCSolver | None = None
+    ) -> MPCSolver:
         """Build a solver for an already compiled cost (compiled with ``config.n_humans``).
 
         The solver keeps the limits the cost was compiled with (``cost.limits``), so
-        :meth:`rebuild` validates a new cost against the same limits.
+        :meth:`rebuild` validates a new cost against the same limits. With ``like`` (a
+        solver of the same configuration and cost) it shares that solver's compiled
+        problem, with buffers and warm start of its own: building takes microseconds, and
+        both may solve at the same time in different threads.
         """
         start = time.perf_counter()
         solver = cls.__new__(cls)
-        solver._setup(config, cost, set(), start)
+        solver._setup(config, cost, set(), start, None if like is None else like._problem)
         return solver
 
-    def _setup(self, config: MPCConfig, cost: CompiledCost, keys: set[str], start: float) -> None:
+    def _setup(
+        self,
+        config: MPCConfig,
+        cost: CompiledCost,
+        keys: set[str],
+        start: float,
+        problem: CompiledProblem | None = None,
+    ) -> None:
         if not isinstance(config, MPCConfig):
             raise SolverError(f"config must be an MPCConfig, got {type(config).__name__}")
         self._config = config
@@ -111,6 +142,13 @@ class MPCSolver:
         self._cost_limits: CostLimits = cost.limits  # rebuild() validates with the same limits
         self._keys = keys | {cost.spec.structure_key()}
         self._model = UnicycleModel(limits=config.limits)
+        # The braking plan may decelerate harder than the planner's bound (brake_deceleration).
+        braking = config.braking
+        self._brake_model = (
+            self._model
+            if braking <= -config.limits.a_min
+            else UnicycleModel(limits=replace(config.limits, a_min=-braking))
+        )
         primary: NLPSolverName = config.nlp_solver
         fallback = config.fallback_nlp_solver
         names: list[NLPSolverName] = [primary]
@@ -118,27 +156,21 @@ class MPCSolver:
             names.append(fallback)
         self._primary = primary
         self._fallback: NLPSolverName | None = fallback if fallback != primary else None
-        self._problem = build_problem(config, cost, tuple(names))
+        if problem is None:
+            problem = build_problem(config, cost, tuple(names))
+        self._problem = problem
         layout = self._layout = self._problem.layout
         n = config.horizon
         self._runner = SolverRunner(self._problem, config, self._model)
         self._p = self._runner.io.p
         self._stages = self._p[layout.stages_start :].reshape(n + 1, layout.stride)
         # Views into the per-stage parameter blocks, written in place each tick.
-        k_h, n_hs = config.n_humans, config.n_halfspaces
-        self._v_hxy = self._stages[:, layout.human_xy].reshape(n + 1, k_h, 2)
-        self._v_inv_r2 = self._stages[:, layout.human_inv_r2]
-        self._v_active = self._stages[:, layout.human_active]
+        n_hs = config.n_halfspaces
+        self._people = HumanSlots(config, layout, self._stages, cost.layout.parked_position)
         self._v_hs = self._stages[:, layout.halfspaces].reshape(n + 1, n_hs, 3)
         self._v_seg = self._stages[:, layout.segment]
-        self._v_followed = self._stages[:, layout.followed]
-        self._v_followed[:, 0:2] = cost.layout.parked_position
-        self._following = False
-        self._half = np.zeros((n + 1, k_h))
         self._guess = np.zeros((n + 1, NX + NU))
         self._guess_flat = self._guess.reshape(-1)
-        self._parked_inv_r2 = 1.0 / config.min_distance**2
-        self._active_count = -1
         self._v_hs[:, :, 2] = _TRIVIAL_B
         self._hs_trivial = True
         self._behavior: WeightedCost | None = None
@@ -152,6 +184,8 @@ class MPCSolver:
         self._outside_logged = False
         self._blind = False
         self._blind_speed = math.nan
+        self._pending: Pending | None = None
+        self._last_failed: Attempt | None = None
         self.build_time_s = time.perf_counter() - start
         """Time it took to compile the cost and build the solver(s) [s]."""
         logger.debug("built MPC (%s) in %.1f ms", ", ".join(names), 1e3 * self.build_time_s)
@@ -290,7 +324,13 @@ class MPCSolver:
         self._blind_speed = math.nan
 
     def solve(
-        self, state: FloatArray | RobotState, context: MPCContext, behavior: WeightedCost
+        self,
+        state: FloatArray | RobotState,
+        context: MPCContext,
+        behavior: WeightedCost,
+        *,
+        deadline: float | None = None,
+        defer_converging: bool = False,
     ) -> Plan:
         """Plan from ``state`` for this tick's ``context`` under ``behavior``.
 
@@ -299,6 +339,12 @@ class MPCSolver:
             context: Human predictions, corridor halfspaces, path and goal.
             behavior: Weights and parameter values; its cost structure must be the one the
                 solver was built for.
+            deadline: When the plan must be ready (``time.perf_counter()``); by default
+                ``MPCConfig.max_wall_time`` after the call (see there).
+            defer_converging: If the primary solver fails, return a provisional failed plan
+                (status ``"brake"``, not to be executed) and leave the converging fallback
+                to :meth:`finish_deferred` (the topology-guided planner calls it when no
+                candidate succeeded).
 
         Returns:
             The plan; numerical failures are reported in its status, never raised. A state
@@ -315,6 +361,7 @@ class MPCSolver:
                 (build a new solver with :meth:`rebuild` off the control thread, then swap).
         """
         start = time.perf_counter()
+        self._pending = self._last_failed = None
         x0 = state_vector(state)
         check_context(context)
         self._apply_behavior(behavior)
@@ -324,7 +371,7 @@ class MPCSolver:
         self._blind_speed = math.nan
         self._check_workspace(x0)
         guess = self._fill_path_and_guess(x0, context)
-        self._fill_humans(x0, context, guess)
+        self._people.fill(x0, context, guess, cold=self._prev_z is None)
         self._fill_halfspaces(context)
         if not np.isfinite(self._p).all():  # e.g. halfspace rows too extreme to normalise
             self.reset_warm_start()
@@ -333,8 +380,6 @@ class MPCSolver:
             logger.warning("MPC: %s; braking", reason)
             return self._fallback_plan(x0, 0, start, reason)
 
-        attempts: list[str] = []
-        iterations = 0
         relaxed = self._relax_halfspaces(x0)
         if relaxed:
             # The robot is already closer to an obstacle plane than its clearance (after a
@@ -343,47 +388,149 @@ class MPCSolver:
             # closer than now). Standing still facing the obstacle is a stationary point,
             # so the converging solver starts from a guess that turns away first.
             escape = self._escape_guess(x0)
-            order = [(self._primary, escape)]
+            plain: list[tuple[NLPSolverName, FloatArray]] = [(self._primary, escape)]
             if self._fallback is not None:
-                order.append((self._fallback, escape))
+                plain.append((self._fallback, escape))
         else:
-            order = [(name, guess) for name in self._attempt_order()]
-        deadline = start + self._config.max_wall_time
-        for name, start_from in order:
-            if attempts and time.perf_counter() > deadline:
-                attempts.append(
-                    f"{name}: not tried (the tick has used its {self._config.max_wall_time:g} s)"
-                )
-                break
-            attempt = self._attempt(name, start_from)
-            iterations += attempt.iterations
-            if attempt.ok:
-                self._converge_next = False
-                self._failed_ticks = 0
-                plan = self._plan_from_z(attempt, name, iterations, start)
-                if relaxed:
-                    plan = replace(
-                        plan,
-                        message=f"{name} with the corridor clearance relaxed to the current "
-                        "one (the robot is closer to an obstacle than its clearance)",
-                    )
-                return plan
-            attempts.append(f"{name}{' (relaxed)' if relaxed else ''}: {attempt.message}")
+            plain = [(name, guess) for name in self._attempt_order()]
+        steps = self._rti_steps()
+        order = [Step(name, begin, False, steps, False) for name, begin in plain]
+        if self._people.yielding:
+            # Out of people's way first, when a plan can be: the first solver with the rest
+            # point kept out of their predicted paths (and, standing, from guesses that step
+            # aside), then the whole cascade without.
+            name, begin = plain[0]
+            order[:0] = [
+                Step(name, begin, True, steps, False),
+                *(
+                    Step(self._primary, g, True, COLD_RTI_ITERATIONS, True)
+                    for g in self._people.sidesteps(x0, self._guess)
+                ),
+            ]
+        if deadline is None:
+            deadline = start + self._config.max_wall_time
+        later: list[Step] = []
+        if defer_converging:
+            later = [step for step in order if step.solver != self._primary]
+            order = [step for step in order if step.solver == self._primary]
+        plan, attempts, iterations, last = self._try(order, x0, start, deadline, relaxed, [], 0)
+        if plan is not None:
+            return plan
+        self._last_failed = last
         self._converge_next = True
         self._failed_ticks += 1
         reason = "; ".join(attempts) or "no solver attempted"
+        if defer_converging:
+            self._pending = Pending(x0, start, later, attempts, iterations, relaxed)
+            return failed_plan(self._config, self._guess, start, iterations, reason)
+        if not self._plans_fallback:
+            # A candidate that is never executed when it fails: the next tick goes on from
+            # where its iterations got (RTI over ticks), if that is a finite trajectory.
+            n = self._config.horizon
+            z = self._guess if last is None else last.z.reshape(n + 1, NX + NU)
+            if last is not None and np.all(np.isfinite(z)):
+                self._prev_z, self._prev_inputs = z.copy(), z[:n, NX:].copy()
+            return failed_plan(self._config, z, start, iterations, reason)
         logger.debug("MPC solvers failed (%s)", reason)
         return self._fallback_plan(x0, iterations, start, reason)
 
-    def _blind_brake(self, x0: FloatArray, start: float | None = None) -> Plan:
-        """The plan for a state that cannot be planned from (NaN, inf or out of range).
+    def finish_deferred(self, deadline: float | None = None) -> Plan:
+        """After a failed ``solve(..., defer_converging=True)``: the deferred converging
+        solver's plan if it succeeds before ``deadline``, else the fallback plan.
 
-        A straight stop at maximum deceleration, computed without any solver. The speed it
-        brakes from is the measured one if that is finite, else the speed the previous plan
-        (or the previous stop) predicted for now, else ``v_max`` (the worst case). Planned
-        positions and headings are NaN where the state is unknown. The warm start is
-        forgotten: the next tick starts cold.
+        Raises:
+            SolverError: If the last :meth:`solve` left nothing deferred.
         """
+        if (pending := self._pending) is None:
+            raise SolverError("nothing deferred: the last solve succeeded or deferred nothing")
+        self._pending = None
+        end = pending.start + self._config.max_wall_time if deadline is None else deadline
+        x0, start, iterations = pending.x0, pending.start, pending.iterations
+        plan, attempts, iterations, _ = self._try(
+            pending.order, x0, start, end, pending.relaxed, pending.attempts, iterations
+        )
+        reason = "; ".join(attempts) or "no solver attempted"
+        return plan if plan is not None else self._fallback_plan(x0, iterations, start, reason)
+
+    def drop_deferred(self) -> None:
+        """Forget what the last :meth:`solve` deferred (another plan was executed)."""
+        self._pending = self._last_failed = None
+
+    def _try(
+        self,
+        order: list[Step],
+        x0: FloatArray,
+        start: float,
+        deadline: float,
+        relaxed: bool,
+        attempts: list[str],
+        iterations: int,
+    ) -> tuple[Plan | None, list[str], int, Attempt | None]:
+        """Attempts in ``order`` until one is accepted: the plan (or ``None``), what the failed
+        ones said, the iterations spent, the last attempt."""
+        attempts = list(attempts)
+        attempt: Attempt | None = None
+        stepped: list[tuple[Attempt, NLPSolverName]] = []  # the sidesteps that succeeded
+        for index, step in enumerate(order):
+            name = step.solver
+            if (attempts or index) and time.perf_counter() > deadline:
+                attempts.append(f"{name}: not tried (the tick's deadline has passed)")
+                break
+            if step.yielding != self._people.yielding:
+                self._people.set_yield(step.yielding)
+            attempt = self._attempt(name, step.start, deadline, step.rti_steps)
+            iterations += attempt.iterations
+            if step.sidestep:
+                if attempt.ok:
+                    stepped.append((attempt, name))
+                else:
+                    attempts.append(f"{name} (stepping aside): {attempt.message}")
+                if (index + 1 < len(order) and order[index + 1].sidestep) or not stepped:
+                    continue  # the other way aside first; or none worked
+                best, name = min(stepped, key=lambda pair: pair[0].cost)
+                stepped.clear()
+                plan = self._accept(best, name, iterations, start, relaxed, "stepping aside")
+                return plan, attempts, iterations, best
+            if attempt.ok:
+                how = "rest point" if step.yielding else None
+                plan = self._accept(attempt, name, iterations, start, relaxed, how)
+                return plan, attempts, iterations, attempt
+            how = " (relaxed)" if relaxed else " (out of people's way)" if step.yielding else ""
+            attempts.append(f"{name}{how}: {attempt.message}")
+        if stepped:  # the deadline came between the sidesteps
+            best, name = min(stepped, key=lambda pair: pair[0].cost)
+            plan = self._accept(best, name, iterations, start, relaxed, "stepping aside")
+            return plan, attempts, iterations, best
+        return None, attempts, iterations, attempt
+
+    def _accept(
+        self,
+        attempt: Attempt,
+        name: NLPSolverName,
+        iterations: int,
+        start: float,
+        relaxed: bool,
+        yielding: str | None,
+    ) -> Plan:
+        """The tick's plan from an accepted attempt (``yielding``: how it kept out of people's
+        way, for the message)."""
+        self._converge_next = False
+        self._failed_ticks = 0
+        plan = self._plan_from_z(attempt, name, iterations, start)
+        if relaxed:
+            return replace(
+                plan,
+                message=f"{name} with the corridor clearance relaxed to the current one (the "
+                "robot is closer to an obstacle than its clearance)",
+            )
+        if yielding is not None:
+            return replace(plan, message=f"{name} ({yielding} out of people's way)")
+        return plan
+
+    def _blind_brake(self, x0: FloatArray, start: float | None = None) -> Plan:
+        """The plan for a state that cannot be planned from (NaN, inf or out of range): a
+        straight stop without any solver (see :func:`~heyrobot.mpc._fallback.blind_stop`);
+        the warm start is forgotten, the next tick starts cold."""
         begin = time.perf_counter() if start is None else start
         n = self._config.horizon
         prev = self._prev_z
@@ -411,23 +558,9 @@ class MPCSolver:
 
     def _check_workspace(self, x0: FloatArray) -> None:
         """Log once when the robot leaves the region its cost was validated in."""
-        if self._outside_logged:
-            return
-        x_min, x_max, y_min, y_max = self._cost.limits.workspace
-        if x_min <= x0[0] <= x_max and y_min <= x0[1] <= y_max:
-            return
-        self._outside_logged = True
-        logger.warning(
-            "MPC: the robot at (%.2f, %.2f) is outside the workspace x in [%g, %g], y in "
-            "[%g, %g] its cost was validated for; the cost may be undefined here (set "
-            "CostLimits.workspace to the scene, e.g. CostLimits.with_workspace_around)",
-            x0[0],
-            x0[1],
-            x_min,
-            x_max,
-            y_min,
-            y_max,
-        )
+        if not self._outside_logged and (why := outside_workspace(x0, self._cost.limits.workspace)):
+            self._outside_logged = True
+            logger.warning("MPC: %s", why)
 
     # ---- per-tick packing -----------------------------------------------------------
     def _apply_behavior(self, behavior: WeightedCost) -> None:
@@ -454,71 +587,6 @@ class MPCSolver:
         self._p[layout.weights] = weights
         self._p[layout.params] = params
         self._behavior = behavior
-
-    def _fill_humans(self, x0: FloatArray, context: MPCContext, guess: FloatArray) -> None:
-        cfg = self._config
-        n = cfg.horizon
-        k_slots = cfg.n_humans
-        humans = context.humans
-        if humans.shape[0] != n + 1:
-            raise SolverError(
-                f"context.humans has {humans.shape[0]} stages but the solver plans N + 1 = "
-                f"{n + 1}; predict the people over the solver's horizon"
-            )
-        count = humans.shape[1]
-        radii = context.human_radii
-        followed = self._v_followed
-        if context.followed is not None:
-            followed[:, 0:2] = humans[:, context.followed]
-            followed[:, 2] = 1.0
-            self._following = True
-        elif self._following:
-            followed[:, 0:2] = self._cost.layout.parked_position
-            followed[:, 2] = 0.0
-            self._following = False
-        if count > k_slots:
-            # Keep the people who come closest to the warm start over the horizon (not
-            # just the closest now): someone catching up fast must not be left out.
-            path = guess.reshape(n + 1, NX + NU)[:, None, :2]
-            d = humans - path
-            closest = np.min(d[..., 0] ** 2 + d[..., 1] ** 2, axis=0)
-            keep = np.argsort(closest, kind="stable")[:k_slots]
-            humans = humans[:, keep]
-            radii = None if radii is None else radii[keep]
-            count = k_slots
-        pos = self._v_hxy
-        pos[:, :count] = humans
-        if count < k_slots:
-            pos[:, count:] = (
-                x0[0] - cfg.park_distance * math.cos(x0[2]),
-                x0[1] - cfg.park_distance * math.sin(x0[2]),
-            )
-        if count != self._active_count:
-            self._v_active[:, :count] = 1.0
-            self._v_active[:, count:] = 0.0
-            self._v_inv_r2[:, count:] = self._parked_inv_r2
-            self._active_count = count
-        if count == 0:
-            return
-        # Constraints hold at the nodes only. Between two nodes the robot and a person move
-        # (relative to each other) along a chord of length at most L = |robot step| +
-        # |person step|; if both ends are at least sqrt(r^2 + (L/2)^2) apart, the whole
-        # chord stays at least r apart. So the radius of each node is inflated by the
-        # longer of its two adjacent chords, estimated from the warm start.
-        xy = guess.reshape(n + 1, NX + NU)[:, :2]
-        step = np.diff(xy, axis=0)
-        robot_step = np.hypot(step[:, 0], step[:, 1])
-        if self._prev_z is None:
-            np.maximum(robot_step, cfg.limits.v_max * cfg.dt, out=robot_step)
-        moves = np.diff(humans, axis=0)
-        chord = np.hypot(moves[:, :, 0], moves[:, :, 1])
-        chord += robot_step[:, None]  # (N, count)
-        half = self._half[:, :count]
-        half[1:] = chord
-        np.maximum(half[1:-1], chord[1:], out=half[1:-1])
-        base = cfg.robot_radius + cfg.safety_margin
-        r: float | FloatArray = base + (cfg.human_radius if radii is None else radii)
-        self._v_inv_r2[:, :count] = 1.0 / (r * r + 0.25 * half * half)
 
     def _fill_halfspaces(self, context: MPCContext) -> None:
         cfg = self._config
@@ -571,26 +639,14 @@ class MPCSolver:
 
     def _path_for(self, x0: FloatArray, context: MPCContext) -> tuple[Polyline, bool]:
         """The reference polyline and whether it is the same as at the previous tick."""
-        path = context.path
-        if path is not None:
-            last = self._path_points
-            same = last is not None and (
-                last is path or (last.shape == path.shape and np.array_equal(last, path))
-            )
-            if same and self._polyline is not None:
-                return self._polyline, True
-            polyline = Polyline.from_points(path)
-            self._polyline, self._path_points = polyline, path
-            return polyline, False
-        self._polyline = self._path_points = None
-        if context.goal is not None:
-            goal = np.asarray(context.goal)
-            if float(np.hypot(*(goal - x0[:2]))) > 1e-3:
-                return Polyline.from_points(np.stack([x0[:2], goal])), False
-        return Polyline.ray(x0[:2], float(x0[2])), False
+        polyline, points, same = reference_polyline(
+            x0, context.path, context.goal, self._path_points, self._polyline
+        )
+        self._polyline = None if points is None else polyline
+        self._path_points = points
+        return polyline, same
 
     def _fill_path_and_guess(self, x0: FloatArray, context: MPCContext) -> FloatArray:
-        n = self._config.horizon
         dt = self._config.dt
         polyline, same = self._path_for(x0, context)
         prev = self._prev_z
@@ -599,110 +655,70 @@ class MPCSolver:
             hint = float(prev[1, 4])  # s at stage 1 of the previous plan
         s0 = polyline.project(x0[:2], hint)
         z = self._guess
-        if prev is not None:
-            z[:-1] = prev[1:]
-            x, y, th, v, s = prev[-1, :NX].tolist()
-            a, om = prev[-2, NX:].tolist()
-            z[-1] = (
-                x + dt * v * math.cos(th),
-                y + dt * v * math.sin(th),
-                th + dt * om,
-                v + dt * a,
-                s + dt * v,
-                a,
-                om,
-            )
-            z[-2, NX:] = (a, om)
-            z[:, 4] += s0 - z[0, 4]
-            turns = round((x0[2] - z[0, 2]) / (2.0 * math.pi))
-            if turns:
-                z[:, 2] += 2.0 * math.pi * turns
-        else:
-            t = dt * np.arange(n + 1)
-            v = max(float(x0[3]), 0.0)
-            z[:, 0] = x0[0] + v * t * math.cos(x0[2])
-            z[:, 1] = x0[1] + v * t * math.sin(x0[2])
-            z[:, 2] = x0[2]
-            z[:, 3] = x0[3]
-            z[:, 4] = s0 + v * t
-            z[:, NX:] = 0.0
-        z[0, :NX] = (x0[0], x0[1], x0[2], x0[3], s0)
-        if self._initial_guess is not None:
-            states, inputs = self._initial_guess
-            self._initial_guess = None
-            z[:, :4] = states
-            z[0, :4] = x0
-            step = np.hypot(np.diff(z[:, 0]), np.diff(z[:, 1]))
-            z[0, 4] = s0
-            z[1:, 4] = s0 + np.cumsum(step)
-            z[:n, NX:] = inputs
-            z[n, NX:] = inputs[-1]
+        start_guess(z, x0, s0, prev, dt, self._initial_guess)
+        self._initial_guess = None
         xs = z[:, :NX]
         layout = self._layout
         polyline.stage_segments(xs[:, 4], out=self._v_seg)
         self._p[layout.x0] = (x0[0], x0[1], x0[2], x0[3], s0)
         if context.goal is not None:
             self._p[layout.goal] = context.goal
+            # Where to stand: the path's end (along the path), or the goal (ahead along
+            # the heading, for a goal without a path).
+            on_path = context.path is not None
+            self._stages[:, layout.arrive] = polyline.length if on_path else NO_ARRIVAL
+            self._stages[:, layout.arrive_goal] = 0.0 if on_path else 1.0
         else:
             self._p[layout.goal] = polyline.points[-1]
+            self._stages[:, layout.arrive] = NO_ARRIVAL
+            self._stages[:, layout.arrive_goal] = 0.0
         return self._guess_flat
 
     # ---- solving --------------------------------------------------------------------
     def _attempt_order(self) -> list[NLPSolverName]:
-        """Warm: the primary solver, then the fallback. After a failed tick: the converging
-        fallback first, then the primary. With no warm start at all (first tick, after a
-        reset) RTI is iterated first (cheap from the constant-velocity guess), then the
-        fallback. While ticks keep failing (typically an infeasible problem, where an
-        interior-point fallback spends tens of milliseconds before giving up), the fallback
-        runs only on every ``_FALLBACK_EVERY``-th failed tick."""
-        if self._fallback is None:
-            return [self._primary]
-        if self._failed_ticks and self._failed_ticks % _FALLBACK_EVERY:
-            return [self._primary]
-        if self._converge_next and self._prev_z is not None:
-            return [self._fallback, self._primary]
-        return [self._primary, self._fallback]
+        return attempt_order(
+            self._primary,
+            self._fallback,
+            failed_ticks=self._failed_ticks,
+            converge_next=self._converge_next,
+            warm=self._prev_z is not None,
+        )
 
-    def _attempt(self, name: NLPSolverName, guess: FloatArray) -> Attempt:
-        steps = COLD_RTI_ITERATIONS if self._converge_next else self._warm_rti_iterations
-        return self._runner.attempt(name, guess, rti_steps=steps)
+    def _rti_steps(self) -> int:
+        return COLD_RTI_ITERATIONS if self._converge_next else self._warm_rti_iterations
+
+    def _attempt(
+        self, name: NLPSolverName, guess: FloatArray, deadline: float, steps: int
+    ) -> Attempt:
+        cap = self._step_cap
+        more = None if cap is None else min(cap, self._config.rti_iterations)
+        steps = steps if cap is None else min(steps, cap)
+        return self._runner.attempt(
+            name, guess, rti_steps=steps, deadline=deadline, converge_steps=more
+        )
 
     def _plan_from_z(self, attempt: Attempt, name: str, iterations: int, start: float) -> Plan:
         n = self._config.horizon
         z = attempt.z.reshape(n + 1, NX + NU)
-        xs = z[:, :NX]
-        us = z[:n, NX:]
         self._prev_z = z
-        self._prev_inputs = us
-        lim = self._config.limits
-        command = Command(
-            a=min(max(float(us[0, 0]), lim.a_min), lim.a_max),
-            omega=min(max(float(us[0, 1]), -lim.omega_max), lim.omega_max),
-        )
-        return Plan(
-            command=command,
-            states=xs[:, :4].copy(),
-            inputs=us.copy(),
-            status="optimal",
-            cost=attempt.cost,
-            iterations=iterations,
-            solve_time_s=time.perf_counter() - start,
-            message=name,
-            progress=xs[:, 4].copy(),
-            solver=name,
-        )
+        self._prev_inputs = z[:n, NX:]
+        return optimal_plan(self._config, attempt, name, iterations, start)
 
     def _fallback_plan(self, x0: FloatArray, iterations: int, start: float, reason: str) -> Plan:
+        people = self._people
+        people.set_yield(False)
         if self._prev_inputs is not None:
             shifted = shifted_plan(
                 self._model,
                 self._config,
                 x0,
                 self._prev_inputs,
-                self._v_hxy,
-                self._v_inv_r2,
+                people.xy,
+                people.inv_r2,
                 self._v_hs,
                 self._stop_violation,
+                axes=people.axis,
+                shares=(people.lateral, people.ahead),
             )
             if shifted is not None:
                 return self._stored_plan(
@@ -714,7 +730,7 @@ class MPCSolver:
                     "shifted",
                 )
         states, inputs, turn = best_stop(
-            self._model, self._config, x0, self._v_hxy, self._v_inv_r2, self._v_hs
+            self._brake_model, self._config, x0, people.xy, people.inv_r2, self._v_hs
         )
         how = "" if turn == 0.0 else f", turning {'left' if turn > 0 else 'right'}"
         return self._stored_plan(
@@ -738,24 +754,28 @@ class MPCSolver:
         message: str,
         solver: str,
     ) -> Plan:
-        if self._config.horizon != inputs.shape[0]:  # pragma: no cover - internal invariant
-            raise SolverError("internal error: plan length mismatch")
         s0 = float(self._p[self._layout.x0][4])
-        z, progress = stored_trajectory(states, inputs, s0, self._config.dt)
-        self._prev_z = z
-        self._prev_inputs = inputs
-        return Plan(
-            command=Command(a=float(inputs[0, 0]), omega=float(inputs[0, 1])),
-            states=states,
-            inputs=inputs,
-            status=status,
-            cost=math.nan,
-            iterations=iterations,
-            solve_time_s=time.perf_counter() - start,
-            message=message,
-            progress=progress,
-            solver=solver,
+        plan, self._prev_z = stored_plan(
+            self._config, s0, states, inputs, status, iterations, start, message, solver
         )
+        self._prev_inputs = inputs
+        return plan
+
+    def take_iterate(self, message: str) -> Plan:
+        """After a failed :meth:`solve`: its last attempt (:attr:`last_failed_attempt`, a
+        caller judged it good enough) as the tick's plan, status ``"fallback"``."""
+        last = self._last_failed
+        if last is None:
+            raise SolverError("take_iterate needs a failed solve")
+        self._pending = self._last_failed = None
+        self._converge_next, self._failed_ticks = False, 0
+        plan = self._plan_from_z(last, "rti", last.iterations, time.perf_counter())
+        return replace(plan, status="fallback", message=message)
+
+    @property
+    def last_failed_attempt(self) -> Attempt | None:
+        """The last attempt of the last :meth:`solve` if it failed."""
+        return self._last_failed
 
 
 def default_cost_limits(config: MPCConfig) -> CostLimits:

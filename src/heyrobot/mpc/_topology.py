@@ -42,11 +42,12 @@ import numpy as np
 from heyrobot._switch import lowered
 from heyrobot._typing import FloatArray
 from heyrobot.errors import ConfigError, SolverError
+from heyrobot.mpc._attempt import RTI_GAP_TOL
 from heyrobot.mpc._config import MPCConfig, TopologySettings
 from heyrobot.mpc._context import MPCContext, check_context
 from heyrobot.mpc._guidance import GuidanceCandidate, class_label, guidance_candidates
 from heyrobot.mpc._guided import GuidedSolver, Slot, assign_slots, guided_context
-from heyrobot.mpc._path import Polyline
+from heyrobot.mpc._path import Polyline, reference_polyline
 from heyrobot.mpc._plan import Plan, state_is_usable, state_vector
 from heyrobot.mpc._planner import Planner, WarmStart, frozen_copy
 from heyrobot.mpc._ranking import CandidateResult, TopologyChoice, rank_candidates, sides_of
@@ -63,6 +64,9 @@ logger = logging.getLogger(__name__)
 
 _PARALLEL_FROM = 3
 """Solves per tick from which they are spread over the worker threads."""
+_WARMING_TICKS = 2
+"""Ticks a guided candidate that is not usable yet goes on from its iterate (RTI over
+ticks) before it starts again from its guidance."""
 
 
 Sides = tuple[tuple[int, int], ...]
@@ -165,16 +169,23 @@ class TopologyPlanner:
         self._cost_limits = limits
         spec = cost_spec if cost_spec is not None else default_cost_spec(limits)
         compiled = compile_cost(spec, n_humans=config.n_humans, limits=limits)
-        self._unguided = MPCSolver.from_compiled(config, compiled)
+        # Without corridor constraints the MPCs get no corridor rows (the guidance still
+        # keeps inside the corridor).
+        walls = config.n_halfspaces if settings.corridor_constraints else 0
+        self._unguided = MPCSolver.from_compiled(replace(config, n_halfspaces=walls), compiled)
         guided_config = replace(
-            config, n_halfspaces=config.n_halfspaces + settings.class_rows, fallback_nlp_solver=None
+            config, n_halfspaces=walls + settings.class_rows, fallback_nlp_solver=None
         )
         self._guided_config = guided_config
         self._slots: list[Slot] = []
+        first: GuidedSolver | None = None
         for _ in range(settings.n_guided):
-            solver = GuidedSolver.from_compiled(guided_config, compiled)
+            # The guided solvers share one compiled problem (each has its own buffers).
+            solver = GuidedSolver.from_compiled(guided_config, compiled, like=first)
             if not isinstance(solver, GuidedSolver):  # pragma: no cover - invariant
                 raise SolverError("internal error: guided solver of the wrong type")
+            solver.set_step_cap(settings.guided_iterations)
+            first = first or solver
             self._slots.append(Slot(solver=solver))
         workers = settings.workers
         n_workers = workers if workers is not None else (os.cpu_count() or 1)
@@ -186,6 +197,7 @@ class TopologyPlanner:
             )
             weakref.finalize(self, _shutdown, self._pool)
         self._last_sides: dict[int, int] | None = None
+        self._last_guided = False
         self._last_choice: TopologyChoice | None = None
         self._polyline: Polyline | None = None
         self._path_points: FloatArray | None = None
@@ -355,10 +367,24 @@ class TopologyPlanner:
             )
         if not state_is_usable(x0):
             return self._blind_brake(x0, context, behavior, start)
+        deadline = start + self._config.max_wall_time
+        settings = self._settings
+        own = context
+        if not settings.corridor_constraints and context.halfspaces is not None:
+            own = MPCContext(
+                humans=context.humans,
+                human_radii=context.human_radii,
+                path=context.path,
+                goal=context.goal,
+                followed=context.followed,
+            )
         job_sides: list[dict[int, int] | None] = [None]
         prepared: list[tuple[list[GuidanceCandidate], list[tuple[Slot, GuidanceCandidate]]]] = []
 
+        phases: list[tuple[str, float]] = []
+
         def prepare() -> list[tuple[MPCSolver, MPCContext]]:
+            begin = time.perf_counter()
             found = self._candidates(x0, context, behavior) if self._slots else []
             pairs = assign_slots(
                 self._slots,
@@ -368,6 +394,7 @@ class TopologyPlanner:
                 last_sides=self._last_sides,
                 last_states=self._last_states,
                 config=self._guided_config,
+                cold_starts=settings.cold_starts,
             )
             prepared.append((found, pairs))
             extra: list[tuple[MPCSolver, MPCContext]] = []
@@ -377,30 +404,57 @@ class TopologyPlanner:
                     context,
                     candidate,
                     x0,
-                    class_rows=self._settings.class_rows,
+                    class_rows=settings.class_rows,
                     clearances=self._clearances(context),
-                    margin=self._settings.guidance_margin,
+                    margin=settings.guidance_margin,
+                    mode=settings.class_constraints,
+                    corridor=settings.corridor_constraints,
                 )
                 extra.append((slot.solver, guided))
                 job_sides.append(dict(zip(candidate.humans, candidate.sides, strict=True)))
+            phases.append(("guidance", time.perf_counter() - begin))
             return extra
 
-        plans = self._run(x0, context, behavior, prepare)
+        begin = time.perf_counter()
+        plans = self._run(x0, own, behavior, prepare, deadline)
+        phases.append(("solve", time.perf_counter() - begin - phases[0][1]))
         candidates, used = prepared[0]
+        near = None
+        if any(plan.status == "optimal" for plan in plans):
+            self._unguided.drop_deferred()
+        elif (near := self._nearly_feasible(plans, used)) is not None:
+            if near > 0:
+                self._unguided.drop_deferred()
+        elif plans[0].solver == "none":
+            # Nothing succeeded: the unguided MPC's converging fallback (if the tick has
+            # time for it), else its fallback plan (the shifted previous plan, a brake).
+            begin = time.perf_counter()
+            plans[0] = self._unguided.finish_deferred(deadline)
+            phases.append(("fallback", time.perf_counter() - begin))
+        begin = time.perf_counter()
         considered = candidates[0].humans if candidates else ()
+        credit = settings.consistency_unguided or self._last_guided
         chosen, results = rank_candidates(
             plans,
             job_sides,
             [candidate.label for _, candidate in used],
             candidates,
             context.humans,
-            last_sides=self._last_sides,
-            bonus=self._settings.consistency_bonus,
-            avoid_dead_ends=self._settings.avoid_dead_ends,
+            last_sides=self._last_sides if credit else None,
+            bonus=settings.consistency_bonus,
+            avoid_dead_ends=settings.avoid_dead_ends,
+            unguided_bonus=settings.consistency_unguided,
         )
+        if near is not None:
+            chosen = near
         for (slot, _), plan in zip(used, plans[1:], strict=True):
-            if plan.status != "optimal":
+            if plan.status == "optimal":
+                slot.failures = 0
+            elif plan.solver == "none" and slot.failures < _WARMING_TICKS:
+                slot.failures += 1  # not usable yet: it goes on from its iterate next tick
+            else:
                 slot.sides = None  # its warm start is not in the class any more
+                slot.failures = 0
         busy = {id(slot) for slot, _ in used}
         for slot in self._slots:
             if id(slot) not in busy:
@@ -414,18 +468,21 @@ class TopologyPlanner:
             job_sides[chosen] if chosen > 0 else sides_of(best.states, considered, context.humans)
         )
         self._last_sides = sides if best.status == "optimal" else None
+        self._last_guided = chosen > 0
         self._last_states = np.asarray(best.states)
         self._s_hint = float(best.progress[1]) if best.progress.shape[0] > 1 else None
         label = results[chosen].label
         if chosen == 0 and considered and sides:
             label = f"unguided ({class_label(tuple(sides), tuple(sides.values()))})"
         n_feasible = sum(r.status == "optimal" for r in results)
+        phases.append(("rank", time.perf_counter() - begin))
         self._last_choice = TopologyChoice(
             label=label,
             sides=tuple(sorted((sides or {}).items())),
             chosen=chosen,
             n_feasible=n_feasible,
             candidates=tuple(results),
+            phases=tuple(phases),
         )
         message = f"tmpc {label} ({n_feasible}/{len(results)} optimal): {best.message}"
         iterations = sum(p.iterations for p in plans)
@@ -435,6 +492,36 @@ class TopologyPlanner:
             iterations=iterations,
             solve_time_s=time.perf_counter() - start,
         )
+
+    def _nearly_feasible(
+        self, plans: list[Plan], used: list[tuple[Slot, GuidanceCandidate]]
+    ) -> int | None:
+        """With no candidate optimal: the one whose RTI iterate violates the collision
+        constraints least, if by at most ``settings.slack`` (and is otherwise consistent);
+        its plan replaces the failed one in ``plans`` (status ``"fallback"``)."""
+        slack = self._settings.slack
+        if slack <= 0.0:
+            return None
+        solvers: list[MPCSolver] = [self._unguided, *(slot.solver for slot, _ in used)]
+        best: tuple[float, int] | None = None
+        for i, (plan, solver) in enumerate(zip(plans, solvers, strict=True)):
+            attempt = solver.last_failed_attempt
+            if plan.solver != "none" or attempt is None:
+                continue  # skipped, or not this tick's
+            violation = attempt.violation
+            if not (violation <= slack and attempt.gap <= RTI_GAP_TOL):
+                continue
+            if np.all(np.isfinite(attempt.z)) and (best is None or violation < best[0]):
+                best = (violation, i)
+        if best is None:
+            return None
+        violation, i = best
+        label = "unguided" if i == 0 else used[i - 1][1].label
+        plans[i] = solvers[i].take_iterate(
+            f"nearly feasible {label} (collision constraint {violation:.2g} within the slack "
+            f"{slack:g})"
+        )
+        return i
 
     def _blind_brake(
         self, x0: FloatArray, context: MPCContext, behavior: WeightedCost, start: float
@@ -461,25 +548,16 @@ class TopologyPlanner:
 
     # ---- guidance -------------------------------------------------------------------------
     def _reference(self, x0: FloatArray, context: MPCContext) -> tuple[Polyline, float]:
-        path = context.path
-        if path is not None:
-            last = self._path_points
-            same = last is not None and (
-                last is path or (last.shape == path.shape and np.array_equal(last, path))
-            )
-            if not same or self._polyline is None:
-                self._polyline = Polyline.from_points(path)
-                self._path_points = path
-                self._s_hint = None
-            polyline = self._polyline
-            return polyline, polyline.project(x0[:2], self._s_hint)
-        self._polyline = self._path_points = None
-        if context.goal is not None:
-            goal = np.asarray(context.goal)
-            if float(np.hypot(*(goal - x0[:2]))) > 1e-3:
-                polyline = Polyline.from_points(np.stack([x0[:2], goal]))
-                return polyline, 0.0
-        return Polyline.ray(x0[:2], float(x0[2])), 0.0
+        polyline, points, same = reference_polyline(
+            x0, context.path, context.goal, self._path_points, self._polyline
+        )
+        self._polyline = None if points is None else polyline
+        self._path_points = points
+        if points is None:
+            return polyline, 0.0
+        if not same:
+            self._s_hint = None
+        return polyline, polyline.project(x0[:2], self._s_hint)
 
     def _clearances(self, context: MPCContext) -> FloatArray:
         cfg = self._config
@@ -525,6 +603,7 @@ class TopologyPlanner:
         context: MPCContext,
         behavior: WeightedCost,
         prepare: Callable[[], list[tuple[MPCSolver, MPCContext]]],
+        deadline: float,
     ) -> list[Plan]:
         """Solve the unguided MPC and the guided ones ``prepare`` returns.
 
@@ -532,7 +611,9 @@ class TopologyPlanner:
         ``overlap_guidance``), a worker starts on the unguided MPC at once while this
         thread computes the guidance (``prepare``); then this thread and the workers take
         the guided solves from a shared queue. Without ``overlap_guidance`` the guidance
-        runs first and the pool is only used from ``_PARALLEL_FROM`` solves.
+        runs first and the pool is only used from ``_PARALLEL_FROM`` solves. Every solve
+        stops at ``deadline``; a guided one not started by then is skipped (the unguided
+        MPC, first in the queue, defers its converging fallback to the caller).
         """
         jobs: list[tuple[MPCSolver, MPCContext]] = [(self._unguided, context)]
         results: dict[int, Plan | BaseException] = {}
@@ -540,8 +621,12 @@ class TopologyPlanner:
 
         def work(i: int) -> None:
             solver, ctx = jobs[i]
+            if i > 0 and time.perf_counter() > deadline:
+                return  # skipped: the tick's deadline has passed
             try:
-                results[i] = solver.solve(x0, ctx, behavior)
+                results[i] = solver.solve(
+                    x0, ctx, behavior, deadline=deadline, defer_converging=i == 0
+                )
             except BaseException as exc:  # re-raised on the calling thread
                 results[i] = exc
 
@@ -594,8 +679,14 @@ class TopologyPlanner:
             if isinstance(result, Plan):
                 plans.append(result)
                 continue
-            if i == 0 or result is None:  # pragma: no cover - invariant
+            if i == 0:  # pragma: no cover - invariant
                 raise SolverError("internal error: a candidate produced no plan")
+            if result is None:
+                message = "not solved: the tick's deadline had passed"
+                plans.append(
+                    replace(first, status="brake", cost=math.nan, message=message, solver="skipped")
+                )
+                continue
             if isinstance(result, SolverError):
                 raise result
             logger.warning("guided candidate %d failed: %s", i, result)

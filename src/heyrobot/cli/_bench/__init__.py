@@ -19,6 +19,7 @@ def register(commands: Any) -> None:
         episode,
         loop,
         mpc,
+        realtime,
         ros2,
         safety,
         sim,
@@ -42,6 +43,11 @@ def register(commands: Any) -> None:
     for name, module, text in (
         ("mpc", mpc, "closed-loop MPC in a 40 m corridor with pedestrians"),
         ("tmpc", tmpc, "single MPC against topology-guided MPC on the same seeded scenarios"),
+        (
+            "realtime",
+            realtime,
+            "the planner's time per tick at the paper's settings, slow ticks by phase",
+        ),
         ("sim", sim, "simulator step time with a crowd"),
         ("assistants", assistants, "assistant pipeline: wall time and round trips per route"),
         ("loop", loop, "wall-clock tick gaps while the worker parses hostile answers or rebuilds"),
