@@ -3,9 +3,10 @@ its weights, in one answer, giving what the paper's chain of assistants gives.""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import pytest
+from pydantic import BaseModel
 
 from heyrobot.assistants import (
     CameraAnswer,
@@ -23,7 +24,7 @@ from heyrobot.cli._bench.assistants import QUERIES
 from heyrobot.costs import Behavior, TermSpec
 from heyrobot.errors import ReconfigurationError
 from heyrobot.experiments import INSTRUCTIONS, TASKS, battery
-from heyrobot.llm import ScriptedClient
+from heyrobot.llm import Message, ScriptedClient
 
 Ref = Callable[[str], Behavior]
 
@@ -150,6 +151,15 @@ def test_a_combined_answer_is_validated_part_by_part_and_fed_back() -> None:
     assert "in `weights`" in feedback and "'goal' is 12, outside 0..10" in feedback
 
 
+def _weights_for_the_asked_cost(
+    messages: Sequence[Message], model: type[BaseModel]
+) -> WeightAnswer:
+    asked = "\n".join(m.text for m in messages if isinstance(m.text, str))
+    if '"name": "contour"' in asked:
+        return weights(PATH_TERMS)
+    return weights(GOAL_TERMS, rating=8)
+
+
 def test_without_a_valid_combined_answer_the_assistants_are_asked_one_by_one() -> None:
     hostile = CostGenerationAnswer(
         reason="x",
@@ -162,7 +172,10 @@ def test_without_a_valid_combined_answer_the_assistants_are_asked_one_by_one() -
             CapabilityAnswer: [NEW],
             CostAndWeightsAnswer: [bad] * 3,
             CostGenerationAnswer: [GOAL_COST],
-            WeightAnswer: [weights(PATH_TERMS), weights(GOAL_TERMS, rating=8)],
+            # The speculated re-weighting of the current (path) cost and the weights of the
+            # new goal cost run side by side: each gets the answer for the cost it asks about,
+            # whichever comes first.
+            WeightAnswer: [_weights_for_the_asked_cost] * 2,
         }
     )
     result = Pipeline(client).process("Reach the goal.", Behavior.default())
