@@ -260,6 +260,9 @@ class TickPlanner:
         self._seed: Plan | None = None
         self._reported: set[str] = set()
         self._planner_failure: str | None = None
+        # The corridor of stages 1..N worked out ahead (prepare): the seed plan it was
+        # computed from, the obstacles, the rows.
+        self._prepared: tuple[Plan, FloatArray, FloatArray] | None = None
 
     @property
     def followed_id(self) -> Any:
@@ -280,6 +283,7 @@ class TickPlanner:
         """Forget the previous plan, the followed person and the keeper's state."""
         self._last_plan = None
         self._seed = None
+        self._prepared = None
         self._followed_id = None
         self._keeper.reset()
         self._reported.clear()
@@ -391,20 +395,13 @@ class TickPlanner:
     def context(self, obs: Observation, task: Task, followed: int | None = None) -> MPCContext:
         """The MPC context of ``obs`` and ``task``: predictions, radii, corridor, path,
         goal, followed."""
-        from heyrobot.mpc import MPCContext, safe_flight_corridor
+        from heyrobot.mpc import MPCContext
 
         cfg = self._mpc
         humans = obs.humans
         predictions = self._predictor.predict(humans, cfg.horizon, cfg.dt)
         radii = np.array([h.radius for h in humans], dtype=float) if humans else None
-        halfspaces = None
-        if len(obs.obstacles):
-            halfspaces = safe_flight_corridor(
-                self._corridor_seeds(obs),
-                segments=obs.obstacles,
-                n_halfspaces=cfg.n_halfspaces,
-                clearance=cfg.wall_clearance,
-            )
+        halfspaces = self._corridor(obs) if len(obs.obstacles) else None
         path = task.path if len(task.path) >= 2 else None
         return MPCContext(
             humans=predictions,
@@ -415,15 +412,73 @@ class TickPlanner:
             followed=followed,
         )
 
+    def prepare(self, obstacles: FloatArray) -> None:
+        """Work out ahead what the next tick's corridor can use: the polygons of stages 1 to
+        N, seeded by the latest plan (which the next observation does not change), around
+        ``obstacles``. Call it between two ticks, once the command is out; the next
+        :meth:`context` then computes only the first stage's polygon (around the robot's new
+        position) when its obstacles are these. The corridor is the same either way."""
+        from heyrobot.mpc import safe_flight_corridor
+
+        self._prepared = None
+        plan = self._seed
+        shifted = self._shifted_plan(plan)
+        if plan is None or shifted is None or not len(obstacles):
+            return
+        cfg = self._mpc
+        rows = safe_flight_corridor(
+            shifted[1:],
+            segments=obstacles,
+            n_halfspaces=cfg.n_halfspaces,
+            clearance=cfg.wall_clearance,
+        )
+        self._prepared = (plan, np.array(obstacles, dtype=float), rows)
+
+    def _corridor(self, obs: Observation) -> FloatArray:
+        """The safe flight corridor of the tick: one polygon per stage around the seeds
+        (:meth:`_corridor_seeds`), each computed on its own (so stages 1 to N may come from
+        :meth:`prepare`, and seeds all at the robot give one polygon repeated)."""
+        from heyrobot.mpc import safe_flight_corridor
+
+        cfg = self._mpc
+        prepared, self._prepared = self._prepared, None
+        seeds = self._corridor_seeds(obs)
+        obstacles = obs.obstacles
+
+        def polygons(points: FloatArray) -> FloatArray:
+            return safe_flight_corridor(
+                points,
+                segments=obstacles,
+                n_halfspaces=cfg.n_halfspaces,
+                clearance=cfg.wall_clearance,
+            )
+
+        if (
+            prepared is not None
+            and prepared[0] is self._seed
+            and prepared[1].shape == obstacles.shape
+            and np.array_equal(prepared[1], obstacles)
+        ):
+            return np.concatenate([polygons(seeds[:1]), prepared[2]])
+        if np.all(seeds == seeds[0]):
+            return np.repeat(polygons(seeds[:1]), len(seeds), axis=0)
+        return polygons(seeds)
+
+    def _shifted_plan(self, plan: Plan | None) -> FloatArray | None:
+        """The plan's positions shifted by one stage (the last one repeated), or ``None``
+        when it cannot seed a corridor."""
+        n = self._mpc.horizon
+        if plan is None or plan.states.shape[0] != n + 1 or not np.all(np.isfinite(plan.states)):
+            return None
+        points = np.asarray(plan.states[:, :2], dtype=float)
+        return np.vstack([points[1:], points[-1:]])
+
     def _corridor_seeds(self, obs: Observation) -> FloatArray:
         """Seed points of the corridor: the previous plan shifted by one stage."""
-        n = self._mpc.horizon
         here = np.array([obs.robot.x, obs.robot.y], dtype=float)
-        plan = self._seed
-        if plan is None or plan.states.shape[0] != n + 1 or not np.all(np.isfinite(plan.states)):
-            return np.tile(here, (n + 1, 1))
-        points = np.asarray(plan.states[:, :2], dtype=float)
-        seeds = np.vstack([points[1:], points[-1:]])
+        seeds = self._shifted_plan(self._seed)
+        if seeds is None:
+            return np.tile(here, (self._mpc.horizon + 1, 1))
         seeds[0] = here
         return seeds
 

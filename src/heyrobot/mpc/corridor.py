@@ -125,6 +125,11 @@ def safe_flight_corridor(
     obstacles = obstacle_segments(segments=segments, polygons=polygons, points=points)
     n_seeds = c.shape[0]
     n_planes = n_halfspaces - BOX_ROWS
+    if n_seeds == 1:  # one polygon: the same arithmetic on floats, without numpy's overhead
+        row = _one_polygon(
+            float(c[0, 0]), float(c[0, 1]), obstacles, n_planes, float(box_half_width), clearance
+        )
+        return np.array([row], dtype=float)
     out = np.zeros((n_seeds, n_halfspaces, 3))
     out[:, :n_planes, 2] = 1.0
     cx = c[:, 0:1]  # (S, 1)
@@ -215,6 +220,94 @@ def safe_flight_corridor(
     box[:, 2, 2] = c[:, 1] + half
     box[:, 3, 2] = half - c[:, 1]
     return out
+
+
+def _one_polygon(
+    cx: float,
+    cy: float,
+    obstacles: FloatArray,
+    n_planes: int,
+    box_half_width: float,
+    clearance: float,
+) -> list[list[float]]:
+    """The rows of one seed's polygon: :func:`safe_flight_corridor`'s arithmetic, operation
+    for operation (so the same floats), on Python floats: for one seed numpy's per-call
+    overhead outweighs its loops."""
+    rows = [[0.0, 0.0, 1.0] for _ in range(n_planes)]
+    half = box_half_width
+    w = box_half_width + clearance
+    pieces = []  # (index, ax, ay, dx, dy, normal x, normal y, projection)
+    eps2 = _EPS * _EPS
+    for m, ((ax, ay), (bx, by)) in enumerate(obstacles.tolist()):
+        dx = bx - ax
+        dy = by - ay
+        ex_ = ax + dx
+        ey_ = ay + dy
+        if not (
+            max(ax, ex_) >= cx - w
+            and min(ax, ex_) <= cx + w
+            and max(ay, ey_) >= cy - w
+            and min(ay, ey_) <= cy + w
+        ):
+            continue  # wholly outside the initial box
+        length2 = dx * dx + dy * dy
+        if length2 <= eps2:
+            snx, sny, proj = 1.0, 0.0, ((cx - ax) * dx + (cy - ay) * dy) / 1.0
+        else:
+            seg_len = math.sqrt(length2)
+            snx, sny = -dy / seg_len, dx / seg_len
+            proj = ((cx - ax) * dx + (cy - ay) * dy) / length2
+        pieces.append([m, ax, ay, dx, dy, snx, sny, proj, 0.0, 1.0])
+
+    def closest() -> tuple[float, float, float, list[float]]:
+        best: list[float] = pieces[0]
+        bd2 = math.inf
+        bex = bey = 0.0
+        for piece in pieces:  # in index order: the first of equals, as argmin
+            _, ax, ay, dx, dy, _, _, proj, t0, t1 = piece
+            t = min(max(proj, t0), t1)
+            ex = ax + t * dx - cx
+            ey = ay + t * dy - cy
+            d2 = ex * ex + ey * ey
+            if d2 < bd2:
+                best, bd2, bex, bey = piece, d2, ex, ey
+        return bd2, bex, bey, best
+
+    for j in range(n_planes):
+        if not pieces:
+            break
+        d2, ex, ey, best = closest()
+        dist = math.sqrt(d2)
+        if dist <= _EPS:
+            nx, ny = best[5], best[6]
+        else:
+            nx, ny = ex / dist, ey / dist
+        b = nx * (ex + cx) + ny * (ey + cy)
+        rows[j] = [nx, ny, b]
+        kept = []
+        for piece in pieces:
+            if piece is best:
+                continue  # the piece that defined the plane is excluded
+            _, ax, ay, dx, dy, _, _, _, t0, t1 = piece
+            fa = nx * ax + ny * ay - b
+            fd = nx * dx + ny * dy
+            in0 = fa + fd * t0 < -_EPS
+            in1 = fa + fd * t1 < -_EPS
+            if in1 and not in0:
+                piece[8] = -fa / fd
+            elif in0 and not in1:
+                piece[9] = -fa / fd
+            if in0 or in1:
+                kept.append(piece)
+        pieces = kept
+    if pieces:
+        d2, _, _, _ = closest()
+        reach = max(math.sqrt(d2) - clearance, 0.0)
+        half = min(half, reach / math.sqrt(2.0) * (1.0 - 1e-6))
+    half = half + clearance
+    rows += [[1.0, 0.0, cx + half], [-1.0, 0.0, half - cx], [0.0, 1.0, cy + half]]
+    rows.append([0.0, -1.0, half - cy])
+    return rows
 
 
 def corridor_polygon(halfspaces: FloatArray, center: FloatArray, span: float = 12.0) -> FloatArray:

@@ -4,18 +4,36 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
 from heyrobot._typing import FloatArray
 from heyrobot._validate import is_number
 from heyrobot.errors import HeyRobotError, RobotError
-from heyrobot.robots import Observation
+from heyrobot.robots import Command, Observation
 
-__all__ = ["human_arrays", "initial_time", "robot_call"]
+__all__ = ["SplitStep", "human_arrays", "initial_time", "robot_call"]
 
 _R = TypeVar("_R")
+
+
+@runtime_checkable
+class SplitStep(Protocol):
+    """A self-paced robot whose ``step`` is two calls the navigator may make itself:
+    ``send`` publishes the command at once, ``next_observation`` waits for the next tick
+    and observes (``step(c)`` is ``send(c)`` then ``next_observation()``). The navigator
+    then records the tick, calls the recorder and works ahead for the next tick between the
+    two, while the robot waits, so the observation-to-command path holds only the planning.
+    (A collision the next observation reports is set in the tick's record afterwards.)"""
+
+    def send(self, command: Command) -> None:
+        """Publish ``command`` now."""
+        ...
+
+    def next_observation(self) -> Observation:
+        """Wait for the next tick and return its observation."""
+        ...
 
 
 def robot_call(what: str, call: Callable[..., _R], *args: Any, **kwargs: Any) -> _R:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import logging
 import math
 import threading
@@ -19,6 +20,7 @@ from heyrobot._switch import Priority
 from heyrobot._validate import is_int, is_number
 from heyrobot.control import (
     ActiveBehavior,
+    TickPlan,
     TickPlanner,
     carry_over,
     close_quietly,
@@ -26,10 +28,10 @@ from heyrobot.control import (
     observation_faults,
     scene_limits,
 )
-from heyrobot.costs import Behavior, CostLimits, CostSpec
+from heyrobot.costs import Behavior, CostLimits, CostSpec, WeightedCost
 from heyrobot.episodes import Episode, QueryRecord, TickRecord
 from heyrobot.errors import ConfigError, RobotError
-from heyrobot.navigator._calls import human_arrays, initial_time, robot_call
+from heyrobot.navigator._calls import SplitStep, human_arrays, initial_time, robot_call
 from heyrobot.navigator._config import NavigatorConfig
 from heyrobot.navigator._recorder import QueryEvent, Recorder, RecorderLink, SceneInfo
 from heyrobot.navigator._tasks import TaskSlot
@@ -165,6 +167,9 @@ class Navigator:
         self._simulated = self._resolve_clock()
         # Real robots whose step() already waits for the period must not be paced twice.
         self._self_paced = self._metadata.self_paced
+        # A robot that sends the command and waits for the next observation in two calls:
+        # the tick's bookkeeping runs between them, not between the observation and the plan.
+        self._split = robot if self._self_paced and isinstance(robot, SplitStep) else None
         self._cost_limits = CostLimits.from_unicycle(
             mpc.limits, clearance=mpc.robot_radius + mpc.human_radius
         )
@@ -552,9 +557,42 @@ class Navigator:
             planned = self._tick.plan(
                 obs, behavior, self._active.planner, task=self._tasks.active, faults=faults, now=now
             )
-            plan, behavior, context = planned.plan, planned.behavior, planned.context
-        with self._robot_lock:
-            next_obs = robot_call("step", self._robot.step, plan.command)
+            plan, behavior = planned.plan, planned.behavior
+        split = self._split
+        if split is None:
+            with self._robot_lock:
+                next_obs = robot_call("step", self._robot.step, plan.command)
+            record = self._record_tick(tick_start, now, obs, planned, behavior, blending, next_obs)
+        else:
+            # The command is the first thing out; the bookkeeping runs while the robot waits.
+            with self._robot_lock:
+                robot_call("send", split.send, plan.command)
+            record = self._record_tick(tick_start, now, obs, planned, behavior, blending, None)
+            self._tick.prepare(obs.obstacles)
+            with self._robot_lock:
+                next_obs = robot_call("next_observation", split.next_observation)
+            if next_obs.collision:
+                record = dataclasses.replace(record, collision=True)
+                self._ticks[-1] = record
+        self._observe(next_obs)
+        if plan.status != "optimal":
+            logger.debug("t=%.2f s: plan %s (%s)", now, plan.status, plan.message)
+        if not self._simulated and not self._self_paced:
+            self._pace()
+        return record
+
+    def _record_tick(
+        self,
+        tick_start: float,
+        now: float,
+        obs: Observation,
+        planned: TickPlan,
+        behavior: WeightedCost,
+        blending: bool,
+        next_obs: Observation | None,
+    ) -> TickRecord:
+        """Record the tick (and send it to the recorder) once its command is out."""
+        plan = planned.plan
         humans, radii = human_arrays(obs)
         record = TickRecord(
             index=self._tick_count,
@@ -569,19 +607,14 @@ class Navigator:
             blending=blending,
             humans=humans,
             human_radii=radii,
-            collision=next_obs.collision,
+            collision=False if next_obs is None else next_obs.collision,
             plan_states=plan.states,
             human_ids=tuple(h.id if is_int(h.id) else -1 for h in obs.humans),
             faults=planned.faults,
         )
         self._ticks.append(record)
         self._tick_count += 1
-        self._recorder.tick(record, obs, plan, behavior, context, self._active.planner)
-        self._observe(next_obs)
-        if plan.status != "optimal":
-            logger.debug("t=%.2f s: plan %s (%s)", now, plan.status, plan.message)
-        if not self._simulated and not self._self_paced:
-            self._pace()
+        self._recorder.tick(record, obs, plan, behavior, planned.context, self._active.planner)
         return record
 
     def _observe(self, obs: Observation) -> None:

@@ -206,8 +206,8 @@ class Ros2Node:
             self._record.start(scene)
 
     def tick(self, frame: TickFrame) -> None:
-        """Hand the frame to the publisher thread (which publishes it once the next command
-        is out); report a fault when braking starts."""
+        """Hand the frame to the publisher thread (which publishes it while the control loop
+        waits for its next tick); report a fault when braking starts."""
         started = time.perf_counter()
         with self._lock:
             self._pending = frame
@@ -266,9 +266,9 @@ class Ros2Node:
                 frame, self._pending = self._pending, None
             if frame is None:
                 continue
-            # Publish once the next command is out: the encoding then runs while the control
-            # loop waits for its period, not while it plans.
-            self._robot.wait_for_step(self._robot.steps, timeout=self._robot.dt)
+            # Publish while the control loop waits for its next tick (the frame's command is
+            # out by then): the encoding never runs while it plans.
+            self._robot.wait_until_waiting(timeout=self._robot.dt)
             try:
                 started = time.perf_counter()
                 self._publish(frame)

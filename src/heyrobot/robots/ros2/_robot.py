@@ -73,9 +73,11 @@ WINDUP_M_S = 0.25
 wind the command up)."""
 REQUERY_M = 0.25
 """The map is queried again once the robot has moved this far [m]."""
-FRESH_S = 0.002
-"""An odometry message this recent [s] is answered at once; otherwise a tick waits for the
-next one (from ``0.9 dt`` to ``1.25 dt`` after the previous tick)."""
+EARLY_DT = 0.9
+"""A tick starts no sooner than this many periods after the previous one."""
+LATE_DT = 1.25
+"""A tick starts at the latest this many periods after the previous one, odometry or not
+(the odometry-silence fault then tells whether it is stale)."""
 _ZERO_REPEATS = 3
 """Zero-velocity messages sent on close (reliable, but a late joiner may miss one)."""
 
@@ -98,11 +100,16 @@ class Ros2Robot(Robot):
     command, so the control loop never waits on a peer. Maps are converted on a thread of
     their own.
 
-    ``step`` is paced: it publishes the command at once, then waits for the period and for
-    the next odometry message (it ticks on the first odometry message from ``0.9 dt`` after
-    the previous tick on, at ``1.25 dt`` at the latest), so a command answers the newest
-    odometry within the planning time. A controller must not sleep on top of it
-    (``metadata.self_paced``).
+    ``step`` is paced: it publishes the command at once (:meth:`send`), then waits for the
+    next odometry message (:meth:`next_observation`): a tick starts when an odometry message
+    it has not answered yet is there, from ``0.9 dt`` after the previous tick on (a message
+    that arrived sooner is answered at ``0.9 dt``), at ``1.25 dt`` at the latest; with
+    odometry several times faster than the control rate, on the first message after
+    ``0.9 dt``. So a command answers the newest odometry within the planning time, and a
+    tick that just missed a message does not wait for the next one. A controller must not
+    sleep on top of it (``metadata.self_paced``); one that calls :meth:`send` and
+    :meth:`next_observation` itself does its own bookkeeping in between, while the robot
+    waits.
 
     Safety: while odometry is older than ``odom_timeout_s``, or the people feed, once live,
     is silent for ``people_timeout_s``, the observation carries that fault and zero velocity
@@ -182,11 +189,15 @@ class Ros2Robot(Robot):
         """From receiving the odometry an observation carried to publishing the command that
         answers it [s]: the controller's planning plus the bridge (the last 10 000)."""
         self._observed_odometry = math.nan
+        self._answered = -math.inf  # when the odometry the latest observation carries arrived
+        self._odometry_gap = math.inf  # between the two latest odometry messages [s]
         self._commanded = threading.Condition()
         self._steps = 0
+        self._waits = 0  # odd while the control thread waits for its tick
         self.bridge_times_s: collections.deque[float] = collections.deque(maxlen=10_000)
         """The bridge's own time in each :meth:`step` [s]: the command out and the
         observation in, without the wait for the period (the last 10 000)."""
+        self._sent_cost = 0.0
         t = s.topics
         try:
             self._cmd: Writer = transport.writer(
@@ -273,7 +284,18 @@ class Ros2Robot(Robot):
             return self._observe()
 
     def step(self, command: Command) -> Observation:
-        """Publish ``command`` now, wait for the next tick, return the observation.
+        """Publish ``command`` now, wait for the next tick, return the observation
+        (:meth:`send`, then :meth:`next_observation`).
+
+        Raises:
+            RobotError: If the robot is closed or the command is not finite (zero velocity
+                is published first).
+        """
+        self.send(command)
+        return self.next_observation()
+
+    def send(self, command: Command) -> None:
+        """Publish ``command`` now (the first half of :meth:`step`).
 
         The acceleration is integrated into the commanded speed (within the limits and
         :data:`WINDUP_M_S` of the measured speed); the turn rate is clipped. While a fault or
@@ -283,7 +305,7 @@ class Ros2Robot(Robot):
             RobotError: If the robot is closed or the command is not finite (zero velocity
                 is published first).
         """
-        with _backend_errors("step"):
+        with _backend_errors("send"):
             started = time.perf_counter()
             self._check_open()
             a, omega = float(command.a), float(command.omega)
@@ -309,11 +331,29 @@ class Ros2Robot(Robot):
                 self._steps += 1
                 self._commanded.notify_all()
             self._last_step = time.monotonic()
-            sent = time.perf_counter()
-            self._wait_for_tick()
-            waited = time.perf_counter()
+            self._sent_cost = time.perf_counter() - started
+
+    def next_observation(self) -> Observation:
+        """Wait for the next tick (see the class docs) and return its observation (the second
+        half of :meth:`step`).
+
+        Raises:
+            RobotError: If the robot is closed.
+        """
+        with _backend_errors("next_observation"):
+            self._check_open()
+            with self._commanded:
+                self._waits += 1
+                self._commanded.notify_all()
+            try:
+                self._wait_for_tick()
+            finally:
+                with self._commanded:
+                    self._waits += 1
+            started = time.perf_counter()
             observation = self._observe()
-            self.bridge_times_s.append(sent - started + time.perf_counter() - waited)
+            sent, self._sent_cost = self._sent_cost, 0.0
+            self.bridge_times_s.append(sent + time.perf_counter() - started)
             return observation
 
     def capture_image(self) -> NDArray[np.uint8]:
@@ -379,6 +419,14 @@ class Ros2Robot(Robot):
         with self._commanded:
             return self._commanded.wait_for(lambda: self._steps > after, timeout)
 
+    def wait_until_waiting(self, timeout: float) -> bool:
+        """Wait until the control thread waits for its next tick (in
+        :meth:`next_observation`), or ``timeout`` seconds: a thread that would compete with
+        the control loop for the interpreter runs while the loop has nothing to do. Whether
+        it waits."""
+        with self._commanded:
+            return self._commanded.wait_for(lambda: self._waits % 2 == 1, timeout)
+
     @property
     def last_command(self) -> tuple[float, float]:
         """The velocity ``(v, omega)`` last published."""
@@ -412,7 +460,10 @@ class Ros2Robot(Robot):
             self._reject(topic, str(exc))
             return
         with self._fresh_odometry:
-            self._odometry = _Stamped(state, time.monotonic())
+            now = time.monotonic()
+            if self._odometry is not None:
+                self._odometry_gap = now - self._odometry.received
+            self._odometry = _Stamped(state, now)
             self._fresh_odometry.notify_all()
 
     def _on_people(self, payload: bytes) -> None:
@@ -575,12 +626,14 @@ class Ros2Robot(Robot):
             del self.published[:500]
 
     def _wait_for_tick(self) -> None:
-        """Until ``0.9 dt`` after the previous tick; then until an odometry message that
-        arrived within :data:`FRESH_S` is there (the tick locks onto the odometry stream),
-        or ``1.25 dt`` has passed."""
+        """Until ``EARLY_DT`` periods after the previous tick; then until an odometry message
+        the latest observation did not carry is there (the tick answers it at once, so it
+        locks onto the odometry stream), or ``LATE_DT`` periods have passed. With odometry
+        faster than twice the control rate, the message must have arrived after the early
+        bound (the newest one, not one a period old)."""
         dt = self._dt
-        early = self._last_tick + 0.9 * dt
-        late = self._last_tick + 1.25 * dt
+        early = self._last_tick + EARLY_DT * dt
+        late = self._last_tick + LATE_DT * dt
         now = time.monotonic()
         if now - late > dt:  # far behind (a slow tick): restart the schedule from now
             early, late = now, now + 0.25 * dt
@@ -590,7 +643,11 @@ class Ros2Robot(Robot):
             while True:
                 now = time.monotonic()
                 odom = self._odometry
-                if (odom is not None and now - odom.received <= FRESH_S) or now >= late:
+                if odom is not None and odom.received > self._answered:
+                    fast = self._odometry_gap < 0.5 * dt
+                    if not fast or odom.received >= early:
+                        break
+                if now >= late:
                     break
                 self._fresh_odometry.wait(late - now)
         self._last_tick = time.monotonic()
@@ -603,7 +660,7 @@ class Ros2Robot(Robot):
             odom, people = self._odometry, self._people
         if odom is not None:
             self._state = odom.value
-            self._observed_odometry = odom.received
+            self._observed_odometry = self._answered = odom.received
         state = self._state
         odom_age = math.inf if odom is None else now - odom.received
         if odom_age > s.odom_timeout_s:
