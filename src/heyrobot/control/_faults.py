@@ -62,6 +62,9 @@ def observation_faults(obs: Observation) -> list[str]:
     goal are checked when the :class:`~heyrobot.task.Task` is made (within 1e6 m, a path of
     two distinct way-points).
     """
+    fast = _float_faults(obs)
+    if fast is not None:
+        return fast
     faults: list[str] = []
     robot = obs.robot
     try:
@@ -80,6 +83,68 @@ def observation_faults(obs: Observation) -> list[str]:
         except (TypeError, ValueError, AttributeError, OverflowError):
             return [*faults, "a tracked person is not a HumanState of numbers"]
         faults.extend(_people_faults(obs, people, state))
+    return faults
+
+
+def _float_faults(obs: Observation) -> list[str] | None:
+    """:func:`observation_faults` of an observation whose numbers are all floats (what
+    backends send), without numpy's per-call overhead; ``None`` for any other."""
+    robot = obs.robot
+    try:
+        state = (robot.x, robot.y, robot.theta, robot.v, robot.omega)
+        people = [(h.x, h.y, h.vx, h.vy, h.radius) for h in obs.humans]
+    except AttributeError:
+        return None
+    if not all(isinstance(v, float) for v in state) or not all(
+        isinstance(v, float) for person in people for v in person
+    ):
+        return None
+    faults: list[str] = []
+    isfinite = math.isfinite
+    if not all(isfinite(v) for v in state):
+        faults.append(f"the robot state is not finite ({robot})")
+    elif max(abs(v) for v in state[:4]) > _MAX_COORDINATE:
+        faults.append(
+            f"the robot state is out of range (x, y, theta or v beyond {_MAX_COORDINATE:g})"
+        )
+    if not people:
+        return faults
+
+    def ids(mask: list[bool]) -> list[object]:
+        return [obs.humans[i].id for i, bad in enumerate(mask) if bad][:_MAX_IDS]
+
+    finite = [all(isfinite(v) for v in person) for person in people]
+    if not all(finite):
+        faults.append(f"tracked people with non-finite state: ids {ids([not f for f in finite])}")
+    small = [isfinite(p[4]) and p[4] <= 0.0 for p in people]
+    if any(small):
+        faults.append(f"tracked people with a non-positive radius: ids {ids(small)}")
+    usable = [f and not s for f, s in zip(finite, small, strict=True)]
+    if not any(usable):
+        return faults
+    sx, sy = state[0], state[1]
+    if isfinite(sx) and isfinite(sy):
+        near = [
+            u and not (math.hypot(p[0] - sx, p[1] - sy) - p[4] > FAR_PERSON_M)
+            for u, p in zip(usable, people, strict=True)
+        ]
+    else:  # with no trustworthy robot position, nobody can be called far
+        near = usable
+    fast = [
+        n and math.hypot(p[2], p[3]) > MAX_PERSON_SPEED_M_S
+        for n, p in zip(near, people, strict=True)
+    ]
+    if any(fast):
+        faults.append(
+            f"tracked people moving implausibly fast (over {MAX_PERSON_SPEED_M_S:g} m/s): "
+            f"ids {ids(fast)}"
+        )
+    wide = [n and p[4] > MAX_PERSON_RADIUS_M for n, p in zip(near, people, strict=True)]
+    if any(wide):
+        faults.append(
+            f"tracked people with an implausible radius (over {MAX_PERSON_RADIUS_M:g} m): "
+            f"ids {ids(wide)}"
+        )
     return faults
 
 

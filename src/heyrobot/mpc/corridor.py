@@ -236,36 +236,40 @@ def _one_polygon(
     rows = [[0.0, 0.0, 1.0] for _ in range(n_planes)]
     half = box_half_width
     w = box_half_width + clearance
-    pieces = []  # (index, ax, ay, dx, dy, normal x, normal y, projection)
+    x_lo, x_hi, y_lo, y_hi = cx - w, cx + w, cy - w, cy + w
+    pieces = []  # [ax, ay, dx, dy, normal x, normal y, projection, t0, t1]
     eps2 = _EPS * _EPS
-    for m, ((ax, ay), (bx, by)) in enumerate(obstacles.tolist()):
+    # max(p, q) and min(p, q) below are written out as conditionals, with their ties.
+    for (ax, ay), (bx, by) in obstacles.tolist():
         dx = bx - ax
         dy = by - ay
-        ex_ = ax + dx
-        ey_ = ay + dy
-        if not (
-            max(ax, ex_) >= cx - w
-            and min(ax, ex_) <= cx + w
-            and max(ay, ey_) >= cy - w
-            and min(ay, ey_) <= cy + w
+        ex = ax + dx
+        ey = ay + dy
+        if (
+            (ex if ex > ax else ax) < x_lo
+            or (ex if ex < ax else ax) > x_hi
+            or (ey if ey > ay else ay) < y_lo
+            or (ey if ey < ay else ay) > y_hi
         ):
             continue  # wholly outside the initial box
         length2 = dx * dx + dy * dy
         if length2 <= eps2:
-            snx, sny, proj = 1.0, 0.0, ((cx - ax) * dx + (cy - ay) * dy) / 1.0
+            pieces.append(
+                [ax, ay, dx, dy, 1.0, 0.0, ((cx - ax) * dx + (cy - ay) * dy) / 1.0, 0.0, 1.0]
+            )
         else:
             seg_len = math.sqrt(length2)
-            snx, sny = -dy / seg_len, dx / seg_len
             proj = ((cx - ax) * dx + (cy - ay) * dy) / length2
-        pieces.append([m, ax, ay, dx, dy, snx, sny, proj, 0.0, 1.0])
+            pieces.append([ax, ay, dx, dy, -dy / seg_len, dx / seg_len, proj, 0.0, 1.0])
 
     def closest() -> tuple[float, float, float, list[float]]:
         best: list[float] = pieces[0]
         bd2 = math.inf
         bex = bey = 0.0
         for piece in pieces:  # in index order: the first of equals, as argmin
-            _, ax, ay, dx, dy, _, _, proj, t0, t1 = piece
-            t = min(max(proj, t0), t1)
+            ax, ay, dx, dy, _, _, proj, t0, t1 = piece
+            t = t0 if t0 > proj else proj
+            t = t1 if t1 < t else t
             ex = ax + t * dx - cx
             ey = ay + t * dy - cy
             d2 = ex * ex + ey * ey
@@ -279,7 +283,7 @@ def _one_polygon(
         d2, ex, ey, best = closest()
         dist = math.sqrt(d2)
         if dist <= _EPS:
-            nx, ny = best[5], best[6]
+            nx, ny = best[4], best[5]
         else:
             nx, ny = ex / dist, ey / dist
         b = nx * (ex + cx) + ny * (ey + cy)
@@ -288,22 +292,24 @@ def _one_polygon(
         for piece in pieces:
             if piece is best:
                 continue  # the piece that defined the plane is excluded
-            _, ax, ay, dx, dy, _, _, _, t0, t1 = piece
+            ax, ay, dx, dy, _, _, _, t0, t1 = piece
             fa = nx * ax + ny * ay - b
             fd = nx * dx + ny * dy
             in0 = fa + fd * t0 < -_EPS
             in1 = fa + fd * t1 < -_EPS
             if in1 and not in0:
-                piece[8] = -fa / fd
+                piece[7] = -fa / fd
             elif in0 and not in1:
-                piece[9] = -fa / fd
+                piece[8] = -fa / fd
             if in0 or in1:
                 kept.append(piece)
         pieces = kept
     if pieces:
         d2, _, _, _ = closest()
-        reach = max(math.sqrt(d2) - clearance, 0.0)
-        half = min(half, reach / math.sqrt(2.0) * (1.0 - 1e-6))
+        reach = math.sqrt(d2) - clearance
+        reach = 0.0 if 0.0 > reach else reach
+        shrunk = reach / math.sqrt(2.0) * (1.0 - 1e-6)
+        half = shrunk if shrunk < half else half
     half = half + clearance
     rows += [[1.0, 0.0, cx + half], [-1.0, 0.0, half - cx], [0.0, 1.0, cy + half]]
     rows.append([0.0, -1.0, half - cy])
