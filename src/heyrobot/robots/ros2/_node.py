@@ -133,7 +133,7 @@ class Ros2Node:
         self._navigator: Navigator | None = None
         self._robot_radius = 0.3
         self._lock = threading.Lock()
-        self._pending: TickFrame | None = None
+        self._pending: tuple[TickFrame, int] | None = None  # and the robot's waits then
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._last_query: dict[str, Any] | None = None
@@ -210,7 +210,7 @@ class Ros2Node:
         waits for its next tick); report a fault when braking starts."""
         started = time.perf_counter()
         with self._lock:
-            self._pending = frame
+            self._pending = (frame, self._robot.waits)
         self._wake.set()
         faults = frame.record.faults
         if faults and not self._faulted:
@@ -263,12 +263,13 @@ class Ros2Node:
             self._wake.wait(0.5)
             self._wake.clear()
             with self._lock:
-                frame, self._pending = self._pending, None
-            if frame is None:
+                pending, self._pending = self._pending, None
+            if pending is None:
                 continue
-            # Publish while the control loop waits for its next tick (the frame's command is
+            frame, waits = pending
+            # Publish once the control loop waits for its next tick (the frame's command is
             # out by then): the encoding never runs while it plans.
-            self._robot.wait_until_waiting(timeout=self._robot.dt)
+            self._robot.wait_for_wait(waits, timeout=self._robot.dt)
             try:
                 started = time.perf_counter()
                 self._publish(frame)

@@ -193,7 +193,7 @@ class Ros2Robot(Robot):
         self._odometry_gap = math.inf  # between the two latest odometry messages [s]
         self._commanded = threading.Condition()
         self._steps = 0
-        self._waits = 0  # odd while the control thread waits for its tick
+        self._waits = 0  # waits for a tick begun
         self.bridge_times_s: collections.deque[float] = collections.deque(maxlen=10_000)
         """The bridge's own time in each :meth:`step` [s]: the command out and the
         observation in, without the wait for the period (the last 10 000)."""
@@ -345,11 +345,7 @@ class Ros2Robot(Robot):
             with self._commanded:
                 self._waits += 1
                 self._commanded.notify_all()
-            try:
-                self._wait_for_tick()
-            finally:
-                with self._commanded:
-                    self._waits += 1
+            self._wait_for_tick()
             started = time.perf_counter()
             observation = self._observe()
             sent, self._sent_cost = self._sent_cost, 0.0
@@ -419,13 +415,17 @@ class Ros2Robot(Robot):
         with self._commanded:
             return self._commanded.wait_for(lambda: self._steps > after, timeout)
 
-    def wait_until_waiting(self, timeout: float) -> bool:
-        """Wait until the control thread waits for its next tick (in
-        :meth:`next_observation`), or ``timeout`` seconds: a thread that would compete with
-        the control loop for the interpreter runs while the loop has nothing to do. Whether
-        it waits."""
+    @property
+    def waits(self) -> int:
+        """Waits for a tick (:meth:`next_observation`) begun so far."""
+        return self._waits
+
+    def wait_for_wait(self, after: int, timeout: float) -> bool:
+        """Wait until :attr:`waits` exceeds ``after`` (or ``timeout`` seconds): a thread that
+        would compete with the control loop for the interpreter runs once the loop has
+        begun waiting for its next tick. Whether it has."""
         with self._commanded:
-            return self._commanded.wait_for(lambda: self._waits % 2 == 1, timeout)
+            return self._commanded.wait_for(lambda: self._waits > after, timeout)
 
     @property
     def last_command(self) -> tuple[float, float]:
