@@ -6,6 +6,7 @@ plans as an unprepared one, and the observation checks on floats equal numpy's."
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ import pytest
 import heyrobot.mpc as mpc_package
 from heyrobot.control import TickPlanner, _faults, observation_faults
 from heyrobot.costs import Behavior, CostLimits
-from heyrobot.mpc import MPCConfig, MPCSolver, safe_flight_corridor
+from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver, safe_flight_corridor
 from heyrobot.perception import ConstantVelocityPredictor
 from heyrobot.robots import HumanState, Observation, RobotState
 from heyrobot.task import Task
@@ -95,7 +96,7 @@ def test_a_prepared_tick_plans_as_an_unprepared_one(monkeypatch: pytest.MonkeyPa
     seeds_per_call: list[int] = []
     original = mpc_package.safe_flight_corridor
 
-    def counting(seeds, **kwargs):  # type: ignore[no-untyped-def]
+    def counting(seeds: np.ndarray, **kwargs: Any) -> np.ndarray:
         seeds_per_call.append(len(seeds))
         return original(seeds, **kwargs)
 
@@ -112,7 +113,8 @@ def test_a_prepared_tick_plans_as_an_unprepared_one(monkeypatch: pytest.MonkeyPa
         ticks = TickPlanner(cfg, ConstantVelocityPredictor(), 0.1)
         solver = MPCSolver(cfg, behavior.spec, cost_limits=limits)
         try:
-            contexts, states = [], []
+            contexts: list[MPCContext | None] = []
+            states: list[np.ndarray] = []
             for obs in _observations(9, walls):
                 planned = ticks.plan(obs, behavior, solver, task=task)
                 contexts.append(planned.context)
@@ -125,8 +127,8 @@ def test_a_prepared_tick_plans_as_an_unprepared_one(monkeypatch: pytest.MonkeyPa
     for a, b in zip(plans[0][0], plans[1][0], strict=True):
         assert a is not None and b is not None
         np.testing.assert_array_equal(a.halfspaces, b.halfspaces)
-    for a, b in zip(plans[0][1], plans[1][1], strict=True):
-        np.testing.assert_array_equal(a, b)
+    for sa, sb in zip(plans[0][1], plans[1][1], strict=True):
+        np.testing.assert_array_equal(sa, sb)
     # Prepared: 20 seeds ahead, then the first stage's alone, where the walls stayed.
     assert seeds_per_call.count(1) >= 4 and 20 in seeds_per_call
 

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from heyrobot.episodes import TickRecord
 from heyrobot.navigator import Navigator, NavigatorConfig
 from heyrobot.robots import Command, HumanState, Observation, Robot, RobotMetadata, RobotState
 from heyrobot.task import Task
@@ -82,7 +83,7 @@ class _SplitCorridor(_Corridor):
         return self._advance(command)
 
 
-def _drive(robot: _Corridor, ticks: int = 12):  # type: ignore[no-untyped-def]
+def _drive(robot: _Corridor, ticks: int = 12) -> list[TickRecord]:
     task = Task(path=np.array([[0.0, 0.0], [25.0, 0.0]]), goal=(25.0, 0.0))
     with Navigator(robot, task=task, config=NavigatorConfig(clock="wall")) as nav:
         records = [nav.step() for _ in range(ticks)]

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -19,7 +20,7 @@ from heyrobot.robots.ros2._convert import odometry_out
 from heyrobot.robots.ros2._transport import DEFAULT_QOS
 
 
-def _odometry(bus: MemoryBus):  # type: ignore[no-untyped-def]
+def _odometry(bus: MemoryBus) -> Callable[[float], None]:
     writer = bus.transport().writer("/odom", m.Odometry, DEFAULT_QOS)
 
     def send(x: float) -> None:

@@ -111,7 +111,8 @@ def _float_faults(obs: Observation) -> list[str] | None:
         return faults
 
     def ids(mask: list[bool]) -> list[object]:
-        return [obs.humans[i].id for i, bad in enumerate(mask) if bad][:_MAX_IDS]
+        found: list[object] = [obs.humans[i].id for i, bad in enumerate(mask) if bad]
+        return found[:_MAX_IDS]
 
     finite = [all(isfinite(v) for v in person) for person in people]
     if not all(finite):
