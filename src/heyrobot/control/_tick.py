@@ -20,7 +20,7 @@ import numpy as np
 
 from heyrobot._typing import FloatArray
 from heyrobot.control._faults import FAR_PERSON_M, brake_plan, relevant_people
-from heyrobot.costs import Behavior, BlendedCost, WeightedCost
+from heyrobot.costs import Behavior, BlendedCost, CostSpec, WeightedCost
 from heyrobot.errors import SolverError
 from heyrobot.robots import HumanState, Observation
 from heyrobot.task import Task
@@ -254,6 +254,7 @@ class TickPlanner:
         self._keeper = DistanceKeeper(float(period), mpc.robot_radius, relax=relax_distance)
         self._followed_id: Any = None
         self._follows: dict[str, bool] = {}
+        self._follows_last: tuple[CostSpec, bool] | None = None  # the latest spec asked about
         self._last_plan: Plan | None = None
         # The plan the next corridor is seeded with: the latest planned one, never a brake
         # on a fault (rolled out from a state that could not be trusted).
@@ -483,13 +484,18 @@ class TickPlanner:
         return seeds
 
     def _uses_followed(self, behavior: WeightedCost) -> bool:
-        key = behavior.spec.structure_key()
+        spec = behavior.spec
+        last = self._follows_last
+        if last is not None and last[0] is spec:
+            return last[1]
+        key = spec.structure_key()
         known = self._follows.get(key)
         if known is None:
             known = uses_followed(behavior)
             if len(self._follows) > 64:
                 self._follows.clear()
             self._follows[key] = known
+        self._follows_last = (spec, known)
         return known
 
     def _update_followed(
