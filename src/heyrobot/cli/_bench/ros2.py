@@ -48,7 +48,7 @@ def run(args: argparse.Namespace, write: Callable[[str], Any] | None = None) -> 
         f"{r['publisher_ms_median']:.3f} ms, p99 {r['publisher_ms_p99']:.3f} ms",
         f"  odometry in -> command out across processes: median {r['latency_ms_median']:.2f} ms, "
         f"p99 {r['latency_ms_p99']:.2f} ms over {r['latency_samples']} ticks; target: the MPC "
-        "step + 2 ms",
+        f"step + 2 ms, {r['solve_ms_median'] + 2.0:.2f} ms here",
         f"    the node's own odometry-to-command time (prediction, corridor, solve, bridge): "
         f"median {r['reaction_ms_median']:.2f} ms, p99 {r['reaction_ms_p99']:.2f} ms; the solve "
         f"alone: median {r['solve_ms_median']:.2f} ms",
