@@ -3,17 +3,20 @@
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
 from heyrobot._typing import FloatArray
-from heyrobot._validate import is_number
+from heyrobot._validate import is_int, is_number
+from heyrobot.control import TickPlan
+from heyrobot.episodes import TickRecord
 from heyrobot.errors import HeyRobotError, RobotError
 from heyrobot.robots import Command, Observation
 
-__all__ = ["SplitStep", "human_arrays", "initial_time", "robot_call"]
+__all__ = ["SplitStep", "human_arrays", "initial_time", "robot_call", "tick_record"]
 
 _R = TypeVar("_R")
 
@@ -59,3 +62,36 @@ def human_arrays(obs: Observation) -> tuple[FloatArray, FloatArray]:
     humans = np.array([(h.x, h.y) for h in obs.humans], dtype=float)
     radii = np.array([h.radius for h in obs.humans], dtype=float)
     return humans, radii
+
+
+def tick_record(
+    index: int,
+    now: float,
+    tick_start: float,
+    obs: Observation,
+    planned: TickPlan,
+    version: int,
+    blending: bool,
+    collision: bool,
+) -> TickRecord:
+    """The record of a tick planned from ``obs``."""
+    plan = planned.plan
+    humans, radii = human_arrays(obs)
+    return TickRecord(
+        index=index,
+        time=now,
+        state=obs.robot,
+        command=plan.command,
+        status=plan.status,
+        solve_time_s=plan.solve_time_s,
+        tick_time_s=time.perf_counter() - tick_start,
+        cost=plan.cost,
+        behavior_version=version,
+        blending=blending,
+        humans=humans,
+        human_radii=radii,
+        collision=collision,
+        plan_states=plan.states,
+        human_ids=tuple(h.id if is_int(h.id) else -1 for h in obs.humans),
+        faults=planned.faults,
+    )

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, TypeVar
 import numpy as np
 
 from heyrobot._switch import Priority
-from heyrobot._validate import is_int, is_number
+from heyrobot._validate import is_number
 from heyrobot.control import (
     ActiveBehavior,
     TickPlan,
@@ -28,10 +28,10 @@ from heyrobot.control import (
     observation_faults,
     scene_limits,
 )
-from heyrobot.costs import Behavior, CostLimits, CostSpec, WeightedCost
+from heyrobot.costs import Behavior, CostLimits, CostSpec
 from heyrobot.episodes import Episode, QueryRecord, TickRecord
 from heyrobot.errors import ConfigError, RobotError
-from heyrobot.navigator._calls import SplitStep, human_arrays, initial_time, robot_call
+from heyrobot.navigator._calls import SplitStep, initial_time, robot_call, tick_record
 from heyrobot.navigator._config import NavigatorConfig
 from heyrobot.navigator._recorder import QueryEvent, Recorder, RecorderLink, SceneInfo
 from heyrobot.navigator._tasks import TaskSlot
@@ -167,8 +167,7 @@ class Navigator:
         self._simulated = self._resolve_clock()
         # Real robots whose step() already waits for the period must not be paced twice.
         self._self_paced = self._metadata.self_paced
-        # A robot that sends the command and waits for the next observation in two calls:
-        # the tick's bookkeeping runs between them, not between the observation and the plan.
+        # Sending and waiting in two calls: the bookkeeping runs between them (SplitStep).
         self._split = robot if self._self_paced and isinstance(robot, SplitStep) else None
         self._cost_limits = CostLimits.from_unicycle(
             mpc.limits, clearance=mpc.robot_radius + mpc.human_radius
@@ -535,7 +534,9 @@ class Navigator:
         it sends a braking command (straight stop at maximum deceleration), records the
         faults in the tick and logs each distinct fault once. Planning resumes with the
         first trustworthy observation. People far beyond reach are left out of planning,
-        not faults (``docs/architecture.md``, faults).
+        not faults (``docs/architecture.md``, faults). A self-paced robot whose step is two
+        calls (``send``, ``next_observation``: Ros2Robot) is sent the command first; the
+        tick is recorded while it waits for the next one.
 
         Raises:
             ConfigError: If the navigator is closed.
@@ -557,23 +558,21 @@ class Navigator:
             planned = self._tick.plan(
                 obs, behavior, self._active.planner, task=self._tasks.active, faults=faults, now=now
             )
-            plan, behavior = planned.plan, planned.behavior
+            plan = planned.plan
         split = self._split
         if split is None:
             with self._robot_lock:
                 next_obs = robot_call("step", self._robot.step, plan.command)
-            record = self._record_tick(tick_start, now, obs, planned, behavior, blending, next_obs)
-        else:
-            # The command is the first thing out; the bookkeeping runs while the robot waits.
+            record = self._record_tick(tick_start, now, obs, planned, blending, next_obs.collision)
+        else:  # the command first, the bookkeeping while the robot waits
             with self._robot_lock:
                 robot_call("send", split.send, plan.command)
-            record = self._record_tick(tick_start, now, obs, planned, behavior, blending, None)
+            record = self._record_tick(tick_start, now, obs, planned, blending, False)
             self._tick.prepare(obs.obstacles)
             with self._robot_lock:
                 next_obs = robot_call("next_observation", split.next_observation)
             if next_obs.collision:
-                record = dataclasses.replace(record, collision=True)
-                self._ticks[-1] = record
+                record = self._ticks[-1] = dataclasses.replace(record, collision=True)
         self._observe(next_obs)
         if plan.status != "optimal":
             logger.debug("t=%.2f s: plan %s (%s)", now, plan.status, plan.message)
@@ -582,39 +581,15 @@ class Navigator:
         return record
 
     def _record_tick(
-        self,
-        tick_start: float,
-        now: float,
-        obs: Observation,
-        planned: TickPlan,
-        behavior: WeightedCost,
-        blending: bool,
-        next_obs: Observation | None,
+        self, start: float, now: float, obs: Observation, planned: TickPlan, blend: bool, hit: bool
     ) -> TickRecord:
-        """Record the tick (and send it to the recorder) once its command is out."""
-        plan = planned.plan
-        humans, radii = human_arrays(obs)
-        record = TickRecord(
-            index=self._tick_count,
-            time=now,
-            state=obs.robot,
-            command=plan.command,
-            status=plan.status,
-            solve_time_s=plan.solve_time_s,
-            tick_time_s=time.perf_counter() - tick_start,
-            cost=plan.cost,
-            behavior_version=self._active.version,
-            blending=blending,
-            humans=humans,
-            human_radii=radii,
-            collision=False if next_obs is None else next_obs.collision,
-            plan_states=plan.states,
-            human_ids=tuple(h.id if is_int(h.id) else -1 for h in obs.humans),
-            faults=planned.faults,
-        )
+        """Record the tick and send it to the recorder (its command is out)."""
+        index, version = self._tick_count, self._active.version
+        record = tick_record(index, now, start, obs, planned, version, blend, hit)
         self._ticks.append(record)
         self._tick_count += 1
-        self._recorder.tick(record, obs, plan, behavior, planned.context, self._active.planner)
+        plan, behavior, context = planned.plan, planned.behavior, planned.context
+        self._recorder.tick(record, obs, plan, behavior, context, self._active.planner)
         return record
 
     def _observe(self, obs: Observation) -> None:
