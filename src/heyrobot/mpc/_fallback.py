@@ -21,7 +21,14 @@ from heyrobot.mpc._plan import MAX_STATE
 from heyrobot.mpc._problem import NU, NX
 from heyrobot.mpc._safety import brake_inputs, collision_violation, rollout
 
-__all__ = ["best_stop", "blind_stop", "shifted_plan", "stored_trajectory", "terminal_violation"]
+__all__ = [
+    "best_stop",
+    "blind_stop",
+    "shift_tolerance",
+    "shifted_plan",
+    "stored_trajectory",
+    "terminal_violation",
+]
 
 
 def shifted_plan(
@@ -33,6 +40,9 @@ def shifted_plan(
     inv_r2: FloatArray,
     halfspaces: FloatArray,
     terminal: Callable[[FloatArray], float],
+    *,
+    axes: FloatArray | None = None,
+    shares: tuple[FloatArray, FloatArray] | None = None,
 ) -> tuple[FloatArray, FloatArray] | None:
     """The previous plan's inputs shifted by one step, re-simulated from ``x0``, if clear.
 
@@ -46,9 +56,13 @@ def shifted_plan(
         halfspaces: This tick's normalised halfspace rows ``(N + 1, H, 3)``.
         terminal: The terminal-constraint value at a plan's last state
             (see :func:`terminal_violation`).
+        axes: Each person's direction of motion per stage ``(N + 1, K, 2)``.
+        shares: The shares of the speed-dependent clearance kept across it and in front
+            of the person ``(N + 1, K)`` each.
 
     Returns:
-        States ``(N + 1, 4)`` and inputs ``(N, 2)``, or ``None`` if they collide.
+        States ``(N + 1, 4)`` and inputs ``(N, 2)``, or ``None`` if they collide (beyond
+        :func:`shift_tolerance`).
     """
     inputs = np.vstack([previous_inputs[1:], previous_inputs[-1:]])
     states = rollout(model, x0, inputs, config.dt)
@@ -59,12 +73,29 @@ def shifted_plan(
         halfspaces,
         speeds=states[:, 3],
         stop_clearance=config.stop_clearance_coefficients,
+        axes=axes,
+        shares=shares,
     )
-    if violation <= config.constraint_tol:
+    tolerance = shift_tolerance(config)
+    if violation <= tolerance:
         violation = max(violation, terminal(states[-1]))
-    if violation <= config.constraint_tol:
+    if violation <= tolerance:
         return states, inputs
     return None
+
+
+def shift_tolerance(config: MPCConfig) -> float:
+    """How far the shifted previous plan may violate a collision row and still be used.
+
+    The solvers' plans hold within ``constraint_tol``; an RTI iterate is accepted with small
+    dynamics defects, so re-simulated one step on it can come a few millimetres closer than
+    planned. Braking instead, in front of someone walking on, gets the robot walked into
+    while it still moves: the plan stays usable as long as it keeps at least half the
+    ``safety_margin`` (the row value ``2 d / r`` of coming ``d`` closer than the contact
+    distance ``r``, in metres for the corridor rows).
+    """
+    half = 0.5 * config.safety_margin
+    return max(config.constraint_tol, min(half, 2.0 * half / config.min_distance))
 
 
 def best_stop(
@@ -80,7 +111,9 @@ def best_stop(
     Straight, or turning at full or half angular speed to either side while braking (a
     small set of braking manoeuvres, as in passive-safety planners): the one whose
     closest approach to a person (or an obstacle plane) while the robot still moves is
-    the largest; straight on a tie. Once at rest, the robot stays.
+    the largest; straight on a tie. Once at rest, the robot stays. With
+    ``config.brake_turns`` off it is always straight; ``model`` brakes at its ``a_min``
+    (the solver hands it a model whose ``a_min`` is ``-config.braking``).
 
     Returns:
         States ``(N + 1, 4)``, inputs ``(N, 2)`` and the angular speed turned at.
@@ -93,7 +126,7 @@ def best_stop(
     omega_max = cfg.limits.omega_max
     last = int(np.count_nonzero(moving)) + 1
     turns: tuple[float, ...] = (0.0,)  # at rest already: nothing to turn
-    if abs(float(x0[3])) >= 1e-9:
+    if abs(float(x0[3])) >= 1e-9 and cfg.brake_turns:
         turns = (0.0, omega_max, -omega_max, 0.5 * omega_max, -0.5 * omega_max)
     best: tuple[float, FloatArray, FloatArray, float] = (math.inf, base, base, 0.0)
     for turn in turns:

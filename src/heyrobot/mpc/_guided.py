@@ -14,14 +14,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from heyrobot._typing import FloatArray
-from heyrobot.mpc._config import MPCConfig
+from heyrobot.mpc._config import ClassConstraints, MPCConfig
 from heyrobot.mpc._context import MPCContext
 from heyrobot.mpc._guidance import GuidanceCandidate, guidance_states
 from heyrobot.mpc._problem import NX
 from heyrobot.mpc._ranking import consistent, warm_sides
 from heyrobot.mpc._solver import MPCSolver
 
-__all__ = ["GuidedSolver", "Slot", "assign_slots", "guided_context"]
+__all__ = ["LINEARIZED_RADIUS", "GuidedSolver", "Slot", "assign_slots", "guided_context"]
 
 
 class GuidedSolver(MPCSolver):
@@ -32,6 +32,12 @@ class GuidedSolver(MPCSolver):
     add up."""
 
     _warm_rti_iterations = 2
+    _plans_fallback = False
+
+    def set_step_cap(self, steps: int | None) -> None:
+        """At most ``steps`` RTI steps per tick, cold or warm (``None``: the solver's own
+        caps); a candidate not usable yet goes on from its iterate at the next tick."""
+        self._step_cap = steps
 
     def set_guidance(self, z: FloatArray) -> None:
         """Start the next tick from ``z`` ``(N + 1, NX + NU)`` instead of the warm start.
@@ -50,6 +56,8 @@ class Slot:
     solver: GuidedSolver
     sides: dict[int, int] | None = None
     """The class the slot's warm start is in (``None``: no usable warm start)."""
+    failures: int = 0
+    """Ticks in a row the slot's candidate was not usable (it goes on from its iterate)."""
 
 
 def assign_slots(
@@ -61,6 +69,7 @@ def assign_slots(
     last_sides: dict[int, int] | None,
     last_states: FloatArray | None,
     config: MPCConfig,
+    cold_starts: int | None = None,
 ) -> list[tuple[Slot, GuidanceCandidate]]:
     """Give the best classes a solver each: the class executed last tick first, slots
     that stayed in their class keep their warm start, the others start from guidance.
@@ -74,6 +83,8 @@ def assign_slots(
         last_states: The executed plan's states, if any (the unguided MPC continues from
             it, so its class needs no guided solver).
         config: The guided solvers' configuration.
+        cold_starts: At most this many classes start from their guidance (``None``: as
+            many as there are free solvers); the others wait for a later tick.
     """
     if not candidates:
         return []
@@ -103,6 +114,8 @@ def assign_slots(
             free.remove(keep)
             pairs.append((keep, candidate))
     lim = config.limits
+    if cold_starts is not None:
+        fresh = fresh[:cold_starts]
     for candidate, slot in zip(fresh, free, strict=False):
         z = guidance_states(
             candidate,
@@ -114,8 +127,15 @@ def assign_slots(
         )
         slot.solver.set_guidance(z)
         slot.sides = dict(zip(candidate.humans, candidate.sides, strict=True))
+        slot.failures = 0
         pairs.append((slot, candidate))
     return pairs
+
+
+LINEARIZED_RADIUS = 1e-3
+"""Radius [m] of a person in the ``"linearized"`` class rows: the authors' guided MPCs keep
+``robot_radius + 1 mm`` from a person's centre on the guidance's side
+(``mpc_planner_modules/src/linearized_constraints.cpp``, ``_use_guidance``)."""
 
 
 def guided_context(
@@ -127,6 +147,8 @@ def guided_context(
     class_rows: int,
     clearances: FloatArray,
     margin: float,
+    mode: ClassConstraints = "tangent",
+    corridor: bool = True,
 ) -> MPCContext:
     """The context with the class's halfspaces appended to the corridor rows.
 
@@ -135,32 +157,49 @@ def guided_context(
         context: This tick's context.
         candidate: The class to keep the plan in.
         x0: The current state.
-        class_rows: Rows appended per stage (the nearest people of the class get one each).
+        class_rows: Rows appended per stage.
         clearances: The guidance's clearance per person (``robot_radius + safety_margin +
             margin + human radius``).
         margin: The guidance's extra clearance from people.
+        mode: ``"tangent"``: the class's nearest people, the tangent of their disc facing
+            the guidance, near it; ``"linearized"``: every person (nearest the guidance
+            first), a plane :data:`LINEARIZED_RADIUS` plus the robot's radius from their
+            centre facing the guidance, at every stage (see
+            :attr:`TopologySettings.class_constraints`).
+        corridor: Whether the corridor rows are kept (else only the class rows).
     """
     cfg = config
     n1 = cfg.horizon + 1
     k_rows = class_rows
-    corridor = context.halfspaces
-    h_rows = 0 if corridor is None else corridor.shape[1]
+    walls = context.halfspaces if corridor else None
+    h_rows = 0 if walls is None else walls.shape[1]
     merged = np.empty((n1, h_rows + k_rows, 3))
-    if corridor is not None:
-        merged[:, :h_rows] = corridor
+    if walls is not None:
+        merged[:, :h_rows] = walls
     merged[:, h_rows:] = (0.0, 0.0, 1e3)  # trivially satisfied padding
-    idx = list(candidate.humans[:k_rows])
+    humans = context.humans
+    full = cfg.wall_clearance  # the solver subtracts it from every row's b
+    if mode == "linearized":
+        d_all = humans - candidate.positions[:, None, :]
+        near = np.einsum("snj,snj->sn", d_all, d_all).min(axis=0)
+        idx = [int(j) for j in np.argsort(near, kind="stable")[:k_rows]]
+    else:
+        idx = list(candidate.humans[:k_rows])
     if idx:
-        radii = clearances[idx] - (cfg.robot_radius + cfg.safety_margin + margin)
-        full = cfg.wall_clearance
-        h = context.humans[:, idx]  # (S, r, 2)
+        h = humans[:, idx]  # (S, r, 2)
         d = h - candidate.positions[:, None, :]
         dist = np.sqrt(np.einsum("srj,srj->sr", d, d))
-        # Only where the guidance is near the person: far away the tangent is irrelevant.
-        use = (dist > 1e-6) & (dist < radii + full + 2.0)
-        use[0] = False
         a = d / np.maximum(dist, 1e-6)[..., None]
-        b = np.einsum("srj,srj->sr", a, h) - radii
+        if mode == "linearized":
+            # a . p <= a . o - (robot_radius + 1 mm) once the solver subtracts `full`.
+            use = dist > 1e-6
+            b = np.einsum("srj,srj->sr", a, h) + (full - cfg.robot_radius - LINEARIZED_RADIUS)
+        else:
+            radii = clearances[idx] - (cfg.robot_radius + cfg.safety_margin + margin)
+            # Only where the guidance is near the person: far away the tangent is irrelevant.
+            use = (dist > 1e-6) & (dist < radii + full + 2.0)
+            b = np.einsum("srj,srj->sr", a, h) - radii
+        use[0] = False
         # A plane the robot is already within its clearance of (or beyond) would make
         # the problem infeasible at the first stages, or the solver relax the corridor
         # and try an escape manoeuvre: such a row is moved out to just the clearance
@@ -171,7 +210,7 @@ def guided_context(
         rows[..., 0:2] = np.where(use[..., None], a, 0.0)
         rows[..., 2] = np.where(use, b, 1e3)
     return MPCContext(
-        humans=context.humans,
+        humans=humans,
         human_radii=context.human_radii,
         halfspaces=merged,
         path=context.path,
