@@ -104,7 +104,7 @@ class Ros2Robot(Robot):
     next odometry message (:meth:`next_observation`): a tick starts when an odometry message
     it has not answered yet is there, from ``0.9 dt`` after the previous tick on (a message
     that arrived sooner is answered at ``0.9 dt``), at ``1.25 dt`` at the latest; with
-    odometry several times faster than the control rate, on the first message after
+    odometry more than twice as fast as the control rate, on the first message after
     ``0.9 dt``. So a command answers the newest odometry within the planning time, and a
     tick that just missed a message does not wait for the next one. A controller must not
     sleep on top of it (``metadata.self_paced``); one that calls :meth:`send` and
