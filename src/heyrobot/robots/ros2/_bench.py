@@ -36,7 +36,7 @@ import numpy as np
 
 from heyrobot.robots.ros2 import _msgs as m
 
-__all__ = ["bench_bridge", "bench_maps", "office_map"]
+__all__ = ["base_main", "bench_bridge", "bench_maps", "office_map"]
 
 
 def office_map(size_m: float, *, resolution: float = 0.05) -> m.OccupancyGrid:
@@ -129,7 +129,14 @@ def bench_bridge(*, seconds: float = 15.0, map_m: float = 60.0, people: int = 4)
     os.environ["CYCLONEDDS_URI"] = loopback_config()
     domain = 10 + (os.getpid() * 31) % 200
     base = subprocess.Popen(
-        [sys.executable, "-m", "heyrobot.robots.ros2._bench", "--base", "--domain", str(domain)]
+        [
+            sys.executable,
+            "-m",
+            "heyrobot.robots.ros2._bench_base",
+            "--base",
+            "--domain",
+            str(domain),
+        ]
         + ["--map-m", str(map_m), "--people", str(people)],
         stdout=subprocess.PIPE,
         text=True,
@@ -273,5 +280,6 @@ def _base(argv: list[str]) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(_base(sys.argv[1:]))
+def base_main(argv: list[str]) -> int:
+    """The base process of :func:`bench_bridge` (``python -m heyrobot.robots.ros2._bench_base``)."""
+    return _base(argv)
