@@ -3,7 +3,7 @@
 Example:
     >>> from heyrobot import scenarios
     >>> scenarios.names()[:4]
-    ('corridor', 'crossing', 'follow', 'goal')
+    ('corridor', 'crossing', 'crossing_groups', 'follow')
     >>> robot = scenarios.make("corridor", seed=3, humans=12)
 """
 
