@@ -40,6 +40,7 @@ __all__ = [
     "MAX_SEED",
     "MAX_SPEC_BYTES",
     "NamedSpec",
+    "add_json_option",
     "check_output_dir",
     "dask_address",
     "episode_file",
@@ -386,6 +387,18 @@ def episode_file(text: str) -> Path:
             f"e.g. {str(stem) + '.episode.npz'!r}"
         )
     return path
+
+
+def add_json_option(parser: argparse.ArgumentParser) -> None:
+    """Add a benchmark's ``--json PATH`` (the figures as JSON, the path checked before the
+    run)."""
+    parser.add_argument(
+        "--json",
+        type=output_file,
+        default=None,
+        metavar="PATH",
+        help="write JSON here (checked before the run)",
+    )
 
 
 def _check_creatable(path: Path, shown: str) -> None:

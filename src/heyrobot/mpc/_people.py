@@ -136,23 +136,22 @@ class HumanSlots:
         self._fill_motion(humans, count)
         # The rows live among the terminal stop's (no terminal stop: no rows to switch on).
         self.set_yield(cfg.yield_time > 0.0 and cfg.terminal_stop)
-        # Constraints hold at the nodes only. Between two nodes the robot and a person move
-        # (relative to each other) along a chord of length at most L = |robot step| +
-        # |person step|; if both ends are at least sqrt(r^2 + (L/2)^2) apart, the whole
-        # chord stays at least r apart. So the radius of each node is inflated by the
-        # longer of its two adjacent chords, estimated from the warm start.
-        step = np.diff(plan[:, :2], axis=0)
-        robot_step = np.hypot(step[:, 0], step[:, 1])
-        if cold:
-            np.maximum(robot_step, cfg.limits.v_max * cfg.dt, out=robot_step)
-        moves = np.diff(humans, axis=0)
-        chord = np.hypot(moves[:, :, 0], moves[:, :, 1])
-        chord += robot_step[:, None]  # (N, count)
-        half = self._half[:, :count]
-        half[1:] = chord
-        np.maximum(half[1:-1], chord[1:], out=half[1:-1])
-        if not cfg.inflate_between_nodes:
-            half[:] = 0.0
+        half = self._half[:, :count]  # stays 0 without inflate_between_nodes (nodes only)
+        if cfg.inflate_between_nodes:
+            # Constraints hold at the nodes only. Between two nodes the robot and a person
+            # move (relative to each other) along a chord of length at most L = |robot step|
+            # + |person step|; if both ends are at least sqrt(r^2 + (L/2)^2) apart, the whole
+            # chord stays at least r apart. So the radius of each node is inflated by the
+            # longer of its two adjacent chords, estimated from the warm start.
+            step = np.diff(plan[:, :2], axis=0)
+            robot_step = np.hypot(step[:, 0], step[:, 1])
+            if cold:
+                np.maximum(robot_step, cfg.limits.v_max * cfg.dt, out=robot_step)
+            moves = np.diff(humans, axis=0)
+            chord = np.hypot(moves[:, :, 0], moves[:, :, 1])
+            chord += robot_step[:, None]  # (N, count)
+            half[1:] = chord
+            np.maximum(half[1:-1], chord[1:], out=half[1:-1])
         base = cfg.robot_radius + cfg.safety_margin
         r: float | FloatArray = base + (cfg.human_radius if radii is None else radii)
         self.inv_r2[:, :count] = 1.0 / (r * r + 0.25 * half * half)

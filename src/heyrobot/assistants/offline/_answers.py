@@ -125,14 +125,14 @@ def answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
             "Keep the followed person at the standoff d_follow (free space).",
         )
         params.append(
-            {
-                "name": "d_follow",
-                "value": d_follow,
-                "min": float(bounds.get("min", 0.3)),
-                "max": float(bounds.get("max", 5.0)),
-                "unit": "m",
-                "description": "Free space kept to the followed person.",
-            }
+            _param(
+                "d_follow",
+                d_follow,
+                bounds,
+                (0.3, 5.0),
+                "m",
+                "Free space kept to the followed person.",
+            )
         )
         reasons.append("a standoff term keeps the followed person at a tunable free space")
     elif main & {"minimize"}:
@@ -147,14 +147,14 @@ def answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
                 }
             )
             params.append(
-                {
-                    "name": "d_follow",
-                    "value": d_follow,
-                    "min": 0.3,
-                    "max": 5.0,
-                    "unit": "m",
-                    "description": "Distance kept to the followed human.",
-                }
+                _param(
+                    "d_follow",
+                    d_follow,
+                    {},
+                    (0.3, 5.0),
+                    "m",
+                    "Distance kept to the followed human.",
+                )
             )
             reasons.append("a custom term keeps the closest human at a tunable distance")
         else:
@@ -183,14 +183,9 @@ def answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
         )
         bounds = builtin.get("d_safe", {})
         params.append(
-            {
-                "name": "d_safe",
-                "value": float(d),
-                "min": float(bounds.get("min", 0.0)),
-                "max": float(bounds.get("max", 3.0)),
-                "unit": "m",
-                "description": "Safe distance to keep from humans.",
-            }
+            _param(
+                "d_safe", float(d), bounds, (0.0, 3.0), "m", "Safe distance to keep from humans."
+            )
         )
         reasons.append("a safe-distance term with a tunable d_safe")
     template_or_expr("velocity", "velocity", "Tracking of the reference speed v_ref.")
@@ -203,19 +198,29 @@ def answer_cost_generation(context: Mapping[str, Any]) -> dict[str, Any]:
         if isinstance(v_now, (int, float))
         else float(v_bounds.get("value", 0.8 * float(v_bounds.get("max", 3.0))))
     )
-    params.insert(
-        0,
-        {
-            "name": "v_ref",
-            "value": v_ref,
-            "min": float(v_bounds.get("min", 0.0)),
-            "max": float(v_bounds.get("max", 3.0)),
-            "unit": "m/s",
-            "description": "Reference speed.",
-        },
-    )
+    params.insert(0, _param("v_ref", v_ref, v_bounds, (0.0, 3.0), "m/s", "Reference speed."))
     reason = "; ".join(reasons) + "; velocity, acceleration and angular velocity terms always."
     return {"reason": reason[0].upper() + reason[1:], "terms": terms, "params": params}
+
+
+def _param(
+    name: str,
+    value: float,
+    bounds: Mapping[str, Any],
+    default: tuple[float, float],
+    unit: str,
+    description: str,
+) -> dict[str, Any]:
+    """A parameter of a generated cost, its bounds those of the built-in one (``bounds``)
+    where it has them, else ``default``."""
+    return {
+        "name": name,
+        "value": value,
+        "min": float(bounds.get("min", default[0])),
+        "max": float(bounds.get("max", default[1])),
+        "unit": unit,
+        "description": description,
+    }
 
 
 def answer_cost_and_weights(context: Mapping[str, Any]) -> dict[str, Any]:

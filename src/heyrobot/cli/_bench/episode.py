@@ -311,7 +311,7 @@ def _hostile(folder: Path) -> list[dict[str, Any]]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of ``heyrobot bench episode`` to ``parser``."""
-    from heyrobot.cli._args import output_file, positive_int
+    from heyrobot.cli._args import add_json_option, positive_int
 
     parser.add_argument(
         "--ticks",
@@ -327,13 +327,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="also load files made to cost the most the format admits (a few seconds)",
     )
-    parser.add_argument(
-        "--json",
-        type=output_file,
-        default=None,
-        metavar="PATH",
-        help="write JSON here (checked before the run)",
-    )
+    add_json_option(parser)
 
 
 def _mib(n: float) -> str:

@@ -245,7 +245,7 @@ def measure(
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of ``heyrobot bench loop`` to ``parser``."""
-    from heyrobot.cli._args import float_in, output_file, seed
+    from heyrobot.cli._args import add_json_option, float_in, seed
 
     parser.add_argument(
         "--planner", choices=("single", "tmpc"), default="single", help="planner (single)"
@@ -264,13 +264,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="default: the corridor scenario and the navigator's MPC; paper: paper_corridor, "
         "N=30, dt=0.2 s and the authors' T-MPC (default: default)",
     )
-    parser.add_argument(
-        "--json",
-        type=output_file,
-        default=None,
-        metavar="PATH",
-        help="write JSON here (checked before the run)",
-    )
+    add_json_option(parser)
 
 
 def run(args: argparse.Namespace, write: Callable[[str], Any] | None = None) -> int:

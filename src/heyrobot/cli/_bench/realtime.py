@@ -298,7 +298,7 @@ MAX_SEEDS = 100
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of ``heyrobot bench realtime`` to ``parser``."""
-    from heyrobot.cli._args import float_in, output_file, positive_int
+    from heyrobot.cli._args import add_json_option, float_in, positive_int
 
     parser.add_argument(
         "--scenario",
@@ -326,13 +326,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--slow", type=positive_int(50), default=5, help="slowest ticks to break down (5)"
     )
-    parser.add_argument(
-        "--json",
-        type=output_file,
-        default=None,
-        metavar="PATH",
-        help="write JSON here (checked before the run)",
-    )
+    add_json_option(parser)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -395,7 +395,13 @@ MAX_SEEDS = 100
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of ``heyrobot bench safety`` to ``parser``."""
-    from heyrobot.cli._args import output_file, positive_int, robot_time, scenario_name, workers
+    from heyrobot.cli._args import (
+        add_json_option,
+        positive_int,
+        robot_time,
+        scenario_name,
+        workers,
+    )
 
     parser.add_argument(
         "--seeds",
@@ -437,13 +443,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="worker processes (default: the CPU count; 0 runs in this process)",
     )
-    parser.add_argument(
-        "--json",
-        type=output_file,
-        default=None,
-        metavar="PATH",
-        help="write JSON here (checked before the run)",
-    )
+    add_json_option(parser)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -151,7 +151,12 @@ MAX_STEPS = 1_000_000
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of ``heyrobot bench sim`` to ``parser``."""
-    from heyrobot.cli._args import non_negative_int, output_file, positive_int, seed
+    from heyrobot.cli._args import (
+        add_json_option,
+        non_negative_int,
+        positive_int,
+        seed,
+    )
 
     parser.add_argument(
         "--humans",
@@ -169,13 +174,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"timed steps, 1..{MAX_STEPS} (2000)",
     )
     parser.add_argument("--seed", type=seed, default=0, help="scenario seed (0)")
-    parser.add_argument(
-        "--json",
-        type=output_file,
-        default=None,
-        metavar="PATH",
-        help="write JSON here (checked before the run)",
-    )
+    add_json_option(parser)
 
 
 def run(args: argparse.Namespace, write: Callable[[str], Any] | None = None) -> int:

@@ -590,7 +590,12 @@ MAX_SEEDS = 100
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of ``heyrobot bench tmpc`` to ``parser``."""
-    from heyrobot.cli._args import non_negative_int, output_file, positive_int, robot_time
+    from heyrobot.cli._args import (
+        add_json_option,
+        non_negative_int,
+        positive_int,
+        robot_time,
+    )
 
     parser.add_argument(
         "--guided",
@@ -619,13 +624,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="episode limit, at most 3600 s (default 40)",
     )
     parser.add_argument("--no-serial", action="store_true", help="skip the one-thread T-MPC runs")
-    parser.add_argument(
-        "--json",
-        type=output_file,
-        default=None,
-        metavar="PATH",
-        help="write JSON here (checked before the run)",
-    )
+    add_json_option(parser)
 
 
 def run(args: argparse.Namespace) -> int:

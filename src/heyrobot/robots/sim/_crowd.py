@@ -26,7 +26,6 @@ simulator runs.
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import ClassVar, Protocol, runtime_checkable
@@ -35,6 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heyrobot._typing import FloatArray
+from heyrobot._validate import check_signs
 from heyrobot.errors import ConfigError
 from heyrobot.robots.sim._geometry import ComplexArray, WallSet, as_complex, as_points
 
@@ -80,18 +80,13 @@ class SocialForceParams:
             "max_acceleration": self.max_acceleration,
             "arrival_radius": self.arrival_radius,
         }
-        for name, value in positive.items():
-            if not (math.isfinite(value) and value > 0.0):
-                raise ConfigError(f"SocialForceParams.{name} must be positive, got {value!r}")
         non_negative = {
             "pedestrian_strength": self.pedestrian_strength,
             "robot_strength": self.robot_strength,
             "wall_strength": self.wall_strength,
             "fluctuation_std": self.fluctuation_std,
         }
-        for name, value in non_negative.items():
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ConfigError(f"SocialForceParams.{name} must be >= 0, got {value!r}")
+        check_signs("SocialForceParams", positive=positive, non_negative=non_negative)
         if not 0.0 <= self.anisotropy <= 1.0:
             raise ConfigError(
                 f"SocialForceParams.anisotropy must be in [0, 1], got {self.anisotropy}"

@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heyrobot._typing import FloatArray
+from heyrobot._validate import check_signs
 from heyrobot.errors import ConfigError
 from heyrobot.robots.sim._crowd import Crowd
 from heyrobot.robots.sim._geometry import ComplexArray, WallSet, as_points
@@ -118,9 +119,6 @@ class PedsimParams:
             "step": self.step,
             "arrival_radius": self.arrival_radius,
         }
-        for name, value in positive.items():
-            if not (math.isfinite(value) and value > 0.0):
-                raise ConfigError(f"PedsimParams.{name} must be positive, got {value!r}")
         non_negative = {
             "desired_factor": self.desired_factor,
             "social_factor": self.social_factor,
@@ -134,9 +132,7 @@ class PedsimParams:
             "lookahead_opposite": self.lookahead_opposite,
             "lookahead_window": self.lookahead_window,
         }
-        for name, value in non_negative.items():
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ConfigError(f"PedsimParams.{name} must be >= 0, got {value!r}")
+        check_signs("PedsimParams", positive=positive, non_negative=non_negative)
         if self.step > 1.0:
             raise ConfigError(f"PedsimParams.step must be at most 1 s, got {self.step!r}")
 
