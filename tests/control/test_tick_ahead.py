@@ -109,6 +109,7 @@ def test_a_prepared_tick_plans_as_an_unprepared_one(monkeypatch: pytest.MonkeyPa
     # around other walls must not be used.
     walls = [WALLS, WALLS, WALLS[:2]]
     plans = []
+    in_tick: list[int] = []  # polygon computations inside each prepared tick
     for prepare in (True, False):
         ticks = TickPlanner(cfg, ConstantVelocityPredictor(), 0.1)
         solver = MPCSolver(cfg, behavior.spec, cost_limits=limits)
@@ -116,7 +117,10 @@ def test_a_prepared_tick_plans_as_an_unprepared_one(monkeypatch: pytest.MonkeyPa
             contexts: list[MPCContext | None] = []
             states: list[np.ndarray] = []
             for obs in _observations(9, walls):
+                before = len(seeds_per_call)
                 planned = ticks.plan(obs, behavior, solver, task=task)
+                if prepare:
+                    in_tick.append(len(seeds_per_call) - before)
                 contexts.append(planned.context)
                 states.append(planned.plan.states)
                 if prepare:
@@ -129,8 +133,12 @@ def test_a_prepared_tick_plans_as_an_unprepared_one(monkeypatch: pytest.MonkeyPa
         np.testing.assert_array_equal(a.halfspaces, b.halfspaces)
     for sa, sb in zip(plans[0][1], plans[1][1], strict=True):
         np.testing.assert_array_equal(sa, sb)
-    # Prepared: 20 seeds ahead, then the first stage's alone, where the walls stayed.
-    assert seeds_per_call.count(1) >= 4 and 20 in seeds_per_call
+    # Prepared: the 20 stages ahead between ticks; a tick whose walls stayed computes no
+    # polygon (stage 0 repeats stage 1), one whose walls changed computes its own.
+    assert 20 in seeds_per_call
+    stayed = [k for k in range(1, 9) if walls[k % 3] is walls[(k - 1) % 3]]
+    assert stayed and all(in_tick[k] == 0 for k in stayed)
+    assert all(in_tick[k] == 1 for k in range(1, 9) if k not in stayed)
 
 
 def test_observation_checks_on_floats_equal_numpys(monkeypatch: pytest.MonkeyPatch) -> None:

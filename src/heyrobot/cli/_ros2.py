@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import signal
 import sys
 import threading
@@ -187,13 +188,20 @@ def run_ros2(args: argparse.Namespace) -> int:
                 f"ready: goals on {t.goal or '(off)'}, paths on {t.path or '(off)'}, "
                 f"requests on {t.query}; commands on {t.cmd_vel}"
             )
+            # What is built by now lives as long as the node: frozen out of the collector's
+            # sight, a full collection scans only what the ticks create (unfrozen, one took
+            # 22 ms of a tick in `heyrobot bench ros2`).
+            gc.freeze()
             started = time.monotonic()
             deadline = None if args.max_time is None else started + float(args.max_time)
-            nav.run(
-                until=lambda _: (
-                    stop.is_set() or (deadline is not None and time.monotonic() >= deadline)
+            try:
+                nav.run(
+                    until=lambda _: (
+                        stop.is_set() or (deadline is not None and time.monotonic() >= deadline)
+                    )
                 )
-            )
+            finally:
+                gc.unfreeze()
             ticks = len(nav.episode().ticks)
         _say(
             f"stopped after {time.monotonic() - started:.1f} s, {ticks} ticks; zero velocity "

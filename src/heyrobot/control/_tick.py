@@ -414,56 +414,55 @@ class TickPlanner:
         )
 
     def prepare(self, obstacles: FloatArray) -> None:
-        """Work out ahead what the next tick's corridor can use: the polygons of stages 1 to
-        N, seeded by the latest plan (which the next observation does not change), around
+        """Work out ahead what the next tick's corridor is: the polygons of stages 1 to N,
+        seeded by the latest plan (which the next observation does not change), around
         ``obstacles``. Call it between two ticks, once the command is out; the next
-        :meth:`context` then computes only the first stage's polygon (around the robot's new
-        position) when its obstacles are these. The corridor is the same either way."""
-        from heyrobot.mpc import safe_flight_corridor
-
+        :meth:`context` then computes no polygon when its obstacles are these. The corridor
+        is the same either way."""
         self._prepared = None
         plan = self._seed
         shifted = self._shifted_plan(plan)
         if plan is None or shifted is None or not len(obstacles):
             return
-        cfg = self._mpc
-        rows = safe_flight_corridor(
-            shifted[1:],
-            segments=obstacles,
-            n_halfspaces=cfg.n_halfspaces,
-            clearance=cfg.wall_clearance,
-        )
+        rows = self._polygons(shifted[1:], obstacles)
         self._prepared = (plan, np.array(obstacles, dtype=float), rows)
 
     def _corridor(self, obs: Observation) -> FloatArray:
         """The safe flight corridor of the tick: one polygon per stage around the seeds
         (:meth:`_corridor_seeds`), each computed on its own (so stages 1 to N may come from
-        :meth:`prepare`, and seeds all at the robot give one polygon repeated)."""
-        from heyrobot.mpc import safe_flight_corridor
+        :meth:`prepare`, and equal seeds give one polygon repeated).
 
-        cfg = self._mpc
+        Stage 0 repeats stage 1's polygon. No constraint reads stage 0 (the state there is the
+        measured one, which no plan can change; the problem's rows start at stage 1), so a
+        polygon around the measured position would only be drawn: the views draw the free
+        space the plan's first step must stay in, and the tick computes nothing for them
+        after the observation arrives."""
         prepared, self._prepared = self._prepared, None
-        seeds = self._corridor_seeds(obs)
         obstacles = obs.obstacles
-
-        def polygons(points: FloatArray) -> FloatArray:
-            return safe_flight_corridor(
-                points,
-                segments=obstacles,
-                n_halfspaces=cfg.n_halfspaces,
-                clearance=cfg.wall_clearance,
-            )
-
         if (
             prepared is not None
             and prepared[0] is self._seed
             and prepared[1].shape == obstacles.shape
             and np.array_equal(prepared[1], obstacles)
         ):
-            return np.concatenate([polygons(seeds[:1]), prepared[2]])
-        if np.all(seeds == seeds[0]):
-            return np.repeat(polygons(seeds[:1]), len(seeds), axis=0)
-        return polygons(seeds)
+            ahead = prepared[2]
+        else:
+            ahead = self._polygons(self._corridor_seeds(obs)[1:], obstacles)
+        return np.concatenate([ahead[:1], ahead])
+
+    def _polygons(self, seeds: FloatArray, obstacles: FloatArray) -> FloatArray:
+        """One corridor polygon per seed around ``obstacles`` (equal seeds: one, repeated)."""
+        from heyrobot.mpc import safe_flight_corridor
+
+        cfg = self._mpc
+        same = bool(np.all(seeds == seeds[0]))
+        rows = safe_flight_corridor(
+            seeds[:1] if same else seeds,
+            segments=obstacles,
+            n_halfspaces=cfg.n_halfspaces,
+            clearance=cfg.wall_clearance,
+        )
+        return np.repeat(rows, len(seeds), axis=0) if same else rows
 
     def _shifted_plan(self, plan: Plan | None) -> FloatArray | None:
         """The plan's positions shifted by one stage (the last one repeated), or ``None``
@@ -475,7 +474,8 @@ class TickPlanner:
         return np.vstack([points[1:], points[-1:]])
 
     def _corridor_seeds(self, obs: Observation) -> FloatArray:
-        """Seed points of the corridor: the previous plan shifted by one stage."""
+        """Seed points of the corridor: the previous plan shifted by one stage (the robot's
+        position at stage 0), or the robot's position at every stage without one."""
         here = np.array([obs.robot.x, obs.robot.y], dtype=float)
         seeds = self._shifted_plan(self._seed)
         if seeds is None:

@@ -11,7 +11,7 @@ publishing plan, markers and status, driving down the office's corridor. Reporte
   ``tick``), median and p99 (target: 1 ms median), and the node's publisher thread per frame;
 - odometry-in to command-out latency across processes, measured by the base: from sending an
   odometry message to receiving the command that answers it (target: the MPC step + 2 ms
-  median);
+  median), after the first :data:`WARMUP_TICKS` answers (the node's start-up, reported apart);
 - what maps cost: conversion (off the control thread) and the per-tick query, by map size.
 
 DDS stays on loopback: ``CYCLONEDDS_URI`` is set to
@@ -22,6 +22,7 @@ process id.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
 import os
@@ -36,7 +37,10 @@ import numpy as np
 
 from heyrobot.robots.ros2 import _msgs as m
 
-__all__ = ["base_main", "bench_bridge", "bench_maps", "office_map"]
+__all__ = ["WARMUP_TICKS", "base_main", "bench_bridge", "bench_maps", "office_map"]
+
+WARMUP_TICKS = 10
+"""Answers at the start (one second at 10 Hz) left out of the latency figures."""
 
 
 def office_map(size_m: float, *, resolution: float = 0.05) -> m.OccupancyGrid:
@@ -162,7 +166,11 @@ def bench_bridge(*, seconds: float = 15.0, map_m: float = 60.0, people: int = 4)
             goal = robot.transport.writer(settings.topics.goal, m.PoseStamped, DEFAULT_QOS)
             pose = m.Pose(position=m.Point(x=map_m / 2 - 3.0, y=0.0))
             goal.write(encode(m.PoseStamped(header=header("odom", time.time()), pose=pose)))
-            nav.run(max_time=seconds)
+            gc.freeze()  # as `heyrobot ros2` does
+            try:
+                nav.run(max_time=seconds)
+            finally:
+                gc.unfreeze()
             episode = nav.episode()
             bridge = list(robot.bridge_times_s)
             reaction = list(robot.reaction_times_s)
@@ -173,7 +181,11 @@ def bench_bridge(*, seconds: float = 15.0, map_m: float = 60.0, people: int = 4)
         base.send_signal(signal.SIGTERM)
         out, _ = base.communicate(timeout=30)
     report = json.loads(out.strip().splitlines()[-1])
-    latency = np.asarray(report["latency_s"], dtype=float)
+    # The first second of answers is the node's start-up (first calls into the solver and
+    # the codecs, the first solves from a cold guess): reported apart, as its maximum.
+    answers = np.asarray(report["latency_s"], dtype=float)
+    latency, startup = answers[WARMUP_TICKS:], answers[:WARMUP_TICKS]
+    reaction = reaction[WARMUP_TICKS:]
     solve = episode.solve_times_s
     moving = [t for t in episode.ticks if t.state.v > 0.05]
     bridge_med, bridge_p99 = _stats(bridge)
@@ -202,6 +214,7 @@ def bench_bridge(*, seconds: float = 15.0, map_m: float = 60.0, people: int = 4)
         "latency_samples": int(len(latency)),
         "reaction_ms_median": react_med,
         "reaction_ms_p99": react_p99,
+        "startup_ms_max": 1e3 * float(startup.max()) if len(startup) else math.nan,
     }
 
 
@@ -275,7 +288,7 @@ def _base(argv: list[str]) -> int:
         else:
             next_tick = time.monotonic()
     transport.close()
-    sys.stdout.write(json.dumps({"latency_s": latency[5:]}) + "\n")  # the first: start-up
+    sys.stdout.write(json.dumps({"latency_s": latency}) + "\n")
     sys.stdout.flush()
     return 0
 
