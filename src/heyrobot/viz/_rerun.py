@@ -65,9 +65,11 @@ POLL_S = 0.02
 SEND_S = 0.2
 """Rows gathered for at most this long are sent in columns [s] to the native viewer
 (``spawn``: the live view's added latency, the SDK's own batching interval)."""
-WEB_SEND_S = 1.0
+WEB_SEND_S = 0.5
 """The same with the web viewer (``serve``): a browser takes in a limited number of chunks
-per frame (a few per second with software rendering), so fewer, larger ones keep it live."""
+per frame (a few per second with software rendering), so fewer, larger ones than the native
+viewer's keep it live; at 0.5 s the newest tick it holds is about 0.45 s old, under 0.75 s at
+every poll (``heyrobot bench viewer``; 1.0 s gave 0.9 s)."""
 FILE_SEND_S = 5.0
 """The same when the recording only goes to a file (fewer, larger chunks: it loads faster)."""
 MAX_BATCH_ROWS = 50_000
@@ -122,7 +124,7 @@ class RerunRecorder(_EntityLogger):
         labels: Write each person's track id beside their disc (and "goal" by the goal);
             off by default, the id shows on hover as the point's class id.
         send_interval_s: How long the logging thread gathers rows before it sends them in
-            columns [s]; by default 0.2 with ``spawn``, 1.0 with ``serve`` (a browser takes
+            columns [s]; by default 0.2 with ``spawn``, 0.5 with ``serve`` (a browser takes
             in few chunks per frame), 5.0 for a file alone.
 
     Raises:

@@ -32,7 +32,7 @@ from heyrobot.cli._args import float_in, int_in, output_file, usage_errors
 if TYPE_CHECKING:
     from heyrobot.navigator import Episode
 
-CAUGHT_UP_S = 3.0
+CAUGHT_UP_S = 1.0
 """A viewer holding a tick this recent [s] has caught up with the live run."""
 
 __all__ = ["LiveFigures", "LoadFigures", "add_arguments", "measure_live", "measure_load", "run"]
