@@ -75,6 +75,8 @@ def shifted_plan(
         stop_clearance=config.stop_clearance_coefficients,
         axes=axes,
         shares=shares,
+        headings=states[:, 2],
+        brake=config.relief_deceleration,
     )
     tolerance = shift_tolerance(config)
     if violation <= tolerance:

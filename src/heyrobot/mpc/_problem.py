@@ -30,7 +30,7 @@ from heyrobot.errors import SolverError
 from heyrobot.mpc._config import MPCConfig, NLPSolverName
 from heyrobot.mpc._derivatives import ConstraintRows, structured_derivatives
 from heyrobot.mpc._path import SEGMENT_WIDTH
-from heyrobot.mpc._safety import SPEED_SMOOTHING, human_row
+from heyrobot.mpc._safety import SPEED_SMOOTHING, clearance_growth, human_row
 
 __all__ = [
     "NO_ARRIVAL",
@@ -204,13 +204,16 @@ def _stage_constraints(config: MPCConfig, layout: ParameterLayout) -> ca.Functio
     c1, c2 = config.stop_clearance_coefficients
     speed = ca.sqrt(x[3] * x[3] + SPEED_SMOOTHING**2) - SPEED_SMOOTHING
     grow = c1 * speed + c2 * speed * speed
+    velocity = (x[3] * ca.cos(x[2]), x[3] * ca.sin(x[2]))
+    brake = config.relief_deceleration
     for i in range(k_h):
         dx = x[0] - hxy[2 * i]
         dy = x[1] - hxy[2 * i + 1]
         if c1 > 0.0 or c2 > 0.0:
             pair = (axis[2 * i], axis[2 * i + 1])
             shares = (lateral[i], ahead[i])
-            rows.append(human_row(dx, dy, pair, shares, inv_r2[i], grow))
+            own = grow if brake <= 0.0 else clearance_growth(grow, speed, velocity, dx, dy, brake)
+            rows.append(human_row(dx, dy, pair, shares, inv_r2[i], own))
         else:
             rows.append(1 - (dx * dx + dy * dy) * inv_r2[i])
     for j in range(n_hs):

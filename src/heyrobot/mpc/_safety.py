@@ -12,6 +12,7 @@ from heyrobot.dynamics import UnicycleModel
 __all__ = [
     "SPEED_SMOOTHING",
     "brake_inputs",
+    "clearance_growth",
     "collision_violation",
     "deviation_shares",
     "human_row",
@@ -57,6 +58,42 @@ def human_row(
     across = 1 + lateral * grow * root
     ratio = across / along
     return across * across - (d_a * d_a * ratio * ratio + d_l * d_l) * inv_r2
+
+
+GROWTH_SMOOTHING = 0.01
+"""``eps`` [m] of the smooth ``max(0, .)`` in :func:`clearance_growth`."""
+
+
+def clearance_growth(
+    grow: Any, speed: Any, velocity: tuple[Any, Any], dx: Any, dy: Any, brake: float
+) -> Any:
+    """The speed-dependent clearance ``m`` a robot needs from one person, less the distance
+    its stop takes it away from them (CasADi or numpy).
+
+    ``m = grow`` (:meth:`~heyrobot.mpc.MPCConfig.stop_clearance` of the speed) is how much
+    closer than predicted a person gets while the robot stops. A robot driving away from
+    them gains, while it stops, the component away from them of its stopping distance
+    ``d = |v|^2 / (2 b)``: the clearance it needs is ``max(0, m - d c)`` with ``c`` the
+    share of its velocity pointing away from the person (0 driving at or past them: the
+    full ``m``). The worst moment of the stop is its end (the gap the person closes minus
+    the one the robot opens is convex in time), so this is exact for a straight stop.
+
+    Args:
+        grow: ``m`` at the robot's speed.
+        speed: The robot's (smoothed) speed magnitude ``|v|``.
+        velocity: The robot's velocity ``(v cos theta, v sin theta)``.
+        dx: The robot's offset from the person, x.
+        dy: The robot's offset from the person, y.
+        brake: The deceleration the stop is taken at (the smaller one of the two ways).
+    """
+    eps = GROWTH_SMOOTHING
+    vx, vy = velocity
+    distance = (dx * dx + dy * dy + eps * eps) ** 0.5
+    away = (vx * dx + vy * dy) / distance  # signed speed away from the person
+    away_pos = 0.5 * (away + (away * away + eps * eps) ** 0.5)
+    relief = away_pos * speed / (2.0 * brake)  # d * c with c = away / |v|
+    left = grow - relief
+    return 0.5 * (left + (left * left + eps * eps) ** 0.5)
 
 
 WALKING_SPEED = 0.5
@@ -130,6 +167,8 @@ def collision_violation(
     stop_clearance: tuple[float, float] = (0.0, 0.0),
     axes: FloatArray | None = None,
     shares: tuple[FloatArray, FloatArray] | None = None,
+    headings: FloatArray | None = None,
+    brake: float = 0.0,
 ) -> float:
     """Largest collision-constraint value of a trajectory (``<= 0`` when collision-free).
 
@@ -151,6 +190,9 @@ def collision_violation(
             without, the clearance is a disc.
         shares: The shares of the clearance across that direction and in front of the
             person ``(S, K)`` each (:func:`deviation_shares`).
+        headings: Robot heading per stage ``(S,)``; with ``brake`` (> 0), the clearance
+            is that of :func:`clearance_growth` (less where the robot drives away).
+        brake: The deceleration of :func:`clearance_growth` [m/s^2].
     """
     start = 1 if skip_first else 0
     pos = positions[start:]
@@ -162,6 +204,11 @@ def collision_violation(
         if speeds is not None and (c1 > 0.0 or c2 > 0.0):
             magnitude = smooth_abs(np.asarray(speeds, dtype=float)[start:])
             grow = (c1 * magnitude + c2 * magnitude * magnitude)[:, None]
+            if headings is not None and brake > 0.0:
+                v = np.asarray(speeds, dtype=float)[start:]
+                th = np.asarray(headings, dtype=float)[start:]
+                vel = ((v * np.cos(th))[:, None], (v * np.sin(th))[:, None])
+                grow = clearance_growth(grow, magnitude[:, None], vel, d[..., 0], d[..., 1], brake)
             if axes is None or shares is None:
                 pair: tuple[Any, Any] = (1.0, 0.0)
                 share: tuple[Any, Any] = (1.0, 1.0)
