@@ -108,24 +108,36 @@ def test_a_walker_is_passed_closer_and_faster_than_someone_standing() -> None:
 
 
 def test_driving_away_takes_the_stop_off_the_clearance() -> None:
-    # m = 1.2 m at 2.4 m/s, braking at 3 m/s^2: the stop covers 0.96 m.
+    # m = 1.2 m at 2.4 m/s, braking at 3 m/s^2: the stop covers 0.96 m in 0.8 s.
     m, v, brake = 1.2, 2.4, 3.0
     stop = v * v / (2.0 * brake)
-    cases = {  # robot offset from the person -> heading of its velocity
-        "away": ((1.5, 0.0), (v, 0.0), m - stop),
-        "towards": ((1.5, 0.0), (-v, 0.0), m),
-        "past": ((0.0, 1.0), (v, 0.0), m),
-        "half away": ((1.0, 1.0), (v, 0.0), m - stop / math.sqrt(2.0)),
+    still = (0.0, 0.0)
+    cases = {  # robot offset from the person, its velocity, theirs -> the clearance
+        "away": ((1.5, 0.0), (v, 0.0), still, m - stop),
+        "away from someone walking away": ((1.5, 0.0), (v, 0.0), (-1.3, 0.0), m - stop),
+        "towards": ((1.5, 0.0), (-v, 0.0), still, m),
+        "past": ((0.0, 1.0), (v, 0.0), still, m),
+        "half away": ((1.0, 1.0), (v, 0.0), still, m - stop / math.sqrt(2.0)),
+        # Someone walking after it at 1 m/s gains 0.8 m of the 0.96 m while it stops.
+        "followed": ((1.5, 0.0), (v, 0.0), (1.0, 0.0), m - (stop - 0.8)),
+        "caught up": ((1.5, 0.0), (v, 0.0), (1.5, 0.0), m),
     }
-    for name, (d, vel, expected) in cases.items():
-        got = clearance_growth(m, v, vel, d[0], d[1], brake)
+    for name, (d, vel, walker, expected) in cases.items():
+        got = clearance_growth(m, v, vel, walker, d[0], d[1], brake)
         assert abs(got - expected) < 0.02, name
     # Never below 0, and the same in CasADi as in numpy.
-    assert 0.0 <= clearance_growth(0.1, v, (v, 0.0), 2.0, 0.0, brake) < 0.01
-    g, sp, vx, vy, dx, dy = (ca.SX.sym(n) for n in "gsvwxy")
-    f = ca.Function("g", [g, sp, vx, vy, dx, dy], [clearance_growth(g, sp, (vx, vy), dx, dy, 3.0)])
-    for args in ((1.2, 2.4, 2.0, 1.3, 0.4, -0.9), (0.5, 1.0, -1.0, 0.0, 1.0, 0.2)):
-        numpy_value = clearance_growth(*args[:2], args[2:4], *args[4:], 3.0)
+    assert 0.0 <= clearance_growth(0.1, v, (v, 0.0), still, 2.0, 0.0, brake) < 0.01
+    g, sp, vx, vy, ux, uy, dx, dy = (ca.SX.sym(n) for n in "gsvwabxy")
+    f = ca.Function(
+        "g",
+        [g, sp, vx, vy, ux, uy, dx, dy],
+        [clearance_growth(g, sp, (vx, vy), (ux, uy), dx, dy, 3.0)],
+    )
+    for args in (
+        (1.2, 2.4, 2.0, 1.3, 0.2, 0.1, 0.4, -0.9),
+        (0.5, 1.0, -1.0, 0.0, 0.0, 0.0, 1.0, 0.2),
+    ):
+        numpy_value = clearance_growth(*args[:2], args[2:4], args[4:6], *args[6:], 3.0)
         assert math.isclose(float(f(*args)), float(numpy_value), rel_tol=1e-9)
 
 

@@ -87,7 +87,7 @@ class ParameterLayout:
     @property
     def stride(self) -> int:
         """Length of one per-stage block."""
-        return 9 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 5
+        return 10 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 5
 
     # Columns inside one per-stage block.
     @property
@@ -151,6 +151,12 @@ class ParameterLayout:
         return slice(start, start + self.n_humans)
 
     @property
+    def human_speed(self) -> slice:
+        """Each person's predicted speed [m/s] (0 for someone standing or a parked slot)."""
+        start = 9 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 5
+        return slice(start, start + self.n_humans)
+
+    @property
     def arrive(self) -> int:
         """Progress [m] along the path at which the robot is to stand (its end, with a goal;
         :data:`NO_ARRIVAL` otherwise): the reference speed tapers to what it can stop from
@@ -199,6 +205,7 @@ def _stage_constraints(config: MPCConfig, layout: ParameterLayout) -> ca.Functio
     axis = col[layout.human_axis]
     lateral = col[layout.human_lateral]
     ahead = col[layout.human_ahead]
+    walk = col[layout.human_speed]
     hs = col[layout.halfspaces]
     rows: list[Any] = []
     c1, c2 = config.stop_clearance_coefficients
@@ -212,7 +219,11 @@ def _stage_constraints(config: MPCConfig, layout: ParameterLayout) -> ca.Functio
         if c1 > 0.0 or c2 > 0.0:
             pair = (axis[2 * i], axis[2 * i + 1])
             shares = (lateral[i], ahead[i])
-            own = grow if brake <= 0.0 else clearance_growth(grow, speed, velocity, dx, dy, brake)
+            if brake > 0.0:
+                walker = (walk[i] * pair[0], walk[i] * pair[1])
+                own = clearance_growth(grow, speed, velocity, walker, dx, dy, brake)
+            else:
+                own = grow
             rows.append(human_row(dx, dy, pair, shares, inv_r2[i], own))
         else:
             rows.append(1 - (dx * dx + dy * dy) * inv_r2[i])

@@ -65,35 +65,51 @@ GROWTH_SMOOTHING = 0.01
 
 
 def clearance_growth(
-    grow: Any, speed: Any, velocity: tuple[Any, Any], dx: Any, dy: Any, brake: float
+    grow: Any,
+    speed: Any,
+    velocity: tuple[Any, Any],
+    walker: tuple[Any, Any],
+    dx: Any,
+    dy: Any,
+    brake: float,
 ) -> Any:
-    """The speed-dependent clearance ``m`` a robot needs from one person, less the distance
-    its stop takes it away from them (CasADi or numpy).
+    """The speed-dependent clearance ``m`` a robot needs from one person, less the room its
+    stop gains on them (CasADi or numpy).
 
     ``m = grow`` (:meth:`~heyrobot.mpc.MPCConfig.stop_clearance` of the speed) is how much
     closer than predicted a person gets while the robot stops. A robot driving away from
     them gains, while it stops, the component away from them of its stopping distance
-    ``d = |v|^2 / (2 b)``: the clearance it needs is ``max(0, m - d c)`` with ``c`` the
-    share of its velocity pointing away from the person (0 driving at or past them: the
-    full ``m``). The worst moment of the stop is its end (the gap the person closes minus
-    the one the robot opens is convex in time), so this is exact for a straight stop.
+    ``d = |v|^2 / (2 b)``, less the way they are predicted to walk towards it meanwhile
+    (``u tau``, ``tau = |v| / b``): the clearance it needs is ``max(0, m - max(0, d c - u
+    tau))`` with ``c`` the share of its velocity pointing away from the person and ``u``
+    the component of theirs pointing at the robot (nothing changes for a robot driving at
+    them or past them, or one that someone walking faster catches up with). The gap the
+    person closes less the one the robot opens is convex in time, so the end of the stop
+    is its worst moment.
 
     Args:
         grow: ``m`` at the robot's speed.
         speed: The robot's (smoothed) speed magnitude ``|v|``.
         velocity: The robot's velocity ``(v cos theta, v sin theta)``.
+        walker: The person's predicted velocity.
         dx: The robot's offset from the person, x.
         dy: The robot's offset from the person, y.
         brake: The deceleration the stop is taken at (the smaller one of the two ways).
     """
     eps = GROWTH_SMOOTHING
     vx, vy = velocity
+    ux, uy = walker
     distance = (dx * dx + dy * dy + eps * eps) ** 0.5
-    away = (vx * dx + vy * dy) / distance  # signed speed away from the person
-    away_pos = 0.5 * (away + (away * away + eps * eps) ** 0.5)
-    relief = away_pos * speed / (2.0 * brake)  # d * c with c = away / |v|
-    left = grow - relief
-    return 0.5 * (left + (left * left + eps * eps) ** 0.5)
+    away = (vx * dx + vy * dy) / distance  # the robot's speed away from the person
+    closing = (ux * dx + uy * dy) / distance  # the person's speed towards the robot
+    gained = _positive(away) * speed / (2.0 * brake) - _positive(closing) * speed / brake
+    return _positive(grow - _positive(gained))
+
+
+def _positive(value: Any) -> Any:
+    """Smooth ``max(0, value)`` within :data:`GROWTH_SMOOTHING`."""
+    eps = GROWTH_SMOOTHING
+    return 0.5 * (value + (value * value + eps * eps) ** 0.5)
 
 
 WALKING_SPEED = 0.5
@@ -169,6 +185,7 @@ def collision_violation(
     shares: tuple[FloatArray, FloatArray] | None = None,
     headings: FloatArray | None = None,
     brake: float = 0.0,
+    walking: FloatArray | None = None,
 ) -> float:
     """Largest collision-constraint value of a trajectory (``<= 0`` when collision-free).
 
@@ -193,6 +210,8 @@ def collision_violation(
         headings: Robot heading per stage ``(S,)``; with ``brake`` (> 0), the clearance
             is that of :func:`clearance_growth` (less where the robot drives away).
         brake: The deceleration of :func:`clearance_growth` [m/s^2].
+        walking: Each person's predicted speed along ``axes`` ``(S, K)`` (needed with
+            ``headings``).
     """
     start = 1 if skip_first else 0
     pos = positions[start:]
@@ -204,11 +223,15 @@ def collision_violation(
         if speeds is not None and (c1 > 0.0 or c2 > 0.0):
             magnitude = smooth_abs(np.asarray(speeds, dtype=float)[start:])
             grow = (c1 * magnitude + c2 * magnitude * magnitude)[:, None]
-            if headings is not None and brake > 0.0:
+            if headings is not None and brake > 0.0 and axes is not None and walking is not None:
                 v = np.asarray(speeds, dtype=float)[start:]
                 th = np.asarray(headings, dtype=float)[start:]
                 vel = ((v * np.cos(th))[:, None], (v * np.sin(th))[:, None])
-                grow = clearance_growth(grow, magnitude[:, None], vel, d[..., 0], d[..., 1], brake)
+                u = walking[start:]
+                walker = (u * axes[start:, :, 0], u * axes[start:, :, 1])
+                grow = clearance_growth(
+                    grow, magnitude[:, None], vel, walker, d[..., 0], d[..., 1], brake
+                )
             if axes is None or shares is None:
                 pair: tuple[Any, Any] = (1.0, 0.0)
                 share: tuple[Any, Any] = (1.0, 1.0)
