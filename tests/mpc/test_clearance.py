@@ -13,7 +13,7 @@ import pytest
 from heyrobot.costs import Behavior
 from heyrobot.errors import ConfigError
 from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver
-from heyrobot.mpc._safety import clearance_growth, deviation_shares, human_row
+from heyrobot.mpc._safety import deviation_shares, human_row
 
 R = 0.65
 Q = 1.0 / R**2
@@ -105,55 +105,3 @@ def test_a_walker_is_passed_closer_and_faster_than_someone_standing() -> None:
     standing_gap, standing_speed = _passing(walking=False)
     assert walker_gap < 1.2 and walker_speed > 2.3
     assert standing_gap > walker_gap + 0.3 and standing_speed < walker_speed
-
-
-def test_driving_away_takes_the_stop_off_the_clearance() -> None:
-    # m = 1.2 m at 2.4 m/s, braking at 3 m/s^2: the stop covers 0.96 m in 0.8 s.
-    m, v, brake = 1.2, 2.4, 3.0
-    stop = v * v / (2.0 * brake)
-    still = (0.0, 0.0)
-    cases = {  # robot offset from the person, its velocity, theirs -> the clearance
-        "away": ((1.5, 0.0), (v, 0.0), still, m - stop),
-        "away from someone walking away": ((1.5, 0.0), (v, 0.0), (-1.3, 0.0), m - stop),
-        "towards": ((1.5, 0.0), (-v, 0.0), still, m),
-        "past": ((0.0, 1.0), (v, 0.0), still, m),
-        "half away": ((1.0, 1.0), (v, 0.0), still, m - stop / math.sqrt(2.0)),
-        # Someone walking after it at 1 m/s gains 0.8 m of the 0.96 m while it stops.
-        "followed": ((1.5, 0.0), (v, 0.0), (1.0, 0.0), m - (stop - 0.8)),
-        "caught up": ((1.5, 0.0), (v, 0.0), (1.5, 0.0), m),
-    }
-    for name, (d, vel, walker, expected) in cases.items():
-        got = clearance_growth(m, v, vel, walker, d[0], d[1], brake)
-        assert abs(got - expected) < 0.02, name
-    # Never below 0, and the same in CasADi as in numpy.
-    assert 0.0 <= clearance_growth(0.1, v, (v, 0.0), still, 2.0, 0.0, brake) < 0.01
-    g, sp, vx, vy, ux, uy, dx, dy = (ca.SX.sym(n) for n in "gsvwabxy")
-    f = ca.Function(
-        "g",
-        [g, sp, vx, vy, ux, uy, dx, dy],
-        [clearance_growth(g, sp, (vx, vy), (ux, uy), dx, dy, 3.0)],
-    )
-    for args in (
-        (1.2, 2.4, 2.0, 1.3, 0.2, 0.1, 0.4, -0.9),
-        (0.5, 1.0, -1.0, 0.0, 0.0, 0.0, 1.0, 0.2),
-    ):
-        numpy_value = clearance_growth(*args[:2], args[2:4], args[4:6], *args[6:], 3.0)
-        assert math.isclose(float(f(*args)), float(numpy_value), rel_tol=1e-9)
-
-
-def test_a_walker_just_passed_does_not_hold_the_robot_back() -> None:
-    # An oncoming walker the robot has just passed, 1.3 m behind it on its line, walking
-    # away at 1.3 m/s while the robot drives on at 2.2 m/s: behind the walker the full
-    # clearance (r + m = 1.78 m at 2.2 m/s) would make the robot brake; driving away, its
-    # stop takes it 0.81 m further from them, and it drives on.
-    config = MPCConfig(n_humans=1, n_halfspaces=0)
-    behavior = Behavior.default("path")
-    solver = MPCSolver(config, behavior.spec)
-    t = config.dt * np.arange(config.horizon + 1)
-    person = np.stack([-1.3 - 1.3 * t, np.zeros_like(t)], axis=1)
-    context = MPCContext(humans=person[:, None, :], path=np.array([[-5.0, 0.0], [40.0, 0.0]]))
-    x = np.array([0.0, 0.0, 0.0, 2.2])
-    plan = solver.solve(x, context, behavior)
-    assert plan.status == "optimal", plan.message
-    assert np.min(plan.states[:, 3]) > 2.0
-    assert np.max(np.abs(plan.states[:, 1])) < 0.05

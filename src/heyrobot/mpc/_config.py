@@ -248,13 +248,6 @@ class MPCConfig:
             0.5 * self.human_deviation_acceleration / (brake * brake),
         )
 
-    @property
-    def relief_deceleration(self) -> float:
-        """The deceleration [m/s^2] of the stop whose distance away from a person is taken
-        off the speed-dependent clearance (``|a_min|``, the one :meth:`stop_clearance` stops
-        at; see :func:`~heyrobot.mpc._safety.clearance_growth`)."""
-        return -self.limits.a_min
-
     def stop_clearance(self, speed: float) -> float:
         """Extra clearance [m] the MPC keeps from every person at robot speed ``|v|``.
 

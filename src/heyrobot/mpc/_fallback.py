@@ -43,7 +43,6 @@ def shifted_plan(
     *,
     axes: FloatArray | None = None,
     shares: tuple[FloatArray, FloatArray] | None = None,
-    walking: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray] | None:
     """The previous plan's inputs shifted by one step, re-simulated from ``x0``, if clear.
 
@@ -60,7 +59,6 @@ def shifted_plan(
         axes: Each person's direction of motion per stage ``(N + 1, K, 2)``.
         shares: The shares of the speed-dependent clearance kept across it and in front
             of the person ``(N + 1, K)`` each.
-        walking: Each person's predicted speed ``(N + 1, K)``.
 
     Returns:
         States ``(N + 1, 4)`` and inputs ``(N, 2)``, or ``None`` if they collide (beyond
@@ -77,9 +75,6 @@ def shifted_plan(
         stop_clearance=config.stop_clearance_coefficients,
         axes=axes,
         shares=shares,
-        headings=states[:, 2],
-        brake=config.relief_deceleration,
-        walking=walking,
     )
     tolerance = shift_tolerance(config)
     if violation <= tolerance:

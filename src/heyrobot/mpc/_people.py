@@ -62,8 +62,6 @@ class HumanSlots:
         """Share of the speed-dependent clearance kept across that direction."""
         self.ahead = stages[:, layout.human_ahead]
         """Share of it kept in front of the person."""
-        self.speed = stages[:, layout.human_speed]
-        """Each person's predicted speed per stage and slot [m/s]."""
         self.flags = stages[:, layout.human_yield]
         self.followed = stages[:, layout.followed]
         self.followed[:, 0:2] = parked_position
@@ -130,7 +128,6 @@ class HumanSlots:
             self.axis[:, count:] = (1.0, 0.0)
             self.lateral[:, count:] = 1.0
             self.ahead[:, count:] = 1.0
-            self.speed[:, count:] = 0.0
             self._count = count
         self.flags[:, count:] = 0.0
         if count == 0:
@@ -212,4 +209,3 @@ class HumanSlots:
         )
         self.lateral[:, :count] = across
         self.ahead[:, :count] = front
-        self.speed[:, :count] = np.where(moving, speed, 0.0)

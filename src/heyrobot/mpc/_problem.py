@@ -30,7 +30,7 @@ from heyrobot.errors import SolverError
 from heyrobot.mpc._config import MPCConfig, NLPSolverName
 from heyrobot.mpc._derivatives import ConstraintRows, structured_derivatives
 from heyrobot.mpc._path import SEGMENT_WIDTH
-from heyrobot.mpc._safety import SPEED_SMOOTHING, clearance_growth, human_row
+from heyrobot.mpc._safety import SPEED_SMOOTHING, human_row
 
 __all__ = [
     "NO_ARRIVAL",
@@ -87,7 +87,7 @@ class ParameterLayout:
     @property
     def stride(self) -> int:
         """Length of one per-stage block."""
-        return 10 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 5
+        return 9 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 5
 
     # Columns inside one per-stage block.
     @property
@@ -151,12 +151,6 @@ class ParameterLayout:
         return slice(start, start + self.n_humans)
 
     @property
-    def human_speed(self) -> slice:
-        """Each person's predicted speed [m/s] (0 for someone standing or a parked slot)."""
-        start = 9 * self.n_humans + 3 * self.n_halfspaces + SEGMENT_WIDTH + 5
-        return slice(start, start + self.n_humans)
-
-    @property
     def arrive(self) -> int:
         """Progress [m] along the path at which the robot is to stand (its end, with a goal;
         :data:`NO_ARRIVAL` otherwise): the reference speed tapers to what it can stop from
@@ -205,26 +199,18 @@ def _stage_constraints(config: MPCConfig, layout: ParameterLayout) -> ca.Functio
     axis = col[layout.human_axis]
     lateral = col[layout.human_lateral]
     ahead = col[layout.human_ahead]
-    walk = col[layout.human_speed]
     hs = col[layout.halfspaces]
     rows: list[Any] = []
     c1, c2 = config.stop_clearance_coefficients
     speed = ca.sqrt(x[3] * x[3] + SPEED_SMOOTHING**2) - SPEED_SMOOTHING
     grow = c1 * speed + c2 * speed * speed
-    velocity = (x[3] * ca.cos(x[2]), x[3] * ca.sin(x[2]))
-    brake = config.relief_deceleration
     for i in range(k_h):
         dx = x[0] - hxy[2 * i]
         dy = x[1] - hxy[2 * i + 1]
         if c1 > 0.0 or c2 > 0.0:
             pair = (axis[2 * i], axis[2 * i + 1])
             shares = (lateral[i], ahead[i])
-            if brake > 0.0:
-                walker = (walk[i] * pair[0], walk[i] * pair[1])
-                own = clearance_growth(grow, speed, velocity, walker, dx, dy, brake)
-            else:
-                own = grow
-            rows.append(human_row(dx, dy, pair, shares, inv_r2[i], own))
+            rows.append(human_row(dx, dy, pair, shares, inv_r2[i], grow))
         else:
             rows.append(1 - (dx * dx + dy * dy) * inv_r2[i])
     for j in range(n_hs):

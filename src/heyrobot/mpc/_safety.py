@@ -12,7 +12,6 @@ from heyrobot.dynamics import UnicycleModel
 __all__ = [
     "SPEED_SMOOTHING",
     "brake_inputs",
-    "clearance_growth",
     "collision_violation",
     "deviation_shares",
     "human_row",
@@ -58,58 +57,6 @@ def human_row(
     across = 1 + lateral * grow * root
     ratio = across / along
     return across * across - (d_a * d_a * ratio * ratio + d_l * d_l) * inv_r2
-
-
-GROWTH_SMOOTHING = 0.01
-"""``eps`` [m] of the smooth ``max(0, .)`` in :func:`clearance_growth`."""
-
-
-def clearance_growth(
-    grow: Any,
-    speed: Any,
-    velocity: tuple[Any, Any],
-    walker: tuple[Any, Any],
-    dx: Any,
-    dy: Any,
-    brake: float,
-) -> Any:
-    """The speed-dependent clearance ``m`` a robot needs from one person, less the room its
-    stop gains on them (CasADi or numpy).
-
-    ``m = grow`` (:meth:`~heyrobot.mpc.MPCConfig.stop_clearance` of the speed) is how much
-    closer than predicted a person gets while the robot stops. A robot driving away from
-    them gains, while it stops, the component away from them of its stopping distance
-    ``d = |v|^2 / (2 b)``, less the way they are predicted to walk towards it meanwhile
-    (``u tau``, ``tau = |v| / b``): the clearance it needs is ``max(0, m - max(0, d c - u
-    tau))`` with ``c`` the share of its velocity pointing away from the person and ``u``
-    the component of theirs pointing at the robot (nothing changes for a robot driving at
-    them or past them, or one that someone walking faster catches up with). The gap the
-    person closes less the one the robot opens is convex in time, so the end of the stop
-    is its worst moment.
-
-    Args:
-        grow: ``m`` at the robot's speed.
-        speed: The robot's (smoothed) speed magnitude ``|v|``.
-        velocity: The robot's velocity ``(v cos theta, v sin theta)``.
-        walker: The person's predicted velocity.
-        dx: The robot's offset from the person, x.
-        dy: The robot's offset from the person, y.
-        brake: The deceleration the stop is taken at (the smaller one of the two ways).
-    """
-    eps = GROWTH_SMOOTHING
-    vx, vy = velocity
-    ux, uy = walker
-    distance = (dx * dx + dy * dy + eps * eps) ** 0.5
-    away = (vx * dx + vy * dy) / distance  # the robot's speed away from the person
-    closing = (ux * dx + uy * dy) / distance  # the person's speed towards the robot
-    gained = _positive(away) * speed / (2.0 * brake) - _positive(closing) * speed / brake
-    return _positive(grow - _positive(gained))
-
-
-def _positive(value: Any) -> Any:
-    """Smooth ``max(0, value)`` within :data:`GROWTH_SMOOTHING`."""
-    eps = GROWTH_SMOOTHING
-    return 0.5 * (value + (value * value + eps * eps) ** 0.5)
 
 
 WALKING_SPEED = 0.5
@@ -183,9 +130,6 @@ def collision_violation(
     stop_clearance: tuple[float, float] = (0.0, 0.0),
     axes: FloatArray | None = None,
     shares: tuple[FloatArray, FloatArray] | None = None,
-    headings: FloatArray | None = None,
-    brake: float = 0.0,
-    walking: FloatArray | None = None,
 ) -> float:
     """Largest collision-constraint value of a trajectory (``<= 0`` when collision-free).
 
@@ -207,11 +151,6 @@ def collision_violation(
             without, the clearance is a disc.
         shares: The shares of the clearance across that direction and in front of the
             person ``(S, K)`` each (:func:`deviation_shares`).
-        headings: Robot heading per stage ``(S,)``; with ``brake`` (> 0), the clearance
-            is that of :func:`clearance_growth` (less where the robot drives away).
-        brake: The deceleration of :func:`clearance_growth` [m/s^2].
-        walking: Each person's predicted speed along ``axes`` ``(S, K)`` (needed with
-            ``headings``).
     """
     start = 1 if skip_first else 0
     pos = positions[start:]
@@ -223,15 +162,6 @@ def collision_violation(
         if speeds is not None and (c1 > 0.0 or c2 > 0.0):
             magnitude = smooth_abs(np.asarray(speeds, dtype=float)[start:])
             grow = (c1 * magnitude + c2 * magnitude * magnitude)[:, None]
-            if headings is not None and brake > 0.0 and axes is not None and walking is not None:
-                v = np.asarray(speeds, dtype=float)[start:]
-                th = np.asarray(headings, dtype=float)[start:]
-                vel = ((v * np.cos(th))[:, None], (v * np.sin(th))[:, None])
-                u = walking[start:]
-                walker = (u * axes[start:, :, 0], u * axes[start:, :, 1])
-                grow = clearance_growth(
-                    grow, magnitude[:, None], vel, walker, d[..., 0], d[..., 1], brake
-                )
             if axes is None or shares is None:
                 pair: tuple[Any, Any] = (1.0, 0.0)
                 share: tuple[Any, Any] = (1.0, 1.0)

@@ -719,7 +719,6 @@ class MPCSolver:
                 self._stop_violation,
                 axes=people.axis,
                 shares=(people.lateral, people.ahead),
-                walking=people.speed,
             )
             if shifted is not None:
                 return self._stored_plan(
