@@ -32,7 +32,6 @@ def run(args: argparse.Namespace, write: Callable[[str], Any] | None = None) -> 
 
     with usage_errors(args):  # a missing extra is one line and status 2
         from heyrobot.robots.ros2 import bench_bridge, bench_maps
-        from heyrobot.robots.ros2._bench import WARMUP_TICKS
 
     out = write if write is not None else sys.stdout.write
     r = bench_bridge(seconds=args.seconds, map_m=args.map_m, people=args.people)
@@ -50,7 +49,7 @@ def run(args: argparse.Namespace, write: Callable[[str], Any] | None = None) -> 
         f"  odometry in -> command out across processes: median {r['latency_ms_median']:.2f} ms, "
         f"p99 {r['latency_ms_p99']:.2f} ms over {r['latency_samples']} ticks; target: the MPC "
         f"step + 2 ms, {r['solve_ms_median'] + 2.0:.2f} ms here",
-        f"    (the first {WARMUP_TICKS} answers, the node's start-up, left out: their maximum "
+        f"    (the first {r['warmup_ticks']} answers, the node's start-up, left out: their maximum "
         f"{r['startup_ms_max']:.1f} ms)",
         f"    the node's own odometry-to-command time (prediction, corridor, solve, bridge): "
         f"median {r['reaction_ms_median']:.2f} ms, p99 {r['reaction_ms_p99']:.2f} ms; the solve "

@@ -214,6 +214,7 @@ def bench_bridge(*, seconds: float = 15.0, map_m: float = 60.0, people: int = 4)
         "latency_samples": int(len(latency)),
         "reaction_ms_median": react_med,
         "reaction_ms_p99": react_p99,
+        "warmup_ticks": WARMUP_TICKS,
         "startup_ms_max": 1e3 * float(startup.max()) if len(startup) else math.nan,
     }
 
