@@ -9,7 +9,7 @@ from typing import get_args
 import casadi as ca
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, event, given, settings
+from hypothesis import HealthCheck, assume, event, example, given, settings
 from hypothesis import strategies as st
 
 from heyrobot.costs import (
@@ -300,6 +300,12 @@ def _check_finite_at_samples(compiled: CompiledCost) -> None:
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(specs())
+@example(  # a custom term that is exactly the acceleration formula: the template, renamed
+    CostSpec(
+        terms=(TermSpec(name="custom_0", template=None, expr="(a)**2", description="random"),),
+        params=(),
+    )
+)
 def test_random_specs_compile_to_finite_differentiable_costs_or_are_rejected(
     spec: CostSpec,
 ) -> None:
@@ -310,7 +316,10 @@ def test_random_specs_compile_to_finite_differentiable_costs_or_are_rejected(
         event("rejected: " + str(exc).split(":")[0][:40])
         return
     event("compiled")
-    assert set(compiled.term_names) >= {"velocity", "acceleration", "angular_velocity"}
+    # The mandatory templates are always there (a custom term that is exactly one of their
+    # formulas, "(a)**2" say, becomes that template under its own name).
+    templates = {term.template for term in compiled.spec.terms}
+    assert templates >= {"velocity", "acceleration", "angular_velocity"}
     _check_finite_at_samples(compiled)
     # Rendering and reading back gives the same values.
     back = compile_cost(parse_source(compiled.spec.to_source(), keep_templates=False), n_humans=3)
