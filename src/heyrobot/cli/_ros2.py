@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import gc
 import signal
 import sys
 import threading
@@ -132,6 +131,7 @@ def run_ros2(args: argparse.Namespace) -> int:
         domain = args.domain_id if args.domain_id is not None else domain_from_env()
         llm = open_llm(args)
     check_mcap_option(args)
+    from heyrobot._heap import frozen_heap
     from heyrobot.costs import Behavior, CostLimits
     from heyrobot.mpc import MPCConfig
     from heyrobot.navigator import Navigator, NavigatorConfig
@@ -188,20 +188,16 @@ def run_ros2(args: argparse.Namespace) -> int:
                 f"ready: goals on {t.goal or '(off)'}, paths on {t.path or '(off)'}, "
                 f"requests on {t.query}; commands on {t.cmd_vel}"
             )
-            # What is built by now lives as long as the node: frozen out of the collector's
-            # sight, a full collection scans only what the ticks create (unfrozen, one took
-            # 22 ms of a tick in `heyrobot bench ros2`).
-            gc.freeze()
             started = time.monotonic()
             deadline = None if args.max_time is None else started + float(args.max_time)
-            try:
+            # What is built by now lives as long as the node (unfrozen, one collection took
+            # 22 ms of a tick in `heyrobot bench ros2`).
+            with frozen_heap():
                 nav.run(
                     until=lambda _: (
                         stop.is_set() or (deadline is not None and time.monotonic() >= deadline)
                     )
                 )
-            finally:
-                gc.unfreeze()
             ticks = len(nav.episode().ticks)
         _say(
             f"stopped after {time.monotonic() - started:.1f} s, {ticks} ticks; zero velocity "

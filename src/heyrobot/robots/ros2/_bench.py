@@ -22,7 +22,6 @@ process id.
 from __future__ import annotations
 
 import argparse
-import gc
 import json
 import math
 import os
@@ -119,6 +118,7 @@ def bench_bridge(*, seconds: float = 15.0, map_m: float = 60.0, people: int = 4)
         map_m: Side of the office map [m].
         people: Walkers the base publishes.
     """
+    from heyrobot._heap import frozen_heap
     from heyrobot.costs import Behavior, CostLimits
     from heyrobot.mpc import MPCConfig
     from heyrobot.navigator import Navigator, NavigatorConfig
@@ -166,11 +166,8 @@ def bench_bridge(*, seconds: float = 15.0, map_m: float = 60.0, people: int = 4)
             goal = robot.transport.writer(settings.topics.goal, m.PoseStamped, DEFAULT_QOS)
             pose = m.Pose(position=m.Point(x=map_m / 2 - 3.0, y=0.0))
             goal.write(encode(m.PoseStamped(header=header("odom", time.time()), pose=pose)))
-            gc.freeze()  # as `heyrobot ros2` does
-            try:
+            with frozen_heap():  # as `heyrobot ros2` runs
                 nav.run(max_time=seconds)
-            finally:
-                gc.unfreeze()
             episode = nav.episode()
             bridge = list(robot.bridge_times_s)
             reaction = list(robot.reaction_times_s)
