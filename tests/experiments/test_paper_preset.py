@@ -57,4 +57,9 @@ def test_the_runs_that_walked_into_people_no_longer_do(label: str, seed: int) ->
     (job,) = navigation_jobs(setup)
     result = run_episode(replace(job, answer=paper_answer(job), trajectory=False))
     assert result.success
-    assert result.metrics["at_fault_contacts"] == 0 and result.metrics["collisions"] == 0
+    assert result.metrics["at_fault_contacts"] == 0
+    # A contact left is someone walking into the robot while it stands: the preset, like the
+    # authors' planner, does not step out of people's way (d seed 2 has one since the preset
+    # gives up on hopeless guided candidates, docs/mpc.md; the paper table counts it).
+    metrics = result.metrics
+    assert metrics["collisions"] == metrics["passive_contacts"]

@@ -15,7 +15,13 @@ import pytest
 
 from heyrobot.costs import Behavior
 from heyrobot.errors import ConfigError
-from heyrobot.mpc import MPCConfig, MPCContext, TopologySettings, safe_flight_corridor
+from heyrobot.mpc import (
+    MPCConfig,
+    MPCContext,
+    TopologyChoice,
+    TopologySettings,
+    safe_flight_corridor,
+)
 
 if TYPE_CHECKING:
     from heyrobot.mpc._topology import TopologyPlanner
@@ -244,6 +250,9 @@ def test_cold_starts_bound_the_new_classes_of_a_tick(
         ("corridor_constraints", "no"),
         ("guided_iterations", 0),
         ("guided_iterations", 1.5),
+        ("give_up_after", 0),
+        ("give_up_after", 1.5),
+        ("give_up_after", 101),
         ("slack", -0.1),
         ("slack", 0.9),
         ("slack", math.nan),
@@ -275,3 +284,51 @@ def test_building_does_not_hold_up_another_thread(behavior: Behavior) -> None:
         thread.join()
     gaps = np.diff(ticks)
     assert gaps.size >= 2 and float(gaps.max()) < 1.0
+
+
+def _paper_run(workers: int, ticks: int) -> tuple[list[tuple[float, float]], list[str]]:
+    """The paper preset's T-MPC on ``paper_corridor`` seed 0 for ``ticks`` ticks: the
+    commands and every candidate's message."""
+    from heyrobot import scenarios
+    from heyrobot.assistants import offline_client
+    from heyrobot.experiments import paper_mpc_config
+    from heyrobot.experiments._preset import PAPER_SETTINGS
+    from heyrobot.mpc import PlannerKind
+    from heyrobot.mpc._topology import TopologyPlanner
+    from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
+
+    robot = scenarios.make("paper_corridor", seed=0)
+    sim = robot.config
+    mpc = replace(
+        paper_mpc_config(),
+        limits=sim.limits,
+        robot_radius=sim.robot_radius,
+        human_radius=sim.human_radius,
+    )
+    kind = PlannerKind(TopologyPlanner, settings=replace(PAPER_SETTINGS, workers=workers))
+    clock = NavigatorConfig(clock="simulated", latency=FixedLatency(seconds=0.0))
+    commands: list[tuple[float, float]] = []
+    messages: list[str] = []
+    with Navigator(robot, llm=offline_client(), mpc=mpc, planner=kind, config=clock, seed=0) as nav:
+        for _ in range(ticks):
+            record = nav.step()
+            commands.append((record.command.a, record.command.omega))
+            choice = nav.planner.diagnostics
+            assert isinstance(choice, TopologyChoice)
+            messages.extend(c.plan.message for c in choice.candidates)
+    return commands, messages
+
+
+def test_giving_up_on_a_candidate_does_not_depend_on_thread_timing() -> None:
+    # The paper preset gives up on a guided candidate still not usable after two RTI steps
+    # once the unguided MPC has an optimal plan (give_up_after=2). Only the unguided MPC's
+    # outcome decides, so one thread and two make the same plans, tick for tick.
+    from heyrobot.experiments._preset import PAPER_SETTINGS
+
+    assert PAPER_SETTINGS.give_up_after == 2
+    serial, serial_messages = _paper_run(workers=1, ticks=100)
+    threaded, threaded_messages = _paper_run(workers=2, ticks=100)
+    assert threaded == serial
+    assert threaded_messages == serial_messages
+    given_up = [m for m in serial_messages if "given up after 2 steps" in m]
+    assert given_up, "no candidate was given up on: the test no longer exercises the rule"

@@ -117,6 +117,7 @@ goes on from its iterate at the next tick."""
 PAPER_SETTINGS = TopologySettings(
     n_guided=4,
     guided_iterations=PAPER_GUIDED_ITERATIONS,
+    give_up_after=2,
     cold_starts=2,
     consistency_bonus=0.25,
     consistency_unguided=False,
@@ -130,8 +131,11 @@ objective multiplied by 0.75 (``guidance_planner.yaml`` 36-37,
 was executed, ``guidance_planner`` ``src/global_guidance.cpp`` 714-739) and the cheapest
 feasible plan wins (``guidance_constraints.cpp`` 416-434). The class constraints and the
 walls stay heyrobot's (:data:`FAITHFUL_SETTINGS` has the authors'). For the time per tick on
-two cores, a guided MPC takes :data:`PAPER_GUIDED_ITERATIONS` RTI steps per tick at most and
-at most two new classes start from their guidance per tick (the others wait a tick)."""
+two cores, a guided MPC takes :data:`PAPER_GUIDED_ITERATIONS` RTI steps per tick at most, at
+most two new classes start from their guidance per tick (the others wait a tick), and once the
+unguided MPC has an optimal plan a guided one still not usable after two steps stops there
+(``give_up_after``: its QPs mostly cannot be solved, and each such step costs 3-7 ms;
+docs/mpc.md)."""
 
 FAITHFUL_SETTINGS = replace(
     PAPER_SETTINGS,

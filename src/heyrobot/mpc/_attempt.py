@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -134,6 +135,9 @@ class SolverRunner:
         self._z_in_pad = np.zeros((n + 1) * (NX + NU))
         self._z_out_pad = np.zeros((n + 1) * (NX + NU))
         self.io = SolverIO(problem, self._z_in_pad, self._z_out_pad)
+        self.give_up: Callable[[int], bool] | None = None
+        """Asked with the steps taken after each RTI step that leaves the iterate not
+        usable yet: ``True`` ends the attempt there (``None``: never)."""
         self._expected: dict[str, float] = {}
         """How long each converging solver takes, a moving average of its runs [s] (see
         :meth:`attempt`)."""
@@ -199,7 +203,8 @@ class SolverRunner:
         breaks down (NaN, or a usable iterate made unusable) leaves the last usable one. No
         step is started that would end past ``deadline`` (a ``time.perf_counter()`` value),
         judged by the steps taken so far; a converging solver is not started at all when its
-        runs take longer on average than what is left.
+        runs take longer on average than what is left. An RTI iterate that is not usable
+        yet after ``k`` steps takes no more if :attr:`give_up` says so.
         """
         if deadline is not None and name != "rti":
             expected = self._expected.get(name)
@@ -245,6 +250,7 @@ class SolverRunner:
 
     def _rti(self, guess: FloatArray, steps: int, more: int, deadline: float | None) -> Attempt:
         """Iterated RTI from ``guess`` (see :meth:`attempt`)."""
+        give_up = self.give_up
         tol = self._config.constraint_tol
         most = max(steps, more)
         z = guess
@@ -280,8 +286,11 @@ class SolverRunner:
                         break
                     continue
                 # Not usable yet: go on while the collision violation shrinks (an
-                # infeasible QP will not recover).
+                # infeasible QP will not recover), unless the caller gives up on it.
                 if iterations >= steps or violation > 0.9 * previous:
+                    break
+                if give_up is not None and give_up(iterations):
+                    stopped = f" (given up after {iterations} steps: the tick has a plan)"
                     break
                 previous = max(violation, tol)
         except RuntimeError as exc:

@@ -343,6 +343,14 @@ class TopologySettings:
     as the unguided MPC, up to 10 from a guidance, ``MPCConfig.rti_iterations`` warm). A
     candidate not usable yet within them goes on from its iterate at the next tick (up to
     two ticks, then from its guidance again): the work of a tick stays bounded."""
+    give_up_after: int | None = None
+    """Once the unguided MPC has an optimal plan, a guided MPC whose iterate is not usable
+    yet after this many RTI steps of the tick takes no more (it goes on from its iterate at
+    the next tick, as when it reaches ``guided_iterations``). Such a candidate is mostly one
+    whose QPs cannot be solved: hpipm then runs to its iteration cap, and one RTI step costs
+    3-7 ms instead of about 1. ``None``: every candidate takes all its steps. Only the
+    unguided MPC's outcome decides, so the plans do not depend on thread timing; a guided
+    candidate may wait for it (never past the tick's deadline)."""
     cold_starts: int | None = None
     """Guided MPCs started from their guidance (a new class, the costliest solves of a tick)
     per tick at most; the other new classes wait for a later tick. ``None``: no limit."""
@@ -390,6 +398,9 @@ class TopologySettings:
         steps = self.guided_iterations
         if steps is not None and (not is_int(steps) or not 1 <= steps <= 100):
             raise ConfigError(f"guided_iterations must be from 1 to 100 or None, got {steps!r}")
+        after = self.give_up_after
+        if after is not None and (not is_int(after) or not 1 <= after <= 100):
+            raise ConfigError(f"give_up_after must be from 1 to 100 or None, got {after!r}")
         if self.class_constraints not in ("tangent", "linearized"):
             raise ConfigError(
                 "class_constraints must be 'tangent' or 'linearized', got "

@@ -9,6 +9,7 @@ solver each.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,11 @@ class GuidedSolver(MPCSolver):
         """At most ``steps`` RTI steps per tick, cold or warm (``None``: the solver's own
         caps); a candidate not usable yet goes on from its iterate at the next tick."""
         self._step_cap = steps
+
+    def set_give_up(self, give_up: Callable[[int], bool] | None) -> None:
+        """Ask ``give_up(steps)`` after each RTI step of the next solves that leaves the
+        iterate not usable yet; ``True`` ends the attempt there (``None``: never)."""
+        self._runner.give_up = give_up
 
     def set_guidance(self, z: FloatArray) -> None:
         """Start the next tick from ``z`` ``(N + 1, NX + NU)`` instead of the warm start.

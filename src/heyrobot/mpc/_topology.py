@@ -30,6 +30,7 @@ import logging
 import math
 import os
 import queue
+import threading
 import time
 import weakref
 from collections.abc import Callable
@@ -618,17 +619,37 @@ class TopologyPlanner:
         jobs: list[tuple[MPCSolver, MPCContext]] = [(self._unguided, context)]
         results: dict[int, Plan | BaseException] = {}
         pending: queue.SimpleQueue[int | None] = queue.SimpleQueue()
+        # The unguided MPC's outcome (job 0, always started first): once it has an optimal
+        # plan, a guided candidate whose iterate is still not usable after `give_up_after`
+        # RTI steps stops there. Only job 0 decides, so which plans a tick makes does not
+        # depend on which thread finishes first.
+        unguided_done = threading.Event()
+        unguided_optimal = [False]
+        after = self._settings.give_up_after
+
+        def give_up(steps: int) -> bool:
+            if after is None or steps < after:
+                return False
+            unguided_done.wait(max(0.0, deadline - time.perf_counter()))
+            return unguided_optimal[0]
 
         def work(i: int) -> None:
             solver, ctx = jobs[i]
             if i > 0 and time.perf_counter() > deadline:
                 return  # skipped: the tick's deadline has passed
             try:
+                if isinstance(solver, GuidedSolver):
+                    solver.set_give_up(None if after is None else give_up)
                 results[i] = solver.solve(
                     x0, ctx, behavior, deadline=deadline, defer_converging=i == 0
                 )
             except BaseException as exc:  # re-raised on the calling thread
                 results[i] = exc
+            finally:
+                if i == 0:
+                    first = results.get(0)
+                    unguided_optimal[0] = isinstance(first, Plan) and first.status == "optimal"
+                    unguided_done.set()
 
         def worker() -> None:
             while True:

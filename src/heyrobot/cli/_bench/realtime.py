@@ -13,7 +13,8 @@ authors' period), the CPU time of each solve (every solver thread's, summed: wha
 machine changes least), the plans that were not optimal and the contacts the robot caused. The
 slowest ticks are broken down by phase (guidance, candidates, fallback, ranking) with each
 candidate's time, steps and status, when the planner reports them
-(:class:`~heyrobot.mpc.TopologyChoice`).
+(:class:`~heyrobot.mpc.TopologyChoice`). Each episode runs with the objects built before it
+frozen out of the garbage collector's scans (``gc.freeze``), as ``heyrobot ros2`` runs.
 
 Only the public API is used, so the same file measures an older checkout of heyrobot too
 (run it as a script with that checkout's interpreter).
@@ -22,6 +23,7 @@ Only the public API is used, so the same file measures an older checkout of heyr
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
 import os
@@ -151,7 +153,14 @@ def _episode(
                 slowest.sort(key=lambda item: -item[0])
                 del slowest[slow:]
 
-        episode = nav.run(on_tick=on_tick)
+        # As `heyrobot ros2` runs its loop: what exists once the planner is built is kept
+        # out of the collector's scans (a full collection otherwise falls on some tick,
+        # 15-20 ms here). Plain `gc` calls, so this file keeps to the public API.
+        gc.freeze()
+        try:
+            episode = nav.run(on_tick=on_tick)
+        finally:
+            gc.unfreeze()
     metrics = episode.metrics()
     ticks = episode.ticks
     return {
