@@ -14,6 +14,7 @@ import io
 import subprocess
 import sys
 import time
+import urllib.parse
 from pathlib import Path
 
 import numpy as np
@@ -71,7 +72,9 @@ def test_the_served_web_viewer_shows_the_whole_run(tmp_path: Path, require_tool)
         assert url.startswith("http://127.0.0.1:"), server.stderr.read()[-2000:]
         assert "analytics=off" in url
         # Software rendering in a headless browser: WebGL through SwiftShader.
-        with HeadlessChromium(url + "&renderer=webgl", executable=chromium) as browser:
+        with HeadlessChromium("about:blank", executable=chromium) as browser:
+            browser.watch_requests()
+            browser.call("Page.navigate", {"url": url + "&renderer=webgl"})
             deadline = time.monotonic() + 150.0
             held = None
             while held is None or held[1] < 29:  # the file's 30 ticks, 0..29
@@ -83,6 +86,16 @@ def test_the_served_web_viewer_shows_the_whole_run(tmp_path: Path, require_tool)
                 held = timeline_ranges(bytes(state)).get("tick") if state else None
             time.sleep(2.0)  # a few frames to draw what was loaded
             png = browser.screenshot()
+            requests = list(browser.requests)
+        # The page asks nobody but this machine, except for the web font Rerun's own page
+        # links (the browser here resolves no other name, so it fails); its examples list
+        # comes from its own server, not app.rerun.io.
+        hosts = {urllib.parse.urlsplit(u).hostname for u in requests if not u.startswith("data:")}
+        assert hosts <= {"127.0.0.1", "fonts.googleapis.com"}, requests
+        assert any(
+            u.startswith("http://127.0.0.1:") and u.endswith("/examples_manifest.json")
+            for u in requests
+        ), requests
         (tmp_path / "viewer.png").write_bytes(png)
         picture = np.asarray(PILImage.open(io.BytesIO(png)).convert("RGB"))
         height, width = picture.shape[:2]

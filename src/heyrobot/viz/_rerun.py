@@ -20,6 +20,7 @@ import threading
 import time
 import urllib.parse
 import uuid
+import webbrowser
 from collections import deque
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -107,7 +108,8 @@ class RerunRecorder(_EntityLogger):
     :attr:`dropped`. Rerun's analytics are not enabled by heyrobot: the SDK writes files and
     serves without them; the native viewer started by ``spawn`` follows Rerun's own setting
     (``rerun analytics disable`` turns it off), and :attr:`viewer_url` asks the web viewer
-    for ``analytics=off``.
+    for ``analytics=off`` and for its examples list from its own server instead of
+    app.rerun.io. (Rerun's page still links a web font from fonts.googleapis.com.)
 
     Args:
         spawn: Start the native Rerun viewer and stream to it.
@@ -241,9 +243,19 @@ class RerunRecorder(_EntityLogger):
         self._stream.set_sinks(*sinks, default_blueprint=blueprint(rr))
         if server is not None:
             port = web_port or _free_port()
-            rr.serve_web_viewer(web_port=port, open_browser=open_browser, connect_to=server.uri)
-            query = urllib.parse.urlencode({"url": str(server.uri), "analytics": "off"})
+            rr.serve_web_viewer(web_port=port, open_browser=False, connect_to=server.uri)
+            # Left to itself, the page fetches the list of examples its welcome screen offers
+            # from app.rerun.io; pointed at its own server (which has none) it asks nobody.
+            query = urllib.parse.urlencode(
+                {
+                    "url": str(server.uri),
+                    "analytics": "off",
+                    "manifest_url": f"http://127.0.0.1:{port}/examples_manifest.json",
+                }
+            )
             self.viewer_url = f"http://127.0.0.1:{port}/?{query}"
+            if open_browser:  # this address, not Rerun's own (which has neither setting)
+                webbrowser.open(self.viewer_url)
 
     # ---- Recorder protocol (any thread; only enqueues) ----------------------------------
     def start(self, scene: SceneInfo) -> None:

@@ -26,6 +26,8 @@ __all__ = ["BrowserError", "HeadlessChromium", "find_chromium"]
 
 MAX_MESSAGE_BYTES = 256 << 20
 """Longest protocol message read (a screenshot of a large page is a few MB)."""
+MAX_REQUESTS = 1000
+"""Most request addresses :attr:`HeadlessChromium.requests` keeps."""
 
 
 def _group_alive(pgid: int) -> bool:
@@ -123,6 +125,9 @@ class HeadlessChromium:
             os.close(to_browser_r)
             os.close(from_browser_w)
         self._buffer = b""
+        self.requests: list[str] = []
+        """The address of every request the page made since :meth:`watch_requests` (at most
+        :data:`MAX_REQUESTS`; the browser resolves none but 127.0.0.1, so the others fail)."""
         self._next_id = 0
         self._session: str | None = None
         self.started = time.monotonic()
@@ -160,6 +165,13 @@ class HeadlessChromium:
                     raise BrowserError("a message from Chromium is too long")
         raw, self._buffer = self._buffer.split(b"\0", 1)
         message: dict[str, Any] = json.loads(raw)
+        if (
+            message.get("method") == "Network.requestWillBeSent"
+            and len(self.requests) < MAX_REQUESTS
+        ):
+            url = message.get("params", {}).get("request", {}).get("url")
+            if isinstance(url, str):
+                self.requests.append(url)
         return message
 
     def call(self, method: str, params: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -199,6 +211,11 @@ class HeadlessChromium:
         """A PNG of the page as it is drawn now."""
         result = self.call("Page.captureScreenshot", {"format": "png"})
         return base64.b64decode(result["data"])
+
+    def watch_requests(self) -> None:
+        """Record in :attr:`requests` the address of every request the page makes from now
+        on (reload the page to see those of its start)."""
+        self.call("Network.enable")
 
     def evaluate(self, expression: str) -> Any:
         """The value of a JavaScript expression in the page."""
