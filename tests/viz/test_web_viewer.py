@@ -89,13 +89,10 @@ def test_the_served_web_viewer_shows_the_whole_run(tmp_path: Path, require_tool)
             requests = list(browser.requests)
         # The page asks nobody but this machine, except for the web font Rerun's own page
         # links (the browser here resolves no other name, so it fails); its examples list
-        # comes from its own server, not app.rerun.io.
+        # is the empty one in its address, not app.rerun.io's.
         hosts = {urllib.parse.urlsplit(u).hostname for u in requests if not u.startswith("data:")}
         assert hosts <= {"127.0.0.1", "fonts.googleapis.com"}, requests
-        assert any(
-            u.startswith("http://127.0.0.1:") and u.endswith("/examples_manifest.json")
-            for u in requests
-        ), requests
+        assert "data:application/json,[]" in requests, requests
         (tmp_path / "viewer.png").write_bytes(png)
         picture = np.asarray(PILImage.open(io.BytesIO(png)).convert("RGB"))
         height, width = picture.shape[:2]

@@ -108,8 +108,8 @@ class RerunRecorder(_EntityLogger):
     :attr:`dropped`. Rerun's analytics are not enabled by heyrobot: the SDK writes files and
     serves without them; the native viewer started by ``spawn`` follows Rerun's own setting
     (``rerun analytics disable`` turns it off), and :attr:`viewer_url` asks the web viewer
-    for ``analytics=off`` and for its examples list from its own server instead of
-    app.rerun.io. (Rerun's page still links a web font from fonts.googleapis.com.)
+    for ``analytics=off`` and gives it an empty examples list inline, so that it does not
+    fetch one from app.rerun.io. (Rerun's page still links a web font from fonts.googleapis.com.)
 
     Args:
         spawn: Start the native Rerun viewer and stream to it.
@@ -245,12 +245,13 @@ class RerunRecorder(_EntityLogger):
             port = web_port or _free_port()
             rr.serve_web_viewer(web_port=port, open_browser=False, connect_to=server.uri)
             # Left to itself, the page fetches the list of examples its welcome screen offers
-            # from app.rerun.io; pointed at its own server (which has none) it asks nobody.
+            # from app.rerun.io; given an empty list inline it asks nobody (pointed at its
+            # own server, which has none, the server would log a 404 at every page load).
             query = urllib.parse.urlencode(
                 {
                     "url": str(server.uri),
                     "analytics": "off",
-                    "manifest_url": f"http://127.0.0.1:{port}/examples_manifest.json",
+                    "manifest_url": "data:application/json,[]",
                 }
             )
             self.viewer_url = f"http://127.0.0.1:{port}/?{query}"
