@@ -220,3 +220,16 @@ def test_the_benchmark_prints_the_control_thread_cost() -> None:
     # Generous bound (a loaded 2-core machine): the call only enqueues.
     assert 0 < bench.tick_call_median_ms < 5.0
     assert "median" in bench.format() and np.isfinite(bench.step_median_recorded_ms)
+
+
+def test_open_browser_opens_the_address_with_heyrobots_settings(monkeypatch) -> None:
+    import heyrobot.viz._rerun as module
+
+    opened: list[str] = []
+    monkeypatch.setattr(module.webbrowser, "open", opened.append)
+    recorder = RerunRecorder(serve=True, open_browser=True)
+    try:
+        assert opened == [recorder.viewer_url]
+        assert "analytics=off" in opened[0] and "manifest_url=data" in opened[0]
+    finally:
+        recorder.shutdown()
