@@ -223,10 +223,10 @@ def test_the_benchmark_prints_the_control_thread_cost() -> None:
 
 
 def test_open_browser_opens_the_address_with_heyrobots_settings(monkeypatch) -> None:
-    import heyrobot.viz._rerun as module
+    import webbrowser
 
     opened: list[str] = []
-    monkeypatch.setattr(module.webbrowser, "open", opened.append)
+    monkeypatch.setattr(webbrowser, "open", opened.append)
     recorder = RerunRecorder(serve=True, open_browser=True)
     try:
         assert opened == [recorder.viewer_url]
