@@ -289,22 +289,14 @@ def test_building_does_not_hold_up_another_thread(behavior: Behavior) -> None:
 def _paper_run(workers: int, ticks: int) -> tuple[list[tuple[float, float]], list[str]]:
     """The paper preset's T-MPC on ``paper_corridor`` seed 0 for ``ticks`` ticks: the
     commands and every candidate's message."""
-    from heyrobot import scenarios
     from heyrobot.assistants import offline_client
-    from heyrobot.experiments import paper_mpc_config
+    from heyrobot.cli._bench.realtime import paper_problem
     from heyrobot.experiments._preset import PAPER_SETTINGS
     from heyrobot.mpc import PlannerKind
     from heyrobot.mpc._topology import TopologyPlanner
     from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
 
-    robot = scenarios.make("paper_corridor", seed=0)
-    sim = robot.config
-    mpc = replace(
-        paper_mpc_config(),
-        limits=sim.limits,
-        robot_radius=sim.robot_radius,
-        human_radius=sim.human_radius,
-    )
+    robot, mpc = paper_problem("paper_corridor", 0)
     kind = PlannerKind(TopologyPlanner, settings=replace(PAPER_SETTINGS, workers=workers))
     clock = NavigatorConfig(clock="simulated", latency=FixedLatency(seconds=0.0))
     commands: list[tuple[float, float]] = []

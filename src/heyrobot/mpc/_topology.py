@@ -624,14 +624,14 @@ class TopologyPlanner:
         # RTI steps stops there. Only job 0 decides, so which plans a tick makes does not
         # depend on which thread finishes first.
         unguided_done = threading.Event()
-        unguided_optimal = [False]
         after = self._settings.give_up_after
 
         def give_up(steps: int) -> bool:
             if after is None or steps < after:
                 return False
             unguided_done.wait(max(0.0, deadline - time.perf_counter()))
-            return unguided_optimal[0]
+            first = results.get(0)
+            return isinstance(first, Plan) and first.status == "optimal"
 
         def work(i: int) -> None:
             solver, ctx = jobs[i]
@@ -647,8 +647,6 @@ class TopologyPlanner:
                 results[i] = exc
             finally:
                 if i == 0:
-                    first = results.get(0)
-                    unguided_optimal[0] = isinstance(first, Plan) and first.status == "optimal"
                     unguided_done.set()
 
         def worker() -> None:

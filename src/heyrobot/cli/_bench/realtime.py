@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SCENARIOS", "add_arguments", "format_report", "measure", "run"]
+__all__ = ["SCENARIOS", "add_arguments", "format_report", "measure", "paper_problem", "run"]
 
 SCENARIOS = ("paper_corridor", "headon", "crossing", "open_crowd")
 """The scenarios of the benchmark."""
@@ -112,19 +112,11 @@ def _breakdown(diagnostics: object) -> dict[str, Any] | None:
     }
 
 
-def _episode(
-    scenario: str,
-    seed: int,
-    *,
-    planner: str,
-    deadline: float | None,
-    max_time: float | None,
-    slow: int,
-) -> dict[str, Any]:
+def paper_problem(scenario: str, seed: int, *, max_time: float | None = None) -> tuple[Any, Any]:
+    """The scenario's robot and the paper preset's problem (``paper_mpc_config()``) with that
+    robot's limits and radii, as the benchmark plans."""
     from heyrobot import scenarios
-    from heyrobot.assistants import offline_client
-    from heyrobot.experiments import paper_mpc_config, paper_planner
-    from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
+    from heyrobot.experiments import paper_mpc_config
 
     options: dict[str, Any] = {} if max_time is None else {"max_time": max_time}
     robot = scenarios.make(scenario, seed=seed, **options)
@@ -135,6 +127,23 @@ def _episode(
         robot_radius=sim.robot_radius,
         human_radius=sim.human_radius,
     )
+    return robot, mpc
+
+
+def _episode(
+    scenario: str,
+    seed: int,
+    *,
+    planner: str,
+    deadline: float | None,
+    max_time: float | None,
+    slow: int,
+) -> dict[str, Any]:
+    from heyrobot.assistants import offline_client
+    from heyrobot.experiments import paper_planner
+    from heyrobot.navigator import FixedLatency, Navigator, NavigatorConfig
+
+    robot, mpc = paper_problem(scenario, seed, max_time=max_time)
     if deadline is not None:
         mpc = replace(mpc, max_wall_time=deadline)
     factory: Any = paper_planner() if planner == "tmpc" else None
