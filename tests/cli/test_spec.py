@@ -260,6 +260,7 @@ def test_every_name_cost_help_lists_is_accepted(
         "fmin": "fmin(v**2, 1)",
         "fmax": "fmax(v, 0)",
         "if_else": "if_else(v > 1, v - 1, 0)",
+        "sum_humans": "sum_humans(fmax(1 - human_gap, 0)**2) + v**2",
     }
     assert list(uses) == list(HELP_FUNCTIONS)
     for name, expr in uses.items():

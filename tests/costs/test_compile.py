@@ -207,3 +207,39 @@ def test_error_messages_point_at_the_sample() -> None:
         params = (ParamSpec(name="k", value=1, min=-50, max=50, unit="-", description=""),)
         compile_cost(_spec(_expr("t", "exp(k * v)"), params=params))
     assert "term 't'" in str(info.value)
+
+
+def test_sum_humans_sums_an_expression_over_the_tracked_people() -> None:
+    # keep_away: (2 - human_dist)^2 for each person within 2 m (centre to centre), summed.
+    # People at 1 m and 1.5 m count (1 + 0.25), one at 3 m adds 0, an inactive one nothing.
+    term = _expr("keep_away", "sum_humans(fmax(2 - human_dist, 0)**2)")
+    compiled = compile_cost(_spec(term))
+    layout = compiled.layout
+    ctx = layout.pack(goal=(0.0, 0.0), humans=[[1.0, 0.0], [0.0, -1.5], [3.0, 0.0], [0.5, 0.0]])
+    ctx[layout.index("human_active_3")] = 0.0
+    value = compiled.term_breakdown([0, 0, 0, 0], [0, 0], ctx)["keep_away"]
+    assert value == pytest.approx(1.0 + 0.25, abs=1e-5)
+    # human_dx, human_dy and human_gap are each person's too (gap: minus both radii, 0.6 m).
+    term = _expr("side", "sum_humans(human_dx**2 + human_dy**2 + 0 * human_gap)")
+    compiled = compile_cost(_spec(term), n_humans=2)
+    ctx = compiled.layout.pack(goal=(0.0, 0.0), humans=[[1.0, 2.0], [-3.0, 0.0]])
+    value = compiled.term_breakdown([0, 0, 0, 0], [0, 0], ctx)["side"]
+    assert value == pytest.approx(5.0 + 9.0)
+    gap = _expr("gap", "sum_humans(human_gap**2)")
+    ctx = compile_cost(_spec(gap), n_humans=1).layout.pack(goal=(0, 0), humans=[[1.6, 0.0]])
+    value = compile_cost(_spec(gap), n_humans=1).term_breakdown([0, 0, 0, 0], [0, 0], ctx)
+    assert value["gap"] == pytest.approx(1.0, abs=1e-5)
+
+
+def test_per_person_names_only_mean_something_inside_sum_humans() -> None:
+    with pytest.raises(CostSpecError, match="human_gap stands for each person in turn"):
+        compile_cost(_spec(_expr("near", "human_gap**2")))
+    with pytest.raises(CostSpecError, match="cannot contain another sum_humans"):
+        compile_cost(_spec(_expr("twice", "sum_humans(sum_humans(human_dist))")))
+    with pytest.raises(CostSpecError, match="sum_humans takes exactly 1 argument"):
+        compile_cost(_spec(_expr("pair", "sum_humans(human_dist, 1)")))
+    # A parameter may not take a per-person name, nor one of a slot.
+    for name in ("human_gap", "human_dist_0"):
+        param = ParamSpec(name=name, value=1.0, min=0, max=2, unit="m", description="d")
+        with pytest.raises(CostSpecError, match="choose another name"):
+            compile_cost(_spec(_expr("t", "(v - 1)**2"), params=(param,)))

@@ -56,8 +56,9 @@ def test_every_template_matches_hand_computed_values(point) -> None:
     assert values["closest_human_distance"] == pytest.approx(1.0)  # human (2, 2)
     assert values["inverse_human_distance"] == pytest.approx(1.0 / (1.0 + INVERSE_DISTANCE_EPS))
     # safe distance 1.5 m of free space; closest human 1 m centre to centre, so the gap is
-    # 1 - 0.6 = 0.4 m: ((1.5 - 0.4) / 0.3)^2 (distance smoothed by 1e-6 m^2)
-    assert values["safe_distance"] == pytest.approx((1.1 / 0.3) ** 2, abs=1e-4)
+    # 1 - 0.6 = 0.4 m: ((1.5 - 0.4) / 0.3)^2 (distance smoothed by 1e-6 m^2); the other is 3 m
+    # away (gap 2.4 m, no shortfall); times 1 + v^2 at v = 1.5 m/s
+    assert values["safe_distance"] == pytest.approx((1 + 1.5**2) * (1.1 / 0.3) ** 2, abs=1e-4)
     far = compiled.term_breakdown(point.x, point.u, ctx, {"d_safe": 0.4})
     assert far["safe_distance"] == 0.0
 
@@ -70,6 +71,24 @@ def test_safe_distance_penalises_only_when_closer_than_d_safe() -> None:
         value = compiled.term_breakdown([0, 0, 0, 0], [0, 0], ctx, {"d_safe": 1.0})
         expected = (gap_short / 0.3) ** 2
         assert value["safe_distance"] == pytest.approx(expected, abs=1e-4), distance
+
+
+def test_safe_distance_counts_every_person_closer_than_d_safe() -> None:
+    # Two people 1.2 m from the robot (gap 0.6 m), one on each side, and a third at 1.4 m
+    # (gap 0.8 m): each shortfall of d_safe = 1.0 m counts, ((1 - 0.6) / 0.3)^2 twice and
+    # ((1 - 0.8) / 0.3)^2 once; the closest person's alone would give the first only. A
+    # parked (inactive) slot and a person beyond d_safe add nothing.
+    compiled = compile_cost(reference_spec("sd"))
+    layout = compiled.layout
+    people = [[0.0, 1.2], [0.0, -1.2], [1.4, 0.0], [0.0, 0.3], [9.0, 0.0]]
+    ctx = layout.pack(goal=(0.0, 0.0), humans=people)
+    ctx[layout.index("human_active_3")] = 0.0
+    expected = 2 * (0.4 / 0.3) ** 2 + (0.2 / 0.3) ** 2
+    value = compiled.term_breakdown([0, 0, 0, 0], [0, 0], ctx, {"d_safe": 1.0})
+    assert value["safe_distance"] == pytest.approx(expected, abs=1e-4)
+    # At 2 m/s the same shortfalls cost 1 + 2^2 = 5 times as much.
+    fast = compiled.term_breakdown([0, 0, 0, 2.0], [0, 0], ctx, {"d_safe": 1.0})
+    assert fast["safe_distance"] == pytest.approx(5 * expected, abs=1e-4)
 
 
 def test_closest_human_picks_the_nearest_active_slot(point) -> None:
@@ -199,7 +218,12 @@ def test_gradients_match_the_analytic_derivatives(point) -> None:
     # safe distance: gap g = d - 0.6; d/dx ((d_safe - g) / s)^2 = -2 (d_safe - g) / s^2 dd/dx
     d = np.sqrt(d2)
     gap, s2 = d - 0.6, 0.3**2
-    expected = -2 * (1.5 - gap) / s2 * np.array([(x - hx) / d, (y - hy) / d, 0, 0, 0, 0])
+    # times 1 + v^2, plus d/dv: 2 v ((d_safe - g) / s)^2
+    short = (1.5 - gap) ** 2 / s2
+    expected = (1 + v**2) * (-2 * (1.5 - gap) / s2) * np.array(
+        [(x - hx) / d, (y - hy) / d, 0, 0, 0, 0]
+    )
+    expected[3] = 2 * v * short
     np.testing.assert_allclose(grads["safe_distance"], expected, rtol=1e-5, atol=1e-5)
 
 

@@ -46,6 +46,7 @@ FUNCTIONS = (
     "fmin",
     "fmax",
     "if_else",
+    "sum_humans",
 )
 """The functions an expression of a ``--spec`` file may call."""
 

@@ -43,7 +43,7 @@ from heyrobot.errors import CostSpecError
 __all__ = ["CompiledCost", "ValidationSample", "compile_cost", "normalize_spec"]
 
 
-_HUMAN_SLOT = re.compile(r"human_(x|y|active)_\d+\Z")
+_HUMAN_SLOT = re.compile(r"human_(x|y|active|dx|dy|dist|gap)_\d+\Z")
 _SEED = 20240613
 
 

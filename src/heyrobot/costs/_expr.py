@@ -13,7 +13,10 @@ Allowed:
 - ``base ** e`` where ``e`` is a number literal (optionally signed) with ``|e| <= 4``;
 - calls to the fixed function table :data:`FUNCTIONS` with positional arguments;
 - comparisons ``< <= > >=`` (chains allowed), ``and``, ``or`` and ``not`` only inside the
-  condition (first argument) of ``if_else``.
+  condition (first argument) of ``if_else``;
+- ``sum_humans(e)``: the sum over the tracked people of ``e``, in which the per-person names
+  :data:`PER_HUMAN_NAMES` (``human_gap``, ...) stand for each person in turn; it cannot be
+  nested, and those names mean nothing outside it.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ __all__ = [
     "MAX_LITERAL",
     "MAX_NODES",
     "MAX_SOURCE_LENGTH",
+    "PER_HUMAN_NAMES",
     "canonical_expression",
     "compile_expression",
     "expression_names",
@@ -66,8 +70,14 @@ FUNCTIONS: Mapping[str, int] = {
     "fmin": 2,
     "fmax": 2,
     "if_else": 3,
+    "sum_humans": 1,
 }
 """The callable functions and their number of positional arguments."""
+
+PER_HUMAN_NAMES: tuple[str, ...] = ("human_dx", "human_dy", "human_dist", "human_gap")
+"""Names that stand for one person inside ``sum_humans(...)``: in the symbol table they are
+``<name>_<i>`` for each human slot ``i`` (the slot's ``human_active_<i>`` decides whether it
+counts)."""
 
 _IMPLEMENTATIONS: Mapping[str, Callable[..., Any]] = {
     "sqrt": ca.sqrt,
@@ -392,6 +402,7 @@ class _Compiler:
         self.symbols = symbols
         self.kind = kind
         self.names: list[str] = []
+        self.slot: int | None = None  # the person slot inside sum_humans(...), -1: none
 
     def reject(self, node: ast.AST, what: str, hint: str = _ALLOWED_HINT) -> CostSpecError:
         return _reject(self.source, node, what, hint)
@@ -440,6 +451,8 @@ class _Compiler:
             raise self.reject(
                 node, "the function name", f"call it with arguments, e.g. {ident}(...)"
             )
+        if ident in PER_HUMAN_NAMES:
+            return self.per_human(node)
         if self.symbols is None:
             self.names.append(ident)
             return None
@@ -453,6 +466,52 @@ class _Compiler:
             )
         self.names.append(ident)
         return self.symbols[ident]
+
+    def per_human(self, node: ast.Name) -> Any:
+        ident = node.id
+        if self.slot is None:
+            raise self.reject(
+                node,
+                "the name",
+                f"{ident} stands for each person in turn and is only defined inside "
+                f"sum_humans(...), e.g. sum_humans(fmax(1.0 - human_gap, 0)**2); for the "
+                f"closest person use closest_{ident}",
+            )
+        self.names.append(ident)
+        if self.symbols is None:
+            return None
+        if self.slot < 0:  # no human slots: the sum is 0
+            return self.const(0.0)
+        name = f"{ident}_{self.slot}"
+        if name not in self.symbols:
+            raise CostSpecError(f"the symbol table has no {name!r} for {ident!r} in sum_humans")
+        return self.symbols[name]
+
+    def sum_humans(self, node: ast.Call) -> Any:
+        """``sum_humans(e)``: ``e`` for each tracked person, summed (inactive slots add 0)."""
+        if self.slot is not None:
+            raise self.reject(
+                node, "the nested call", "sum_humans(...) cannot contain another sum_humans"
+            )
+        arg = node.args[0]
+        try:
+            if self.symbols is None:
+                self.slot = -1
+                self.expr(arg)
+                return None
+            slots = 0
+            while f"human_active_{slots}" in self.symbols:
+                slots += 1
+            self.slot = -1
+            total = self.expr(arg)  # checks the argument even without slots
+            total = self.const(0.0)
+            for i in range(slots):
+                self.slot = i
+                value = self.expr(arg)
+                total = total + ca.if_else(self.symbols[f"human_active_{i}"] > 0.5, value, 0.0)
+            return total
+        finally:
+            self.slot = None
 
     def binop(self, node: ast.BinOp) -> Any:
         op = type(node.op)
@@ -545,6 +604,8 @@ class _Compiler:
                 "the call",
                 f"{fname} takes exactly {arity} argument(s), got {len(node.args)}",
             )
+        if fname == "sum_humans":
+            return self.sum_humans(node)
         if fname == "if_else":
             cond = self.cond(node.args[0])
             yes = self.expr(node.args[1])

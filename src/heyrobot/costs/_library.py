@@ -66,7 +66,15 @@ INVERSE_DISTANCE_EPS = 0.1
 SAFE_DISTANCE_SCALE = 0.3
 """Length [m] in which the ``safe_distance`` shortfall is measured: a 0.3 m intrusion into the
 safe distance costs as much as a 1 m/s speed error, so the term can hold its own against the
-path and speed terms at ordinary ratings."""
+path and speed terms at ordinary ratings.
+
+The term sums the shortfall over every person (``sum_humans``): with only the closest person's,
+two people at equal distance cancel each other's pull and the robot squeezed between them
+(``paper_corridor`` row f, seed 0: 0.34 m from each of two people, at 3 m/s). Its factor
+``1 + v^2`` makes rushing past no cheaper: the cost is summed over time, so passing a stretch
+``L`` short of ``d_safe`` at speed ``v`` costs about ``L (1 / v + v)``, least at 1 m/s; the robot
+passes people it cannot keep ``d_safe`` from at about walking pace, and at rest still moves away
+from them."""
 
 FOLLOW_STANDOFF_SCALE = 0.3
 """Length [m] in which the ``follow_standoff`` error ``e`` is measured, like the safe
@@ -167,10 +175,11 @@ _LIBRARY: Mapping[str, LibraryTerm] = {
         _term(
             "safe_distance",
             "safe",
-            "if_else(closest_human_gap < d_safe, ((d_safe - closest_human_gap) / "
-            f"{SAFE_DISTANCE_SCALE!r})**2, 0)",
-            "Squared shortfall, in units of 0.3 m, when the free space to the closest human is "
-            "less than d_safe (keep a safe distance).",
+            "(1 + v**2) * sum_humans(if_else(human_gap < d_safe, ((d_safe - human_gap) / "
+            f"{SAFE_DISTANCE_SCALE!r})**2, 0))",
+            "Squared shortfall, in units of 0.3 m, of the free space to each person closer "
+            "than d_safe, summed over the people and weighted by 1 + v^2 (keep a safe distance "
+            "from everyone; where it cannot, pass at about walking pace).",
         ),
         _term(
             "follow_standoff",

@@ -23,10 +23,13 @@ def language_reference(n_humans: int = 6) -> str:
     for info in symbol_reference(n_humans):
         lines.append(f"- {info.name} [{info.unit}]: {info.description} ({info.group})")
     lines.append("- any parameter you declare in 'params', by its name")
+    special = {
+        "if_else": "if_else(condition, value_if_true, value_if_false)",
+        "sum_humans": "sum_humans(expression of human_dx, human_dy, human_dist, human_gap: "
+        "summed over every tracked person)",
+    }
     functions = ", ".join(
-        f"{name}({', '.join(['arg'] * arity)})"
-        if name != "if_else"
-        else "if_else(condition, value_if_true, value_if_false)"
+        special.get(name, f"{name}({', '.join(['arg'] * arity)})")
         for name, arity in FUNCTIONS.items()
     )
     lines += [

@@ -224,6 +224,26 @@ def symbol_reference(n_humans: int = 6) -> tuple[SymbolInfo, ...]:
             "free space between the robot and the closest human: closest_human_dist minus "
             "both radii (negative when the discs overlap)",
         ),
+        (
+            "human_dx",
+            "helper",
+            "m",
+            "inside sum_humans(...) only: x of each tracked person in turn minus x",
+        ),
+        ("human_dy", "helper", "m", "inside sum_humans(...) only: that person's y minus y"),
+        (
+            "human_dist",
+            "helper",
+            "m",
+            "inside sum_humans(...) only: distance to that person (smooth at 0)",
+        ),
+        (
+            "human_gap",
+            "helper",
+            "m",
+            "inside sum_humans(...) only: free space between the robot and that person "
+            "(like closest_human_gap)",
+        ),
         ("followed_dx", "helper", "m", "x of the followed person minus x"),
         ("followed_dy", "helper", "m", "y of the followed person minus y"),
         ("followed_dist_sq", "helper", "m^2", "squared distance to the followed person"),
@@ -330,4 +350,13 @@ def build_symbols(
         layout.n_humans, float(limits.absent_human_distance), float(limits.clearance)
     )(x, ctx)
     table.update(zip(HELPER_NAMES, ca.vertsplit(helpers), strict=True))
+    clearance = float(limits.clearance)
+    for i in range(layout.n_humans):  # each person's, for sum_humans(...)
+        dx = table[f"human_x_{i}"] - table["x"]
+        dy = table[f"human_y_{i}"] - table["y"]
+        dist = ca.sqrt(dx * dx + dy * dy + DIST_SMOOTHING)
+        table[f"human_dx_{i}"] = dx
+        table[f"human_dy_{i}"] = dy
+        table[f"human_dist_{i}"] = dist
+        table[f"human_gap_{i}"] = dist - clearance
     return table

@@ -97,7 +97,7 @@ def builtin_param(
     elif name == "d_safe":
         low, high = limits.d_safe
         default, unit = limits.d_safe_default, "m"
-        description = "Free space to the closest human below which safe_distance penalises."
+        description = "Free space to a person below which safe_distance penalises."
     elif name == "d_follow":
         low, high = limits.d_follow
         default, unit = limits.d_follow_default, "m"
