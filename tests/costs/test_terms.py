@@ -220,8 +220,8 @@ def test_gradients_match_the_analytic_derivatives(point) -> None:
     gap, s2 = d - 0.6, 0.3**2
     # times 1 + v^2, plus d/dv: 2 v ((d_safe - g) / s)^2
     short = (1.5 - gap) ** 2 / s2
-    expected = (1 + v**2) * (-2 * (1.5 - gap) / s2) * np.array(
-        [(x - hx) / d, (y - hy) / d, 0, 0, 0, 0]
+    expected = (
+        (1 + v**2) * (-2 * (1.5 - gap) / s2) * np.array([(x - hx) / d, (y - hy) / d, 0, 0, 0, 0])
     )
     expected[3] = 2 * v * short
     np.testing.assert_allclose(grads["safe_distance"], expected, rtol=1e-5, atol=1e-5)
