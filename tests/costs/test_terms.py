@@ -267,3 +267,39 @@ def test_the_registry_is_the_one_source_of_each_template() -> None:
     assert template_role("no_such_template") is None
     assert library_term("safe_distance").role == "safe"
     assert "d_safe" in library_term("safe_distance").symbols
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(-4, 4), st.floats(-4, 4), st.booleans()), min_size=6, max_size=6
+    ),
+    st.floats(-0.5, 3.0),
+    st.floats(0.0, 3.0),
+    st.permutations(range(6)),
+)
+def test_safe_distance_is_the_sum_over_active_people_in_any_slot_order(
+    slots: list[tuple[float, float, bool]], v: float, d_safe: float, order: list[int]
+) -> None:
+    # Robot at the origin; each active person closer than d_safe (free space: centre
+    # distance minus 0.6 m) adds ((d_safe - gap) / 0.3)^2, the sum times 1 + v^2, whatever
+    # slot a person is in.
+    compiled = compile_cost(reference_spec("sd"))
+    layout = compiled.layout
+
+    def value(slot_order: list[int]) -> float:
+        people = [slots[i] for i in slot_order]
+        ctx = layout.pack(goal=(0.0, 0.0), humans=[[px, py] for px, py, _ in people])
+        for i, (_, _, active) in enumerate(people):
+            ctx[layout.index(f"human_active_{i}")] = 1.0 if active else 0.0
+        breakdown = compiled.term_breakdown([0, 0, 0, v], [0, 0], ctx, {"d_safe": d_safe})
+        return float(breakdown["safe_distance"])
+
+    expected = 0.0
+    for px, py, active in slots:
+        gap = float(np.sqrt(px * px + py * py + 1e-6)) - 0.6
+        if active and gap < d_safe:
+            expected += ((d_safe - gap) / 0.3) ** 2
+    expected *= 1 + v * v
+    assert value(list(range(6))) == pytest.approx(expected, rel=1e-9, abs=1e-9)
+    assert value(order) == pytest.approx(expected, rel=1e-9, abs=1e-9)
