@@ -225,10 +225,9 @@ def test_sum_humans_sums_an_expression_over_the_tracked_people() -> None:
     ctx = compiled.layout.pack(goal=(0.0, 0.0), humans=[[1.0, 2.0], [-3.0, 0.0]])
     value = compiled.term_breakdown([0, 0, 0, 0], [0, 0], ctx)["side"]
     assert value == pytest.approx(5.0 + 9.0)
-    gap = _expr("gap", "sum_humans(human_gap**2)")
-    ctx = compile_cost(_spec(gap), n_humans=1).layout.pack(goal=(0, 0), humans=[[1.6, 0.0]])
-    value = compile_cost(_spec(gap), n_humans=1).term_breakdown([0, 0, 0, 0], [0, 0], ctx)
-    assert value["gap"] == pytest.approx(1.0, abs=1e-5)
+    gap = compile_cost(_spec(_expr("gap", "sum_humans(human_gap**2)")), n_humans=1)
+    ctx = gap.layout.pack(goal=(0, 0), humans=[[1.6, 0.0]])
+    assert gap.term_breakdown([0, 0, 0, 0], [0, 0], ctx)["gap"] == pytest.approx(1.0, abs=1e-5)
 
 
 def test_per_person_names_only_mean_something_inside_sum_humans() -> None:

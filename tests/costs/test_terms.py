@@ -271,9 +271,7 @@ def test_the_registry_is_the_one_source_of_each_template() -> None:
 
 @settings(max_examples=40, deadline=None)
 @given(
-    st.lists(
-        st.tuples(st.floats(-4, 4), st.floats(-4, 4), st.booleans()), min_size=6, max_size=6
-    ),
+    st.lists(st.tuples(st.floats(-4, 4), st.floats(-4, 4), st.booleans()), min_size=6, max_size=6),
     st.floats(-0.5, 3.0),
     st.floats(0.0, 3.0),
     st.permutations(range(6)),
