@@ -296,3 +296,18 @@ def test_a_term_that_is_nan_somewhere_is_not_called_infinite() -> None:
     assert "term 't' is not finite at" in str(info.value), info.value
     assert "its value there is NaN (not a number, as 0/0 is)" in str(info.value)
     assert "inf" not in str(info.value)
+
+
+def test_sum_humans_over_the_table_slots_and_over_nobody(sx: dict[str, ca.SX]) -> None:
+    # Two slots given in the table: the sum of 1 / human_dist over the active ones.
+    names = ["human_active_0", "human_active_1", "human_dist_0", "human_dist_1"]
+    table = {**sx, **{name: ca.SX.sym(name) for name in names}}
+    expr = compile_expression("sum_humans(1 / human_dist) + v", table)
+    both = {"human_active_0": 1.0, "human_active_1": 1.0, "human_dist_0": 2.0}
+    assert _value(expr, table, v=1.0, human_dist_1=4.0, **both) == pytest.approx(1.75)
+    one = {"human_active_0": 1.0, "human_active_1": 0.0, "human_dist_0": 2.0}
+    assert _value(expr, table, v=1.0, human_dist_1=4.0, **one) == pytest.approx(1.5)
+    # No slots at all: the sum is 0, and dividing by a per-person name is not "always 0".
+    assert _value(compile_expression("sum_humans(1 / human_dist) + v", sx), sx, v=3.0) == 3.0
+    with pytest.raises(CostSpecError, match="unknown name 'speed'"):
+        compile_expression("sum_humans(speed * human_dist)", sx)

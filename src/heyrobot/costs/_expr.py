@@ -480,8 +480,8 @@ class _Compiler:
         self.names.append(ident)
         if self.symbols is None:
             return None
-        if self.slot < 0:  # no human slots: the sum is 0
-            return self.const(0.0)
+        if self.slot < 0:  # no human slots: a stand-in, only to check the argument
+            return self.kind.sym(ident)
         name = f"{ident}_{self.slot}"
         if name not in self.symbols:
             raise CostSpecError(f"the symbol table has no {name!r} for {ident!r} in sum_humans")
@@ -502,8 +502,10 @@ class _Compiler:
             slots = 0
             while f"human_active_{slots}" in self.symbols:
                 slots += 1
-            self.slot = -1
-            total = self.expr(arg)  # checks the argument even without slots
+            if not slots:  # a sum over nobody: 0, its argument still checked
+                self.slot = -1
+                self.expr(arg)
+                return self.const(0.0)
             total = self.const(0.0)
             for i in range(slots):
                 self.slot = i
