@@ -493,24 +493,19 @@ class _Compiler:
             raise self.reject(
                 node, "the nested call", "sum_humans(...) cannot contain another sum_humans"
             )
-        arg = node.args[0]
+        arg, symbols, slots = node.args[0], self.symbols, 0
+        while symbols is not None and f"human_active_{slots}" in symbols:
+            slots += 1
         try:
-            if self.symbols is None:
+            if symbols is None or not slots:  # names only, or a sum over nobody (0)
                 self.slot = -1
-                self.expr(arg)
-                return None
-            slots = 0
-            while f"human_active_{slots}" in self.symbols:
-                slots += 1
-            if not slots:  # a sum over nobody: 0, its argument still checked
-                self.slot = -1
-                self.expr(arg)
-                return self.const(0.0)
+                self.expr(arg)  # the argument is checked either way
+                return None if symbols is None else self.const(0.0)
             total = self.const(0.0)
             for i in range(slots):
                 self.slot = i
                 value = self.expr(arg)
-                total = total + ca.if_else(self.symbols[f"human_active_{i}"] > 0.5, value, 0.0)
+                total = total + ca.if_else(symbols[f"human_active_{i}"] > 0.5, value, 0.0)
             return total
         finally:
             self.slot = None
