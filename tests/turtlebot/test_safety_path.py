@@ -79,13 +79,21 @@ class EmulatorProcess:
                 self.proc.stdout.close()
 
 
-def hog_size(target_s: float) -> int:
-    """Number of spaces that makes the regex hold the GIL for about ``target_s``."""
-    probe = 700
+def _regex_time(spaces: int) -> float:
     start = time.perf_counter()
-    CATASTROPHIC.match("```" + " " * probe)
-    elapsed = max(time.perf_counter() - start, 1e-3)
-    return min(4000, int(probe * (target_s / elapsed) ** (1.0 / 3.0)))
+    CATASTROPHIC.match("```" + " " * spaces)
+    return max(time.perf_counter() - start, 1e-3)
+
+
+def hog_size(target_s: float) -> int:
+    """Number of spaces that makes the regex hold the GIL for about ``target_s``.
+
+    The time grows like ``spaces**k``; ``k`` (about 2.5 here, not the textbook 3, which
+    undershot: 2.3 s for 3 s idle, 1.4 s on a busy machine) is fitted from two probes."""
+    small, large = 600, 900
+    t_small, t_large = _regex_time(small), _regex_time(large)
+    k = min(3.5, max(2.0, math.log(t_large / t_small) / math.log(large / small)))
+    return min(4000, int(large * (target_s / t_large) ** (1.0 / k)))
 
 
 class Hog(threading.Thread):
