@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from heyrobot._typing import FloatArray
 from heyrobot.costs._expr import (
     FUNCTIONS,
+    PER_HUMAN_NAMES,
     _compile,
     canonical_expression,
     describe_non_finite,
@@ -43,7 +44,11 @@ from heyrobot.errors import CostSpecError
 __all__ = ["CompiledCost", "ValidationSample", "compile_cost", "normalize_spec"]
 
 
-_HUMAN_SLOT = re.compile(r"human_(x|y|active|dx|dy|dist|gap)_\d+\Z")
+_HUMAN_SLOT = re.compile(
+    "human_(x|y|active|"
+    + "|".join(name.removeprefix("human_") for name in PER_HUMAN_NAMES)
+    + r")_\d+\Z"
+)
 _SEED = 20240613
 
 

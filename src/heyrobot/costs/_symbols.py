@@ -11,6 +11,7 @@ import numpy as np
 
 from heyrobot._typing import FloatArray
 from heyrobot._validate import is_int
+from heyrobot.costs._expr import PER_HUMAN_NAMES
 from heyrobot.costs._limits import CostLimits
 from heyrobot.errors import CostSpecError
 
@@ -282,7 +283,8 @@ HELPER_NAMES: tuple[str, ...] = (
 
 @functools.lru_cache(maxsize=64)
 def _helpers(n_humans: int, absent: float, clearance: float) -> Any:
-    """A CasADi function ``(x[4], ctx) -> helpers`` (built once per configuration)."""
+    """A CasADi function ``(x[4], ctx) -> helpers`` (built once per configuration): the
+    :data:`HELPER_NAMES`, then each slot's :data:`PER_HUMAN_NAMES` values, slot by slot."""
     layout = ContextLayout(n_humans=n_humans)
     x = ca.SX.sym("x", 4)
     ctx = ca.SX.sym("ctx", layout.size)
@@ -294,6 +296,7 @@ def _helpers(n_humans: int, absent: float, clearance: float) -> Any:
     best_dx: Any = ca.SX(absent)
     best_dy: Any = ca.SX(0.0)
     best_d2: Any = ca.SX(absent * absent)
+    per_human: list[Any] = []  # each slot's dx, dy, dist, gap (PER_HUMAN_NAMES)
     for i in range(n_humans):
         base = 5 + 3 * i
         dx = ctx[base] - x[0]
@@ -305,6 +308,8 @@ def _helpers(n_humans: int, absent: float, clearance: float) -> Any:
         best_dy = ca.if_else(take, dy, best_dy)
         best_d2 = ca.if_else(take, d2, best_d2)
         found = ca.if_else(active, 1.0, found)
+        dist = ca.sqrt(d2 + DIST_SMOOTHING)
+        per_human += [dx, dy, dist, dist - clearance]
     end = layout.size - len(FOLLOWED_NAMES)
     followed = ctx[end + 2] > 0.5
     f_dx = ca.if_else(followed, ctx[end] - x[0], absent)
@@ -329,7 +334,7 @@ def _helpers(n_humans: int, absent: float, clearance: float) -> Any:
         ca.sqrt(f_d2 + DIST_SMOOTHING),
         ca.sqrt(f_d2 + DIST_SMOOTHING) - clearance,
     ]
-    return ca.Function("cost_helpers", [x, ctx], [ca.vertcat(*outputs)])
+    return ca.Function("cost_helpers", [x, ctx], [ca.vertcat(*outputs, *per_human)])
 
 
 def build_symbols(
@@ -349,14 +354,6 @@ def build_symbols(
     helpers = _helpers(
         layout.n_humans, float(limits.absent_human_distance), float(limits.clearance)
     )(x, ctx)
-    table.update(zip(HELPER_NAMES, ca.vertsplit(helpers), strict=True))
-    clearance = float(limits.clearance)
-    for i in range(layout.n_humans):  # each person's, for sum_humans(...)
-        dx = table[f"human_x_{i}"] - table["x"]
-        dy = table[f"human_y_{i}"] - table["y"]
-        dist = ca.sqrt(dx * dx + dy * dy + DIST_SMOOTHING)
-        table[f"human_dx_{i}"] = dx
-        table[f"human_dy_{i}"] = dy
-        table[f"human_dist_{i}"] = dist
-        table[f"human_gap_{i}"] = dist - clearance
+    per_human = [f"{name}_{i}" for i in range(layout.n_humans) for name in PER_HUMAN_NAMES]
+    table.update(zip((*HELPER_NAMES, *per_human), ca.vertsplit(helpers), strict=True))
     return table
