@@ -14,9 +14,11 @@ from heyrobot.experiments._preset import (
     FAITHFUL_SETTINGS,
     PAPER_BRAKING,
     PAPER_GUIDED_ITERATIONS,
+    PAPER_QP_MIN_STEP,
     PAPER_RTI_ITERATIONS,
     PAPER_SETTINGS,
 )
+from heyrobot.mpc import MPCConfig
 
 
 def test_the_preset_runs_the_authors_planner_without_heyrobots_terminal_stop() -> None:
@@ -26,6 +28,8 @@ def test_the_preset_runs_the_authors_planner_without_heyrobots_terminal_stop() -
     # kept from heyrobot (measured in docs/reproducing.md)
     assert mpc.inflate_between_nodes and mpc.brake_turns and mpc.rti_iterations == 1
     assert mpc.brake_deceleration is None and mpc.max_wall_time == 0.5
+    # a QP that cannot be solved stops early, for the time per tick (docs/mpc.md)
+    assert mpc.qp_min_step == PAPER_QP_MIN_STEP == 1e-3 and mpc.qp_max_iter == 50
     settings = dict(paper_planner().options)["settings"]
     assert settings == PAPER_SETTINGS
     assert settings.consistency_bonus == 0.25 and settings.consistency_unguided is False
@@ -39,6 +43,7 @@ def test_the_faithful_variant_is_the_authors_code() -> None:
     assert mpc.inflate_between_nodes is False and mpc.brake_turns is False
     assert mpc.brake_deceleration == PAPER_BRAKING == 3.0
     assert mpc.rti_iterations == PAPER_RTI_ITERATIONS == 10
+    assert mpc.qp_min_step == MPCConfig().qp_min_step  # the authors' acados: hpipm's default
     assert replace(mpc, inflate_between_nodes=True, brake_turns=True) != paper_mpc_config()
     settings = dict(paper_planner(faithful=True).options)["settings"]
     assert settings == FAITHFUL_SETTINGS

@@ -42,6 +42,13 @@ PAPER_BRAKING = 3.0
 (``deceleration_at_infeasible: 3.0``, ``mpc_planner_jackalsimulator/config/settings.yaml``
 33), straight (``cmd.angular.z = 0``, ``src/ros1_jackalsimulator.cpp`` 190-201)."""
 
+PAPER_QP_MIN_STEP = 1e-3
+"""hpipm's smallest step length in the paper preset (``MPCConfig.qp_min_step``; the authors'
+acados leaves hpipm's 1e-12). A QP that cannot be solved then stops after a few
+interior-point iterations instead of running to the cap of 50, which the authors' ten solver
+threads can afford and two cores cannot: on ``paper_corridor`` the tick's p99 went from 15-23
+ms to 13-15 ms (docs/mpc.md). ``faithful=True`` keeps hpipm's default."""
+
 PAPER_RTI_ITERATIONS = 10
 """SQP-RTI iterations the authors' solver takes per tick at most, stopping earlier when the
 planning time runs out (``solver_settings: acados: iterations: 10``, ``settings.yaml``
@@ -67,12 +74,14 @@ def paper_mpc_config(*, n_humans: int = 8, faithful: bool = False) -> MPCConfig:
     simulated clock is the same on a busy machine; on a real base, set it to the period's
     budget. Their planner is :func:`paper_planner`.
 
-    Two things of heyrobot's stay, each measured in docs/reproducing.md: the clearance is
-    kept between the nodes too (``inflate_between_nodes``), and one RTI step per tick. With
+    Three things of heyrobot's stay, each measured in docs/reproducing.md and docs/mpc.md:
+    the clearance is kept between the nodes too (``inflate_between_nodes``), one RTI step
+    per tick, and a QP that cannot be solved stops early (:data:`PAPER_QP_MIN_STEP`). With
     ``faithful=True`` they go as well, and a robot with no plan brakes straight at
     :data:`PAPER_BRAKING` instead of taking the clearest of heyrobot's braking manoeuvres at
     its bound (the simulated base of the paper scenarios, like the planner, is bounded at
-    2 m/s^2): up to :data:`PAPER_RTI_ITERATIONS` RTI steps, the node clearance only.
+    2 m/s^2): up to :data:`PAPER_RTI_ITERATIONS` RTI steps, the node clearance only,
+    hpipm's default step length.
 
     Args:
         n_humans: Human slots of the MPC (the authors use up to 12, filled with dummies; 8
@@ -95,6 +104,7 @@ def paper_mpc_config(*, n_humans: int = 8, faithful: bool = False) -> MPCConfig:
         yield_time=0.0,
         terminal_stop=False,
         fallback_nlp_solver=None,
+        qp_min_step=PAPER_QP_MIN_STEP,
     )
     if not faithful:
         return config
@@ -104,6 +114,7 @@ def paper_mpc_config(*, n_humans: int = 8, faithful: bool = False) -> MPCConfig:
         brake_deceleration=PAPER_BRAKING,
         brake_turns=False,
         rti_iterations=PAPER_RTI_ITERATIONS,
+        qp_min_step=MPCConfig.qp_min_step,
     )
 
 

@@ -34,6 +34,7 @@ _REAL_FIELDS = (
     "human_deviation_lateral",
     "human_deviation_ahead",
     "yield_time",
+    "qp_min_step",
 )
 _OPTIONAL_REAL_FIELDS = ("brake_deceleration",)
 
@@ -102,6 +103,14 @@ class MPCConfig:
     real-time iteration."""
     qp_max_iter: int = 50
     """Iteration cap of the hpipm QP solver inside the RTI step."""
+    qp_min_step: float = 1e-12
+    """Smallest step length of hpipm's interior-point iterations inside the RTI step (its
+    ``alpha_min``; 1e-12 is hpipm's own default): a QP whose steps fall below it stops there.
+    A QP that cannot be solved (the linearised collision constraints leave no room) does
+    not converge and its steps shrink; with the default it runs on to :attr:`qp_max_iter`,
+    and one RTI step then costs several times a feasible one. ``1e-3`` stops such a QP after
+    a few iterations (the paper preset; docs/mpc.md). Either way the iterate is judged by
+    the same checks: a plan that violates a collision constraint is never accepted."""
     constraint_tol: float = 1e-3
     """Largest accepted violation of a collision constraint by a plan (normalised units:
     metres for halfspaces, ``1 - d^2/r^2`` for humans)."""
@@ -195,6 +204,10 @@ class MPCConfig:
             value = getattr(self, name)
             if not 1 <= value <= most:
                 raise ConfigError(f"{name} must be an integer from 1 to {most}, got {value!r}")
+        if not (math.isfinite(self.qp_min_step) and 0.0 < self.qp_min_step < 1.0):
+            raise ConfigError(
+                f"qp_min_step must be a step length between 0 and 1, got {self.qp_min_step!r}"
+            )
         if not (math.isfinite(self.constraint_tol) and self.constraint_tol > 0.0):
             raise ConfigError(f"constraint_tol must be positive, got {self.constraint_tol!r}")
         if not (math.isfinite(self.park_distance) and self.park_distance >= 10.0):

@@ -517,7 +517,11 @@ def _solver_options(config: MPCConfig, name: NLPSolverName) -> tuple[str, dict[s
             "inf": 1e6,
             "print_time": False,
             "error_on_fail": False,
-            "hpipm": {"mode": "speed_abs", "iter_max": config.qp_max_iter},
+            "hpipm": {
+                "mode": "speed_abs",
+                "iter_max": config.qp_max_iter,
+                "alpha_min": config.qp_min_step,
+            },
         },
     }
 
