@@ -46,7 +46,7 @@ PAPER_QP_MIN_STEP = 1e-3
 """hpipm's smallest step length in the paper preset (``MPCConfig.qp_min_step``; the authors'
 acados leaves hpipm's 1e-12). A QP that cannot be solved then stops after a few
 interior-point iterations instead of running to the cap of 50, which the authors' ten solver
-threads can afford and two cores cannot: on ``paper_corridor`` the tick's p99 went from 15-23
+threads can afford and two cores cannot: on ``paper_corridor`` the solve p99 went from 15-23
 ms to 13-15 ms (docs/mpc.md). ``faithful=True`` keeps hpipm's default."""
 
 PAPER_RTI_ITERATIONS = 10

@@ -109,7 +109,9 @@ class MPCConfig:
     A QP that cannot be solved (the linearised collision constraints leave no room) does
     not converge and its steps shrink; with the default it runs on to :attr:`qp_max_iter`,
     and one RTI step then costs several times a feasible one. ``1e-3`` stops such a QP after
-    a few iterations (the paper preset; docs/mpc.md). Either way the iterate is judged by
+    a few iterations (the paper preset; docs/mpc.md). The default keeps 1e-12: with 1e-3
+    the default problem had 1331 ticks not optimal over the safety matrix against 751 (its
+    QPs are stopped while still converging, docs/mpc.md). Either way the iterate is judged by
     the same checks: a plan that violates a collision constraint is never accepted."""
     constraint_tol: float = 1e-3
     """Largest accepted violation of a collision constraint by a plan (normalised units:
