@@ -59,3 +59,10 @@ def closed_loop(
         x = model.step(x, np.array([plan.command.a, plan.command.omega]), solver.config.dt)
         states.append(x)
     return np.array(states), plans
+
+
+def inside_a_person(horizon: int = CONFIG.horizon) -> MPCContext:
+    """A context in which a robot at the origin stands inside a person's disc (0.1 m ahead):
+    no plan can satisfy the collision constraint."""
+    humans = np.tile(np.array([0.1, 0.0]), (horizon + 1, 1, 1))
+    return MPCContext(humans=humans, path=np.array([[0.0, 0.0], [10.0, 0.0]]))

@@ -16,7 +16,7 @@ from heyrobot.errors import ConfigError
 from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver
 from heyrobot.mpc._problem import _solver_options
 
-from .conftest import CONFIG, closed_loop
+from .conftest import CONFIG, closed_loop, inside_a_person
 
 N = CONFIG.horizon
 EARLY = replace(CONFIG, qp_min_step=1e-3)
@@ -41,17 +41,18 @@ def early_solver(path_behavior: Behavior) -> MPCSolver:
 
 
 def test_a_problem_that_cannot_be_solved_still_brakes(
-    early_solver: MPCSolver, path_behavior: Behavior
+    path_solver: MPCSolver, early_solver: MPCSolver, path_behavior: Behavior
 ) -> None:
-    # The robot stands inside a person's disc: every QP of the RTI step is infeasible and now
-    # stops early; the iterate is judged as before and refused.
-    humans = np.tile(np.array([0.1, 0.0]), (N + 1, 1, 1))
-    context = MPCContext(humans=humans, path=np.array([[0.0, 0.0], [10.0, 0.0]]))
-    early_solver.reset_warm_start()
-    plan = early_solver.solve(np.array([0.0, 0.0, 0.0, 1.0]), context, path_behavior)
-    assert plan.status == "brake"
-    assert "collision constraint" in plan.message
-    assert plan.command.a == pytest.approx(EARLY.limits.a_min)
+    # Every QP of the RTI step is infeasible and now stops early; the iterate is judged as
+    # before and refused, and the robot brakes exactly as it did without the early stop.
+    plans = []
+    for solver in (path_solver, early_solver):
+        solver.reset_warm_start()
+        plans.append(solver.solve(np.array([0.0, 0.0, 0.0, 1.0]), inside_a_person(), path_behavior))
+    assert [plan.status for plan in plans] == ["brake", "brake"]
+    assert "collision constraint" in plans[1].message
+    np.testing.assert_allclose(plans[1].states, plans[0].states)
+    np.testing.assert_allclose(plans[1].inputs, plans[0].inputs)
 
 
 def test_solvable_problems_plan_as_before(

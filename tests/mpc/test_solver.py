@@ -15,7 +15,7 @@ from heyrobot.mpc import MPCConfig, MPCContext, MPCSolver
 from heyrobot.mpc._safety import brake_inputs, rollout
 from heyrobot.state import RobotState
 
-from .conftest import CONFIG, closed_loop
+from .conftest import CONFIG, closed_loop, inside_a_person
 
 N = CONFIG.horizon
 NO_HUMANS = np.zeros((N + 1, 0, 2))
@@ -95,9 +95,7 @@ def test_higher_velocity_weight_and_reference_is_faster_without_rebuild(
 def test_infeasible_start_brakes_without_raising(
     path_solver: MPCSolver, path_behavior: Behavior
 ) -> None:
-    # The robot stands inside a person's disc: no plan can satisfy the constraint.
-    humans = np.tile(np.array([0.1, 0.0]), (N + 1, 1, 1))
-    context = MPCContext(humans=humans, path=np.array([[0.0, 0.0], [10.0, 0.0]]))
+    context = inside_a_person()
     path_solver.reset_warm_start()
     plan = path_solver.solve(np.array([0.0, 0.0, 0.0, 1.0]), context, path_behavior)
     assert plan.status == "brake"
