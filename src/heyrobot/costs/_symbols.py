@@ -292,6 +292,12 @@ def _helpers(n_humans: int, absent: float, clearance: float) -> Any:
     ex, ey = x[0] - px, x[1] - py
     goal_dx, goal_dy = ctx[3] - x[0], ctx[4] - x[1]
     goal_d2 = goal_dx**2 + goal_dy**2
+
+    def dist_gap(d2: Any) -> list[Any]:
+        """Smoothed distance and free space (distance less the clearance) from ``d2``."""
+        dist = ca.sqrt(d2 + DIST_SMOOTHING)
+        return [dist, dist - clearance]
+
     found: Any = ca.SX(0.0)
     best_dx: Any = ca.SX(absent)
     best_dy: Any = ca.SX(0.0)
@@ -308,8 +314,7 @@ def _helpers(n_humans: int, absent: float, clearance: float) -> Any:
         best_dy = ca.if_else(take, dy, best_dy)
         best_d2 = ca.if_else(take, d2, best_d2)
         found = ca.if_else(active, 1.0, found)
-        dist = ca.sqrt(d2 + DIST_SMOOTHING)
-        per_human += [dx, dy, dist, dist - clearance]
+        per_human += [dx, dy, *dist_gap(d2)]
     end = layout.size - len(FOLLOWED_NAMES)
     followed = ctx[end + 2] > 0.5
     f_dx = ca.if_else(followed, ctx[end] - x[0], absent)
@@ -326,13 +331,11 @@ def _helpers(n_humans: int, absent: float, clearance: float) -> Any:
         best_dx,
         best_dy,
         best_d2,
-        ca.sqrt(best_d2 + DIST_SMOOTHING),
-        ca.sqrt(best_d2 + DIST_SMOOTHING) - clearance,
+        *dist_gap(best_d2),
         f_dx,
         f_dy,
         f_d2,
-        ca.sqrt(f_d2 + DIST_SMOOTHING),
-        ca.sqrt(f_d2 + DIST_SMOOTHING) - clearance,
+        *dist_gap(f_d2),
     ]
     return ca.Function("cost_helpers", [x, ctx], [ca.vertcat(*outputs, *per_human)])
 
