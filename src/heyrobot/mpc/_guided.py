@@ -19,7 +19,7 @@ from heyrobot.mpc._config import ClassConstraints, MPCConfig
 from heyrobot.mpc._context import MPCContext
 from heyrobot.mpc._guidance import GuidanceCandidate, guidance_states
 from heyrobot.mpc._problem import NX
-from heyrobot.mpc._ranking import consistent, warm_sides
+from heyrobot.mpc._ranking import consistent, same_class, warm_sides
 from heyrobot.mpc._solver import MPCSolver
 
 __all__ = ["LINEARIZED_RADIUS", "GuidedSolver", "Slot", "assign_slots", "guided_context"]
@@ -61,7 +61,8 @@ class Slot:
 
     solver: GuidedSolver
     sides: dict[int, int] | None = None
-    """The class the slot's warm start is in (``None``: no usable warm start)."""
+    """The class the slot's warm start is in, over the people the class it last served
+    names (``None``: no usable warm start)."""
     failures: int = 0
     """Ticks in a row the slot's candidate was not usable (it goes on from its iterate)."""
 
@@ -79,6 +80,15 @@ def assign_slots(
 ) -> list[tuple[Slot, GuidanceCandidate]]:
     """Give the best classes a solver each: the class executed last tick first, slots
     that stayed in their class keep their warm start, the others start from guidance.
+
+    A slot stayed in a candidate's class when it passes every person both name on the same
+    side (:func:`~heyrobot.mpc._ranking.same_class`, the test the ranking's consistency bonus
+    uses): a class is named over the nearest people, and that set changes as people move
+    while the sides of the others stay. The authors' planners likewise keep their solution
+    while the guidance keeps its topology class (``mpc_planner_modules/src/
+    guidance_constraints.cpp``, ``mapGuidanceTrajectoriesToPlanners``). Each warm start
+    serves one class, the better one; of two warm starts in a class, the one that agrees
+    on more people serves it.
 
     Args:
         slots: The guided solvers.
@@ -113,11 +123,12 @@ def assign_slots(
     fresh: list[GuidanceCandidate] = []
     for candidate in chosen:
         sides = dict(zip(candidate.humans, candidate.sides, strict=True))
-        keep = next((s for s in free if s.sides is not None and s.sides == sides), None)
+        keep = _warmest(free, sides)
         if keep is None:
             fresh.append(candidate)
         else:
             free.remove(keep)
+            keep.sides = sides
             pairs.append((keep, candidate))
     lim = config.limits
     if cold_starts is not None:
@@ -136,6 +147,18 @@ def assign_slots(
         slot.failures = 0
         pairs.append((slot, candidate))
     return pairs
+
+
+def _warmest(free: list[Slot], sides: dict[int, int]) -> Slot | None:
+    """The free slot whose warm start is in class ``sides`` by the most people, if any."""
+    best: Slot | None = None
+    shared = 0
+    for slot in free:
+        if slot.sides is not None and same_class(slot.sides, sides):
+            count = len(slot.sides.keys() & sides.keys())
+            if count > shared:
+                best, shared = slot, count
+    return best
 
 
 LINEARIZED_RADIUS = 1e-3
