@@ -150,15 +150,10 @@ def assign_slots(
 
 
 def _warmest(free: list[Slot], sides: dict[int, int]) -> Slot | None:
-    """The free slot whose warm start is in class ``sides`` by the most people, if any."""
-    best: Slot | None = None
-    shared = 0
-    for slot in free:
-        if slot.sides is not None and same_class(slot.sides, sides):
-            count = len(slot.sides.keys() & sides.keys())
-            if count > shared:
-                best, shared = slot, count
-    return best
+    """The free slot whose warm start is in class ``sides`` by the most people, if any (the
+    first of equals)."""
+    warm = [slot for slot in free if slot.sides is not None and same_class(slot.sides, sides)]
+    return max(warm, key=lambda slot: len(sides.keys() & (slot.sides or {}).keys()), default=None)
 
 
 LINEARIZED_RADIUS = 1e-3
