@@ -105,3 +105,55 @@ def test_a_walker_is_passed_closer_and_faster_than_someone_standing() -> None:
     standing_gap, standing_speed = _passing(walking=False)
     assert walker_gap < 1.2 and walker_speed > 2.3
     assert standing_gap > walker_gap + 0.3 and standing_speed < walker_speed
+
+
+def _brake_is_clear(gap: np.ndarray, lateral: float, speed: float, walker: float) -> np.ndarray:
+    """Whether a straight stop from ``speed`` (heading +x) keeps clear, until the robot
+    stands, of a person at the origin walking at ``walker`` m/s along x who departs from
+    that by up to ``w s + a_h s^2 / 2`` (with the shares of the prediction-aware clearance)
+    ``s`` after the stop begins; the robot starts at ``(gap, lateral)`` from them."""
+    config = MPCConfig()
+    brake = -config.limits.a_min
+    w, a_h = config.human_deviation_speed, config.human_deviation_acceleration
+    s = np.linspace(0.0, speed / brake, 41)
+    across, front = deviation_shares(
+        np.array([abs(walker)]), config.human_deviation_lateral, config.human_deviation_ahead
+    )
+    dx = gap[:, None] + speed * s - 0.5 * brake * s * s - walker * s
+    dy = np.full_like(dx, lateral)
+    axis = (1.0, 0.0) if walker >= 0.0 else (-1.0, 0.0)
+    reach = w * s + 0.5 * a_h * s * s
+    q = 1.0 / config.min_distance**2
+    row = human_row(dx, dy, axis, (float(across[0]), float(front[0])), q, reach)
+    clear: np.ndarray = np.max(row, axis=1) <= 0.0
+    return clear
+
+
+def _smallest(clear: Any) -> float:
+    """The smallest distance from 0.65 to 4 m (to 5 mm) for which ``clear(d)`` holds."""
+    low, high = MPCConfig().min_distance, 4.0
+    while high - low > 0.005:
+        mid = 0.5 * (low + high)
+        low, high = (low, mid) if clear(mid) else (mid, high)
+    return high
+
+
+@pytest.mark.parametrize("speed", [1.2, 2.2])
+@pytest.mark.parametrize("walker", [1.3, -1.3])
+def test_beside_a_walker_the_clearance_is_what_an_exact_stop_needs(
+    speed: float, walker: float
+) -> None:
+    # The node row inflates the contact distance where the person can get while the robot
+    # stops; checking the stop itself, point by point along a pass (every place the robot
+    # could begin to brake), needs the same room beside a walker going either way: the
+    # formulation costs nothing beside them that the guarantee does not (docs/safety.md).
+    config = MPCConfig()
+    along = np.linspace(-8.0, 8.0, 641)
+    exact = _smallest(lambda d: bool(np.all(_brake_is_clear(along, d, speed, walker))))
+    node = config.min_distance + config.human_deviation_lateral * config.stop_clearance(speed)
+    assert abs(exact - node) < 0.01
+    # Behind a walker on their line the node row keeps more: 1.17 against 0.89 m at 1.2 m/s,
+    # 1.79 against 1.64 m at 2.2 m/s.
+    if walker > 0.0:
+        behind = _smallest(lambda g: bool(_brake_is_clear(np.array([-g]), 0.0, speed, walker)[0]))
+        assert 0.1 < config.min_distance + config.stop_clearance(speed) - behind < 0.3
