@@ -107,23 +107,26 @@ def test_a_walker_is_passed_closer_and_faster_than_someone_standing() -> None:
     assert standing_gap > walker_gap + 0.3 and standing_speed < walker_speed
 
 
+DEFAULT = MPCConfig()
+"""The default problem, whose clearance the exact stops below are checked against."""
+
+
 def _brake_is_clear(gap: np.ndarray, lateral: float, speed: float, walker: float) -> np.ndarray:
     """Whether a straight stop from ``speed`` (heading +x) keeps clear, until the robot
     stands, of a person at the origin walking at ``walker`` m/s along x who departs from
     that by up to ``w s + a_h s^2 / 2`` (with the shares of the prediction-aware clearance)
     ``s`` after the stop begins; the robot starts at ``(gap, lateral)`` from them."""
-    config = MPCConfig()
-    brake = -config.limits.a_min
-    w, a_h = config.human_deviation_speed, config.human_deviation_acceleration
+    brake = -DEFAULT.limits.a_min
+    w, a_h = DEFAULT.human_deviation_speed, DEFAULT.human_deviation_acceleration
     s = np.linspace(0.0, speed / brake, 41)
     across, front = deviation_shares(
-        np.array([abs(walker)]), config.human_deviation_lateral, config.human_deviation_ahead
+        np.array([abs(walker)]), DEFAULT.human_deviation_lateral, DEFAULT.human_deviation_ahead
     )
     dx = gap[:, None] + speed * s - 0.5 * brake * s * s - walker * s
     dy = np.full_like(dx, lateral)
     axis = (1.0, 0.0) if walker >= 0.0 else (-1.0, 0.0)
     reach = w * s + 0.5 * a_h * s * s
-    q = 1.0 / config.min_distance**2
+    q = 1.0 / DEFAULT.min_distance**2
     row = human_row(dx, dy, axis, (float(across[0]), float(front[0])), q, reach)
     clear: np.ndarray = np.max(row, axis=1) <= 0.0
     return clear
@@ -131,7 +134,7 @@ def _brake_is_clear(gap: np.ndarray, lateral: float, speed: float, walker: float
 
 def _smallest(clear: Any) -> float:
     """The smallest distance from 0.65 to 4 m (to 5 mm) for which ``clear(d)`` holds."""
-    low, high = MPCConfig().min_distance, 4.0
+    low, high = DEFAULT.min_distance, 4.0
     while high - low > 0.005:
         mid = 0.5 * (low + high)
         low, high = (low, mid) if clear(mid) else (mid, high)
@@ -147,13 +150,16 @@ def test_beside_a_walker_the_clearance_is_what_an_exact_stop_needs(
     # stops; checking the stop itself, point by point along a pass (every place the robot
     # could begin to brake), needs the same room beside a walker going either way: the
     # formulation costs nothing beside them that the guarantee does not (docs/safety.md).
-    config = MPCConfig()
     along = np.linspace(-8.0, 8.0, 641)
     exact = _smallest(lambda d: bool(np.all(_brake_is_clear(along, d, speed, walker))))
-    node = config.min_distance + config.human_deviation_lateral * config.stop_clearance(speed)
+    node = DEFAULT.min_distance + DEFAULT.human_deviation_lateral * DEFAULT.stop_clearance(speed)
     assert abs(exact - node) < 0.01
-    # Behind a walker on their line the node row keeps more: 1.17 against 0.89 m at 1.2 m/s,
-    # 1.79 against 1.64 m at 2.2 m/s.
-    if walker > 0.0:
-        behind = _smallest(lambda g: bool(_brake_is_clear(np.array([-g]), 0.0, speed, walker)[0]))
-        assert 0.1 < config.min_distance + config.stop_clearance(speed) - behind < 0.3
+
+
+@pytest.mark.parametrize("speed", [1.2, 2.2])
+def test_behind_a_walker_the_clearance_keeps_a_little_more_than_an_exact_stop_needs(
+    speed: float,
+) -> None:
+    # On their line: 1.17 against 0.89 m at 1.2 m/s, 1.79 against 1.64 m at 2.2 m/s.
+    behind = _smallest(lambda g: bool(_brake_is_clear(np.array([-g]), 0.0, speed, 1.3)[0]))
+    assert 0.1 < DEFAULT.min_distance + DEFAULT.stop_clearance(speed) - behind < 0.3
